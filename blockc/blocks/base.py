@@ -1,0 +1,192 @@
+"""What a block is: its arguments, ports, states, feedthrough, checks and emitted code.
+
+A block class is stateless; what differs between two INT blocks lives in their `Node`. Code is
+emitted as Python source lines through an `EmitContext`, which maps ports, parameters and states of
+one node to the local variable names of the generated frame function. Only those names, numeric
+literals and the helper names of `blockc.runtime` ever appear in what a block emits.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from ..errors import BlockcError
+from ..ir import BOOL, REAL, Node
+from ..units import Dim
+
+__all__ = ["ArgSpec", "StateSpec", "Block", "EmitContext", "port", "param", "static", "choice",
+           "array", "string", "REQUIRED"]
+
+
+class _Required:
+    def __repr__(self) -> str:
+        return "REQUIRED"
+
+
+REQUIRED: Any = _Required()
+
+
+@dataclass(frozen=True)
+class ArgSpec:
+    """One argument of a block call.
+
+    kind:
+      port    a signal input: any expression; `feedthrough` says whether the block's output in
+              the same frame depends on it (this is what the scheduler sorts on)
+      param   a number fixed for a run (a constant expression); tunable with --set, no recompile
+      static  a number fixed at compile time (a count, an index): it shapes the generated code
+      choice  one of a few names (`extrap = clamp`)
+      array   a list of numbers, inline
+      string  a text such as a file path (never reaches generated code)
+    """
+
+    name: str
+    kind: str
+    default: Any = REQUIRED
+    doc: str = ""
+    feedthrough: bool = True
+    type: str = REAL  # port type: real | bool | any
+    dim: Dim | None = None  # expected dimension of a param/static literal
+    choices: tuple[str, ...] = ()
+    integer: bool = False
+    minimum: float | None = None
+    maximum: float | None = None
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED
+
+
+def port(name: str, doc: str = "", *, feedthrough: bool = True, type: str = REAL,
+         default: Any = REQUIRED) -> ArgSpec:
+    return ArgSpec(name, "port", default, doc, feedthrough=feedthrough, type=type)
+
+
+def param(name: str, default: Any = REQUIRED, doc: str = "", *, dim: Dim | None = None) -> ArgSpec:
+    return ArgSpec(name, "param", default, doc, dim=dim)
+
+
+def static(name: str, default: Any = REQUIRED, doc: str = "", *, integer: bool = True,
+           minimum: float | None = None, maximum: float | None = None) -> ArgSpec:
+    return ArgSpec(name, "static", default, doc, integer=integer, minimum=minimum, maximum=maximum)
+
+
+def choice(name: str, choices: tuple[str, ...], default: str, doc: str = "") -> ArgSpec:
+    return ArgSpec(name, "choice", default, doc, choices=choices)
+
+
+def array(name: str, default: Any = REQUIRED, doc: str = "") -> ArgSpec:
+    return ArgSpec(name, "array", default, doc)
+
+
+def string(name: str, default: Any = REQUIRED, doc: str = "") -> ArgSpec:
+    return ArgSpec(name, "string", default, doc)
+
+
+@dataclass(frozen=True)
+class StateSpec:
+    key: str  # suffix of the state's variable name
+    kind: str  # "cont" (integrated by the method) | "disc" (updated once per frame)
+    what: str = ""  # human description for messages ("integrator state")
+
+
+class EmitContext:
+    """Names of one node's variables in the generated code (filled in by the code generator)."""
+
+    def __init__(self, node: Node, out: str, inputs: dict[str, str], params: dict[str, str],
+                 state_name: Callable[[str], str], t: str, h: str, k: str, table_base: str):
+        self.node = node
+        self.out = out
+        self._inputs = inputs
+        self._params = params
+        self._state_name = state_name
+        self.t = t
+        self.h = h
+        self.k = k
+        self.td = table_base
+
+    def inp(self, port_name: str) -> str:
+        return self._inputs[port_name]
+
+    def par(self, name: str) -> str:
+        return self._params[name]
+
+    def state(self, key: str) -> str:
+        return self._state_name(key)
+
+    def static(self, name: str) -> Any:
+        return self.node.statics[name]
+
+
+class Block:
+    """Base class of every block. Subclasses set the class attributes and override emitters."""
+
+    name: ClassVar[str]
+    family: ClassVar[str]
+    summary: ClassVar[str]
+    args: ClassVar[tuple[ArgSpec, ...]] = ()
+    # The output is a sample held for the whole frame (discrete and I/O blocks): never
+    # recomputed at the intermediate stages of a Runge-Kutta step.
+    sampled: ClassVar[bool] = False
+    # The output depends on time: recomputed at stage times when it feeds a continuous state.
+    time_source: ClassVar[bool] = False
+    output_type: ClassVar[str] = REAL
+
+    # ---- declarations
+    def arg(self, name: str) -> ArgSpec:
+        for a in self.args:
+            if a.name == name:
+                return a
+        raise KeyError(name)
+
+    def ports(self) -> list[ArgSpec]:
+        return [a for a in self.args if a.kind == "port"]
+
+    def feedthrough_ports(self, node: Node) -> list[str]:
+        return [a.name for a in self.ports() if a.feedthrough]
+
+    def states(self, node: Node) -> list[StateSpec]:
+        return []
+
+    def out_type(self, node: Node, in_types: dict[str, str]) -> str:
+        return self.output_type
+
+    # ---- checks (raise BlockcError at node.arg_spans[...] / node.span)
+    def check(self, node: Node) -> None:
+        """Compile-time checks of static arguments and literal parameters."""
+
+    def check_values(self, node: Node, values: dict[str, float]) -> None:
+        """Checks of run-time parameter values, repeated whenever parameters change."""
+
+    def fail(self, node: Node, arg: str | None, message: str) -> BlockcError:
+        span = node.arg_spans.get(arg, node.span) if arg else node.span
+        return BlockcError(f"{self.name}: {message}", span)
+
+    # ---- code
+    def emit_init(self, node: Node, c: EmitContext) -> list[str]:
+        return []
+
+    def emit_output(self, node: Node, c: EmitContext) -> list[str]:
+        raise NotImplementedError
+
+    def derivatives(self, node: Node, c: EmitContext) -> dict[str, str]:
+        """Continuous state key -> derivative expression (inputs read at the current stage)."""
+        return {}
+
+    def clamp(self, node: Node, c: EmitContext, key: str) -> list[str]:
+        """Lines applied to a continuous state after each stage and step (limits)."""
+        return []
+
+    def emit_update(self, node: Node, c: EmitContext) -> list[str]:
+        """Discrete state update, once per frame, from inputs at t_k."""
+        return []
+
+    def finite_checks(self, node: Node, c: EmitContext) -> list[str]:
+        """Expressions that must stay finite after the update phase (default: scalar states)."""
+        return [c.state(s.key) for s in self.states(node)]
+
+
+def bool_ok(t: str) -> bool:
+    return t == BOOL

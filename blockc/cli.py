@@ -1,0 +1,155 @@
+"""The `blockc` command: check, run, codegen, dump.
+
+User errors print as `file:line:col: error: message` with the source line and a caret, and exit 1;
+a bad command line exits 2 (argparse). A Python traceback is shown only for an internal error, and
+only with BLOCKC_TRACEBACK=1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from . import __version__
+from .errors import BlockcError, SimulationError
+
+__all__ = ["main"]
+
+
+def _set_pairs(items: list[str]) -> dict[str, str]:
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep or not name or not value.strip():
+            raise BlockcError(f"--set expects NAME=VALUE (such as kp=2.5 or m=2kg), got '{item}'")
+        out[name] = value.strip()
+    return out
+
+
+def _log_list(text: str | None) -> list[str] | None:
+    if text is None:
+        return None
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise BlockcError("--log expects signal names separated by commas")
+    return names
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="blockc", description="Block-diagram simulation compiler "
+                                "for real-time powertrain work.")
+    p.add_argument("--version", action="version", version=f"blockc {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    def common(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument("file", help="a .blk diagram file")
+        sp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="override a parameter (units allowed: m=2kg); repeatable")
+        sp.add_argument("--method", choices=["euler", "ab2", "rk2", "rk4"],
+                        help="integration method (default: the diagram's)")
+        sp.add_argument("--log", metavar="SIG,...", help="signals to record (default: the "
+                        "diagram's log statements)")
+
+    sp = sub.add_parser("check", help="parse, elaborate and sort a diagram; report errors")
+    common(sp)
+    sp = sub.add_parser("run", help="compile and run a diagram at its fixed frame")
+    common(sp)
+    sp.add_argument("--duration", default="10s", help="simulated time (default 10s)")
+    sp.add_argument("--frame", help="frame time, such as 100us (default: the diagram's)")
+    sp.add_argument("--decimate", type=int, default=1, metavar="N",
+                    help="log every N-th frame (default 1)")
+    sp.add_argument("--out", metavar="FILE", help="write the log as .csv or .npz")
+    sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    sp = sub.add_parser("codegen", help="print the generated Python module")
+    common(sp)
+    sp = sub.add_parser("dump", help="print the elaborated diagram and its schedule")
+    common(sp)
+    return p
+
+
+def _program(args: argparse.Namespace):
+    from .program import Program
+
+    path = Path(args.file)
+    return Program(path, _set_pairs(args.set), method=args.method, log=_log_list(args.log))
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from .elaborate import elaborate
+    from .loader import Loader
+    from .program import _quantity
+    from .schedule import schedule
+
+    overrides = {k: _quantity(k, v) for k, v in _set_pairs(args.set).items()}
+    loader = Loader()
+    ir = elaborate(loader.load(Path(args.file)), loader, overrides)
+    sched = schedule(ir)
+    states = sum(len(n.block.states(n)) for n in ir.nodes)
+    print(f"{args.file}: ok: diagram '{ir.name}', {len(ir.nodes)} blocks, {states} states, "
+          f"{len(ir.params)} parameters, {len(sched.path)} on the continuous path")
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    if args.out and Path(args.out).suffix.lower() not in (".csv", ".npz"):
+        raise BlockcError(f"--out must name a .csv or .npz file, got '{args.out}'")
+    program = _program(args)
+    try:
+        result = program.run(args.duration, frame=args.frame, decimate=args.decimate)
+    except SimulationError as exc:
+        if args.out:
+            exc.result.save(args.out)
+            print(f"wrote {args.out} ({len(exc.result)} rows up to the fault)", file=sys.stderr)
+        raise
+    if args.out:
+        result.save(args.out)
+    if not args.quiet:
+        h_us = result.frame * 1e6
+        print(f"{program.ir.name}: {result.frames} frames of {h_us:g} us "
+              f"({(result.frames - 1) * result.frame:g} s simulated) in {result.wall_time:.3f} s: "
+              f"{result.us_per_frame:.3f} us/frame, {result.realtime_factor:.0f}x real time "
+              f"(compile and load {program.compile_time:.2f} s)")
+        if result.names and len(result):
+            finals = ", ".join(f"{n} = {result[n][-1]:.6g}" for n in result.names[:8])
+            print(f"at t = {result.t[-1]:g} s: {finals}")
+        if args.out:
+            print(f"wrote {args.out} ({len(result)} rows, {len(result.names) + 1} columns)")
+    return 0
+
+
+def _cmd_codegen(args: argparse.Namespace) -> int:
+    sys.stdout.write(_program(args).source)
+    return 0
+
+
+def _cmd_dump(args: argparse.Namespace) -> int:
+    sys.stdout.write(_program(args).dump())
+    return 0
+
+
+_COMMANDS = {"check": _cmd_check, "run": _cmd_run, "codegen": _cmd_codegen, "dump": _cmd_dump}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return _COMMANDS[args.command](args)
+    except BlockcError as exc:
+        print(exc.render(), file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("blockc: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # an internal error: a bug in blockc, not in the diagram
+        if os.environ.get("BLOCKC_TRACEBACK"):
+            raise
+        print(f"blockc: internal error: {type(exc).__name__}: {exc}\n"
+              "(this is a bug in blockc; set BLOCKC_TRACEBACK=1 to see where)", file=sys.stderr)
+        return 3
+
+
+if __name__ == "__main__":
+    sys.exit(main())

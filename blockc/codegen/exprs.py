@@ -1,0 +1,113 @@
+"""IR expressions -> Python source. Only generated names, numeric literals and helper names are
+ever emitted; constant subtrees that involve parameters become slots of the parameter vector."""
+
+from __future__ import annotations
+
+import math
+
+from ..errors import BlockcError
+from ..ir import BOOL, REAL, Bin, Const, Fn, IExpr, Par, Sig, Un
+from ..runtime import FUNCTIONS
+from ..typecheck import COMPARE, LOGIC, ExprTyper
+
+__all__ = ["literal", "SlotTable", "ExprCompiler", "expr_key"]
+
+
+def literal(value: float | bool) -> str:
+    if isinstance(value, bool):
+        return "True" if value else "False"
+    v = float(value)
+    if math.isnan(v):
+        return "math.nan"
+    if math.isinf(v):
+        return "math.inf" if v > 0 else "(-math.inf)"
+    text = repr(v)
+    return f"({text})" if v < 0 or text.startswith("-") else text
+
+
+def expr_key(e: IExpr) -> tuple:
+    """Structural identity of an expression, ignoring source positions."""
+    if isinstance(e, Const):
+        return ("c", type(e.value).__name__, e.value)
+    if isinstance(e, Par):
+        return ("p", e.name)
+    if isinstance(e, Sig):
+        return ("s", e.name)
+    if isinstance(e, Bin):
+        return ("b", e.op, expr_key(e.left), expr_key(e.right))
+    if isinstance(e, Un):
+        return ("u", e.op, expr_key(e.operand))
+    if isinstance(e, Fn):
+        return ("f", e.func, *[expr_key(a) for a in e.args])
+    raise TypeError(e)
+
+
+class SlotTable:
+    """Run-time constants: each distinct parameter expression gets one slot of P."""
+
+    def __init__(self) -> None:
+        self.exprs: list[IExpr] = []
+        self._index: dict[tuple, int] = {}
+
+    def slot(self, e: IExpr) -> str:
+        key = expr_key(e)
+        if key not in self._index:
+            self._index[key] = len(self.exprs)
+            self.exprs.append(e)
+        return f"p{self._index[key]}"
+
+
+def _has_signal(e: IExpr) -> bool:
+    if isinstance(e, Sig):
+        return True
+    if isinstance(e, Bin):
+        return _has_signal(e.left) or _has_signal(e.right)
+    if isinstance(e, Un):
+        return _has_signal(e.operand)
+    if isinstance(e, Fn):
+        return any(_has_signal(a) for a in e.args)
+    return False
+
+
+class ExprCompiler:
+    def __init__(self, typer: ExprTyper, sig_var: dict[str, str], slots: SlotTable):
+        self.typer = typer
+        self.sig_var = sig_var
+        self.slots = slots
+
+    def real(self, e: IExpr) -> str:
+        """Code of `e` as a number (a condition becomes 1.0 or 0.0)."""
+        code = self.code(e)
+        return f"float({code})" if self.typer.type_of(e) == BOOL else code
+
+    def typed(self, e: IExpr, want: str) -> str:
+        if want == REAL:
+            return self.real(e)
+        return self.code(e)
+
+    def code(self, e: IExpr) -> str:
+        if isinstance(e, Const):
+            return literal(e.value)
+        if not _has_signal(e):
+            slot = self.slots.slot(e)  # P holds numbers: a constant condition is stored as 1/0
+            return f"({slot} != 0.0)" if self.typer.type_of(e) == BOOL else slot
+        if isinstance(e, Sig):
+            return self.sig_var[e.name]
+        if isinstance(e, Un):
+            if e.op == "not":
+                return f"(not {self.code(e.operand)})"
+            return f"(-{self.real(e.operand)})"
+        if isinstance(e, Fn):
+            helper, _ = FUNCTIONS[e.func]
+            return f"{helper}({', '.join(self.real(a) for a in e.args)})"
+        if isinstance(e, Bin):
+            if e.op in LOGIC:
+                return f"({self.code(e.left)} {e.op} {self.code(e.right)})"
+            a, b = self.real(e.left), self.real(e.right)
+            if e.op in COMPARE or e.op in ("+", "-", "*"):
+                return f"({a} {e.op} {b})"
+            if e.op == "/":
+                return f"div_({a}, {b})"
+            if e.op == "^":
+                return f"pow_({a}, {b})"
+        raise BlockcError(f"cannot generate code for {e!r}", getattr(e, "span", None))

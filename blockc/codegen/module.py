@@ -1,0 +1,226 @@
+"""The generated module: one `run` function holding the whole fixed-step loop.
+
+Signals, states and parameters are locals of `run` (numba keeps them in registers); the frame is
+straight-line code in schedule order. See docs/semantics.md for the phases emitted here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import __version__
+from ..blocks.base import EmitContext
+from ..errors import Span
+from ..ir import DiagramIR, IExpr, Node
+from ..runtime import HELPERS
+from ..schedule import Schedule
+from ..typecheck import ExprTyper
+from .emitter import Emitter, safe_comment
+from .exprs import ExprCompiler, SlotTable
+
+__all__ = ["GeneratedModule", "generate", "StateCheck"]
+
+
+@dataclass(frozen=True)
+class StateCheck:
+    """One finiteness check after the update phase: which block's state it guards."""
+
+    node: str
+    kind: str
+    what: str
+    span: Span
+
+
+@dataclass
+class GeneratedModule:
+    source: str
+    slots: list[IExpr]
+    table_data: np.ndarray
+    log_names: list[str]
+    checks: list[StateCheck] = field(default_factory=list)
+
+
+class _Gen:
+    def __init__(self, ir: DiagramIR, sched: Schedule, log_names: list[str]):
+        self.ir = ir
+        self.sched = sched
+        self.log_names = log_names
+        self.slots = SlotTable()
+        self.sig_var = {node.name: f"s{node.id}" for node in ir.nodes}
+        self.exprs = ExprCompiler(ExprTyper(sched.types, ir.param_values), self.sig_var,
+                                  self.slots)
+        self.tables: list[np.ndarray] = []
+        self.table_len = 0
+        self.cont: list[tuple[Node, str, str]] = []  # (node, state key, variable)
+        for node in sched.order:
+            for st in node.block.states(node):
+                if st.kind == "cont":
+                    self.cont.append((node, st.key, self._state_var(node, st.key)))
+
+    # ---- names
+    @staticmethod
+    def _state_var(node: Node, key: str) -> str:
+        return f"x{node.id}_{key}"
+
+    def ctx(self, node: Node, t: str = "t") -> EmitContext:
+        inputs = {}
+        for p in node.block.ports():
+            inputs[p.name] = self.exprs.typed(node.inputs[p.name], p.type)
+        params = {name: self.exprs.real(e) for name, e in node.params.items()}
+        return EmitContext(node, self.sig_var[node.name], inputs, params,
+                           lambda key, n=node: self._state_var(n, key), t, "h", "k", "TD")
+
+    def _place_tables(self) -> None:
+        for node in self.ir.nodes:
+            table = node.statics.get("table")
+            if table is not None:
+                node.statics["table_offset"] = self.table_len
+                for arr in table:
+                    self.tables.append(np.asarray(arr, dtype=np.float64))
+                    self.table_len += len(arr)
+
+    # ---- emission
+    def comment(self, e: Emitter, node: Node) -> None:
+        where = f"{node.kind} @ {node.span.short}"
+        e("# " + safe_comment(f"{node.text or node.name}    [{where}]"))
+
+    def node_code(self, e: Emitter, node: Node, t: str = "t") -> None:
+        self.comment(e, node)
+        e(*node.block.emit_output(node, self.ctx(node, t)))
+
+    def derivative_lines(self, stage: int) -> list[str]:
+        lines = []
+        for j, (node, key, _) in enumerate(self.cont):
+            expr = node.block.derivatives(node, self.ctx(node))[key]
+            lines.append(f"d{j}_{stage} = {expr}")
+        return lines
+
+    def set_states(self, e: Emitter, fmt: str) -> None:
+        """Assign every continuous state from `fmt` ({x}, {x0}, {d1}.. placeholders), clamped."""
+        for j, (node, key, var) in enumerate(self.cont):
+            e(f"{var} = " + fmt.format(x=var, x0=f"x0_{j}", d1=f"d{j}_1", d2=f"d{j}_2", d3=f"d{j}_3",
+                                        d4=f"d{j}_4", dp=f"dp_{j}"))
+            e(*node.block.clamp(node, self.ctx(node), key))
+
+    def stage(self, e: Emitter, ts: str, number: int) -> None:
+        e(f"# stage {number}: re-evaluate the continuous path at ts = {ts}")
+        e(f"ts = {ts}")
+        for node in self.sched.path:
+            self.node_code(e, node, "ts")
+        e(*self.derivative_lines(number))
+
+    def method(self, e: Emitter) -> None:
+        if not self.cont:
+            return
+        m = self.ir.method
+        e(f"# ---- continuous update ({m})")
+        if m == "euler":
+            self.set_states(e, "{x} + h * {d1}")
+        elif m == "ab2":
+            e("if k == 0:")
+            with e.indent():
+                self.set_states(e, "{x} + h * {d1}")
+            e("else:")
+            with e.indent():
+                self.set_states(e, "{x} + h * (1.5 * {d1} - 0.5 * {dp})")
+            for j in range(len(self.cont)):
+                e(f"dp_{j} = d{j}_1")
+        else:
+            for j, (_, _, var) in enumerate(self.cont):
+                e(f"x0_{j} = {var}")
+            if m == "rk2":
+                self.set_states(e, "{x0} + h * {d1}")
+                self.stage(e, "t + h", 2)
+                self.set_states(e, "{x0} + 0.5 * h * ({d1} + {d2})")
+            else:
+                self.set_states(e, "{x0} + 0.5 * h * {d1}")
+                self.stage(e, "t + 0.5 * h", 2)
+                self.set_states(e, "{x0} + 0.5 * h * {d2}")
+                self.stage(e, "t + 0.5 * h", 3)
+                self.set_states(e, "{x0} + h * {d3}")
+                self.stage(e, "t + h", 4)
+                self.set_states(e, "{x0} + h / 6.0 * ({d1} + 2.0 * {d2} + 2.0 * {d3} + {d4})")
+
+    def checks(self) -> list[tuple[str, StateCheck]]:
+        out = []
+        for node in self.sched.order:
+            states = node.block.states(node)
+            exprs = node.block.finite_checks(node, self.ctx(node))
+            what = states[0].what if states else "state"
+            for x in exprs:
+                out.append((x, StateCheck(node.name, node.kind, what, node.span)))
+        return out
+
+    def generate(self) -> GeneratedModule:
+        self._place_tables()
+        body = Emitter()
+        with body.indent():
+            self.loop(body)
+        head = Emitter()
+        head(f"# Generated by blockc {__version__} for diagram '{self.ir.name}'. Do not edit:",
+             "# the file name is the hash of this text, which is the compile cache key.",
+             "import math", "", "import numpy as np", "from numba import njit", "",
+             f"from blockc.runtime import {', '.join(HELPERS)}", "",
+             f"N_SLOTS = {len(self.slots.exprs)}", f"N_LOG = {len(self.log_names) + 1}", "", "",
+             '@njit(cache=True, nogil=True, error_model="numpy")',
+             "def run(P, TD, h, n_frames, decim, LOG):")
+        with head.indent():
+            head('"""Run n_frames frames; return (frames done, rows logged, status)."""')
+            for i in range(len(self.slots.exprs)):
+                head(f"p{i} = P[{i}]")
+        data = np.concatenate(self.tables) if self.tables else np.zeros(1)
+        checks = [c for _, c in self._checks]
+        return GeneratedModule(head.text() + body.text(), list(self.slots.exprs), data,
+                               self.log_names, checks)
+
+    def loop(self, e: Emitter) -> None:
+        e("# ---- initial states")
+        for node in self.sched.order:
+            lines = node.block.emit_init(node, self.ctx(node))
+            if lines:
+                self.comment(e, node)
+                e(*lines)
+        for j in range(len(self.cont)):
+            e(f"dp_{j} = 0.0")
+        e("n_log = 0", "countdown = 0", "status = -1", "k = 0")
+        e("while k < n_frames:")
+        with e.indent():
+            e("t = k * h", "# ---- outputs phase")
+            for node in self.sched.order:
+                self.node_code(e, node)
+            if self.cont:
+                e("# ---- derivatives at t_k")
+                e(*self.derivative_lines(1))
+            e("# ---- log (signals at t_k)", "if countdown == 0:")
+            with e.indent():
+                e("LOG[n_log, 0] = t")
+                for i, name in enumerate(self.log_names, start=1):
+                    e(f"LOG[n_log, {i}] = {self.sig_var[name]}")
+                e("n_log += 1", "countdown = decim")
+            e("countdown -= 1")
+            updates = [(n, n.block.emit_update(n, self.ctx(n))) for n in self.sched.order]
+            if any(lines for _, lines in updates):
+                e("# ---- discrete update (inputs at t_k)")
+                for node, lines in updates:
+                    if lines:
+                        self.comment(e, node)
+                        e(*lines)
+            self.method(e)
+            e("k += 1")
+            self._checks = self.checks()
+            if self._checks:
+                cond = " and ".join(f"math.isfinite({x})" for x, _ in self._checks)
+                e("# ---- a non-finite state stops the run (the log so far is kept)")
+                e(f"if not ({cond}):")
+                with e.indent():
+                    for i, (x, _) in enumerate(self._checks):
+                        e(f"{'if' if i == 0 else 'elif'} not math.isfinite({x}):")
+                        e(f"    status = {i}")
+                    e("break")
+        e("return k, n_log, status")
+
+
+def generate(ir: DiagramIR, sched: Schedule, log_names: list[str]) -> GeneratedModule:
+    return _Gen(ir, sched, log_names).generate()

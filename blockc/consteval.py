@@ -1,0 +1,150 @@
+"""Constant expressions: parameter values with dimensions, and literal folding.
+
+Parameters are evaluated in Python (once per run, or per change of a value); the same IEEE
+semantics as the generated code are used (division by zero gives inf, not an exception).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+from .errors import BlockcError, Note, Span
+from .ir import Bin, Const, Fn, IExpr, Par, ParamDecl, Sig, Un
+from .units import Dim, Quantity
+
+__all__ = ["ParamEvaluator", "fold", "apply_op"]
+
+
+def _py(fn):
+    return getattr(fn, "py_func", fn)
+
+
+def _helpers():
+    from . import runtime as rt
+
+    return rt
+
+
+def apply_op(op: str, a, b):
+    """Binary operator on Python numbers with the generated code's semantics."""
+    rt = _helpers()
+    if op in ("and", "or"):
+        return (bool(a) and bool(b)) if op == "and" else (bool(a) or bool(b))
+    if op in ("==", "!=", "<", "<=", ">", ">="):
+        a, b = float(a), float(b)
+        return {"==": a == b, "!=": a != b, "<": a < b, "<=": a <= b, ">": a > b,
+                ">=": a >= b}[op]
+    a, b = float(a), float(b)
+    if op == "+":
+        return a + b
+    if op == "-":
+        return a - b
+    if op == "*":
+        return a * b
+    if op == "/":
+        return _py(rt.div_)(a, b)
+    if op == "^":
+        return _py(rt.pow_)(a, b)
+    raise ValueError(op)
+
+
+def apply_fn(name: str, args: list[float]) -> float:
+    rt = _helpers()
+    helper, _ = rt.FUNCTIONS[name]
+    if helper.startswith("math."):
+        fn = getattr(math, helper[5:])
+    elif helper == "abs":
+        fn = abs
+    else:
+        fn = _py(getattr(rt, helper))
+    return float(fn(*[float(a) for a in args]))
+
+
+def fold(e: IExpr) -> IExpr:
+    """Fold a node whose operands are all literals into one literal (dimension-free)."""
+    if isinstance(e, Bin) and isinstance(e.left, Const) and isinstance(e.right, Const):
+        return Const(e.span, apply_op(e.op, e.left.value, e.right.value))
+    if isinstance(e, Un) and isinstance(e.operand, Const):
+        v = e.operand.value
+        return Const(e.span, (not bool(v)) if e.op == "not" else -float(v))
+    if isinstance(e, Fn) and all(isinstance(a, Const) for a in e.args):
+        return Const(e.span, apply_fn(e.func, [a.value for a in e.args]))
+    return e
+
+
+class ParamEvaluator:
+    """Evaluates parameters (memoized, cycle-checked) and constant expressions with dimensions."""
+
+    def __init__(self, params: Mapping[str, ParamDecl], overrides: Mapping[str, Quantity]):
+        self.params = params
+        self.overrides = overrides
+        self.values: dict[str, tuple[float | bool, Dim | None]] = {}
+        self._active: list[str] = []
+
+    def param(self, name: str, use: Span | None = None) -> tuple[float | bool, Dim | None]:
+        if name in self.values:
+            return self.values[name]
+        decl = self.params[name]
+        if name in self._active:
+            cycle = self._active[self._active.index(name):] + [name]
+            raise BlockcError(f"parameter cycle: {' -> '.join(cycle)}", decl.span,
+                              [Note(f"'{n}' is defined here", self.params[n].span)
+                               for n in cycle[:-1]])
+        self._active.append(name)
+        try:
+            value, dim = self.eval(decl.expr)
+        finally:
+            self._active.pop()
+        if name in self.overrides:
+            q = self.overrides[name]
+            if q.dim is not None and dim is not None and q.dim != dim:
+                raise BlockcError(f"--set {name}: the parameter is a {dim}, the value a {q.dim}",
+                                  decl.span)
+            value = q.value
+        self.values[name] = (value, dim)
+        return value, dim
+
+    def value(self, e: IExpr) -> float | bool:
+        return self.eval(e)[0]
+
+    def eval(self, e: IExpr) -> tuple[float | bool, Dim | None]:
+        if isinstance(e, Const):
+            return e.value, e.dim
+        if isinstance(e, Par):
+            return self.param(e.name, e.span)
+        if isinstance(e, Sig):
+            raise BlockcError(f"'{e.name}' is a signal; a constant expression is required here",
+                              e.span)
+        if isinstance(e, Un):
+            v, d = self.eval(e.operand)
+            return ((not bool(v)), None) if e.op == "not" else (-float(v), d)
+        if isinstance(e, Fn):
+            vals = [self.eval(a)[0] for a in e.args]
+            return apply_fn(e.func, vals), None
+        if isinstance(e, Bin):
+            (a, da), (b, db) = self.eval(e.left), self.eval(e.right)
+            return apply_op(e.op, a, b), self._dim(e, da, db, b)
+        raise TypeError(e)
+
+    @staticmethod
+    def _dim(e: Bin, da: Dim | None, db: Dim | None, b) -> Dim | None:
+        op = e.op
+        if op in ("+", "-"):
+            if da is not None and db is not None and da != db:
+                word = "add" if op == "+" else "subtract"
+                raise BlockcError(f"cannot {word} a {da} and a {db}", e.span)
+            return da if da is not None else db
+        if op in ("*", "/"):
+            if da is None and db is None:
+                return None
+            a, b2 = da or Dim(), db or Dim()
+            return a * b2 if op == "*" else a / b2
+        if op == "^":
+            if da is None or da.is_dimensionless:
+                return da
+            fb = float(b)
+            if not fb.is_integer():
+                raise BlockcError(f"a {da} can only be raised to a whole power", e.span)
+            return da ** int(fb)
+        return None

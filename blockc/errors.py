@@ -1,0 +1,135 @@
+"""Source spans and every exception blockc raises for a user's mistake.
+
+A `Span` is created once from the parser's positions; nothing after the parser depends on lark.
+Every user error is a `BlockcError` (or a `CompileErrors` holding several) and renders as
+
+    file:line:col: error: message
+       12 |   e = r - xx
+          |           ^^
+    file:line:col: note: ...
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+__all__ = [
+    "Span",
+    "Note",
+    "BlockcError",
+    "CompileErrors",
+    "SimulationError",
+    "SourceText",
+]
+
+
+class SourceText:
+    """Registry of source texts, so a span can show its line without rereading the file."""
+
+    _texts: dict[str, list[str]] = {}
+
+    @classmethod
+    def register(cls, file: str, text: str) -> None:
+        cls._texts[file] = text.splitlines()
+
+    @classmethod
+    def line(cls, file: str, line: int) -> str | None:
+        lines = cls._texts.get(file)
+        if lines is None or not 1 <= line <= len(lines):
+            return None
+        return lines[line - 1]
+
+
+@dataclass(frozen=True)
+class Span:
+    """A region of a source file; lines and columns count from 1, `end_col` is exclusive."""
+
+    file: str
+    line: int
+    col: int
+    end_line: int = 0
+    end_col: int = 0
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}:{self.col}"
+
+    @property
+    def short(self) -> str:
+        """`name.blk:line:col`, for comments and compact listings."""
+        return f"{Path(self.file).name}:{self.line}:{self.col}"
+
+    def excerpt(self) -> str:
+        """The source line and a caret under the span, or '' if the text is unknown."""
+        text = SourceText.line(self.file, self.line)
+        if text is None:
+            return ""
+        text = text.expandtabs(1)
+        width = 1
+        if self.end_line == self.line and self.end_col > self.col:
+            width = self.end_col - self.col
+        width = max(1, min(width, len(text) - self.col + 1))
+        gutter = f"{self.line:5d} | "
+        pad = " " * (len(gutter) - 2) + "| "
+        return f"{gutter}{text}\n{pad}{' ' * (self.col - 1)}{'^' * width}"
+
+
+@dataclass(frozen=True)
+class Note:
+    message: str
+    span: Span | None = None
+
+
+class BlockcError(Exception):
+    """A user error: one message, an optional source span and optional notes."""
+
+    def __init__(self, message: str, span: Span | None = None, notes: list[Note] | None = None):
+        super().__init__(message)
+        self.message = message
+        self.span = span
+        self.notes: list[Note] = list(notes or [])
+
+    def render(self) -> str:
+        parts = [_render_one("error", self.message, self.span)]
+        parts += [_render_one("note", n.message, n.span) for n in self.notes]
+        return "\n".join(parts)
+
+    def __str__(self) -> str:
+        where = f"{self.span}: " if self.span else ""
+        return f"{where}{self.message}"
+
+
+class CompileErrors(BlockcError):
+    """Several independent errors found in one pass (reported together, like a compiler)."""
+
+    def __init__(self, errors: list[BlockcError]):
+        flat: list[BlockcError] = []
+        for e in errors:
+            flat.extend(e.errors if isinstance(e, CompileErrors) else [e])
+        self.errors = flat
+        first = flat[0]
+        super().__init__(first.message, first.span, first.notes)
+
+    def render(self) -> str:
+        body = "\n".join(e.render() for e in self.errors)
+        n = len(self.errors)
+        return body + (f"\n{n} errors" if n > 1 else "")
+
+    def __str__(self) -> str:
+        return "\n".join(str(e) for e in self.errors)
+
+
+class SimulationError(BlockcError):
+    """A run stopped on a fault (a non-finite state); `result` holds the log up to that frame."""
+
+    def __init__(self, message: str, span: Span | None, result: object, notes=None):
+        super().__init__(message, span, notes)
+        self.result = result
+
+
+def _render_one(kind: str, message: str, span: Span | None) -> str:
+    if span is None:
+        return f"{kind}: {message}" if kind == "note" else f"blockc: {kind}: {message}"
+    head = f"{span}: {kind}: {message}"
+    excerpt = span.excerpt()
+    return f"{head}\n{excerpt}" if excerpt else head

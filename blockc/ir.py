@@ -1,0 +1,173 @@
+"""The elaborated diagram: a flat list of block nodes wired by hierarchical signal names.
+
+Expressions in the IR reference signals (`Sig`) and parameters (`Par`) by their full hierarchical
+names (`ctl.pi.kp`). A subtree without `Sig` is constant for a run: literals fold at elaboration,
+parameter subtrees become slots of the run's parameter vector, so changing a parameter value does
+not change the generated code.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+from .errors import Span
+from .units import Dim
+
+if TYPE_CHECKING:
+    from .blocks.base import Block
+
+__all__ = [
+    "IExpr", "Const", "Sig", "Par", "Bin", "Un", "Fn", "Node", "ParamDecl", "LogItem",
+    "DiagramIR", "is_const", "signals_in", "params_in", "REAL", "BOOL",
+]
+
+REAL = "real"
+BOOL = "bool"
+
+
+@dataclass(frozen=True)
+class IExpr:
+    span: Span
+
+
+@dataclass(frozen=True)
+class Const(IExpr):
+    value: float | bool
+    dim: Dim | None = None
+
+
+@dataclass(frozen=True)
+class Sig(IExpr):
+    name: str
+
+
+@dataclass(frozen=True)
+class Par(IExpr):
+    name: str
+
+
+@dataclass(frozen=True)
+class Bin(IExpr):
+    op: str
+    left: IExpr
+    right: IExpr
+
+
+@dataclass(frozen=True)
+class Un(IExpr):
+    op: str
+    operand: IExpr
+
+
+@dataclass(frozen=True)
+class Fn(IExpr):
+    func: str
+    args: tuple[IExpr, ...]
+
+
+def _children(e: IExpr) -> tuple[IExpr, ...]:
+    if isinstance(e, Bin):
+        return (e.left, e.right)
+    if isinstance(e, Un):
+        return (e.operand,)
+    if isinstance(e, Fn):
+        return e.args
+    return ()
+
+
+def signals_in(e: IExpr) -> list[str]:
+    """Signal names referenced by `e`, in first-use order, without repeats."""
+    out: dict[str, None] = {}
+
+    def walk(x: IExpr) -> None:
+        if isinstance(x, Sig):
+            out[x.name] = None
+        for c in _children(x):
+            walk(c)
+
+    walk(e)
+    return list(out)
+
+
+def params_in(e: IExpr) -> list[str]:
+    out: dict[str, None] = {}
+
+    def walk(x: IExpr) -> None:
+        if isinstance(x, Par):
+            out[x.name] = None
+        for c in _children(x):
+            walk(c)
+
+    walk(e)
+    return list(out)
+
+
+def is_const(e: IExpr) -> bool:
+    return not signals_in(e)
+
+
+def is_literal(e: IExpr) -> bool:
+    return isinstance(e, Const)
+
+
+def const_value(e: IExpr) -> float:
+    assert isinstance(e, Const)
+    return float(e.value)
+
+
+def finite_literal(value: float) -> bool:
+    return math.isfinite(value)
+
+
+@dataclass
+class ParamDecl:
+    """A parameter of the diagram or of one subsystem instance (`ctl.kp`), tunable by `--set`."""
+
+    name: str
+    expr: IExpr  # over other parameters, already in their full names
+    span: Span
+    dim: Dim | None = None
+
+
+@dataclass
+class Node:
+    """One block of the flat diagram. Its (single) output is the signal `name`."""
+
+    id: int
+    name: str
+    block: Block
+    inputs: dict[str, IExpr]  # port -> expression (signals and constants)
+    params: dict[str, IExpr]  # run-time numeric parameters (constant expressions)
+    statics: dict[str, Any]  # compile-time values (counts, modes, table data)
+    span: Span
+    arg_spans: dict[str, Span] = field(default_factory=dict)
+    text: str = ""  # the statement re-rendered from the tree (for comments and listings)
+    out_type: str = REAL
+    anonymous: bool = False  # a block call nested inside an expression
+
+    @property
+    def kind(self) -> str:
+        return self.block.name
+
+
+@dataclass(frozen=True)
+class LogItem:
+    name: str
+    span: Span | None
+
+
+@dataclass
+class DiagramIR:
+    name: str
+    file: str
+    frame: float
+    frame_span: Span | None
+    method: str
+    nodes: list[Node]
+    signals: dict[str, int]  # signal name -> node id
+    params: dict[str, ParamDecl]
+    structural: set[str]  # parameters whose value shapes the generated code
+    logs: list[LogItem]
+    param_values: dict[str, float] = field(default_factory=dict)

@@ -1,0 +1,281 @@
+"""Text -> AST. The only module that touches lark; lark's positions become `Span`s here."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from lark import Lark, Token, Transformer, v_args
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+
+from . import ast
+from .errors import BlockcError, Note, Span, SourceText
+
+__all__ = ["parse_text", "parse_file", "read_source"]
+
+_BRACKETS_OPEN = {"LPAR", "LSQB"}
+_BRACKETS_CLOSE = {"RPAR", "RSQB"}
+
+
+class _DropNewlinesInBrackets:
+    """Postlexer: a newline inside ( ) or [ ] continues the statement."""
+
+    always_accept = ("_NL",)
+
+    def __init__(self) -> None:
+        self.open: list[Token] = []  # brackets still open (for the syntax error's note)
+
+    def process(self, stream):
+        self.open = []
+        for tok in stream:
+            if tok.type in _BRACKETS_OPEN:
+                self.open.append(tok)
+            elif tok.type in _BRACKETS_CLOSE:
+                if self.open:
+                    self.open.pop()
+            elif tok.type == "_NL" and self.open:
+                continue
+            yield tok
+
+
+_PARSER: Lark | None = None
+_POSTLEX = _DropNewlinesInBrackets()
+
+
+def _parser() -> Lark:
+    global _PARSER
+    if _PARSER is None:
+        _PARSER = Lark.open(
+            "grammar.lark",
+            rel_to=__file__,
+            parser="lalr",
+            propagate_positions=True,
+            postlex=_POSTLEX,
+            maybe_placeholders=False,
+            cache=True,
+        )
+    return _PARSER
+
+
+_TOKEN_NAMES = {
+    "NAME": "a name", "NUMBER": "a number", "UNIT": "a unit", "STRING": "a string",
+    "_NL": "end of line", "LPAR": "'('", "RPAR": "')'", "LSQB": "'['", "RSQB": "']'",
+    "COMMA": "','", "EQUAL": "'='", "DOT": "'.'", "CMP_OP": "a comparison",
+    "ADD_OP": "'+' or '-'", "MUL_OP": "'*' or '/'", "POW_OP": "'^'", "$END": "end of file",
+}
+
+
+def _describe_expected(expected: set[str]) -> str:
+    names = set()
+    for t in expected:
+        if t in _TOKEN_NAMES:
+            names.add(_TOKEN_NAMES[t])
+        elif t.isupper():
+            names.add(f"'{t.lower()}'")
+        else:
+            names.add(t)
+    return ", ".join(sorted(names))
+
+
+def _describe_token(tok: Token) -> str:
+    if tok.type == "_NL":
+        return "end of line"
+    if tok.type == "$END":
+        return "end of file"
+    return f"'{tok.value}'"
+
+
+def read_source(path: str | Path, span: Span | None = None) -> str:
+    """Read a .blk file as UTF-8; a missing or undecodable file is a located user error."""
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise BlockcError(f"file not found: {p}", span) from None
+    except IsADirectoryError:
+        raise BlockcError(f"'{p}' is a directory, not a diagram file", span) from None
+    except OSError as exc:
+        raise BlockcError(f"cannot read {p}: {exc.strerror}", span) from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        before = data[: exc.start]
+        line = before.count(b"\n") + 1
+        col = exc.start - (before.rfind(b"\n") + 1) + 1
+        raise BlockcError(
+            f"file is not valid UTF-8 text (byte 0x{data[exc.start]:02x})",
+            Span(str(p), line, col, line, col + 1),
+        ) from None
+
+
+def parse_file(path: str | Path, span: Span | None = None) -> ast.SourceFile:
+    return parse_text(read_source(path, span), str(path))
+
+
+def parse_text(text: str, file: str = "<string>") -> ast.SourceFile:
+    SourceText.register(file, text)
+    if not text.endswith("\n"):
+        text += "\n"
+    try:
+        tree = _parser().parse(text)
+    except UnexpectedInput as exc:
+        err = _syntax_error(exc, file)
+        if _POSTLEX.open:
+            tok = _POSTLEX.open[-1]
+            err.notes.append(Note(f"inside the '{tok.value}' opened here (is a closing bracket "
+                                  "missing?)", _tspan(file, tok)))
+        raise err from None
+    return _ToAst(file).transform(tree)
+
+
+def _syntax_error(exc: UnexpectedInput, file: str) -> BlockcError:
+    line, col = max(exc.line, 1), max(exc.column, 1)
+    if isinstance(exc, UnexpectedToken):
+        tok = exc.token
+        expected = {e for e in exc.expected if not e.startswith("__")}
+        if tok.type == "$END":
+            msg = f"unexpected end of file; expected {_describe_expected(expected)}"
+        else:
+            msg = f"unexpected {_describe_token(tok)}; expected {_describe_expected(expected)}"
+        width = len(tok.value) if tok.type not in ("_NL", "$END") else 1
+        if tok.type == "_NL":  # point just after the last token of the line, not at the next line
+            line, col = tok.line, tok.column
+        return BlockcError(msg, Span(file, line, col, line, col + width))
+    if isinstance(exc, UnexpectedCharacters):
+        ch = exc.char
+        expected = _describe_expected(set(exc.allowed or ())) if exc.allowed else ""
+        msg = f"unexpected character {ch!r}" + (f"; expected {expected}" if expected else "")
+        return BlockcError(msg, Span(file, line, col, line, col + 1))
+    if isinstance(exc, UnexpectedEOF):
+        return BlockcError(f"unexpected end of file; expected {_describe_expected(set(exc.expected))}",
+                           Span(file, line, col))
+    return BlockcError(f"syntax error: {exc}", Span(file, line, col))
+
+
+def _span(file: str, meta) -> Span:
+    return Span(file, meta.line, meta.column, meta.end_line, meta.end_column)
+
+
+def _tspan(file: str, tok: Token) -> Span:
+    return Span(file, tok.line, tok.column, tok.end_line, tok.end_column)
+
+
+@v_args(meta=True)
+class _ToAst(Transformer):
+    def __init__(self, file: str):
+        super().__init__()
+        self.file = file
+
+    def _s(self, meta) -> Span:
+        return _span(self.file, meta)
+
+    # ---- file structure
+    def start(self, meta, items):
+        sf = ast.SourceFile(self.file)
+        for it in items:
+            (sf.imports if isinstance(it, ast.Import) else sf.units).append(it)
+        return sf
+
+    def import_stmt(self, meta, children):
+        (tok,) = children
+        return ast.Import(tok.value[1:-1], _tspan(self.file, tok))
+
+    def _unit(self, kind, meta, children):
+        name, body = children
+        return ast.Unit(kind, name.value, _tspan(self.file, name), tuple(body), self._s(meta),
+                        self.file)
+
+    def diagram(self, meta, children):
+        return self._unit("diagram", meta, children)
+
+    def subsystem(self, meta, children):
+        return self._unit("subsystem", meta, children)
+
+    def body(self, meta, children):
+        return list(children)
+
+    # ---- statements
+    def frame_stmt(self, meta, children):
+        return ast.FrameStmt(self._s(meta), children[0])
+
+    def method_stmt(self, meta, children):
+        (tok,) = children
+        return ast.MethodStmt(self._s(meta), tok.value, _tspan(self.file, tok))
+
+    def param_def(self, meta, children):
+        name, value = children
+        return ast.ParamDef(name.value, value, _tspan(self.file, name))
+
+    def param_stmt(self, meta, children):
+        return ast.ParamStmt(self._s(meta), tuple(children))
+
+    def _ports(self, kind, meta, children):
+        return ast.PortStmt(self._s(meta), kind,
+                            tuple((t.value, _tspan(self.file, t)) for t in children))
+
+    def input_stmt(self, meta, children):
+        return self._ports("input", meta, children)
+
+    def output_stmt(self, meta, children):
+        return self._ports("output", meta, children)
+
+    def log_stmt(self, meta, children):
+        return ast.LogStmt(self._s(meta), tuple(children))
+
+    def assign(self, meta, children):
+        name, value = children
+        return ast.Assign(self._s(meta), name.value, _tspan(self.file, name), value)
+
+    # ---- expressions
+    def or_op(self, meta, c):
+        return ast.BinOp(self._s(meta), "or", c[0], c[1])
+
+    def and_op(self, meta, c):
+        return ast.BinOp(self._s(meta), "and", c[0], c[1])
+
+    def not_op(self, meta, c):
+        return ast.UnaryOp(self._s(meta), "not", c[0])
+
+    def compare_op(self, meta, c):
+        return ast.BinOp(self._s(meta), c[1].value, c[0], c[2])
+
+    def binary_op(self, meta, c):
+        return ast.BinOp(self._s(meta), c[1].value, c[0], c[2])
+
+    def unary_op(self, meta, c):
+        return ast.UnaryOp(self._s(meta), c[0].value, c[1])
+
+    def member(self, meta, c):
+        return ast.Member(self._s(meta), c[0], c[1].value)
+
+    def call(self, meta, c):
+        name = c[0]
+        args = tuple(c[1]) if len(c) > 1 else ()
+        return ast.Call(self._s(meta), name.value, args, _tspan(self.file, name))
+
+    def args(self, meta, c):
+        return [a if isinstance(a, ast.Arg) else ast.Arg(None, a, a.span) for a in c]
+
+    def kwarg(self, meta, c):
+        name, value = c
+        return ast.Arg(name.value, value, self._s(meta))
+
+    def number(self, meta, c):
+        return ast.Number(self._s(meta), float(c[0].value))
+
+    def quantity(self, meta, c):
+        return ast.Number(self._s(meta), float(c[0].value), c[1].value)
+
+    def name(self, meta, c):
+        return ast.Name(self._s(meta), c[0].value)
+
+    def string(self, meta, c):
+        return ast.String(self._s(meta), c[0].value[1:-1])
+
+    def true(self, meta, c):
+        return ast.Bool(self._s(meta), True)
+
+    def false(self, meta, c):
+        return ast.Bool(self._s(meta), False)
+
+    def array(self, meta, c):
+        return ast.Array(self._s(meta), tuple(c))

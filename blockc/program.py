@@ -1,0 +1,209 @@
+"""The public API: compile a diagram to a `Program`, run it, get a `Result`."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from .cache import load_generated
+from .codegen import GeneratedModule, generate
+from .consteval import ParamEvaluator
+from .elaborate import METHODS, elaborate
+from .errors import BlockcError, SimulationError
+from .ir import DiagramIR
+from .loader import Loader
+from .result import Result
+from .schedule import Schedule, schedule
+from .units import TIME, Quantity, check_dim, parse_quantity_text
+
+__all__ = ["Program", "Result", "compile_file", "compile_string"]
+
+ParamValue = float | int | bool | str | Quantity
+
+
+def _quantity(name: str, value: ParamValue) -> Quantity:
+    if isinstance(value, Quantity):
+        return value
+    if isinstance(value, bool):
+        return Quantity(value, None)
+    if isinstance(value, int | float):
+        return Quantity(float(value), None)
+    if isinstance(value, str):
+        try:
+            return parse_quantity_text(value)
+        except ValueError as exc:
+            raise BlockcError(f"parameter {name}: {exc}") from None
+    raise BlockcError(f"parameter {name}: expected a number, got {type(value).__name__}")
+
+
+def _seconds(what: str, value: float | str) -> float:
+    if isinstance(value, str):
+        try:
+            q = parse_quantity_text(value)
+        except ValueError as exc:
+            raise BlockcError(f"{what}: {exc}") from None
+        msg = check_dim(q.dim, TIME, what)
+        if msg:
+            raise BlockcError(msg)
+        value = q.value
+    v = float(value)
+    if not (math.isfinite(v) and v > 0):
+        raise BlockcError(f"{what} must be a positive time, got {value}")
+    return v
+
+
+class Program:
+    """A compiled diagram: its IR, schedule, generated module and numba kernel."""
+
+    def __init__(self, source: Path | tuple[str, str], params: Mapping[str, ParamValue] | None = None,
+                 *, method: str | None = None, log: list[str] | None = None):
+        self._source = source
+        self._method = method
+        self._log_request = list(log) if log else None
+        self.overrides = {k: _quantity(k, v) for k, v in (params or {}).items()}
+        t0 = time.perf_counter()
+        loader = Loader()
+        files = (loader.load(source) if isinstance(source, Path)
+                 else loader.load_text(source[0], source[1]))
+        self.ir: DiagramIR = elaborate(files, loader, self.overrides)
+        if method is not None:
+            if method not in METHODS:
+                raise BlockcError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
+            self.ir.method = method
+        self.schedule: Schedule = schedule(self.ir)
+        self.log_names = self._log_names()
+        self.generated: GeneratedModule = generate(self.ir, self.schedule, self.log_names)
+        self.module, self.module_path = load_generated(self.generated.source)
+        self.kernel = self.module.run
+        self._P = self._bind({})
+        self._call(self._P, self.ir.frame, 0, 1, np.empty((1, len(self.log_names) + 1)))
+        self.compile_time = time.perf_counter() - t0
+
+    # ---- facts
+    @property
+    def source(self) -> str:
+        """The generated Python module (what `blockc codegen` prints)."""
+        return self.generated.source
+
+    @property
+    def frame(self) -> float:
+        return self.ir.frame
+
+    @property
+    def method(self) -> str:
+        return self.ir.method
+
+    @property
+    def params(self) -> dict[str, float]:
+        return dict(self.ir.param_values)
+
+    @property
+    def signals(self) -> list[str]:
+        return [n.name for n in self.ir.nodes]
+
+    def _log_names(self) -> list[str]:
+        if self._log_request is not None:
+            from .elaborate import _suggest
+
+            for name in self._log_request:
+                if name not in self.ir.signals:
+                    raise BlockcError(f"--log: unknown signal '{name}'"
+                                      f"{_suggest(name, self.ir.signals)}")
+            return list(dict.fromkeys(self._log_request))
+        if self.ir.logs:
+            return [item.name for item in self.ir.logs]
+        return [n.name for n in self.ir.nodes if "." not in n.name and not n.anonymous]
+
+    # ---- parameters
+    def _bind(self, params: Mapping[str, ParamValue]) -> np.ndarray:
+        """Evaluate every slot of the parameter vector with the given overrides."""
+        overrides = dict(self.overrides)
+        overrides.update({k: _quantity(k, v) for k, v in params.items()})
+        for name in params:
+            if name not in self.ir.params:
+                from .elaborate import _suggest
+
+                raise BlockcError(f"unknown parameter '{name}'{_suggest(name, self.ir.params)}; "
+                                  f"parameters: {', '.join(self.ir.params) or '(none)'}")
+        ev = ParamEvaluator(self.ir.params, overrides)
+        P = np.array([float(ev.value(e)) for e in self.generated.slots] or [0.0], dtype=np.float64)
+        for node in self.ir.nodes:
+            if node.params:
+                node.block.check_values(node, {k: float(ev.value(e))
+                                               for k, e in node.params.items()})
+        return P
+
+    def _structural_change(self, params: Mapping[str, ParamValue]) -> bool:
+        for name, value in params.items():
+            if name in self.ir.structural:
+                q = _quantity(name, value)
+                if q.value != self.ir.param_values.get(name):
+                    return True
+        return False
+
+    def with_params(self, **params: ParamValue) -> Program:
+        """A program with new parameter defaults (recompiles only if the code changes)."""
+        merged = {**self.overrides, **{k: _quantity(k, v) for k, v in params.items()}}
+        return Program(self._source, merged, method=self._method, log=self._log_request)
+
+    # ---- running
+    def _call(self, P, h, n_frames, decim, LOG):
+        return self.kernel(P, self.generated.table_data, float(h), int(n_frames), int(decim), LOG)
+
+    def run(self, duration: float | str, *, frame: float | str | None = None,
+            params: Mapping[str, ParamValue] | None = None, decimate: int = 1) -> Result:
+        """Run from t = 0 to t = duration (inclusive) at the fixed frame; log every `decimate`
+        frames. Raises SimulationError (with `.result` holding the log so far) on a fault."""
+        params = dict(params or {})
+        if self._structural_change(params):
+            return self.with_params(**params).run(duration, frame=frame, decimate=decimate)
+        h = self.ir.frame if frame is None else _seconds("frame", frame)
+        T = _seconds("duration", duration)
+        if isinstance(decimate, bool) or not isinstance(decimate, int) or decimate < 1:
+            raise BlockcError(f"decimate must be a whole number >= 1, got {decimate!r}")
+        n_frames = int(round(T / h)) + 1
+        P = self._bind(params) if params else self._P
+        rows = (n_frames + decimate - 1) // decimate
+        LOG = np.empty((rows, len(self.log_names) + 1), dtype=np.float64)
+        t0 = time.perf_counter()
+        done, n_log, status = self._call(P, h, n_frames, decimate, LOG)
+        wall = time.perf_counter() - t0
+        result = Result(LOG[:n_log], self.log_names, h, int(done), wall, self.ir.name)
+        if status >= 0:
+            check = self.generated.checks[status]
+            raise SimulationError(
+                f"the {check.what} of {check.kind} '{check.node}' became non-finite at "
+                f"t = {done * h:.9g} s (frame {done}); the log up to t = {(done - 1) * h:.9g} s "
+                "is kept", check.span, result)
+        return result
+
+    # ---- listings
+    def dump(self) -> str:
+        """A deterministic text dump of the elaborated IR and the schedule (golden tests)."""
+        ir, sched = self.ir, self.schedule
+        lines = [f"diagram {ir.name}", f"frame {ir.frame!r} s", f"method {ir.method}", "params:"]
+        lines += [f"  {n} = {ir.param_values[n]!r}" + ("  (structural)" if n in ir.structural
+                                                       else "") for n in ir.params]
+        lines.append("order:")
+        path = {n.id for n in sched.path}
+        for n in sched.order:
+            flags = " [path]" if n.id in path else ""
+            lines.append(f"  {n.name}: {n.kind} -> {sched.types[n.name]}{flags}    # {n.text}")
+        lines.append(f"log: {', '.join(self.log_names)}")
+        return "\n".join(lines) + "\n"
+
+
+def compile_file(path: str | Path, *, method: str | None = None, log: list[str] | None = None,
+                 **params: ParamValue) -> Program:
+    """Compile a .blk file; keyword arguments override parameters (`kp=2.0`, `m="2 kg"`)."""
+    return Program(Path(path), params, method=method, log=log)
+
+
+def compile_string(text: str, name: str = "<string>", *, method: str | None = None,
+                   log: list[str] | None = None, **params: ParamValue) -> Program:
+    """Compile diagram text (`name` is used in error messages as the file name)."""
+    return Program((text, name), params, method=method, log=log)

@@ -1,0 +1,75 @@
+"""Results of a run: numpy arrays by signal name, written as CSV or NPZ."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from .errors import BlockcError
+
+__all__ = ["Result"]
+
+
+class Result:
+    """Logged signals of one run. `result.t` is time (s); `result["x"]` a signal's samples."""
+
+    def __init__(self, data: np.ndarray, names: list[str], frame: float, frames: int,
+                 wall_time: float, diagram: str):
+        self.data = data
+        self.names = list(names)
+        self.frame = frame
+        self.frames = frames
+        self.wall_time = wall_time
+        self.diagram = diagram
+        self._index = {n: i + 1 for i, n in enumerate(self.names)}
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.data[:, 0]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name in ("t", "time"):
+            return self.t
+        try:
+            return self.data[:, self._index[name]]
+        except KeyError:
+            raise KeyError(f"signal '{name}' was not logged; logged: {', '.join(self.names)}") \
+                from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._index
+
+    def __len__(self) -> int:
+        return len(self.data)
+
+    @property
+    def us_per_frame(self) -> float:
+        return 1e6 * self.wall_time / max(1, self.frames)
+
+    @property
+    def realtime_factor(self) -> float:
+        """How many times faster than real time the run went."""
+        return (self.frames * self.frame) / self.wall_time if self.wall_time > 0 else float("inf")
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        return {"t": self.t, **{n: self[n] for n in self.names}}
+
+    def save(self, path: str | Path) -> None:
+        """Write CSV (`.csv`: a header row `t,x,...`) or NPZ (`.npz`: one array per signal)."""
+        p = Path(path)
+        suffix = p.suffix.lower()
+        if suffix not in (".csv", ".npz"):
+            raise BlockcError(f"output file must end in .csv or .npz, got '{p.name}'")
+        try:
+            if suffix == ".npz":
+                np.savez(p, **self.as_dict())
+            else:
+                with p.open("w", newline="", encoding="utf-8") as f:
+                    w = csv.writer(f)
+                    w.writerow(["t", *self.names])
+                    for row in self.data:
+                        w.writerow([repr(float(v)) for v in row])
+        except OSError as exc:
+            raise BlockcError(f"cannot write {p}: {exc.strerror}") from None

@@ -1,0 +1,199 @@
+"""Helpers called by generated frame functions, compiled once and shared by every program.
+
+Each helper gives IEEE results (inf, nan) instead of raising, so that a diagram computes the same
+numbers compiled by numba and run as plain Python (NUMBA_DISABLE_JIT=1): in Python, 1.0/0.0 raises
+ZeroDivisionError and math.sqrt(-1.0) raises ValueError, while compiled code returns inf and nan.
+A non-finite state is then caught by the run loop and reported with the block that produced it.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+__all__ = ["HELPERS", "FUNCTIONS"]
+
+_jit = njit(cache=True, nogil=True)
+
+
+@_jit
+def div_(a: float, b: float) -> float:
+    if b == 0.0:
+        if a == 0.0 or a != a:
+            return math.nan
+        return math.copysign(math.inf, a) * math.copysign(1.0, b)
+    return a / b
+
+
+@_jit
+def pow_(a: float, b: float) -> float:
+    if a < 0.0 and b != math.floor(b):
+        return math.nan
+    if a == 0.0 and b < 0.0:
+        return math.inf
+    if abs(a) > 1.0 and b * math.log(abs(a)) > 709.0:
+        if a < 0.0 and math.fmod(b, 2.0) != 0.0:
+            return -math.inf
+        return math.inf
+    return a**b
+
+
+@_jit
+def mod_(a: float, b: float) -> float:
+    """Remainder with the sign of the divisor (a - b*floor(a/b)); nan for b = 0."""
+    if b == 0.0:
+        return math.nan
+    return a - b * math.floor(a / b)
+
+
+@_jit
+def sqrt_(x: float) -> float:
+    return math.sqrt(x) if x >= 0.0 else math.nan
+
+
+@_jit
+def exp_(x: float) -> float:
+    return math.exp(x) if x < 709.78 else math.inf
+
+
+@_jit
+def log_(x: float) -> float:
+    if x > 0.0:
+        return math.log(x)
+    return -math.inf if x == 0.0 else math.nan
+
+
+@_jit
+def log10_(x: float) -> float:
+    if x > 0.0:
+        return math.log10(x)
+    return -math.inf if x == 0.0 else math.nan
+
+
+@_jit
+def asin_(x: float) -> float:
+    return math.asin(x) if -1.0 <= x <= 1.0 else math.nan
+
+
+@_jit
+def acos_(x: float) -> float:
+    return math.acos(x) if -1.0 <= x <= 1.0 else math.nan
+
+
+@_jit
+def sin_(x: float) -> float:
+    return math.sin(x) if math.isfinite(x) else math.nan
+
+
+@_jit
+def cos_(x: float) -> float:
+    return math.cos(x) if math.isfinite(x) else math.nan
+
+
+@_jit
+def tan_(x: float) -> float:
+    return math.tan(x) if math.isfinite(x) else math.nan
+
+
+@_jit
+def sinh_(x: float) -> float:
+    if abs(x) > 710.0:
+        return math.copysign(math.inf, x)
+    return math.sinh(x)
+
+
+@_jit
+def cosh_(x: float) -> float:
+    return math.cosh(x) if abs(x) <= 710.0 else math.inf
+
+
+@_jit
+def floor_(x: float) -> float:
+    return float(math.floor(x)) if math.isfinite(x) else x
+
+
+@_jit
+def ceil_(x: float) -> float:
+    return float(math.ceil(x)) if math.isfinite(x) else x
+
+
+@_jit
+def sign_(x: float) -> float:
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return x  # 0.0, -0.0 or nan
+
+
+@_jit
+def clamp_(x: float, lo: float, hi: float) -> float:
+    """Saturate; nan passes through (so a fault is not hidden by a limit)."""
+    if x < lo:
+        return lo
+    if x > hi:
+        return hi
+    return x
+
+
+@_jit
+def min_(a: float, b: float) -> float:
+    return a if a <= b or b != b else b
+
+
+@_jit
+def max_(a: float, b: float) -> float:
+    return a if a >= b or b != b else b
+
+
+@_jit
+def tab1_(td, off: int, n: int, u: float, extrap: int) -> float:
+    """Interpolate in breakpoints td[off:off+n] with values td[off+n:off+2n].
+
+    extrap: 0 holds the end values, 1 extends the end segments linearly. Binary search: no
+    allocation, unlike np.interp inside compiled code.
+    """
+    x0 = td[off]
+    xn = td[off + n - 1]
+    if u != u:
+        return u
+    if u <= x0:
+        if extrap == 0 or u == x0:
+            return td[off + n]
+        i = 0
+    elif u >= xn:
+        if extrap == 0 or u == xn:
+            return td[off + 2 * n - 1]
+        i = n - 2
+    else:
+        lo = 0
+        hi = n - 1
+        while hi - lo > 1:
+            mid = (lo + hi) >> 1
+            if td[off + mid] <= u:
+                lo = mid
+            else:
+                hi = mid
+        i = lo
+    xa = td[off + i]
+    xb = td[off + i + 1]
+    ya = td[off + n + i]
+    yb = td[off + n + i + 1]
+    return ya + (yb - ya) * (u - xa) / (xb - xa)
+
+
+# Names the code generator may emit, and the user-visible math functions: name -> (helper, arity).
+HELPERS = ("div_", "pow_", "mod_", "sqrt_", "exp_", "log_", "log10_", "asin_", "acos_", "sin_",
+           "cos_", "tan_", "sinh_", "cosh_", "floor_", "ceil_", "sign_", "clamp_", "min_", "max_",
+           "tab1_")
+
+FUNCTIONS: dict[str, tuple[str, int]] = {
+    "sin": ("sin_", 1), "cos": ("cos_", 1), "tan": ("tan_", 1),
+    "asin": ("asin_", 1), "acos": ("acos_", 1), "atan": ("math.atan", 1),
+    "atan2": ("math.atan2", 2), "sinh": ("sinh_", 1), "cosh": ("cosh_", 1),
+    "tanh": ("math.tanh", 1), "exp": ("exp_", 1), "log": ("log_", 1), "ln": ("log_", 1),
+    "log10": ("log10_", 1), "sqrt": ("sqrt_", 1), "abs": ("abs", 1), "sign": ("sign_", 1),
+    "floor": ("floor_", 1), "ceil": ("ceil_", 1), "min": ("min_", 2),
+    "max": ("max_", 2), "hypot": ("math.hypot", 2), "pow": ("pow_", 2), "mod": ("mod_", 2),
+}

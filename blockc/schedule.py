@@ -1,0 +1,132 @@
+"""Sorting the flat diagram: per-port feedthrough edges, algebraic loops, phase membership.
+
+An edge producer -> consumer exists only where the consumer's output depends on that input in the
+same frame (a feedthrough port). Inputs that only feed a state (INT.u, DINT.u, DELAY.u) make no
+edge, so feedback through a state never forms a loop, and since subsystems are flattened before
+sorting, a subsystem never creates a false loop between an input and an unrelated output.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import networkx as nx
+
+from .errors import BlockcError, Note
+from .ir import BOOL, REAL, DiagramIR, Node, signals_in
+from .typecheck import ExprTyper
+
+__all__ = ["Schedule", "schedule"]
+
+
+@dataclass
+class Schedule:
+    order: list[Node]  # the outputs phase, in evaluation order
+    path: list[Node]  # the continuous path: re-evaluated at each Runge-Kutta stage
+    types: dict[str, str]  # signal -> real | bool
+    graph: nx.DiGraph
+
+
+def _graph(ir: DiagramIR) -> nx.DiGraph:
+    g = nx.DiGraph()
+    for node in ir.nodes:
+        g.add_node(node.id)
+    for node in ir.nodes:
+        for port in node.block.feedthrough_ports(node):
+            for sig in signals_in(node.inputs[port]):
+                g.add_edge(ir.signals[sig], node.id, port=port, signal=sig)
+    return g
+
+
+def _loop_error(ir: DiagramIR, g: nx.DiGraph, component: set[int]) -> BlockcError:
+    sub = g.subgraph(component)
+    start = min(component)
+    try:
+        edges = nx.find_cycle(sub, source=start)
+    except nx.NetworkXNoCycle:  # pragma: no cover - a component always has one
+        edges = list(sub.edges())
+    ids = [u for u, _ in edges]
+    names = [ir.nodes[i].name for i in ids]
+    notes = []
+    for u, v in edges:
+        a, b = ir.nodes[u], ir.nodes[v]
+        notes.append(Note(f"'{b.name}' ({b.kind}) depends on '{a.name}' in the same frame "
+                          f"through its input '{g.edges[u, v]['port']}'", b.span))
+    first = ir.nodes[ids[0]]
+    return BlockcError(
+        f"algebraic loop: {' -> '.join(names + [names[0]])}; break it with a state "
+        "(INT, DINT or DELAY) or rewrite the equations", first.span, notes)
+
+
+def _continuous_path(ir: DiagramIR, g: nx.DiGraph, order: list[Node]) -> list[Node]:
+    origins = {n.id for n in ir.nodes
+               if n.block.time_source or any(s.kind == "cont" for s in n.block.states(n))}
+    varying: set[int] = set()
+    stack = list(origins)
+    while stack:
+        i = stack.pop()
+        if i in varying:
+            continue
+        varying.add(i)
+        stack.extend(j for j in g.successors(i) if not ir.nodes[j].block.sampled)
+    needed: set[int] = set()
+    for n in ir.nodes:
+        if any(s.kind == "cont" for s in n.block.states(n)):
+            for port in n.block.ports():
+                if not port.feedthrough:
+                    for sig in signals_in(n.inputs[port.name]):
+                        src = ir.signals[sig]
+                        needed.add(src)
+                        needed |= nx.ancestors(g, src)
+    return [n for n in order if n.id in varying and n.id in needed and not n.block.sampled]
+
+
+def schedule(ir: DiagramIR) -> Schedule:
+    g = _graph(ir)
+    loops = [c for c in nx.strongly_connected_components(g)
+             if len(c) > 1 or g.has_edge(next(iter(c)), next(iter(c)))]
+    if loops:
+        from .errors import CompileErrors
+
+        loops.sort(key=min)
+        raise CompileErrors([_loop_error(ir, g, c) for c in loops])
+    order = [ir.nodes[i] for i in nx.lexicographical_topological_sort(g, key=lambda i: i)]
+    types = _types(ir, order)
+    return Schedule(order, _continuous_path(ir, g, order), types, g)
+
+
+def _types(ir: DiagramIR, order: list[Node]) -> dict[str, str]:
+    """Output types in sorted order, then a check of every port against its declared type."""
+    typer = ExprTyper({}, ir.param_values)
+    errors: list[BlockcError] = []
+    for node in order:
+        in_types = {}
+        for port in node.block.ports():
+            if port.feedthrough:
+                try:
+                    in_types[port.name] = typer.type_of(node.inputs[port.name])
+                except BlockcError as exc:
+                    errors.append(exc)
+                    in_types[port.name] = REAL
+        try:
+            typer.types[node.name] = node.out_type = node.block.out_type(node, in_types)
+        except BlockcError as exc:
+            errors.append(exc)
+            typer.types[node.name] = REAL
+    for node in order:
+        for port in node.block.ports():
+            try:
+                t = typer.type_of(node.inputs[port.name])
+            except BlockcError as exc:
+                if not port.feedthrough:
+                    errors.append(exc)
+                continue
+            if port.type == BOOL and t != BOOL:
+                errors.append(BlockcError(
+                    f"{node.kind}: input '{port.name}' must be a condition (boolean), got a real "
+                    "value; compare it, as x > 0", node.inputs[port.name].span))
+    if errors:
+        from .errors import CompileErrors
+
+        raise CompileErrors(errors)
+    return typer.types

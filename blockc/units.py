@@ -1,0 +1,194 @@
+"""Physical units: every literal with a unit is converted to SI once, at compile time.
+
+A dimension is a vector of exponents over (m, kg, s, A, K, rad). The angle is a base dimension of
+its own so that `2000 rpm` (an angular speed) is not silently accepted where a frequency in Hz is
+expected: 1 Hz is one cycle per second, 1 rpm is 2*pi/60 rad/s. A plain number has no dimension
+recorded ("unspecified") and is accepted anywhere, in SI.
+
+Compound units are written without spaces: `9.81 m/s^2`, `0.14 kg*m^2`, `43.5 MJ/kg`.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+__all__ = ["Dim", "Quantity", "parse_unit", "UnitError", "TIME", "FREQUENCY", "DIMENSIONLESS"]
+
+_BASES = ("m", "kg", "s", "A", "K", "rad")
+
+
+@dataclass(frozen=True)
+class Dim:
+    exps: tuple[int, ...] = (0, 0, 0, 0, 0, 0)
+
+    def __mul__(self, other: Dim) -> Dim:
+        return Dim(tuple(a + b for a, b in zip(self.exps, other.exps, strict=True)))
+
+    def __truediv__(self, other: Dim) -> Dim:
+        return Dim(tuple(a - b for a, b in zip(self.exps, other.exps, strict=True)))
+
+    def __pow__(self, n: int) -> Dim:
+        return Dim(tuple(a * n for a in self.exps))
+
+    @property
+    def is_dimensionless(self) -> bool:
+        return not any(self.exps)
+
+    def __str__(self) -> str:
+        name = _DIM_NAMES.get(self.exps)
+        if name:
+            return name
+        num = [f"{b}^{e}" if e != 1 else b for b, e in zip(_BASES, self.exps, strict=True) if e > 0]
+        den = [f"{b}^{-e}" if e != -1 else b for b, e in zip(_BASES, self.exps, strict=True) if e < 0]
+        text = "*".join(num) or "1"
+        return f"{text}/{'*'.join(den)}" if den else text
+
+
+def _d(m=0, kg=0, s=0, A=0, K=0, rad=0) -> Dim:
+    return Dim((m, kg, s, A, K, rad))
+
+
+DIMENSIONLESS = _d()
+TIME = _d(s=1)
+FREQUENCY = _d(s=-1)
+LENGTH = _d(m=1)
+MASS = _d(kg=1)
+ANGLE = _d(rad=1)
+FORCE = _d(m=1, kg=1, s=-2)
+PRESSURE = _d(m=-1, kg=1, s=-2)
+ENERGY = _d(m=2, kg=1, s=-2)
+POWER = _d(m=2, kg=1, s=-3)
+VOLTAGE = _d(m=2, kg=1, s=-3, A=-1)
+CURRENT = _d(A=1)
+VOLUME = _d(m=3)
+TEMPERATURE = _d(K=1)
+ANGULAR_SPEED = _d(rad=1, s=-1)
+
+_DIM_NAMES = {
+    DIMENSIONLESS.exps: "dimensionless",
+    TIME.exps: "time",
+    FREQUENCY.exps: "frequency",
+    LENGTH.exps: "length",
+    MASS.exps: "mass",
+    ANGLE.exps: "angle",
+    FORCE.exps: "force",
+    PRESSURE.exps: "pressure",
+    ENERGY.exps: "energy (or torque)",
+    POWER.exps: "power",
+    VOLTAGE.exps: "voltage",
+    CURRENT.exps: "current",
+    VOLUME.exps: "volume",
+    TEMPERATURE.exps: "temperature",
+    ANGULAR_SPEED.exps: "angular speed",
+    _d(m=1, s=-1).exps: "speed",
+    _d(m=1, s=-2).exps: "acceleration",
+    _d(kg=1, s=-1).exps: "mass flow",
+}
+
+# name -> (factor to SI, dimension). Affine units (degC) are left out on purpose: write kelvin.
+_UNITS: dict[str, tuple[float, Dim]] = {
+    "s": (1.0, TIME), "ms": (1e-3, TIME), "us": (1e-6, TIME), "ns": (1e-9, TIME),
+    "min": (60.0, TIME), "h": (3600.0, TIME),
+    "Hz": (1.0, FREQUENCY), "kHz": (1e3, FREQUENCY), "MHz": (1e6, FREQUENCY),
+    "m": (1.0, LENGTH), "mm": (1e-3, LENGTH), "cm": (1e-2, LENGTH), "km": (1e3, LENGTH),
+    "um": (1e-6, LENGTH), "in": (0.0254, LENGTH), "ft": (0.3048, LENGTH),
+    "kg": (1.0, MASS), "g": (1e-3, MASS), "mg": (1e-6, MASS), "lb": (0.45359237, MASS),
+    "N": (1.0, FORCE), "kN": (1e3, FORCE), "lbf": (4.4482216152605, FORCE),
+    "Pa": (1.0, PRESSURE), "kPa": (1e3, PRESSURE), "MPa": (1e6, PRESSURE),
+    "bar": (1e5, PRESSURE), "mbar": (1e2, PRESSURE), "psi": (6894.757293168361, PRESSURE),
+    "atm": (101325.0, PRESSURE),
+    "J": (1.0, ENERGY), "kJ": (1e3, ENERGY), "MJ": (1e6, ENERGY),
+    "Nm": (1.0, ENERGY), "ftlbf": (1.3558179483314004, ENERGY),
+    "W": (1.0, POWER), "kW": (1e3, POWER), "hp": (745.6998715822702, POWER),
+    "V": (1.0, VOLTAGE), "mV": (1e-3, VOLTAGE), "A": (1.0, CURRENT), "mA": (1e-3, CURRENT),
+    "K": (1.0, TEMPERATURE),
+    "rad": (1.0, ANGLE), "deg": (math.pi / 180.0, ANGLE), "rev": (2.0 * math.pi, ANGLE),
+    "rpm": (2.0 * math.pi / 60.0, ANGULAR_SPEED),
+    "L": (1e-3, VOLUME), "cc": (1e-6, VOLUME),
+}
+
+_FACTOR = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(?:\^(-?[0-9]+))?")
+
+
+class UnitError(ValueError):
+    """An unknown unit; the message names it and suggests close matches."""
+
+
+@dataclass(frozen=True)
+class Quantity:
+    value: float
+    dim: Dim | None  # None: a plain number, dimension unspecified
+
+
+def parse_unit(text: str) -> tuple[float, Dim]:
+    """`'kg*m^2'` -> (1.0, dim); raises UnitError naming the first unknown unit."""
+    factor, dim = 1.0, DIMENSIONLESS
+    pos, sign = 0, 1
+    while pos < len(text):
+        m = _FACTOR.match(text, pos)
+        if m is None:
+            raise UnitError(f"malformed unit '{text}'")
+        name, exp = m.group(1), int(m.group(2) or 1)
+        if name not in _UNITS:
+            raise UnitError(_unknown_unit_message(name))
+        f, d = _UNITS[name]
+        factor *= f ** (sign * exp)
+        dim = dim * d ** (sign * exp)
+        pos = m.end()
+        if pos < len(text):
+            if text[pos] not in "*/":
+                raise UnitError(f"malformed unit '{text}'")
+            sign = 1 if text[pos] == "*" else -1
+            pos += 1
+            if pos == len(text):
+                raise UnitError(f"malformed unit '{text}'")
+    return factor, dim
+
+
+def scale(value: float, factor: float) -> float:
+    """value * factor, dividing by the exact inverse where there is one (100 us -> 1e-4, not
+    9.999999999999999e-05), so that frame times in SI are what the user wrote."""
+    if 0.0 < factor < 1.0:
+        inv = 1.0 / factor
+        r = round(inv)
+        if abs(inv - r) <= 1e-9 * inv:
+            return value / r
+    return value * factor
+
+
+def unit_names() -> list[str]:
+    return sorted(_UNITS)
+
+
+def _unknown_unit_message(name: str) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(name, list(_UNITS), n=3, cutoff=0.6)
+    hint = f" (did you mean {', '.join(repr(c) for c in close)}?)" if close else ""
+    return f"unknown unit '{name}'{hint}"
+
+
+_QUANTITY = re.compile(
+    r"^\s*([-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?)\s*([A-Za-z_][A-Za-z0-9_^*/-]*)?\s*$"
+)
+
+
+def parse_quantity_text(text: str) -> Quantity:
+    """Parse a command-line value such as `10s`, `100 us`, `2.5`, `-3 kg`; raises ValueError."""
+    m = _QUANTITY.match(text)
+    if m is None:
+        raise ValueError(f"'{text}' is not a number with an optional unit")
+    value = float(m.group(1))
+    if m.group(2) is None:
+        return Quantity(value, None)
+    factor, dim = parse_unit(m.group(2))
+    return Quantity(scale(value, factor), dim)
+
+
+def check_dim(got: Dim | None, expected: Dim | None, what: str) -> str | None:
+    """A message if `got` cannot stand where `expected` is required, else None."""
+    if got is None or expected is None or got == expected:
+        return None
+    return f"{what} expects a {expected}, got a {got}"
