@@ -177,7 +177,8 @@ def _render(e: Expr, outer: int) -> str:
         case Member(base=b, attr=a):
             return f"{_render(b, 9)}.{a}"
         case Call(func=f, args=args):
-            inner = ", ".join((f"{a.name} = " if a.name else "") + _render(a.value, 0) for a in args)
+            inner = ", ".join((f"{a.name} = " if a.name else "") + _render(a.value, 0)
+                              for a in args)
             return f"{f}({inner})"
         case BinOp(op=op, left=l, right=r):
             p = _PREC[op]

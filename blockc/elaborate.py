@@ -152,7 +152,7 @@ class Elaborator:
                     self.errors.append(exc)
                     expr = Const(d.span, 0.0)
             self.params[full] = ParamDecl(full, expr, d.span)
-        for name, span in _ports_of(unit, "input"):
+        for name, _span in _ports_of(unit, "input"):
             expr, text = input_args[name]
             self._add_node(prefix + name, EXPR, {"value": expr}, {}, {}, expr.span, {},
                            f"{prefix}{name} = {text}    (input of {unit.name})")
@@ -311,7 +311,8 @@ class Elaborator:
                 statics[spec.name] = spec.default
                 return
             v = arg.value
-            word = v.id if isinstance(v, ast.Name) else v.value if isinstance(v, ast.String) else None
+            word = (v.id if isinstance(v, ast.Name)
+                    else v.value if isinstance(v, ast.String) else None)
             if word not in spec.choices:
                 raise BlockcError(f"{where} must be one of {', '.join(spec.choices)}", v.span)
             statics[spec.name] = word

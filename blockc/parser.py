@@ -8,7 +8,7 @@ from lark import Lark, Token, Transformer, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from . import ast
-from .errors import BlockcError, Note, Span, SourceText
+from .errors import BlockcError, Note, SourceText, Span
 
 __all__ = ["parse_text", "parse_file", "read_source"]
 
@@ -146,8 +146,8 @@ def _syntax_error(exc: UnexpectedInput, file: str) -> BlockcError:
         msg = f"unexpected character {ch!r}" + (f"; expected {expected}" if expected else "")
         return BlockcError(msg, Span(file, line, col, line, col + 1))
     if isinstance(exc, UnexpectedEOF):
-        return BlockcError(f"unexpected end of file; expected {_describe_expected(set(exc.expected))}",
-                           Span(file, line, col))
+        expected = _describe_expected(set(exc.expected))
+        return BlockcError(f"unexpected end of file; expected {expected}", Span(file, line, col))
     return BlockcError(f"syntax error: {exc}", Span(file, line, col))
 
 

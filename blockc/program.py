@@ -59,8 +59,8 @@ def _seconds(what: str, value: float | str) -> float:
 class Program:
     """A compiled diagram: its IR, schedule, generated module and numba kernel."""
 
-    def __init__(self, source: Path | tuple[str, str], params: Mapping[str, ParamValue] | None = None,
-                 *, method: str | None = None, log: list[str] | None = None):
+    def __init__(self, source: Path | tuple[str, str],
+                 params: Mapping[str, ParamValue] | None = None, *, method: str | None = None, log: list[str] | None = None):
         self._source = source
         self._method = method
         self._log_request = list(log) if log else None

@@ -72,12 +72,7 @@ def load_csv_columns(path: Path, span: Span, ncols: int = 2) -> tuple[list[np.nd
 
 def _cell_offsets(line: str) -> list[int]:
     """Start column (0-based) of each comma-separated cell (quotes are not expected in tables)."""
-    offsets, pos = [0], 0
-    for ch in line:
-        pos += 1
-        if ch == ",":
-            offsets.append(pos)
-    return offsets
+    return [0] + [i + 1 for i, ch in enumerate(line) if ch == ","]
 
 
 def check_breakpoints(x: np.ndarray, spans: list[Span], what: str, fallback: Span) -> None:

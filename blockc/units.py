@@ -40,8 +40,9 @@ class Dim:
         name = _DIM_NAMES.get(self.exps)
         if name:
             return name
-        num = [f"{b}^{e}" if e != 1 else b for b, e in zip(_BASES, self.exps, strict=True) if e > 0]
-        den = [f"{b}^{-e}" if e != -1 else b for b, e in zip(_BASES, self.exps, strict=True) if e < 0]
+        pairs = list(zip(_BASES, self.exps, strict=True))
+        num = [f"{b}^{e}" if e != 1 else b for b, e in pairs if e > 0]
+        den = [f"{b}^{-e}" if e != -1 else b for b, e in pairs if e < 0]
         text = "*".join(num) or "1"
         return f"{text}/{'*'.join(den)}" if den else text
 

@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import BlockcError
 from ..ir import Node
 from ..tables import check_breakpoints, load_csv_columns
 from .base import Block, EmitContext, array, choice, port, string
@@ -33,7 +32,8 @@ class Tab1(Block):
         s = node.statics
         has_inline = s["x"] is not None or s["y"] is not None
         if s["file"] is not None and has_inline:
-            raise self.fail(node, "file", "give either file = ... or x = [...], y = [...], not both")
+            raise self.fail(node, "file",
+                            "give either file = ... or x = [...], y = [...], not both")
         if s["file"] is not None:
             path = Path(s["file"])
             if not path.is_absolute():
@@ -49,10 +49,7 @@ class Tab1(Block):
             spans = list(s.get("x_spans", []))
             if len(x) != len(y):
                 raise self.fail(node, "y", f"x has {len(x)} breakpoints but y has {len(y)} values")
-        try:
-            check_breakpoints(x, spans, "TAB1", node.arg_spans.get("x", node.span))
-        except BlockcError:
-            raise
+        check_breakpoints(x, spans, "TAB1", node.arg_spans.get("x", node.span))
         s["table"] = (x, y)
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:

@@ -24,10 +24,14 @@ class Time(Block):
 
 
 class Step(Block):
+    """A discontinuity is never placed inside an integration step: like a sampled source, the
+    step is held over each frame and switches at the first frame boundary t_k >= at (so a
+    Runge-Kutta method keeps its order on the response to it)."""
+
     name = "STEP"
     family = "sources"
-    summary = "step: y = from before time at, to from then on"
-    time_source = True
+    summary = "step: y = from before time at, to from then on (switches at a frame boundary)"
+    sampled = True
     args = (
         param("at", 0.0, "switching time", dim=TIME),
         param("to", 1.0, "value after the step"),

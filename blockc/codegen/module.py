@@ -100,8 +100,8 @@ class _Gen:
     def set_states(self, e: Emitter, fmt: str) -> None:
         """Assign every continuous state from `fmt` ({x}, {x0}, {d1}.. placeholders), clamped."""
         for j, (node, key, var) in enumerate(self.cont):
-            e(f"{var} = " + fmt.format(x=var, x0=f"x0_{j}", d1=f"d{j}_1", d2=f"d{j}_2", d3=f"d{j}_3",
-                                        d4=f"d{j}_4", dp=f"dp_{j}"))
+            names = {f"d{s}": f"d{j}_{s}" for s in range(1, 5)}
+            e(f"{var} = " + fmt.format(x=var, x0=f"x0_{j}", dp=f"dp_{j}", **names))
             e(*node.block.clamp(node, self.ctx(node), key))
 
     def stage(self, e: Emitter, ts: str, number: int) -> None:
