@@ -62,12 +62,23 @@ def apply_fn(name: str, args: list[float]) -> float:
 
 
 def fold(e: IExpr) -> IExpr:
-    """Fold a node whose operands are all literals into one literal (dimension-free)."""
+    """Fold a node whose operands are all literals into one literal, checking and keeping the
+    dimension (`1 s + 2 m` is an error, `2 * 3 kg` is a mass)."""
+    if isinstance(e, Bin) and e.op in ("and", "or") and not (
+            isinstance(getattr(e.left, "value", None), bool)
+            and isinstance(getattr(e.right, "value", None), bool)):
+        return e  # not two conditions: left for the type check to report
+    if isinstance(e, Un) and e.op == "not" and not isinstance(getattr(e.operand, "value", None),
+                                                              bool):
+        return e
     if isinstance(e, Bin) and isinstance(e.left, Const) and isinstance(e.right, Const):
-        return Const(e.span, apply_op(e.op, e.left.value, e.right.value))
+        dim = ParamEvaluator._dim(e, e.left.dim, e.right.dim, e.right.value)
+        return Const(e.span, apply_op(e.op, e.left.value, e.right.value), dim)
     if isinstance(e, Un) and isinstance(e.operand, Const):
         v = e.operand.value
-        return Const(e.span, (not bool(v)) if e.op == "not" else -float(v))
+        if e.op == "not":
+            return Const(e.span, not bool(v))
+        return Const(e.span, -float(v), e.operand.dim)
     if isinstance(e, Fn) and all(isinstance(a, Const) for a in e.args):
         return Const(e.span, apply_fn(e.func, [a.value for a in e.args]))
     return e

@@ -28,6 +28,8 @@ METHODS = ("euler", "ab2", "rk2", "rk4")
 DEFAULT_FRAME = 100e-6
 DEFAULT_METHOD = "rk4"
 RESERVED = {"pi"}
+KEYWORDS = {"diagram", "subsystem", "end", "import", "frame", "method", "param", "input",
+            "output", "log", "and", "or", "not", "true", "false"}
 
 
 @dataclass
@@ -76,6 +78,8 @@ class Elaborator:
         self._anon = 0
         self._owner: str | None = None  # the node whose arguments are being lowered
         self.instance_outputs: dict[str, list[str]] = {}  # "loop.ctl" -> ["u"]
+        self._unit_name = ""  # the diagram or subsystem being elaborated (for listings)
+        self._caller_unit = ""
 
     # ---------------------------------------------------------------- entry
     def top(self, files: FileScope) -> DiagramIR:
@@ -110,7 +114,8 @@ class Elaborator:
             raise CompileErrors(self.errors)
         values = {n: self.evaluator.param(n)[0] for n in self.params}
         return DiagramIR(unit.name, files.path, frame, frame_span, method, self.nodes,
-                         self.signals, self.params, self.structural, logs, values)
+                         self.signals, self.params, self.structural, logs, values,
+                         self.instance_outputs)
 
     def _frame(self, stmt: ast.FrameStmt, scope: Scope) -> float:
         try:
@@ -140,6 +145,18 @@ class Elaborator:
                     input_args: dict[str, tuple[IExpr, str]], stack: tuple[str, ...],
                     files: FileScope) -> Scope:
         scope = Scope(prefix, unit, files)
+        outer_unit, self._unit_name = self._unit_name, unit.name
+        self._caller_unit = outer_unit
+        try:
+            self._elaborate_scope(scope, unit, prefix, param_args, input_args, stack)
+        finally:
+            self._unit_name = outer_unit
+        return scope
+
+    def _elaborate_scope(self, scope: Scope, unit: ast.Unit, prefix: str,
+                         param_args: dict[str, IExpr],
+                         input_args: dict[str, tuple[IExpr, str]],
+                         stack: tuple[str, ...]) -> None:
         self._declare(scope)
         for d in _params_of(unit):
             full = prefix + d.name
@@ -154,19 +171,30 @@ class Elaborator:
             self.params[full] = ParamDecl(full, expr, d.span)
         for name, _span in _ports_of(unit, "input"):
             expr, text = input_args[name]
-            self._add_node(prefix + name, EXPR, {"value": expr}, {}, {}, expr.span, {},
-                           f"{prefix}{name} = {text}    (input of {unit.name})")
+            self._add_node(  # located at the call, in the instantiating unit's text
+                prefix + name, EXPR, {"value": expr}, {}, {}, expr.span, {},
+                           f"{prefix}{name} = {text}    (input of {unit.name})",
+                           unit=self._caller_unit)
         for stmt in unit.body:
             try:
                 self._statement(stmt, scope, stack)
             except BlockcError as exc:
                 self.errors.append(exc)
-        return scope
+        for name, span in _ports_of(unit, "output"):
+            inst = scope.instances.get(name)
+            if inst is not None and name in scope.signals:  # output = an instance's only output
+                self._add_node(prefix + name, EXPR, {"value": Sig(span, inst.prefix +
+                                                                  inst.outputs[0])},
+                               {}, {}, span, {}, f"{prefix}{name} = {name}.{inst.outputs[0]}")
 
     def _declare(self, scope: Scope) -> None:
         unit, prefix = scope.unit, scope.prefix
 
         def declare(name: str, span: Span) -> bool:
+            if name in KEYWORDS:
+                self.errors.append(BlockcError(f"'{name}' is a reserved word and cannot name a "
+                                               "signal or parameter", span))
+                return False
             if name in RESERVED:
                 self.errors.append(BlockcError(f"'{name}' is a built-in constant and cannot be "
                                                "redefined", span))
@@ -178,17 +206,20 @@ class Elaborator:
             scope.declared[name] = span
             return True
 
-        for d in _params_of(unit):
-            if declare(d.name, d.span):
-                scope.params[d.name] = prefix + d.name
-        for name, span in _ports_of(unit, "input"):
-            if unit.kind == "diagram":
-                self.errors.append(BlockcError("a diagram has no inputs (declare a subsystem to "
-                                               "take inputs)", span))
-            elif declare(name, span):
-                scope.signals[name] = prefix + name
+        # Declarations in text order, so "defined twice" points at the later one.
         for stmt in unit.body:
-            if isinstance(stmt, ast.Assign) and declare(stmt.target, stmt.target_span):
+            if isinstance(stmt, ast.ParamStmt):
+                for d in stmt.defs:
+                    if declare(d.name, d.span):
+                        scope.params[d.name] = prefix + d.name
+            elif isinstance(stmt, ast.PortStmt) and stmt.kind == "input":
+                for name, span in stmt.names:
+                    if unit.kind == "diagram":
+                        self.errors.append(BlockcError("a diagram has no inputs (declare a "
+                                                       "subsystem to take inputs)", span))
+                    elif declare(name, span):
+                        scope.signals[name] = prefix + name
+            elif isinstance(stmt, ast.Assign) and declare(stmt.target, stmt.target_span):
                 sub = self._subsystem_call(stmt.value, scope)
                 if sub is not None:
                     outs = [n for n, _ in _ports_of(sub, "output")]
@@ -203,6 +234,8 @@ class Elaborator:
             if unit.kind == "diagram":
                 self.errors.append(BlockcError("a diagram has no outputs (log its signals "
                                                "instead)", span))
+            elif name in scope.instances and len(scope.instances[name].outputs) == 1:
+                scope.signals[name] = prefix + name  # an alias node is added in instantiate()
             elif name not in scope.signals:
                 self.errors.append(BlockcError(f"output '{name}' is not defined in subsystem "
                                                f"'{unit.name}'", span))
@@ -363,9 +396,10 @@ class Elaborator:
             todo.extend(params_in(self.params[p].expr))
 
     def _add_node(self, name, block, inputs, params, statics, span, spans, text,
-                  anonymous: bool = False) -> Node:
+                  anonymous: bool = False, unit: str | None = None) -> Node:
         node = Node(len(self.nodes), name, block, inputs, params, statics, span, spans, text,
-                    anonymous=anonymous)
+                    anonymous=anonymous,
+                    unit=self._unit_name if unit is None else unit)
         self.nodes.append(node)
         self.signals[name] = node.id
         self.signal_spans[name] = span
@@ -463,16 +497,17 @@ class Elaborator:
     def _resolve_logs(self) -> list[LogItem]:
         out: list[LogItem] = []
         seen = set()
-        for name, span in self.logs:
+        for label, span in self.logs:
+            name = label
             outs = self.instance_outputs.get(name)
             if outs is not None and len(outs) == 1:  # an instance stands for its only output
                 name = f"{name}.{outs[0]}"
             if name not in self.signals:
                 self.errors.append(BlockcError(f"log: unknown signal '{name}'"
                                                f"{_suggest(name, self.signals)}", span))
-            elif name not in seen:
-                seen.add(name)
-                out.append(LogItem(name, span))
+            elif label not in seen:
+                seen.add(label)
+                out.append(LogItem(name, span, label))
         return out
 
 

@@ -146,6 +146,7 @@ class Node:
     text: str = ""  # the statement re-rendered from the tree (for comments and listings)
     out_type: str = REAL
     anonymous: bool = False  # a block call nested inside an expression
+    unit: str = ""  # the diagram or subsystem whose text defines this node
 
     @property
     def kind(self) -> str:
@@ -154,8 +155,9 @@ class Node:
 
 @dataclass(frozen=True)
 class LogItem:
-    name: str
+    name: str  # the signal
     span: Span | None
+    label: str = ""  # what the user wrote (an instance name stands for its only output)
 
 
 @dataclass
@@ -171,3 +173,11 @@ class DiagramIR:
     structural: set[str]  # parameters whose value shapes the generated code
     logs: list[LogItem]
     param_values: dict[str, float] = field(default_factory=dict)
+    instance_outputs: dict[str, list[str]] = field(default_factory=dict)
+
+    def resolve(self, path: str) -> str | None:
+        """The signal a dotted path names (an instance with one output names that output)."""
+        outs = self.instance_outputs.get(path)
+        if outs is not None and len(outs) == 1:
+            path = f"{path}.{outs[0]}"
+        return path if path in self.signals else None

@@ -26,6 +26,7 @@ class _DropNewlinesInBrackets:
 
     def process(self, stream):
         self.open = []
+        dropped_newline = False
         for tok in stream:
             if tok.type in _BRACKETS_OPEN:
                 self.open.append(tok)
@@ -33,8 +34,19 @@ class _DropNewlinesInBrackets:
                 if self.open:
                     self.open.pop()
             elif tok.type == "_NL" and self.open:
+                dropped_newline = True
                 continue
+            elif tok.type == "UNIT" and dropped_newline:
+                # A unit belongs on its number's line: this is a name after a broken line.
+                raise _NameAfterNewline(tok)
+            dropped_newline = False
             yield tok
+
+
+class _NameAfterNewline(Exception):
+    def __init__(self, tok: Token):
+        super().__init__(tok.value)
+        self.token = tok
 
 
 _PARSER: Lark | None = None
@@ -100,7 +112,9 @@ def read_source(path: str | Path, span: Span | None = None) -> str:
     except UnicodeDecodeError as exc:
         before = data[: exc.start]
         line = before.count(b"\n") + 1
-        col = exc.start - (before.rfind(b"\n") + 1) + 1
+        line_start = before.rfind(b"\n") + 1
+        col = len(data[line_start: exc.start].decode("utf-8", errors="replace")) + 1
+        SourceText.register(str(p), data.decode("utf-8", errors="replace"))
         raise BlockcError(
             f"file is not valid UTF-8 text (byte 0x{data[exc.start]:02x})",
             Span(str(p), line, col, line, col + 1),
@@ -117,8 +131,10 @@ def parse_text(text: str, file: str = "<string>") -> ast.SourceFile:
         text += "\n"
     try:
         tree = _parser().parse(text)
-    except UnexpectedInput as exc:
-        err = _syntax_error(exc, file)
+    except (UnexpectedInput, _NameAfterNewline) as exc:
+        inside = _POSTLEX.open[-1].type if _POSTLEX.open else None
+        err = (_syntax_error(exc, file, inside) if isinstance(exc, UnexpectedInput)
+               else BlockcError(f"unexpected '{exc.token.value}'", _tspan(file, exc.token)))
         if _POSTLEX.open:
             tok = _POSTLEX.open[-1]
             err.notes.append(Note(f"inside the '{tok.value}' opened here (is a closing bracket "
@@ -127,11 +143,13 @@ def parse_text(text: str, file: str = "<string>") -> ast.SourceFile:
     return _ToAst(file).transform(tree)
 
 
-def _syntax_error(exc: UnexpectedInput, file: str) -> BlockcError:
+def _syntax_error(exc: UnexpectedInput, file: str, inside: str | None = None) -> BlockcError:
     line, col = max(exc.line, 1), max(exc.column, 1)
     if isinstance(exc, UnexpectedToken):
         tok = exc.token
         expected = {e for e in exc.expected if not e.startswith("__")}
+        if inside is not None:  # a newline cannot end anything inside brackets
+            expected -= {"_NL", "RSQB" if inside == "LPAR" else "RPAR"}
         if tok.type == "$END":
             msg = f"unexpected end of file; expected {_describe_expected(expected)}"
         else:

@@ -40,7 +40,7 @@ def _quantity(name: str, value: ParamValue) -> Quantity:
     raise BlockcError(f"parameter {name}: expected a number, got {type(value).__name__}")
 
 
-def _seconds(what: str, value: float | str) -> float:
+def _seconds(what: str, value: float | str, allow_zero: bool = False) -> float:
     if isinstance(value, str):
         try:
             q = parse_quantity_text(value)
@@ -50,9 +50,13 @@ def _seconds(what: str, value: float | str) -> float:
         if msg:
             raise BlockcError(msg)
         value = q.value
-    v = float(value)
-    if not (math.isfinite(v) and v > 0):
-        raise BlockcError(f"{what} must be a positive time, got {value}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise BlockcError(f"{what} must be a time in seconds, got {value!r}") from None
+    if not (math.isfinite(v) and (v > 0 or (allow_zero and v == 0))):
+        word = "a non-negative" if allow_zero else "a positive"
+        raise BlockcError(f"{what} must be {word} time, got {value}")
     return v
 
 
@@ -60,7 +64,8 @@ class Program:
     """A compiled diagram: its IR, schedule, generated module and numba kernel."""
 
     def __init__(self, source: Path | tuple[str, str],
-                 params: Mapping[str, ParamValue] | None = None, *, method: str | None = None, log: list[str] | None = None):
+                 params: Mapping[str, ParamValue] | None = None, *, method: str | None = None,
+                 log: list[str] | None = None):
         self._source = source
         self._method = method
         self._log_request = list(log) if log else None
@@ -75,7 +80,7 @@ class Program:
                 raise BlockcError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
             self.ir.method = method
         self.schedule: Schedule = schedule(self.ir)
-        self.log_names = self._log_names()
+        self.log_labels, self.log_names = self._logs()
         self.generated: GeneratedModule = generate(self.ir, self.schedule, self.log_names)
         self.module, self.module_path = load_generated(self.generated.source)
         self.kernel = self.module.run
@@ -105,18 +110,25 @@ class Program:
     def signals(self) -> list[str]:
         return [n.name for n in self.ir.nodes]
 
-    def _log_names(self) -> list[str]:
+    def _logs(self) -> tuple[list[str], list[str]]:
+        """(labels, signals) to record: the request, else the log statements, else every
+        named top-level signal."""
         if self._log_request is not None:
             from .elaborate import _suggest
 
-            for name in self._log_request:
-                if name not in self.ir.signals:
-                    raise BlockcError(f"--log: unknown signal '{name}'"
-                                      f"{_suggest(name, self.ir.signals)}")
-            return list(dict.fromkeys(self._log_request))
+            labels, names = [], []
+            for label in dict.fromkeys(self._log_request):
+                name = self.ir.resolve(label)
+                if name is None:
+                    raise BlockcError(f"--log: unknown signal '{label}'"
+                                      f"{_suggest(label, self.ir.signals)}")
+                labels.append(label)
+                names.append(name)
+            return labels, names
         if self.ir.logs:
-            return [item.name for item in self.ir.logs]
-        return [n.name for n in self.ir.nodes if "." not in n.name and not n.anonymous]
+            return [i.label or i.name for i in self.ir.logs], [i.name for i in self.ir.logs]
+        names = [n.name for n in self.ir.nodes if "." not in n.name and not n.anonymous]
+        return names, names
 
     # ---- parameters
     def _bind(self, params: Mapping[str, ParamValue]) -> np.ndarray:
@@ -162,7 +174,7 @@ class Program:
         if self._structural_change(params):
             return self.with_params(**params).run(duration, frame=frame, decimate=decimate)
         h = self.ir.frame if frame is None else _seconds("frame", frame)
-        T = _seconds("duration", duration)
+        T = _seconds("duration", duration, allow_zero=True)
         if isinstance(decimate, bool) or not isinstance(decimate, int) or decimate < 1:
             raise BlockcError(f"decimate must be a whole number >= 1, got {decimate!r}")
         n_frames = int(round(T / h)) + 1
@@ -172,7 +184,7 @@ class Program:
         t0 = time.perf_counter()
         done, n_log, status = self._call(P, h, n_frames, decimate, LOG)
         wall = time.perf_counter() - t0
-        result = Result(LOG[:n_log], self.log_names, h, int(done), wall, self.ir.name)
+        result = Result(LOG[:n_log], self.log_labels, h, int(done), wall, self.ir.name)
         if status >= 0:
             check = self.generated.checks[status]
             raise SimulationError(
@@ -193,7 +205,7 @@ class Program:
         for n in sched.order:
             flags = " [path]" if n.id in path else ""
             lines.append(f"  {n.name}: {n.kind} -> {sched.types[n.name]}{flags}    # {n.text}")
-        lines.append(f"log: {', '.join(self.log_names)}")
+        lines.append(f"log: {', '.join(self.log_labels)}")
         return "\n".join(lines) + "\n"
 
 

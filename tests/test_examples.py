@@ -98,4 +98,4 @@ def test_dc_motor_speed_loop_from_imported_nested_subsystems() -> None:
     w_ref = 100 * 2 * math.pi / 60
     assert r["w_set"][-1] == pytest.approx(w_ref)
     assert abs(r["w"][-1] - w_ref) < 0.01 * w_ref
-    assert r["loop.u"].max() <= 12.0 and r["loop.u"].min() >= 0.0
+    assert r["loop"].max() <= 12.0 and r["loop"].min() >= 0.0

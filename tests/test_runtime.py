@@ -114,8 +114,8 @@ def test_non_finite_state_stops_the_run_with_the_block_and_time() -> None:
 
 def test_generated_module_shows_each_block_under_its_source_line(spring_pi) -> None:
     src = spring_pi.source
-    assert "# e = r - x    [EXPR @ spring_pi.blk:11:3]" in src
-    assert "# v = INT((w - c * v - k * x) / m, ic = 0)    [INT @ spring_pi.blk:15:7]" in src
+    assert "# e = r - x    [EXPR @ spring_pi:11:3]" in src
+    assert "# v = INT((w - c * v - k * x) / m, ic = 0)    [INT @ spring_pi:15:7]" in src
     compile(src, "generated.py", "exec")  # valid Python
 
 

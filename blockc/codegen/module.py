@@ -83,7 +83,9 @@ class _Gen:
 
     # ---- emission
     def comment(self, e: Emitter, node: Node) -> None:
-        where = f"{node.kind} @ {node.span.short}"
+        # Line and column, and the (validated) name of the defining diagram or subsystem: never a
+        # file name, which is text a user chose.
+        where = f"{node.kind} @ {node.unit}:{node.span.line}:{node.span.col}"
         e("# " + safe_comment(f"{node.text or node.name}    [{where}]"))
 
     def node_code(self, e: Emitter, node: Node, t: str = "t") -> None:
