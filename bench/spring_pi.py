@@ -4,19 +4,21 @@ What is measured: the wall time of one 10 s simulation of models/examples/spring
 frame, rk4, 100001 frames, logging t, x, v, u every frame) timed with time.perf_counter around
 `program.run(10.0)`, and around the same loop written by hand in numba (including allocation of
 the same log array, which `program.run` also does on every call). First calls (numba compilation,
-cache loading) are excluded for both. The two run interleaved (A B A B ...) in one process, so
-machine noise hits both alike; best and median of each and the ratios blockc / hand are printed.
+cache loading) are excluded for both. They run interleaved (A B C A B C ...) in one process, so
+machine noise hits all alike; best and median of each and the ratios blockc / hand are printed.
 
-The hand loop follows blockc's semantics (docs: DESIGN.md section 3): in each frame the outputs
-are evaluated at t_k; the discrete integrator i = DINT(ki*e) is updated once with forward Euler
-from its frame-start value and held during the frame; the continuous path r -> e -> u -> w -> v
-(STEP source, error, LIMIT, 3-point table, division by m) is re-evaluated at every RK4 stage at
-the stage time. Before timing, the bench asserts that both give the same x trajectory to 1e-9.
+The hand loop follows blockc's semantics (DESIGN.md section 3): in each frame the outputs are
+evaluated at t_k; the discrete integrator i = DINT(ki*e) is updated once with forward Euler from
+its frame-start value and held during the frame; the continuous path e -> u -> w -> v (error,
+LIMIT, 3-point table with clamping, division by m) is re-evaluated at every RK4 stage. The STEP
+source r was re-evaluated at the stage times in blockc's first version and is held over the frame
+since (blocks/sources.py): the bench reads which from the compiled program's schedule and
+follows it. Before timing, it asserts that both give the same x trajectory to 1e-9.
 
-For context it also times the hand loop as plain Python (`.py_func`) on 1 s simulated, and
-reports blockc's own kernel-only figure (`result.wall_time`), and the same hand loop compiled
-with plain @njit defaults (error_model="python", helpers not inlined), which is about 3x slower:
-the reference is the fast variant, so the ratio is not flattered by a naive baseline.
+For context it also times the same loop as plain Python (never compiled) on 1 s simulated,
+reports blockc's own kernel-only figure (`result.wall_time`), and times the hand loop compiled
+with plain @njit defaults (error_model="python", helpers not inlined), 1.3-2x slower here: the
+reference is the fast variant, so the ratio is not flattered by a naive baseline.
 
 Run: python bench/spring_pi.py [--reps N]
 """
@@ -134,7 +136,7 @@ def build_loops(step_in_stages: bool) -> Loops:
 
     The reference has its helpers inlined into the loop and numpy's error model (no
     ZeroDivisionError check on `/`), as blockc's generated kernel is decorated. With plain @njit
-    defaults the same code runs about 3x slower (the helper calls stay calls that propagate
+    defaults the same code runs 1.3-2x slower (the helper calls stay calls that propagate
     exceptions); that variant is timed too, as a second row, to show what a naive loop costs.
     """
     fast = njit(nogil=True, inline="always", error_model="numpy")
@@ -177,11 +179,23 @@ def us(ts: list[float], frames: int) -> tuple[float, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--reps", type=int, default=40, help="timed repetitions of each (default 40)")
+    ap.add_argument("--reps", type=int, default=100, help="timed repetitions of each (default 100)")
     args = ap.parse_args(argv)
+    if os.environ.get("BLOCKC_CACHE_DIR"):
+        bench(args.reps)
+    else:
+        # A private compile cache, removed afterwards: the bench never touches ~/.cache.
+        with tempfile.TemporaryDirectory(prefix="blockc_bench_") as cache:
+            os.environ["BLOCKC_CACHE_DIR"] = cache
+            try:
+                bench(args.reps)
+            finally:
+                del os.environ["BLOCKC_CACHE_DIR"]
+    return 0
 
-    # A private compile cache unless the caller chose one: the bench never touches ~/.cache.
-    os.environ.setdefault("BLOCKC_CACHE_DIR", tempfile.mkdtemp(prefix="blockc_bench_"))
+
+def bench(reps: int) -> None:
+    """Compile, check, time and print (see the module docstring)."""
     import blockc  # after BLOCKC_CACHE_DIR is set
 
     n_frames = int(round(DURATION / H)) + 1
@@ -216,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     t_kernel: list[float] = []
     t_hand: list[float] = []
     t_default: list[float] = []
-    for _ in range(args.reps):
+    for _ in range(reps):
         t0 = time.perf_counter()
         r = program.run(DURATION)
         t_blockc.append(time.perf_counter() - t0)
@@ -249,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     pair = statistics.median(b / h for b, h in zip(t_blockc, t_hand, strict=True))
 
     print(f"spring_pi.blk, rk4, h = 100 us, {DURATION:g} s simulated = {n_frames} frames, "
-          f"{args.reps} interleaved repetitions")
+          f"{reps} interleaved repetitions")
     print(f"python {platform.python_version()}, numba {numba.__version__}, numpy {np.__version__}"
           f", nproc {os.cpu_count()}, loadavg {loadavg()}")
     print(f"STEP semantics found in blockc: "
@@ -272,7 +286,6 @@ def main(argv: list[str] | None = None) -> int:
     print(f"plain Python / hand numba (median): {p_med / h_med:.0f}x")
     print(f"goal blockc within 1.3x of hand: {'MET' if ratio_med <= 1.3 else 'NOT MET'} "
           f"(by the median)")
-    return 0
 
 
 if __name__ == "__main__":

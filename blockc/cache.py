@@ -18,6 +18,24 @@ from types import ModuleType
 __all__ = ["cache_dir", "load_generated"]
 
 
+_BUILD: str | None = None
+
+
+def build_id() -> str:
+    """Hash of blockc's own code (every .py file and the grammar): part of every cache key, so an
+    edited or upgraded blockc never reuses what an older one compiled (numba compiles the
+    runtime helpers into each cached kernel)."""
+    global _BUILD
+    if _BUILD is None:
+        root = Path(__file__).resolve().parent
+        h = hashlib.sha256()
+        for path in sorted([*root.rglob("*.py"), root / "grammar.lark"]):
+            h.update(str(path.relative_to(root)).encode())
+            h.update(path.read_bytes())
+        _BUILD = h.hexdigest()[:16]
+    return _BUILD
+
+
 def cache_dir() -> Path:
     """$BLOCKC_CACHE_DIR, else $XDG_CACHE_HOME/blockc, else ~/.cache/blockc."""
     env = os.environ.get("BLOCKC_CACHE_DIR")
@@ -37,7 +55,7 @@ def load_generated(source: str) -> tuple[ModuleType, Path]:
     name = path.stem
     if name in sys.modules:
         return sys.modules[name], path
-    path.parent.mkdir(parents=True, exist_ok=True)
+    path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
     if not path.exists():
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp_", suffix=".py")
         with os.fdopen(fd, "w", encoding="utf-8") as f:

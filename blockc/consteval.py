@@ -11,24 +11,14 @@ from collections.abc import Mapping
 
 from .errors import BlockcError, Note, Span
 from .ir import Bin, Const, Fn, IExpr, Par, ParamDecl, Sig, Un
+from .runtime import FUNCTIONS, python_impl
 from .units import Dim, Quantity
 
 __all__ = ["ParamEvaluator", "fold", "apply_op"]
 
 
-def _py(fn):
-    return getattr(fn, "py_func", fn)
-
-
-def _helpers():
-    from . import runtime as rt
-
-    return rt
-
-
 def apply_op(op: str, a, b):
     """Binary operator on Python numbers with the generated code's semantics."""
-    rt = _helpers()
     if op in ("and", "or"):
         return (bool(a) and bool(b)) if op == "and" else (bool(a) or bool(b))
     if op in ("==", "!=", "<", "<=", ">", ">="):
@@ -43,21 +33,20 @@ def apply_op(op: str, a, b):
     if op == "*":
         return a * b
     if op == "/":
-        return _py(rt.div_)(a, b)
+        return python_impl("div_")(a, b)
     if op == "^":
-        return _py(rt.pow_)(a, b)
+        return python_impl("pow_")(a, b)
     raise ValueError(op)
 
 
 def apply_fn(name: str, args: list[float]) -> float:
-    rt = _helpers()
-    helper, _ = rt.FUNCTIONS[name]
+    helper, _ = FUNCTIONS[name]
     if helper.startswith("math."):
         fn = getattr(math, helper[5:])
     elif helper == "abs":
         fn = abs
     else:
-        fn = _py(getattr(rt, helper))
+        fn = python_impl(helper)
     return float(fn(*[float(a) for a in args]))
 
 

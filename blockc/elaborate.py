@@ -170,6 +170,8 @@ class Elaborator:
                     expr = Const(d.span, 0.0)
             self.params[full] = ParamDecl(full, expr, d.span)
         for name, _span in _ports_of(unit, "input"):
+            if name not in input_args:  # a diagram with inputs: reported by _declare
+                continue
             expr, text = input_args[name]
             self._add_node(  # located at the call, in the instantiating unit's text
                 prefix + name, EXPR, {"value": expr}, {}, {}, expr.span, {},

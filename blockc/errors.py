@@ -36,6 +36,12 @@ class SourceText:
     @classmethod
     def line(cls, file: str, line: int) -> str | None:
         lines = cls._texts.get(file)
+        if lines is None:  # a program loaded from the cache: read the file when needed
+            try:
+                lines = Path(file).read_bytes().decode("utf-8", errors="replace").splitlines()
+            except OSError:
+                return None
+            cls._texts[file] = lines
         if lines is None or not 1 <= line <= len(lines):
             return None
         return lines[line - 1]

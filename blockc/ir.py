@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "IExpr", "Const", "Sig", "Par", "Bin", "Un", "Fn", "Node", "ParamDecl", "LogItem",
-    "DiagramIR", "is_const", "signals_in", "params_in", "REAL", "BOOL",
+    "DiagramIR", "Schedule", "is_const", "signals_in", "params_in", "REAL", "BOOL",
 ]
 
 REAL = "real"
@@ -181,3 +181,13 @@ class DiagramIR:
         if outs is not None and len(outs) == 1:
             path = f"{path}.{outs[0]}"
         return path if path in self.signals else None
+
+
+@dataclass
+class Schedule:
+    """The sorted diagram (made by `schedule.schedule`)."""
+
+    order: list[Node]  # the outputs phase, in evaluation order
+    path: list[Node]  # the continuous path: re-evaluated at each Runge-Kutta stage
+    types: dict[str, str]  # signal -> real | bool
+    graph: Any = None  # the networkx feedthrough graph (dropped once sorted)

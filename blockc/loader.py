@@ -28,6 +28,10 @@ class Loader:
         self._loading: set[str] = set()
         self._by_file: dict[str, FileScope] = {}
 
+    def files_read(self) -> list[str]:
+        """Every file parsed so far (the top file and its imports), as resolved paths."""
+        return list(self._files)
+
     def scope_of(self, unit: ast.Unit) -> FileScope:
         return self._by_file[unit.file]
 

@@ -10,14 +10,12 @@ from pathlib import Path
 import numpy as np
 
 from .cache import load_generated
-from .codegen import GeneratedModule, generate
+from .codegen.module import GeneratedModule
 from .consteval import ParamEvaluator
-from .elaborate import METHODS, elaborate
 from .errors import BlockcError, SimulationError
-from .ir import DiagramIR
-from .loader import Loader
+from .frontend import compile_front
+from .ir import DiagramIR, Schedule
 from .result import Result
-from .schedule import Schedule, schedule
 from .units import TIME, Quantity, check_dim, parse_quantity_text
 
 __all__ = ["Program", "Result", "compile_file", "compile_string"]
@@ -71,17 +69,11 @@ class Program:
         self._log_request = list(log) if log else None
         self.overrides = {k: _quantity(k, v) for k, v in (params or {}).items()}
         t0 = time.perf_counter()
-        loader = Loader()
-        files = (loader.load(source) if isinstance(source, Path)
-                 else loader.load_text(source[0], source[1]))
-        self.ir: DiagramIR = elaborate(files, loader, self.overrides)
-        if method is not None:
-            if method not in METHODS:
-                raise BlockcError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
-            self.ir.method = method
-        self.schedule: Schedule = schedule(self.ir)
-        self.log_labels, self.log_names = self._logs()
-        self.generated: GeneratedModule = generate(self.ir, self.schedule, self.log_names)
+        front = compile_front(source, self.overrides, method, self._log_request)
+        self.ir: DiagramIR = front.ir
+        self.schedule: Schedule = front.schedule
+        self.log_labels, self.log_names = front.log_labels, front.log_names
+        self.generated: GeneratedModule = front.generated
         self.module, self.module_path = load_generated(self.generated.source)
         self.kernel = self.module.run
         self._P = self._bind({})
@@ -109,26 +101,6 @@ class Program:
     @property
     def signals(self) -> list[str]:
         return [n.name for n in self.ir.nodes]
-
-    def _logs(self) -> tuple[list[str], list[str]]:
-        """(labels, signals) to record: the request, else the log statements, else every
-        named top-level signal."""
-        if self._log_request is not None:
-            from .elaborate import _suggest
-
-            labels, names = [], []
-            for label in dict.fromkeys(self._log_request):
-                name = self.ir.resolve(label)
-                if name is None:
-                    raise BlockcError(f"--log: unknown signal '{label}'"
-                                      f"{_suggest(label, self.ir.signals)}")
-                labels.append(label)
-                names.append(name)
-            return labels, names
-        if self.ir.logs:
-            return [i.label or i.name for i in self.ir.logs], [i.name for i in self.ir.logs]
-        names = [n.name for n in self.ir.nodes if "." not in n.name and not n.anonymous]
-        return names, names
 
     # ---- parameters
     def _bind(self, params: Mapping[str, ParamValue]) -> np.ndarray:

@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import math
 
+import numba
+import numpy as np
 from numba import njit
 
-__all__ = ["HELPERS", "FUNCTIONS"]
+__all__ = ["HELPERS", "FUNCTIONS", "python_impl"]
 
 _jit = njit(cache=True, nogil=True)
 
@@ -26,17 +28,27 @@ def div_(a: float, b: float) -> float:
     return a / b
 
 
+def _pow_python(a: float, b: float) -> float:
+    """a**b as compiled code computes it: Python raises where IEEE gives inf or nan."""
+    try:
+        return a**b if not (a < 0.0 and b != float(np.floor(b))) else math.nan
+    except ZeroDivisionError:  # 0.0 ** negative
+        return math.inf
+    except OverflowError:
+        odd = a < 0.0 and 0.5 * b != float(np.floor(0.5 * b))
+        return -math.inf if odd else math.inf
+
+
 @_jit
-def pow_(a: float, b: float) -> float:
-    if a < 0.0 and b != math.floor(b):
-        return math.nan
-    if a == 0.0 and b < 0.0:
-        return math.inf
-    if abs(a) > 1.0 and b * math.log(abs(a)) > 709.0:
-        if a < 0.0 and math.fmod(b, 2.0) != 0.0:
-            return -math.inf
-        return math.inf
+def _pow_compiled(a: float, b: float) -> float:
+    if a < 0.0 and b != np.floor(b):
+        return math.nan  # Python would give a complex number
     return a**b
+
+
+# Compiled code cannot catch Python's exceptions and Python cannot skip them: one implementation
+# each, with the same results (tests/test_helpers.py compares them on random inputs).
+pow_ = _pow_python if numba.config.DISABLE_JIT else _pow_compiled
 
 
 @_jit
@@ -44,7 +56,7 @@ def mod_(a: float, b: float) -> float:
     """Remainder with the sign of the divisor (a - b*floor(a/b)); nan for b = 0."""
     if b == 0.0:
         return math.nan
-    return a - b * math.floor(a / b)
+    return a - b * float(np.floor(a / b))
 
 
 @_jit
@@ -110,12 +122,14 @@ def cosh_(x: float) -> float:
 
 @_jit
 def floor_(x: float) -> float:
-    return float(math.floor(x)) if math.isfinite(x) else x
+    # np.floor keeps a float (math.floor returns an integer, which overflows when compiled);
+    # float() makes it a Python float in plain-Python mode, free of numpy's warnings.
+    return float(np.floor(x))
 
 
 @_jit
 def ceil_(x: float) -> float:
-    return float(math.ceil(x)) if math.isfinite(x) else x
+    return float(np.ceil(x))
 
 
 @_jit
@@ -197,3 +211,11 @@ FUNCTIONS: dict[str, tuple[str, int]] = {
     "floor": ("floor_", 1), "ceil": ("ceil_", 1), "min": ("min_", 2),
     "max": ("max_", 2), "hypot": ("math.hypot", 2), "pow": ("pow_", 2), "mod": ("mod_", 2),
 }
+
+
+def python_impl(name: str):
+    """The plain-Python implementation of a helper (what runs with NUMBA_DISABLE_JIT=1)."""
+    if name == "pow_":
+        return _pow_python
+    fn = globals()[name]
+    return getattr(fn, "py_func", fn)

@@ -8,23 +8,13 @@ sorting, a subsystem never creates a false loop between an input and an unrelate
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import networkx as nx
 
 from .errors import BlockcError, Note
-from .ir import BOOL, REAL, DiagramIR, Node, signals_in
+from .ir import BOOL, REAL, DiagramIR, Node, Schedule, signals_in
 from .typecheck import ExprTyper
 
 __all__ = ["Schedule", "schedule"]
-
-
-@dataclass
-class Schedule:
-    order: list[Node]  # the outputs phase, in evaluation order
-    path: list[Node]  # the continuous path: re-evaluated at each Runge-Kutta stage
-    types: dict[str, str]  # signal -> real | bool
-    graph: nx.DiGraph
 
 
 def _graph(ir: DiagramIR) -> nx.DiGraph:

@@ -111,3 +111,19 @@ def test_decimation_keeps_every_nth_frame() -> None:
     r = p.run(1.0, decimate=3)
     np.testing.assert_allclose(r.t, [0.0, 0.3, 0.6, 0.9], atol=1e-12)
     assert r.frames == 11
+
+
+def test_a_condition_used_as_a_number_is_one_or_zero() -> None:
+    r = run("  b = TIME() > 0.25\n  y = DINT(b)\n  z = 2 * b + 1\n  w = INT(b)\n  log y, z, w")
+    b = (np.arange(7) * H > 0.25).astype(float)
+    np.testing.assert_allclose(r["z"], 2 * b + 1)
+    np.testing.assert_allclose(r["y"], np.concatenate([[0], np.cumsum(H * b)[:-1]]), atol=1e-12)
+    np.testing.assert_allclose(r["w"], r["y"], atol=1e-12)  # Euler INT = DINT here
+
+
+def test_power_follows_ieee_rules() -> None:
+    r = run("  s = 1 + 0 * TIME()\n  a = (-2 * s)^3\n  b = (-2 * s)^0.5\n  c = (-10 * s)^309\n"
+            "  d = (10 * s)^309\n  e = (0 * s)^(-1)\n  log a, b, c, d, e", duration=0.0)
+    assert r["a"][0] == -8.0
+    assert np.isnan(r["b"][0])
+    assert r["c"][0] == -np.inf and r["d"][0] == np.inf and r["e"][0] == np.inf

@@ -138,3 +138,31 @@ def test_result_files(spring_pi, tmp_path: Path) -> None:
     np.testing.assert_array_equal(csv_back, r.data)  # repr() round-trips every float
     with pytest.raises(KeyError, match="not logged"):
         r["nosuch"]
+
+
+def test_an_edited_blockc_never_reuses_what_an_older_one_compiled(tmp_path: Path) -> None:
+    """The cache keys include a hash of blockc's own code (numba compiles the runtime helpers
+    into each cached kernel): change a helper, and the same cache gives the new result."""
+    import shutil
+
+    pkg = tmp_path / "pkg"
+    shutil.copytree(ROOT / "blockc", pkg / "blockc",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    model = tmp_path / "lim.blk"
+    model.write_text("diagram lim\n  frame 1 ms\n  y = LIMIT(TIME() * 0 + 10, -5, 5)\n"
+                     "  log y\nend\n")
+    code = f"import blockc; print(blockc.compile_file({str(model)!r}).run(0.002)['y'][0])"
+    env = {**os.environ, "PYTHONPATH": str(pkg), "BLOCKC_CACHE_DIR": str(tmp_path / "cache")}
+
+    def run() -> str:
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                             text=True, timeout=300, cwd=tmp_path)
+        assert out.returncode == 0, out.stderr
+        return out.stdout.strip()
+
+    assert run() == "5.0"
+    runtime = pkg / "blockc" / "runtime.py"
+    text = runtime.read_text()
+    assert "        return hi\n" in text
+    runtime.write_text(text.replace("        return hi\n", "        return hi + 1.0\n"))
+    assert run() == "6.0"

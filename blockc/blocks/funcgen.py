@@ -39,6 +39,7 @@ class Tab1(Block):
             if not path.is_absolute():
                 path = Path(node.span.file).parent / path
             (x, y), rows = load_csv_columns(path, node.arg_spans["file"], 2)
+            s["table_path"] = str(path.resolve())  # a dependency of the compiled program
             spans = rows
         else:
             if s["x"] is None or s["y"] is None:

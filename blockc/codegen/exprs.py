@@ -78,7 +78,7 @@ class ExprCompiler:
     def real(self, e: IExpr) -> str:
         """Code of `e` as a number (a condition becomes 1.0 or 0.0)."""
         code = self.code(e)
-        return f"float({code})" if self.typer.type_of(e) == BOOL else code
+        return f"(1.0 if {code} else 0.0)" if self.typer.type_of(e) == BOOL else code
 
     def typed(self, e: IExpr, want: str) -> str:
         if want == REAL:
