@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from .errors import BlockcError, Note, Span
 from .ir import Bin, Const, Fn, IExpr, Par, ParamDecl, Sig, Un
 from .runtime import FUNCTIONS, python_impl
-from .units import Dim, Quantity
+from .units import Dim, Quantity, article
 
 __all__ = ["ParamEvaluator", "fold", "apply_op"]
 
@@ -81,16 +81,22 @@ class ParamEvaluator:
         self.overrides = overrides
         self.values: dict[str, tuple[float | bool, Dim | None]] = {}
         self._active: list[str] = []
+        self._failed: dict[str, BlockcError] = {}
 
     def param(self, name: str, use: Span | None = None) -> tuple[float | bool, Dim | None]:
         if name in self.values:
             return self.values[name]
+        if name in self._failed:  # one cycle, one message, whichever member is asked first
+            raise self._failed[name]
         decl = self.params[name]
         if name in self._active:
             cycle = self._active[self._active.index(name):] + [name]
-            raise BlockcError(f"parameter cycle: {' -> '.join(cycle)}", decl.span,
+            exc = BlockcError(f"parameter cycle: {' -> '.join(cycle)}", decl.span,
                               [Note(f"'{n}' is defined here", self.params[n].span)
                                for n in cycle[:-1]])
+            for n in cycle:
+                self._failed[n] = exc
+            raise exc
         self._active.append(name)
         try:
             value, dim = self.eval(decl.expr)
@@ -99,8 +105,8 @@ class ParamEvaluator:
         if name in self.overrides:
             q = self.overrides[name]
             if q.dim is not None and dim is not None and q.dim != dim:
-                raise BlockcError(f"--set {name}: the parameter is a {dim}, the value a {q.dim}",
-                                  decl.span)
+                raise BlockcError(f"parameter {name} is {article(str(dim))}, the value given "
+                                  f"for it {article(str(q.dim))}", decl.span)
             value = q.value
         self.values[name] = (value, dim)
         return value, dim
@@ -133,7 +139,8 @@ class ParamEvaluator:
         if op in ("+", "-"):
             if da is not None and db is not None and da != db:
                 word = "add" if op == "+" else "subtract"
-                raise BlockcError(f"cannot {word} a {da} and a {db}", e.span)
+                raise BlockcError(f"cannot {word} {article(str(da))} and {article(str(db))}",
+                                  e.span)
             return da if da is not None else db
         if op in ("*", "/"):
             if da is None and db is None:
@@ -145,6 +152,7 @@ class ParamEvaluator:
                 return da
             fb = float(b)
             if not fb.is_integer():
-                raise BlockcError(f"a {da} can only be raised to a whole power", e.span)
+                raise BlockcError(f"{article(str(da))} can only be raised to a whole power",
+                                  e.span)
             return da ** int(fb)
         return None

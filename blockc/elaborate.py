@@ -80,6 +80,7 @@ class Elaborator:
         self.instance_outputs: dict[str, list[str]] = {}  # "loop.ctl" -> ["u"]
         self._unit_name = ""  # the diagram or subsystem being elaborated (for listings)
         self._caller_unit = ""
+        self.failed: set[str] = set()  # signals whose definition had an error
 
     # ---------------------------------------------------------------- entry
     def top(self, files: FileScope) -> DiagramIR:
@@ -93,7 +94,16 @@ class Elaborator:
         unit = files.diagrams[0]
         frame, frame_span, method = DEFAULT_FRAME, None, DEFAULT_METHOD
         scope = self.instantiate(unit, "", {}, {}, (unit.name,), files)
+        first: dict[type, ast.Stmt] = {}
         for stmt in unit.body:
+            if isinstance(stmt, ast.FrameStmt | ast.MethodStmt):
+                if type(stmt) in first:
+                    word = "frame" if isinstance(stmt, ast.FrameStmt) else "method"
+                    self.errors.append(BlockcError(f"'{word}' is given twice", stmt.span,
+                                                   [Note("first given here",
+                                                         first[type(stmt)].span)]))
+                    continue
+                first[type(stmt)] = stmt
             if isinstance(stmt, ast.FrameStmt):
                 frame_span = stmt.span
                 frame = self._frame(stmt, scope)
@@ -182,6 +192,8 @@ class Elaborator:
                 self._statement(stmt, scope, stack)
             except BlockcError as exc:
                 self.errors.append(exc)
+                if isinstance(stmt, ast.Assign):  # reported once: not again where it is used
+                    self.failed.add(prefix + stmt.target)
         for name, span in _ports_of(unit, "output"):
             inst = scope.instances.get(name)
             if inst is not None and name in scope.signals:  # output = an instance's only output
@@ -253,7 +265,7 @@ class Elaborator:
                 path = _dotted(item)
                 if path is None:
                     self.errors.append(BlockcError("log takes signal names (such as x or "
-                                                   "ctl.pi.i)", item.span))
+                                                   "ctl.loop.i)", item.span))
                 else:
                     self.logs.append((scope.prefix + path, item.span))
             return
@@ -449,6 +461,9 @@ class Elaborator:
             inst = scope.instances[e.id]
             if len(inst.outputs) == 1:
                 return Sig(e.span, inst.prefix + inst.outputs[0])
+            if not inst.outputs:
+                raise BlockcError(f"instance '{e.id}' of '{inst.unit.name}' has no outputs, so "
+                                  "it has no value", e.span)
             raise BlockcError(f"instance '{e.id}' of '{inst.unit.name}' has outputs "
                               f"{', '.join(inst.outputs) or '(none)'}: name one, as "
                               f"{e.id}.{inst.outputs[0] if inst.outputs else 'y'}", e.span)
@@ -504,6 +519,8 @@ class Elaborator:
             outs = self.instance_outputs.get(name)
             if outs is not None and len(outs) == 1:  # an instance stands for its only output
                 name = f"{name}.{outs[0]}"
+            if name in self.failed or any(name.startswith(f + ".") for f in self.failed):
+                continue
             if name not in self.signals:
                 self.errors.append(BlockcError(f"log: unknown signal '{name}'"
                                                f"{_suggest(name, self.signals)}", span))

@@ -110,8 +110,12 @@ class CompileErrors(BlockcError):
 
     def __init__(self, errors: list[BlockcError]):
         flat: list[BlockcError] = []
+        seen: set[tuple[str, Span | None]] = set()
         for e in errors:
-            flat.extend(e.errors if isinstance(e, CompileErrors) else [e])
+            for one in e.errors if isinstance(e, CompileErrors) else [e]:
+                if (one.message, one.span) not in seen:  # one mistake, one message
+                    seen.add((one.message, one.span))
+                    flat.append(one)
         self.errors = flat
         first = flat[0]
         super().__init__(first.message, first.span, first.notes)

@@ -6,8 +6,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import ast
+from .blocks import EXPR, REGISTRY
 from .errors import BlockcError, CompileErrors, Note
 from .parser import parse_file, parse_text
+from .runtime import FUNCTIONS
+
+# Names a subsystem cannot take: a call by that name would be the built-in one.
+BUILTIN_NAMES = set(FUNCTIONS) | set(REGISTRY) | {EXPR.name}
 
 __all__ = ["FileScope", "Loader"]
 
@@ -18,7 +23,8 @@ class FileScope:
 
     path: str
     source: ast.SourceFile
-    subsystems: dict[str, ast.Unit] = field(default_factory=dict)
+    subsystems: dict[str, ast.Unit] = field(default_factory=dict)  # own and imported
+    own: dict[str, ast.Unit] = field(default_factory=dict)  # defined in this file
     diagrams: list[ast.Unit] = field(default_factory=list)
 
 
@@ -65,7 +71,13 @@ class Loader:
                 continue
             seen[u.name] = u
             if u.kind == "subsystem":
+                if u.name in BUILTIN_NAMES:
+                    errors.append(BlockcError(
+                        f"'{u.name}' is a built-in block or function: name the subsystem "
+                        "otherwise", u.name_span))
+                    continue
                 scope.subsystems[u.name] = u
+                scope.own[u.name] = u
             else:
                 scope.diagrams.append(u)
         for imp in sf.imports:
@@ -77,7 +89,7 @@ class Loader:
             except BlockcError as exc:
                 errors.append(exc)
                 continue
-            for name, unit in other.subsystems.items():
+            for name, unit in other.own.items():  # imports are not transitive
                 if name in scope.subsystems and scope.subsystems[name] is not unit:
                     errors.append(BlockcError(
                         f"subsystem '{name}' imported from {imp.path} is already defined",

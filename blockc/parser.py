@@ -12,6 +12,8 @@ from .errors import BlockcError, Note, SourceText, Span
 
 __all__ = ["parse_text", "parse_file", "read_source"]
 
+_KEYWORDS = {"diagram", "subsystem", "end", "import", "frame", "method", "param", "input",
+             "output", "log", "and", "or", "not", "true", "false"}
 _BRACKETS_OPEN = {"LPAR", "LSQB"}
 _BRACKETS_CLOSE = {"RPAR", "RSQB"}
 
@@ -154,6 +156,9 @@ def _syntax_error(exc: UnexpectedInput, file: str, inside: str | None = None) ->
             msg = f"unexpected end of file; expected {_describe_expected(expected)}"
         else:
             msg = f"unexpected {_describe_token(tok)}; expected {_describe_expected(expected)}"
+        if "NAME" in expected and tok.value in _KEYWORDS:
+            msg = (f"unexpected '{tok.value}': '{tok.value}' is a reserved word, not a name; "
+                   f"expected {_describe_expected(expected)}")
         width = len(tok.value) if tok.type not in ("_NL", "$END") else 1
         if tok.type == "_NL":  # point just after the last token of the line, not at the next line
             line, col = tok.line, tok.column
@@ -269,6 +274,12 @@ class _ToAst(Transformer):
         name = c[0]
         args = tuple(c[1]) if len(c) > 1 else ()
         return ast.Call(self._s(meta), name.value, args, _tspan(self.file, name))
+
+    def log_call(self, meta, c):
+        args = tuple(c[0]) if c else ()
+        span = self._s(meta)
+        return ast.Call(span, "log", args, Span(self.file, span.line, span.col, span.line,
+                                                span.col + 3))
 
     def args(self, meta, c):
         return [a if isinstance(a, ast.Arg) else ast.Arg(None, a, a.span) for a in c]

@@ -13,7 +13,9 @@ __all__ = ["Result"]
 
 
 class Result:
-    """Logged signals of one run. `result.t` is time (s); `result["x"]` a signal's samples."""
+    """Logged signals of one run. `result.t` is time (s); `result["x"]` a signal's samples.
+
+    In CSV and NPZ files the time column is `t` (or `time` if a logged signal is named `t`)."""
 
     def __init__(self, data: np.ndarray, names: list[str], frame: float, frames: int,
                  wall_time: float, diagram: str):
@@ -30,13 +32,20 @@ class Result:
         return self.data[:, 0]
 
     def __getitem__(self, name: str) -> np.ndarray:
+        """A logged signal's samples; `t` or `time` is the time unless a signal has that name."""
+        if name in self._index:
+            return self.data[:, self._index[name]]
         if name in ("t", "time"):
             return self.t
-        try:
-            return self.data[:, self._index[name]]
-        except KeyError:
-            raise KeyError(f"signal '{name}' was not logged; logged: {', '.join(self.names)}") \
-                from None
+        raise KeyError(f"signal '{name}' was not logged; logged: {', '.join(self.names)}")
+
+    @property
+    def time_column(self) -> str:
+        """Name of the time column in files: `t`, or `time` (`time_s`) if a signal is named so."""
+        for name in ("t", "time", "time_s"):
+            if name not in self._index:
+                return name
+        return "_t"
 
     def __contains__(self, name: str) -> bool:
         return name in self._index
@@ -54,7 +63,7 @@ class Result:
         return (self.frames * self.frame) / self.wall_time if self.wall_time > 0 else float("inf")
 
     def as_dict(self) -> dict[str, np.ndarray]:
-        return {"t": self.t, **{n: self[n] for n in self.names}}
+        return {self.time_column: self.t, **{n: self[n] for n in self.names}}
 
     def save(self, path: str | Path) -> None:
         """Write CSV (`.csv`: a header row `t,x,...`) or NPZ (`.npz`: one array per signal)."""
@@ -68,7 +77,7 @@ class Result:
             else:
                 with p.open("w", newline="", encoding="utf-8") as f:
                     w = csv.writer(f)
-                    w.writerow(["t", *self.names])
+                    w.writerow([self.time_column, *self.names])
                     for row in self.data:
                         w.writerow([repr(float(v)) for v in row])
         except OSError as exc:

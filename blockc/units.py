@@ -44,7 +44,7 @@ class Dim:
         num = [f"{b}^{e}" if e != 1 else b for b, e in pairs if e > 0]
         den = [f"{b}^{-e}" if e != -1 else b for b, e in pairs if e < 0]
         text = "*".join(num) or "1"
-        return f"{text}/{'*'.join(den)}" if den else text
+        return text + "".join(f"/{d}" for d in den)  # m^2/s^2/K, as units are written
 
 
 def _d(m=0, kg=0, s=0, A=0, K=0, rad=0) -> Dim:
@@ -188,8 +188,15 @@ def parse_quantity_text(text: str) -> Quantity:
     return Quantity(scale(value, factor), dim)
 
 
+def article(noun: str) -> str:
+    """'a time', 'an angular speed', 'a quantity in m^2/s^2/K'."""
+    if any(ch in noun for ch in "^*/") or noun in [b for b in _BASES]:
+        return f"a quantity in {noun}"
+    return f"{'an' if noun[:1].lower() in 'aeiou' else 'a'} {noun}"
+
+
 def check_dim(got: Dim | None, expected: Dim | None, what: str) -> str | None:
     """A message if `got` cannot stand where `expected` is required, else None."""
     if got is None or expected is None or got == expected:
         return None
-    return f"{what} expects a {expected}, got a {got}"
+    return f"{what} expects {article(str(expected))}, got {article(str(got))}"

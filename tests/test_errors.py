@@ -1035,7 +1035,7 @@ def test_names_that_look_like_python_do_not_reach_the_code():
 
 
 @pytest.mark.parametrize(("line", "col", "words"), [
-    ("  import os", 10, ["unexpected 'os'"]),
+    ("  import os", 3, ["unexpected 'import'"]),  # an import belongs at the top of a file
     ("  y = __import__(\"os\")", 7, ["unknown block or function '__import__'"]),
     ("  y = 1 os", 9, ["unknown unit 'os'"]),
     ("  log \"import os\"", 7, ["log takes signal names"]),

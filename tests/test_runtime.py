@@ -166,3 +166,12 @@ def test_an_edited_blockc_never_reuses_what_an_older_one_compiled(tmp_path: Path
     assert "        return hi\n" in text
     runtime.write_text(text.replace("        return hi\n", "        return hi + 1.0\n"))
     assert run() == "6.0"
+
+
+def test_a_signal_named_t_is_not_hidden_by_the_time_column(tmp_path: Path) -> None:
+    r = blockc.compile_string("diagram d\n frame 1 s\n t = 5 + TIME()\n log t\nend\n",
+                              "t.blk").run(2.0)
+    np.testing.assert_array_equal(r["t"], [5, 6, 7])
+    np.testing.assert_array_equal(r.t, [0, 1, 2])
+    r.save(tmp_path / "t.csv")
+    assert (tmp_path / "t.csv").read_text().splitlines()[:2] == ["time,t", "0.0,5.0"]

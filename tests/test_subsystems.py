@@ -108,3 +108,19 @@ end
     p = blockc.compile_string(text, "defaults.blk")
     assert p.run(0.0)["x"][0] == 12.0
     assert p.run(0.0, params={"g": 1})["x"][0] == 3.0
+
+
+def test_imports_are_not_transitive(tmp_path: Path) -> None:
+    (tmp_path / "c.blk").write_text("subsystem gain\n  input u\n  output y\n  y = 2 * u\nend\n")
+    (tmp_path / "b.blk").write_text('import "c.blk"\nsubsystem twice\n  input u\n  output y\n'
+                                    "  g = gain(u)\n  y = g\nend\n")
+    (tmp_path / "a.blk").write_text('import "b.blk"\ndiagram a\n  frame 1 s\n'
+                                    "  t = twice(1)\n  g = gain(1)\n  log t\nend\n")
+    with pytest.raises(blockc.BlockcError) as info:
+        blockc.compile_file(tmp_path / "a.blk")
+    assert "unknown block or function 'gain'" in info.value.message
+    assert (info.value.span.line, info.value.span.col) == (5, 7)
+    # b.blk itself sees gain through its own import, so `twice` works from a.blk
+    (tmp_path / "a.blk").write_text('import "b.blk"\ndiagram a\n  frame 1 s\n'
+                                    "  t = twice(3)\n  log t\nend\n")
+    assert blockc.compile_file(tmp_path / "a.blk").run(0.0)["t"][0] == 6.0
