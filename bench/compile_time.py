@@ -7,10 +7,10 @@ cache load, a 11-frame run, exit). The child also reports its own import time an
 `program.compile_time` (compile_file's in-process figure), printed as a breakdown. Scenarios:
 
   cold          empty BLOCKC_CACHE_DIR and an empty NUMBA_CACHE_DIR: the generated kernel and
-                blockc's runtime helpers (blockc/runtime.py, cache=True) are all compiled
+                blockc's runtime helpers (blockc/runtime/, cache=True) are all compiled
   cold diagram  empty BLOCKC_CACHE_DIR, numba's default cache layout (the generated module's
                 cache goes to BLOCKC_CACHE_DIR/__pycache__, the helpers' cache stays beside
-                blockc/runtime.py and is warm): what a user sees for a new or edited diagram
+                blockc/runtime/ and is warm): what a user sees for a new or edited diagram
   warm          a second process on the same BLOCKC_CACHE_DIR: everything loaded from cache
 
 and, side by side in the same rounds, the baselines `python -c pass`, `python -c "import numba"`,

@@ -67,6 +67,8 @@ def _parser() -> argparse.ArgumentParser:
     common(sp)
     sp = sub.add_parser("dump", help="print the elaborated diagram and its schedule")
     common(sp)
+    sp = sub.add_parser("blocks", help="list every block with its arguments")
+    sp.add_argument("--markdown", action="store_true", help="print docs/blocks.md")
     return p
 
 
@@ -130,7 +132,15 @@ def _cmd_dump(args: argparse.Namespace) -> int:
     return 0
 
 
-_COMMANDS = {"check": _cmd_check, "run": _cmd_run, "codegen": _cmd_codegen, "dump": _cmd_dump}
+def _cmd_blocks(args: argparse.Namespace) -> int:
+    from .docgen import blocks_markdown, blocks_text
+
+    sys.stdout.write(blocks_markdown() if args.markdown else blocks_text())
+    return 0
+
+
+_COMMANDS = {"check": _cmd_check, "run": _cmd_run, "codegen": _cmd_codegen, "dump": _cmd_dump,
+             "blocks": _cmd_blocks}
 
 
 def main(argv: list[str] | None = None) -> int:

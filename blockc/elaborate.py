@@ -377,6 +377,28 @@ class Elaborator:
                 values.append(float(self.evaluator.value(e)))
             statics[spec.name] = values
             statics[f"{spec.name}_spans"] = [i.span for i in arg.value.items]
+        elif spec.kind == "matrix":
+            if arg is None:
+                statics[spec.name] = spec.default
+                return
+            rows = arg.value.items if isinstance(arg.value, ast.Array) else None
+            if not rows or not all(isinstance(r, ast.Array) for r in rows):
+                raise BlockcError(f"{where} must be a list of rows: [[1, 2], [3, 4]]",
+                                  arg.value.span)
+            values = []
+            for row in rows:
+                if len(row.items) != len(rows[0].items):
+                    raise BlockcError(f"{where}: every row needs {len(rows[0].items)} values, "
+                                      f"this one has {len(row.items)}", row.span)
+                out_row = []
+                for item in row.items:
+                    e = self.lower(item, scope)
+                    _require_const(e, where)
+                    self._mark_structural(e)
+                    out_row.append(float(self.evaluator.value(e)))
+                values.append(out_row)
+            statics[spec.name] = values
+            statics[f"{spec.name}_spans"] = [[i.span for i in r.items] for r in rows]
         elif spec.kind == "string":
             if arg is None:
                 statics[spec.name] = spec.default

@@ -161,7 +161,7 @@ def test_an_edited_blockc_never_reuses_what_an_older_one_compiled(tmp_path: Path
         return out.stdout.strip()
 
     assert run() == "5.0"
-    runtime = pkg / "blockc" / "runtime.py"
+    runtime = pkg / "blockc" / "runtime" / "core.py"
     text = runtime.read_text()
     assert "        return hi\n" in text
     runtime.write_text(text.replace("        return hi\n", "        return hi + 1.0\n"))

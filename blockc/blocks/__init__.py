@@ -1,27 +1,28 @@
-"""The block registry, built from explicit lists (one module per processor family)."""
+"""The block registry, built from explicit lists: one module per processor family of the AD10
+(arithmetic, integration, function generation, decision, discrete, sources, I/O), each ending in
+a `BLOCKS` list. Adding a block is adding its class to its family's list."""
 
 from __future__ import annotations
 
-from .arithmetic import Const, Expr, Limit
+from . import arithmetic, decision, discrete, funcgen, integration, io, sources
+from .arithmetic import Expr
 from .base import ArgSpec, Block, EmitContext, StateSpec
-from .decision import If
-from .discrete import Delay
-from .funcgen import Tab1
-from .integration import Dint, Int
-from .sources import Ramp, Sine, Step, Time
 
-__all__ = ["REGISTRY", "EXPR", "lookup", "Block", "ArgSpec", "EmitContext", "StateSpec"]
+__all__ = ["REGISTRY", "FAMILIES", "EXPR", "lookup", "Block", "ArgSpec", "EmitContext",
+           "StateSpec"]
 
-_BLOCK_CLASSES: list[type[Block]] = [
-    Int, Dint,  # integration
-    Delay,  # discrete
-    Tab1,  # function generation
-    Limit, Const,  # arithmetic
-    If,  # decision
-    Time, Step, Ramp, Sine,  # sources
-]
+# Family name -> its blocks, in the order of the AD10's processors.
+FAMILIES: dict[str, list[type[Block]]] = {
+    "arithmetic": arithmetic.BLOCKS,
+    "integration": integration.BLOCKS,
+    "function generation": funcgen.BLOCKS,
+    "decision": decision.BLOCKS,
+    "discrete": discrete.BLOCKS,
+    "sources": sources.BLOCKS,
+    "I/O": io.BLOCKS,
+}
 
-REGISTRY: dict[str, Block] = {cls.name: cls() for cls in _BLOCK_CLASSES}
+REGISTRY: dict[str, Block] = {cls.name: cls() for blocks in FAMILIES.values() for cls in blocks}
 EXPR = Expr()
 
 

@@ -53,3 +53,7 @@ class Const(Block):
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
         return [f"{c.out} = {c.par('value')}"]
+
+
+# The blocks of this family, in the order `blockc blocks` lists them.
+BLOCKS = [Limit, Const]

@@ -17,7 +17,7 @@ from ..ir import BOOL, REAL, Node
 from ..units import Dim
 
 __all__ = ["ArgSpec", "StateSpec", "Block", "EmitContext", "port", "param", "static", "choice",
-           "array", "string", "REQUIRED"]
+           "array", "matrix", "string", "REQUIRED"]
 
 
 class _Required:
@@ -39,6 +39,7 @@ class ArgSpec:
       static  a number fixed at compile time (a count, an index): it shapes the generated code
       choice  one of a few names (`extrap = clamp`)
       array   a list of numbers, inline
+      matrix  a list of rows, each a list of numbers of the same length: [[1, 2], [3, 4]]
       string  a text such as a file path (never reaches generated code)
     """
 
@@ -79,6 +80,10 @@ def choice(name: str, choices: tuple[str, ...], default: str, doc: str = "") -> 
 
 def array(name: str, default: Any = REQUIRED, doc: str = "") -> ArgSpec:
     return ArgSpec(name, "array", default, doc)
+
+
+def matrix(name: str, default: Any = REQUIRED, doc: str = "") -> ArgSpec:
+    return ArgSpec(name, "matrix", default, doc)
 
 
 def string(name: str, default: Any = REQUIRED, doc: str = "") -> ArgSpec:
@@ -126,6 +131,7 @@ class Block:
     name: ClassVar[str]
     family: ClassVar[str]
     summary: ClassVar[str]
+    details: ClassVar[str] = ""  # semantics beyond the summary, for docs/blocks.md
     args: ClassVar[tuple[ArgSpec, ...]] = ()
     # The output is a sample held for the whole frame (discrete and I/O blocks): never
     # recomputed at the intermediate stages of a Runge-Kutta step.

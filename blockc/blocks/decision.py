@@ -29,3 +29,7 @@ class If(Block):
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
         return [f"{c.out} = {c.inp('a')} if {c.inp('cond')} else {c.inp('b')}"]
+
+
+# The blocks of this family, in the order `blockc blocks` lists them.
+BLOCKS = [If]

@@ -53,3 +53,7 @@ class Delay(Block):
             return [c.state("z")]
         # The element written this frame is the only one that can have changed.
         return [f"{c.state('buf')}[{c.state('pos')} - 1]"]
+
+
+# The blocks of this family, in the order `blockc blocks` lists them.
+BLOCKS = [Delay]

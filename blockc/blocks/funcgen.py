@@ -58,3 +58,7 @@ class Tab1(Block):
         off = node.statics["table_offset"]
         code = EXTRAP_CODES[node.statics["extrap"]]
         return [f"{c.out} = tab1_({c.td}, {off}, {n}, {c.inp('u')}, {code})"]
+
+
+# The blocks of this family, in the order `blockc blocks` lists them.
+BLOCKS = [Tab1]

@@ -93,3 +93,7 @@ class Dint(Block):
     def emit_update(self, node: Node, c: EmitContext) -> list[str]:
         z = c.state("z")
         return [f"{z} = {z} + {c.h} * {c.inp('u')}", *_clamp_lines(node, c, z)]
+
+
+# The blocks of this family, in the order `blockc blocks` lists them.
+BLOCKS = [Int, Dint]

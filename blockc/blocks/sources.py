@@ -78,3 +78,7 @@ class Sine(Block):
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
         return [f"{c.out} = {c.par('bias')} + {c.par('amp')} * "
                 f"math.sin(6.283185307179586 * {c.par('freq')} * {c.t} + {c.par('phase')})"]
+
+
+# The blocks of this family, in the order `blockc blocks` lists them.
+BLOCKS = [Time, Step, Ramp, Sine]

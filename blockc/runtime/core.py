@@ -1,4 +1,4 @@
-"""Helpers called by generated frame functions, compiled once and shared by every program.
+"""Arithmetic helpers: IEEE-exact in both modes.
 
 Each helper gives IEEE results (inf, nan) instead of raising, so that a diagram computes the same
 numbers compiled by numba and run as plain Python (NUMBA_DISABLE_JIT=1): in Python, 1.0/0.0 raises
@@ -12,11 +12,10 @@ import math
 
 import numba
 import numpy as np
-from numba import njit
 
-__all__ = ["HELPERS", "FUNCTIONS", "python_impl"]
+__all__ = ["HELPERS", "FUNCTIONS", "PYTHON_IMPLS"]
 
-_jit = njit(cache=True, nogil=True)
+from ._jit import jit as _jit
 
 
 @_jit
@@ -161,46 +160,9 @@ def max_(a: float, b: float) -> float:
     return a if a >= b or b != b else b
 
 
-@_jit
-def tab1_(td, off: int, n: int, u: float, extrap: int) -> float:
-    """Interpolate in breakpoints td[off:off+n] with values td[off+n:off+2n].
-
-    extrap: 0 holds the end values, 1 extends the end segments linearly. Binary search: no
-    allocation, unlike np.interp inside compiled code.
-    """
-    x0 = td[off]
-    xn = td[off + n - 1]
-    if u != u:
-        return u
-    if u <= x0:
-        if extrap == 0 or u == x0:
-            return td[off + n]
-        i = 0
-    elif u >= xn:
-        if extrap == 0 or u == xn:
-            return td[off + 2 * n - 1]
-        i = n - 2
-    else:
-        lo = 0
-        hi = n - 1
-        while hi - lo > 1:
-            mid = (lo + hi) >> 1
-            if td[off + mid] <= u:
-                lo = mid
-            else:
-                hi = mid
-        i = lo
-    xa = td[off + i]
-    xb = td[off + i + 1]
-    ya = td[off + n + i]
-    yb = td[off + n + i + 1]
-    return ya + (yb - ya) * (u - xa) / (xb - xa)
-
-
 # Names the code generator may emit, and the user-visible math functions: name -> (helper, arity).
 HELPERS = ("div_", "pow_", "mod_", "sqrt_", "exp_", "log_", "log10_", "asin_", "acos_", "sin_",
-           "cos_", "tan_", "sinh_", "cosh_", "floor_", "ceil_", "sign_", "clamp_", "min_", "max_",
-           "tab1_")
+           "cos_", "tan_", "sinh_", "cosh_", "floor_", "ceil_", "sign_", "clamp_", "min_", "max_")
 
 FUNCTIONS: dict[str, tuple[str, int]] = {
     "sin": ("sin_", 1), "cos": ("cos_", 1), "tan": ("tan_", 1),
@@ -213,9 +175,5 @@ FUNCTIONS: dict[str, tuple[str, int]] = {
 }
 
 
-def python_impl(name: str):
-    """The plain-Python implementation of a helper (what runs with NUMBA_DISABLE_JIT=1)."""
-    if name == "pow_":
-        return _pow_python
-    fn = globals()[name]
-    return getattr(fn, "py_func", fn)
+# Helpers whose plain-Python implementation is not the compiled function's own source.
+PYTHON_IMPLS = {"pow_": _pow_python}
