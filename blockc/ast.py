@@ -9,7 +9,7 @@ from .errors import Span
 __all__ = [
     "Expr", "Number", "Name", "String", "Bool", "Array", "Member", "Call", "Arg",
     "BinOp", "UnaryOp", "Stmt", "FrameStmt", "MethodStmt", "ParamDef", "ParamStmt",
-    "PortStmt", "LogStmt", "Assign", "Unit", "Import", "SourceFile", "render",
+    "PortStmt", "LogStmt", "Assign", "TaskStmt", "Unit", "Import", "SourceFile", "render",
 ]
 
 
@@ -114,6 +114,16 @@ class PortStmt(Stmt):
 @dataclass(frozen=True)
 class LogStmt(Stmt):
     items: tuple[Expr, ...]
+
+
+@dataclass(frozen=True)
+class TaskStmt(Stmt):
+    """`every PERIOD [offset OFFSET] ... end` or `on EVENT ... end`."""
+
+    kind: str  # "every" | "on"
+    trigger: Expr  # the period, or the event call (rise(...), fall(...), cross(...))
+    offset: Expr | None
+    body: tuple[Stmt, ...]
 
 
 @dataclass(frozen=True)

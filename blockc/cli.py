@@ -18,15 +18,19 @@ from .errors import BlockcError, SimulationError
 __all__ = ["main"]
 
 
-def _set_pairs(items: list[str]) -> dict[str, str]:
+def _pairs(items: list[str], option: str, example: str) -> dict[str, str]:
     out = {}
     for item in items:
         name, sep, value = item.partition("=")
         name = name.strip()
         if not sep or not name or not value.strip():
-            raise BlockcError(f"--set expects NAME=VALUE (such as kp=2.5 or m=2kg), got '{item}'")
+            raise BlockcError(f"{option} expects NAME=VALUE (such as {example}), got '{item}'")
         out[name] = value.strip()
     return out
+
+
+def _set_pairs(items: list[str]) -> dict[str, str]:
+    return _pairs(items, "--set", "kp=2.5 or m=2kg")
 
 
 def _log_list(text: str | None) -> list[str] | None:
@@ -59,6 +63,9 @@ def _parser() -> argparse.ArgumentParser:
     common(sp)
     sp.add_argument("--duration", default="10s", help="simulated time (default 10s)")
     sp.add_argument("--frame", help="frame time, such as 100us (default: the diagram's)")
+    sp.add_argument("--input", action="append", default=[], metavar="CH=VALUE",
+                    help="input image for a diagram run alone: AI3=2.5 (volts), DI1=1; "
+                         "repeatable")
     sp.add_argument("--decimate", type=int, default=1, metavar="N",
                     help="log every N-th frame (default 1)")
     sp.add_argument("--out", metavar="FILE", help="write the log as .csv or .npz")
@@ -100,7 +107,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise BlockcError(f"--out must name a .csv or .npz file, got '{args.out}'")
     program = _program(args)
     try:
-        result = program.run(args.duration, frame=args.frame, decimate=args.decimate)
+        inputs = {k: v for k, v in _pairs(args.input, "--input", "AI3=2.5").items()}
+        result = program.run(args.duration, frame=args.frame, decimate=args.decimate,
+                             inputs=inputs)
     except SimulationError as exc:
         if args.out:
             exc.result.save(args.out)

@@ -15,11 +15,27 @@ from dataclasses import dataclass, field
 from . import ast
 from .blocks import EXPR, REGISTRY, Block
 from .blocks.base import ArgSpec
+from .blocks.io import check_channels
 from .consteval import ParamEvaluator, fold
 from .errors import BlockcError, CompileErrors, Note, Span
-from .ir import Bin, Const, DiagramIR, Fn, IExpr, LogItem, Node, Par, ParamDecl, Sig, Un, params_in
+from .ir import (
+    Bin,
+    Const,
+    DiagramIR,
+    Fn,
+    IExpr,
+    LogItem,
+    Node,
+    Par,
+    ParamDecl,
+    Sig,
+    Task,
+    Un,
+    params_in,
+)
 from .loader import FileScope, Loader
 from .runtime import FUNCTIONS
+from .tasks import elaborate_task, resolve_periods
 from .units import TIME, Quantity, UnitError, check_dim, parse_unit, scale
 
 __all__ = ["elaborate", "METHODS", "DEFAULT_FRAME", "DEFAULT_METHOD"]
@@ -48,11 +64,20 @@ class Scope:
     signals: dict[str, str] = field(default_factory=dict)
     instances: dict[str, Instance] = field(default_factory=dict)
     declared: dict[str, Span] = field(default_factory=dict)
+    frac: str | None = None  # inside an event task: the detector whose output `frac` names
 
 
 def _suggest(name: str, candidates) -> str:
     close = difflib.get_close_matches(name, list(candidates), n=3, cutoff=0.6)
     return f" (did you mean {', '.join(repr(c) for c in close)}?)" if close else ""
+
+
+def _statements(body, task: ast.TaskStmt | None = None):
+    """Every statement of a body with the task it is in, task bodies included."""
+    for stmt in body:
+        yield stmt, task
+        if isinstance(stmt, ast.TaskStmt):
+            yield from _statements(stmt.body, stmt)
 
 
 def _ports_of(unit: ast.Unit, kind: str) -> list[tuple[str, Span]]:
@@ -64,8 +89,10 @@ def _params_of(unit: ast.Unit) -> list[ast.ParamDef]:
 
 
 class Elaborator:
-    def __init__(self, loader: Loader, overrides: Mapping[str, Quantity]):
+    def __init__(self, loader: Loader, overrides: Mapping[str, Quantity],
+                 frame: float | None = None):
         self.loader = loader
+        self.frame_override = frame
         self.overrides = dict(overrides)
         self.nodes: list[Node] = []
         self.signals: dict[str, int] = {}
@@ -81,6 +108,8 @@ class Elaborator:
         self._unit_name = ""  # the diagram or subsystem being elaborated (for listings)
         self._caller_unit = ""
         self.failed: set[str] = set()  # signals whose definition had an error
+        self.tasks: list[Task] = []
+        self._task: int | None = None  # the task whose statements are being elaborated
 
     # ---------------------------------------------------------------- entry
     def top(self, files: FileScope) -> DiagramIR:
@@ -118,6 +147,10 @@ class Elaborator:
                 self.errors.append(BlockcError(
                     f"unknown parameter '{name}'{_suggest(name, self.params)}; parameters: "
                     f"{', '.join(self.params) or '(none)'}"))
+        if self.frame_override is not None:
+            frame = self.frame_override
+        resolve_periods(self, frame)
+        self.errors += check_channels(self.nodes)
         self._check_param_values()
         logs = self._resolve_logs()
         if self.errors:
@@ -125,7 +158,7 @@ class Elaborator:
         values = {n: self.evaluator.param(n)[0] for n in self.params}
         return DiagramIR(unit.name, files.path, frame, frame_span, method, self.nodes,
                          self.signals, self.params, self.structural, logs, values,
-                         self.instance_outputs)
+                         self.instance_outputs, self.tasks)
 
     def _frame(self, stmt: ast.FrameStmt, scope: Scope) -> float:
         try:
@@ -220,9 +253,16 @@ class Elaborator:
             scope.declared[name] = span
             return True
 
-        # Declarations in text order, so "defined twice" points at the later one.
-        for stmt in unit.body:
-            if isinstance(stmt, ast.ParamStmt):
+        # Declarations in text order, so "defined twice" points at the later one; the
+        # statements of a task belong to the enclosing scope.
+        for stmt, task in _statements(unit.body):
+            if task is not None and not isinstance(stmt, ast.Assign | ast.LogStmt |
+                                                   ast.TaskStmt):
+                self.errors.append(BlockcError(
+                    "a task holds equations and log statements only; declare parameters, "
+                    "inputs and outputs outside it", stmt.span,
+                    [Note("in this task", task.span)]))
+            elif isinstance(stmt, ast.ParamStmt):
                 for d in stmt.defs:
                     if declare(d.name, d.span):
                         scope.params[d.name] = prefix + d.name
@@ -268,6 +308,9 @@ class Elaborator:
                                                    "ctl.loop.i)", item.span))
                 else:
                     self.logs.append((scope.prefix + path, item.span))
+            return
+        if isinstance(stmt, ast.TaskStmt):
+            elaborate_task(self, stmt, scope, stack)
             return
         if not isinstance(stmt, ast.Assign) or stmt.target not in scope.declared:
             return
@@ -331,6 +374,10 @@ class Elaborator:
             self._owner = outer
         node = self._add_node(name, block, inputs, params, statics, call.span, spans, text,
                               anonymous)
+        if node.task is not None and any(s.kind == "cont" for s in block.states(node)):
+            raise BlockcError(f"{block.name} integrates continuously, every frame, and cannot "
+                              "be inside a task: use a discrete block (DINT, ...) there",
+                              call.span)
         block.check(node)
 
     def _lower_arg(self, block: Block, spec: ArgSpec, arg: ast.Arg | None, scope: Scope,
@@ -435,7 +482,9 @@ class Elaborator:
                   anonymous: bool = False, unit: str | None = None) -> Node:
         node = Node(len(self.nodes), name, block, inputs, params, statics, span, spans, text,
                     anonymous=anonymous,
-                    unit=self._unit_name if unit is None else unit)
+                    unit=self._unit_name if unit is None else unit, task=self._task)
+        if self._task is not None and self.tasks[self._task].event:
+            node.after.append(self.tasks[self._task].event)
         self.nodes.append(node)
         self.signals[name] = node.id
         self.signal_spans[name] = span
@@ -491,6 +540,8 @@ class Elaborator:
                               f"{e.id}.{inst.outputs[0] if inst.outputs else 'y'}", e.span)
         if e.id == "pi":
             return Const(e.span, math.pi)
+        if e.id == "frac" and scope.frac is not None:
+            return Sig(e.span, scope.frac)
         if e.id in REGISTRY or e.id in FUNCTIONS:
             raise BlockcError(f"'{e.id}' is a block or function: call it, as {e.id}(...)", e.span)
         known = list(scope.signals) + list(scope.params) + list(scope.instances)
@@ -608,5 +659,7 @@ def _match_args(call: ast.Call, specs: list[tuple[str, bool]], what: str) -> dic
     return out
 
 
-def elaborate(files: FileScope, loader: Loader, overrides: Mapping[str, Quantity]) -> DiagramIR:
-    return Elaborator(loader, overrides).top(files)
+def elaborate(files: FileScope, loader: Loader, overrides: Mapping[str, Quantity],
+              frame: float | None = None) -> DiagramIR:
+    """Elaborate the file's diagram; `frame` replaces the diagram's own frame."""
+    return Elaborator(loader, overrides, frame).top(files)

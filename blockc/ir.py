@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from .blocks.base import Block
 
 __all__ = [
-    "IExpr", "Const", "Sig", "Par", "Bin", "Un", "Fn", "Node", "ParamDecl", "LogItem",
+    "IExpr", "Const", "Sig", "Par", "Bin", "Un", "Fn", "Node", "ParamDecl", "LogItem", "Task",
     "DiagramIR", "Schedule", "is_const", "signals_in", "params_in", "REAL", "BOOL",
 ]
 
@@ -147,10 +147,26 @@ class Node:
     out_type: str = REAL
     anonymous: bool = False  # a block call nested inside an expression
     unit: str = ""  # the diagram or subsystem whose text defines this node
+    task: int | None = None  # the multi-rate or event task the node runs in (None: every frame)
+    after: list[str] = field(default_factory=list)  # signals it must follow (an event's detector)
 
     @property
     def kind(self) -> str:
         return self.block.name
+
+
+@dataclass
+class Task:
+    """A group of nodes that runs every N frames (`every`) or when an event happens (`on`)."""
+
+    id: int
+    kind: str  # "every" | "event"
+    span: Span
+    period: int = 1  # frames (every)
+    offset: int = 0  # frames (every)
+    period_time: float | None = None  # the period as written, when given as a time
+    offset_time: float | None = None
+    event: str | None = None  # the detector node's signal (event): < 0 no event, else frac
 
 
 @dataclass(frozen=True)
@@ -174,6 +190,7 @@ class DiagramIR:
     logs: list[LogItem]
     param_values: dict[str, float] = field(default_factory=dict)
     instance_outputs: dict[str, list[str]] = field(default_factory=dict)
+    tasks: list[Task] = field(default_factory=list)
 
     def resolve(self, path: str) -> str | None:
         """The signal a dotted path names (an instance with one output names that output)."""

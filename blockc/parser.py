@@ -244,6 +244,15 @@ class _ToAst(Transformer):
     def log_stmt(self, meta, children):
         return ast.LogStmt(self._s(meta), tuple(children))
 
+    def every_stmt(self, meta, children):
+        period, offset, body = children if len(children) == 3 else (children[0], None,
+                                                                       children[-1])
+        return ast.TaskStmt(self._s(meta), "every", period, offset, tuple(body))
+
+    def on_stmt(self, meta, children):
+        trigger, body = children
+        return ast.TaskStmt(self._s(meta), "on", trigger, None, tuple(body))
+
     def assign(self, meta, children):
         name, value = children
         return ast.Assign(self._s(meta), name.value, _tspan(self.file, name), value)

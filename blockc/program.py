@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+import re
 import time
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
+from .blocks.io import IMAGE_SIZE, N_ANALOG, N_DIGITAL, channel_name
 from .cache import load_generated
 from .codegen.module import GeneratedModule
 from .consteval import ParamEvaluator
@@ -63,13 +65,14 @@ class Program:
 
     def __init__(self, source: Path | tuple[str, str],
                  params: Mapping[str, ParamValue] | None = None, *, method: str | None = None,
-                 log: list[str] | None = None):
+                 log: list[str] | None = None, frame: float | None = None):
         self._source = source
         self._method = method
+        self._frame = frame
         self._log_request = list(log) if log else None
         self.overrides = {k: _quantity(k, v) for k, v in (params or {}).items()}
         t0 = time.perf_counter()
-        front = compile_front(source, self.overrides, method, self._log_request)
+        front = compile_front(source, self.overrides, method, self._log_request, frame)
         self.ir: DiagramIR = front.ir
         self.schedule: Schedule = front.schedule
         self.log_labels, self.log_names = front.log_labels, front.log_names
@@ -77,7 +80,8 @@ class Program:
         self.module, self.module_path = load_generated(self.generated.source)
         self.kernel = self.module.run
         self._P = self._bind({})
-        self._call(self._P, self.ir.frame, 0, 1, np.empty((1, len(self.log_names) + 1)))
+        self._call(self._P, self.ir.frame, 0, 1, np.empty((1, len(self.log_names) + 1)),
+                   np.zeros(IMAGE_SIZE), np.zeros(IMAGE_SIZE))
         self.compile_time = time.perf_counter() - t0
 
     # ---- facts
@@ -132,20 +136,47 @@ class Program:
     def with_params(self, **params: ParamValue) -> Program:
         """A program with new parameter defaults (recompiles only if the code changes)."""
         merged = {**self.overrides, **{k: _quantity(k, v) for k, v in params.items()}}
-        return Program(self._source, merged, method=self._method, log=self._log_request)
+        return Program(self._source, merged, method=self._method, log=self._log_request,
+                       frame=self._frame)
 
     # ---- running
-    def _call(self, P, h, n_frames, decim, LOG):
-        return self.kernel(P, self.generated.table_data, float(h), int(n_frames), int(decim), LOG)
+    def _call(self, P, h, n_frames, decim, LOG, IN, OUT):
+        return self.kernel(P, self.generated.table_data, float(h), int(n_frames), int(decim), LOG,
+                           IN, OUT)
+
+    def input_image(self, inputs: Mapping[str, float | bool] | None) -> np.ndarray:
+        """The input image for a run of the diagram alone: `{"AI3": 2.5, "DI0": True}`."""
+        image = np.zeros(IMAGE_SIZE)
+        for name, value in (inputs or {}).items():
+            m = re.fullmatch(r"(AI|DI)(\d+)", name)
+            limit = N_ANALOG if m and m.group(1) == "AI" else N_DIGITAL
+            if m is None or int(m.group(2)) >= limit:
+                raise BlockcError(f"input '{name}': expected AI0..AI{N_ANALOG - 1} (volts) or "
+                                  f"DI0..DI{N_DIGITAL - 1} (0 or 1)")
+            try:
+                v = float(value)
+            except (TypeError, ValueError):
+                raise BlockcError(f"input {name}: expected a number, got {value!r}") from None
+            image[int(m.group(2)) + (0 if m.group(1) == "AI" else N_ANALOG)] = v
+        return image
 
     def run(self, duration: float | str, *, frame: float | str | None = None,
-            params: Mapping[str, ParamValue] | None = None, decimate: int = 1) -> Result:
+            params: Mapping[str, ParamValue] | None = None, decimate: int = 1,
+            inputs: Mapping[str, float | bool] | None = None) -> Result:
         """Run from t = 0 to t = duration (inclusive) at the fixed frame; log every `decimate`
-        frames. Raises SimulationError (with `.result` holding the log so far) on a fault."""
+        frames. `inputs` holds the input image for the run (`{"AI3": 2.5}`). Raises
+        SimulationError (with `.result` holding the log so far) on a fault."""
         params = dict(params or {})
         if self._structural_change(params):
-            return self.with_params(**params).run(duration, frame=frame, decimate=decimate)
+            return self.with_params(**params).run(duration, frame=frame, decimate=decimate,
+                                                  inputs=inputs)
         h = self.ir.frame if frame is None else _seconds("frame", frame)
+        if h != self.ir.frame and any(t.period_time is not None or t.offset_time is not None
+                                      for t in self.ir.tasks):
+            # task periods written as times are whole numbers of frames of the compiled frame
+            return Program(self._source, self.overrides, method=self._method,
+                           log=self._log_request, frame=h).run(
+                duration, params=params, decimate=decimate, inputs=inputs)
         T = _seconds("duration", duration, allow_zero=True)
         if isinstance(decimate, bool) or not isinstance(decimate, int) or decimate < 1:
             raise BlockcError(f"decimate must be a whole number >= 1, got {decimate!r}")
@@ -153,10 +184,12 @@ class Program:
         P = self._bind(params) if params else self._P
         rows = (n_frames + decimate - 1) // decimate
         LOG = np.empty((rows, len(self.log_names) + 1), dtype=np.float64)
+        IN, OUT = self.input_image(inputs), np.zeros(IMAGE_SIZE)
         t0 = time.perf_counter()
-        done, n_log, status = self._call(P, h, n_frames, decimate, LOG)
+        done, n_log, status = self._call(P, h, n_frames, decimate, LOG, IN, OUT)
         wall = time.perf_counter() - t0
         result = Result(LOG[:n_log], self.log_labels, h, int(done), wall, self.ir.name)
+        result.outputs = self._output_channels(OUT)
         if status >= 0:
             check = self.generated.checks[status]
             raise SimulationError(
@@ -164,6 +197,16 @@ class Program:
                 f"t = {done * h:.9g} s (frame {done}); the log up to t = {(done - 1) * h:.9g} s "
                 "is kept", check.span, result)
         return result
+
+    def _output_channels(self, OUT: np.ndarray) -> dict[str, float]:
+        """The final output image, by channel name, for the channels the diagram drives."""
+        out = {}
+        for node in self.ir.nodes:
+            kind = getattr(node.block, "io_kind", None)
+            if kind in ("AO", "DO"):
+                ch = node.statics["ch"]
+                out[channel_name(kind, ch)] = float(OUT[ch + (N_ANALOG if kind == "DO" else 0)])
+        return out
 
     # ---- listings
     def dump(self) -> str:

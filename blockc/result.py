@@ -26,6 +26,7 @@ class Result:
         self.wall_time = wall_time
         self.diagram = diagram
         self._index = {n: i + 1 for i, n in enumerate(self.names)}
+        self.outputs: dict[str, float] = {}  # the final output image (AO0, DO1, ...)
 
     @property
     def t(self) -> np.ndarray:

@@ -25,6 +25,8 @@ def _graph(ir: DiagramIR) -> nx.DiGraph:
         for port in node.block.feedthrough_ports(node):
             for sig in signals_in(node.inputs[port]):
                 g.add_edge(ir.signals[sig], node.id, port=port, signal=sig)
+        for sig in node.after:  # a task's statements follow the detector of its event
+            g.add_edge(ir.signals[sig], node.id, port="(event)", signal=sig)
     return g
 
 
@@ -58,17 +60,21 @@ def _continuous_path(ir: DiagramIR, g: nx.DiGraph, order: list[Node]) -> list[No
         if i in varying:
             continue
         varying.add(i)
-        stack.extend(j for j in g.successors(i) if not ir.nodes[j].block.sampled)
+        stack.extend(j for j in g.successors(i)
+                     if not ir.nodes[j].block.sampled and ir.nodes[j].task is None)
     needed: set[int] = set()
     for n in ir.nodes:
         if any(s.kind == "cont" for s in n.block.states(n)):
+            # every input of a continuous block may enter its derivative (DERIV and LEADLAG
+            # read their feedthrough input there too)
             for port in n.block.ports():
-                if not port.feedthrough:
-                    for sig in signals_in(n.inputs[port.name]):
-                        src = ir.signals[sig]
-                        needed.add(src)
-                        needed |= nx.ancestors(g, src)
-    return [n for n in order if n.id in varying and n.id in needed and not n.block.sampled]
+                for sig in signals_in(n.inputs[port.name]):
+                    src = ir.signals[sig]
+                    needed.add(src)
+                    needed |= nx.ancestors(g, src)
+    # Task nodes run at their own rate: held over the frame like any sampled block.
+    return [n for n in order if n.id in varying and n.id in needed and not n.block.sampled
+            and n.task is None]
 
 
 def schedule(ir: DiagramIR) -> Schedule:

@@ -145,18 +145,14 @@ def test_library_elaborates(example: Example):
 
 
 def test_reference_is_complete():
-    """The reference names every block, function, unit and method that blockc knows."""
-    from blockc.blocks import REGISTRY
+    """The reference names every function, unit and method that blockc knows (the blocks are
+    in the generated docs/blocks.md, checked by test_blocks_doc.py)."""
     from blockc.elaborate import METHODS
     from blockc.runtime import FUNCTIONS
     from blockc.units import unit_names
 
     doc = (ROOT / "docs" / "language.md").read_text(encoding="utf-8")
-    missing = [f"block {b}" for b in REGISTRY if f"`{b}" not in doc]
-    missing += [f"function {f}" for f in FUNCTIONS if f"`{f}(" not in doc]
+    missing = [f"function {f}" for f in FUNCTIONS if f"`{f}(" not in doc]
     missing += [f"unit {u}" for u in unit_names() if f"| `{u}` |" not in doc]
     missing += [f"method {m}" for m in METHODS if f"`{m}`" not in doc]
-    for block in REGISTRY.values():
-        missing += [f"argument {block.name}.{a.name}" for a in block.args
-                    if f"`{a.name}`" not in doc]
     assert not missing, f"docs/language.md does not mention: {', '.join(missing)}"

@@ -217,11 +217,11 @@ def test_unknown_logged_signal():
 def test_too_many_positional_arguments():
     err = one_error("""\
         diagram d
-          y = INT(1, 2, 3, 4, 5)
+          y = LIMIT(1, 2, 3, 4)
         end
         """)
-    assert_at(err, 2, 23)  # the first argument too many
-    assert_says(err, "INT", "at most 4", "got 5")
+    assert_at(err, 2, 22)  # the first argument too many
+    assert_says(err, "LIMIT", "at most 3", "got 4")
 
 
 def test_unknown_named_argument():

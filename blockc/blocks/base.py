@@ -111,6 +111,9 @@ class EmitContext:
         self.h = h
         self.k = k
         self.td = table_base
+        self.stage = False  # True while re-evaluating the continuous path at a Runge-Kutta stage
+        self.image_in = "IN"  # the input image (I/O blocks read it)
+        self.image_out = "OUT"  # the output image (I/O blocks write it)
 
     def inp(self, port_name: str) -> str:
         return self._inputs[port_name]
@@ -187,6 +190,10 @@ class Block:
 
     def emit_update(self, node: Node, c: EmitContext) -> list[str]:
         """Discrete state update, once per frame, from inputs at t_k."""
+        return []
+
+    def emit_safe(self, node: Node, c: EmitContext) -> list[str]:
+        """Lines that write the block's safe output (run on a fault, before the run stops)."""
         return []
 
     def finite_checks(self, node: Node, c: EmitContext) -> list[str]:

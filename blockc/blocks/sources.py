@@ -1,12 +1,26 @@
-"""Sources: functions of time, evaluated at stage times when they feed a continuous state."""
+"""Sources: functions of time, evaluated at stage times when they feed a continuous state.
+
+A source that is continuous in time (TIME, RAMP, SINE, PROFILE) is a `time_source`: on the
+continuous path it is evaluated at each Runge-Kutta stage's own time, so a forced problem keeps the
+method's order. A discontinuous one (STEP, PULSE) or one that is a sample by nature (NOISE, FRAME)
+is `sampled`: held over the frame, so a jump never falls inside an integration step.
+"""
 
 from __future__ import annotations
 
-from ..ir import Node
-from ..units import ANGLE, FREQUENCY, TIME
-from .base import Block, EmitContext, param
+import hashlib
+import math
+from pathlib import Path
 
-__all__ = ["Time", "Step", "Ramp", "Sine"]
+import numpy as np
+
+from ..errors import BlockcError
+from ..ir import Node
+from ..tables import check_breakpoints, load_csv_columns
+from ..units import ANGLE, FREQUENCY, TIME
+from .base import Block, EmitContext, StateSpec, array, choice, param, string
+
+__all__ = ["Time", "Step", "Ramp", "Sine", "Pulse", "Profile", "Noise", "Frame"]
 
 # A step at time T fires on the first frame with t_k >= T. t_k = k*h is rounded, so a switching
 # time that is a whole number of frames is compared with a tolerance of a millionth of a frame.
@@ -80,5 +94,184 @@ class Sine(Block):
                 f"math.sin(6.283185307179586 * {c.par('freq')} * {c.t} + {c.par('phase')})"]
 
 
+class Pulse(Block):
+    name = "PULSE"
+    family = "sources"
+    summary = "pulse train: y = amp for width seconds every period seconds from delay, else 0"
+    details = (
+        "y(t) = amp when t >= delay and (t - delay) mod period < width, else 0: the pulses "
+        "start at delay, delay + period, ... and last width each. Like STEP the output is held "
+        "over the frame, and each edge falls on the first frame boundary at or after its time "
+        "(times are compared with a tolerance of 1e-6 frame, so edges at whole numbers of "
+        "frames land on those frames although k*h is rounded). width = 0 gives no pulse, "
+        "width = period a constant amp from delay on. A negative delay is a train that "
+        "started before t = 0. Checked: period > 0, 0 <= width <= period.")
+    sampled = True
+    args = (
+        param("period", doc="time from the start of one pulse to the next", dim=TIME),
+        param("width", doc="duration of each pulse", dim=TIME),
+        param("amp", 1.0, "value during a pulse"),
+        param("delay", 0.0, "start of the first pulse", dim=TIME),
+    )
+
+    def check_values(self, node: Node, values: dict[str, float]) -> None:
+        period, width, delay = values["period"], values["width"], values["delay"]
+        if not (period > 0 and math.isfinite(period)):
+            raise self.fail(node, "period", f"period must be a positive time, got {period:g} s")
+        if not 0 <= width <= period:
+            raise self.fail(node, "width", f"width must be between 0 and the period "
+                                           f"({period:g} s), got {width:g} s")
+        if not math.isfinite(delay):
+            raise self.fail(node, "delay", f"delay must be finite, got {delay:g} s")
+
+    def emit_output(self, node: Node, c: EmitContext) -> list[str]:
+        ph = c.state("ph")  # time since the first pulse's start, with the frame tolerance
+        return [f"{ph} = {c.t} - {c.par('delay')} + {_EPS_FRAMES} * {c.h}",
+                f"{c.out} = {c.par('amp')} if {ph} >= 0.0 and "
+                f"mod_({ph}, {c.par('period')}) < {c.par('width')} else 0.0"]
+
+
+class Profile(Block):
+    """A piecewise-linear function of time is continuous, so like RAMP it is a time source:
+    evaluated at the stage times of a Runge-Kutta step, its integral is exact on each segment
+    (only a step that straddles a breakpoint loses the method's order). Holding it over the frame
+    would cost an O(h) error in everything it drives."""
+
+    name = "PROFILE"
+    family = "sources"
+    summary = "piecewise-linear profile of time from points (t, y), held at the ends"
+    details = (
+        "y(t) interpolates linearly between the points (t_i, y_i), given inline "
+        "(PROFILE(t = [0, 5, 10], y = [20, 20, 70])) or as a CSV file with columns t, y (a "
+        "header row and # comments allowed; the path is relative to the diagram). The times "
+        "must be strictly increasing; before the first and after the last, y holds the end "
+        "value. A profile is continuous, so on the continuous path it is evaluated at each "
+        "integration stage's time, like RAMP; a jump is a steep segment, or a STEP. The "
+        "points are compile-time data: changing them recompiles (from the cache if that "
+        "profile was compiled before).")
+    time_source = True
+    args = (
+        array("t", None, "times of the points (strictly increasing)"),
+        array("y", None, "values at those times"),
+        string("file", None, "CSV file with columns t, y (path relative to the diagram)"),
+    )
+
+    def check(self, node: Node) -> None:
+        """Load the points (from the file or inline) and check them; keep them in statics."""
+        s = node.statics
+        if s["file"] is not None and (s["t"] is not None or s["y"] is not None):
+            raise self.fail(node, "file", "give either file = ... or t = [...], y = [...], "
+                                          "not both")
+        if s["file"] is not None:
+            path = Path(s["file"])
+            if not path.is_absolute():
+                path = Path(node.span.file).parent / path
+            (t, y), spans = load_csv_columns(path, node.arg_spans["file"], 2)
+            s["table_path"] = str(path.resolve())  # a dependency of the compiled program
+        else:
+            if s["t"] is None or s["y"] is None:
+                raise self.fail(node, None, "needs times t = [...] and values y = [...], or "
+                                            "file = \"profile.csv\"")
+            t = np.asarray(s["t"], dtype=np.float64)
+            y = np.asarray(s["y"], dtype=np.float64)
+            spans = list(s.get("t_spans", []))
+            if len(t) != len(y):
+                raise self.fail(node, "y", f"t has {len(t)} times but y has {len(y)} values")
+            for name, values in (("t", t), ("y", y)):
+                for v, sp in zip(values, s.get(f"{name}_spans", []), strict=True):
+                    if not math.isfinite(v):
+                        raise BlockcError(f"PROFILE: {name} values must be finite, got {v:g}",
+                                          sp)
+        check_breakpoints(t, spans, "PROFILE", node.arg_spans.get("t", node.span))
+        s["table"] = (t, y)
+
+    def emit_output(self, node: Node, c: EmitContext) -> list[str]:
+        n = len(node.statics["table"][0])
+        off = node.statics["table_offset"]
+        return [f"{c.out} = tab1_({c.td}, {off}, {n}, {c.t}, 0)"]  # 0: hold the end values
+
+
+# Seeds are whole numbers that a float64 parameter holds exactly.
+_MAX_SEED = 2**53
+
+
+def stream_key(name: str) -> int:
+    """The part of a NOISE block's stream that comes from its full signal name (63 bits)."""
+    return int.from_bytes(hashlib.sha256(name.encode("utf-8")).digest()[:8], "little") >> 1
+
+
+class Noise(Block):
+    name = "NOISE"
+    family = "sources"
+    summary = "seeded noise, uniform in [-amp, amp) or gaussian with deviation sigma, per frame"
+    details = (
+        "One draw per frame, held over the frame. The generator is splitmix64 "
+        "(blockc/runtime/signals.py), not numpy's: a run is the same numbers compiled and as "
+        "plain Python, on any machine. Each NOISE block has its own stream, started from its "
+        "`seed` and its full signal name (`ctl.sensor.n`): two blocks with the same seed, such "
+        "as one NOISE in two instances of a subsystem, are independent, and adding or "
+        "removing a block never changes another block's numbers. Name a NOISE (`n = "
+        "NOISE(...)`) for a stream that stays the same when the diagram is edited: the name of "
+        "a NOISE nested in an expression carries a counter of the blocks before it. `seed` "
+        "is a parameter: another seed is another run without recompiling. `uniform`: "
+        "y = amp*(2u - 1), u uniform on [0, 1) in steps of 2^-53. `gaussian`: y = sigma*z, z "
+        "standard normal by Box-Muller from two draws.")
+    sampled = True
+    args = (
+        choice("kind", ("uniform", "gaussian"), "uniform", "distribution"),
+        param("amp", 1.0, "half-width of the uniform distribution (kind = uniform)"),
+        param("sigma", 1.0, "standard deviation (kind = gaussian)"),
+        param("seed", 0.0, "a whole number 0 .. 2^53 selecting the run's realization"),
+    )
+
+    def states(self, node: Node) -> list[StateSpec]:
+        return [StateSpec("s", "disc", "generator state")]
+
+    def finite_checks(self, node: Node, c: EmitContext) -> list[str]:
+        return []  # a 64-bit integer
+
+    def check(self, node: Node) -> None:
+        wrong = "sigma" if node.statics["kind"] == "uniform" else "amp"
+        if wrong in node.arg_spans:
+            right = "amp" if wrong == "sigma" else "sigma"
+            raise self.fail(node, wrong, f"{wrong} is not used by kind = {node.statics['kind']} "
+                                         f"noise; give {right}")
+
+    def check_values(self, node: Node, values: dict[str, float]) -> None:
+        for name in ("amp", "sigma"):
+            v = values[name]
+            if not (v >= 0 and math.isfinite(v)):
+                raise self.fail(node, name, f"{name} must be a finite value >= 0, got {v:g}")
+        seed = values["seed"]
+        if not (0 <= seed <= _MAX_SEED and float(seed).is_integer()):
+            raise self.fail(node, "seed", f"seed must be a whole number from 0 to 2^53, "
+                                          f"got {seed:g}")
+
+    def emit_init(self, node: Node, c: EmitContext) -> list[str]:
+        return [f"{c.state('s')} = noise_seed_({c.par('seed')}, {stream_key(node.name)})"]
+
+    def emit_output(self, node: Node, c: EmitContext) -> list[str]:
+        s = c.state("s")
+        if node.statics["kind"] == "uniform":
+            return [f"{c.out} = {c.par('amp')} * (2.0 * noise_uniform_({s}) - 1.0)"]
+        return [f"{c.out} = {c.par('sigma')} * noise_gauss_({s})"]
+
+    def emit_update(self, node: Node, c: EmitContext) -> list[str]:
+        draws = 1 if node.statics["kind"] == "uniform" else 2  # Box-Muller uses two
+        return [f"{c.state('s')} = noise_next_({c.state('s')}, {draws})"]
+
+
+class Frame(Block):
+    name = "FRAME"
+    family = "sources"
+    summary = "the frame counter: y = k (0, 1, 2, ...) as a real"
+    details = ("The index of the frame, t_k = k*h: a whole number, exact up to 2^53. The "
+               "same for the whole frame (sampled).")
+    sampled = True
+
+    def emit_output(self, node: Node, c: EmitContext) -> list[str]:
+        return [f"{c.out} = {c.k} * 1.0"]  # k is an integer; * 1.0 makes a real in both modes
+
+
 # The blocks of this family, in the order `blockc blocks` lists them.
-BLOCKS = [Time, Step, Ramp, Sine]
+BLOCKS = [Time, Step, Ramp, Sine, Pulse, Profile, Noise, Frame]

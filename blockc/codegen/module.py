@@ -53,6 +53,8 @@ class _Gen:
                                   self.slots)
         self.tables: list[np.ndarray] = []
         self.table_len = 0
+        self.event_tasks = {t.event: t.id for t in ir.tasks if t.kind == "event"}
+        self._phase = ""
         self.cont: list[tuple[Node, str, str]] = []  # (node, state key, variable)
         for node in sched.order:
             for st in node.block.states(node):
@@ -69,8 +71,44 @@ class _Gen:
         for p in node.block.ports():
             inputs[p.name] = self.exprs.typed(node.inputs[p.name], p.type)
         params = {name: self.exprs.real(e) for name, e in node.params.items()}
-        return EmitContext(node, self.sig_var[node.name], inputs, params,
-                           lambda key, n=node: self._state_var(n, key), t, "h", "k", "TD")
+        c = EmitContext(node, self.sig_var[node.name], inputs, params,
+                        lambda key, n=node: self._state_var(n, key), t, self._step(node), "k",
+                        "TD")
+        c.stage = t != "t"
+        return c
+
+    def _step(self, node: Node) -> str:
+        """The time step a node's discrete states advance by: its task's, or the frame."""
+        if node.task is None:
+            return "h"
+        task = self.ir.tasks[node.task]
+        return f"({task.period} * h)" if task.kind == "every" else f"hev{task.id}"
+
+    def guarded(self, e: Emitter, items: list[tuple[Node, list[str]]]) -> None:
+        """Emit node code in order; the code of a task's nodes runs only when the task fires."""
+        current: int | None = None
+        for node, lines in items:
+            if not lines:
+                continue
+            if node.task != current:
+                if current is not None:
+                    e.level -= 1
+                if node.task is not None:
+                    e(f"if fire{node.task}:")
+                    e.level += 1
+                current = node.task
+            self.comment(e, node)
+            e(*lines)
+            task = self.event_tasks.get(node.name)
+            if task is not None and self._phase == "outputs":
+                ev = self.sig_var[node.name]
+                e(f"fire{task} = {ev} >= 0.0",
+                  f"if fire{task}:",
+                  f"    tev{task} = t - (1.0 - {ev}) * h  # when the event happened",
+                  f"    hev{task} = tev{task} - tlast{task}",
+                  f"    tlast{task} = tev{task}")
+        if current is not None:
+            e.level -= 1
 
     def _place_tables(self) -> None:
         for node in self.ir.nodes:
@@ -91,6 +129,9 @@ class _Gen:
     def node_code(self, e: Emitter, node: Node, t: str = "t") -> None:
         self.comment(e, node)
         e(*node.block.emit_output(node, self.ctx(node, t)))
+
+    def node_lines(self, node: Node) -> list[str]:
+        return node.block.emit_output(node, self.ctx(node))
 
     def derivative_lines(self, stage: int) -> list[str]:
         lines = []
@@ -168,9 +209,12 @@ class _Gen:
              f"from blockc.runtime import {', '.join(HELPERS)}", "",
              f"N_SLOTS = {len(self.slots.exprs)}", f"N_LOG = {len(self.log_names) + 1}", "", "",
              '@njit(cache=True, nogil=True, error_model="numpy")',
-             "def run(P, TD, h, n_frames, decim, LOG):")
+             "def run(P, TD, h, n_frames, decim, LOG, IN, OUT):")
         with head.indent():
-            head('"""Run n_frames frames; return (frames done, rows logged, status)."""')
+            head('"""Run n_frames frames; return (frames done, rows logged, status).',
+                 "",
+                 "IN and OUT are the I/O bus images (analog channels in volts, then digital",
+                 'lines as 0/1): IN is read by ADC and DIN blocks, OUT written by DAC and DOUT."""')
             for i in range(len(self.slots.exprs)):
                 head(f"p{i} = P[{i}]")
         data = np.concatenate(self.tables) if self.tables else np.zeros(1)
@@ -187,12 +231,28 @@ class _Gen:
                 e(*lines)
         for j in range(len(self.cont)):
             e(f"dp_{j} = 0.0")
+        if self.ir.tasks:
+            e("# ---- tasks: outputs hold their value until the task first runs")
+            for node in self.sched.order:
+                if node.task is not None:
+                    e(f"{self.sig_var[node.name]} = "
+                      f"{'False' if self.sched.types[node.name] == 'bool' else '0.0'}")
+            for task in self.ir.tasks:
+                e(f"fire{task.id} = False")
+                if task.kind == "event":
+                    e(f"tev{task.id} = 0.0", f"tlast{task.id} = 0.0", f"hev{task.id} = 0.0")
         e("n_log = 0", "countdown = 0", "status = -1", "k = 0")
         e("while k < n_frames:")
         with e.indent():
-            e("t = k * h", "# ---- outputs phase")
-            for node in self.sched.order:
-                self.node_code(e, node)
+            e("t = k * h")
+            for task in self.ir.tasks:
+                if task.kind == "every":
+                    e(f"fire{task.id} = k >= {task.offset} and "
+                      f"(k - {task.offset}) % {task.period} == 0")
+            e("# ---- outputs phase")
+            self._phase = "outputs"
+            self.guarded(e, [(n, self.node_lines(n)) for n in self.sched.order])
+            self._phase = "update"
             if self.cont:
                 e("# ---- derivatives at t_k")
                 e(*self.derivative_lines(1))
@@ -206,10 +266,7 @@ class _Gen:
             updates = [(n, n.block.emit_update(n, self.ctx(n))) for n in self.sched.order]
             if any(lines for _, lines in updates):
                 e("# ---- discrete update (inputs at t_k)")
-                for node, lines in updates:
-                    if lines:
-                        self.comment(e, node)
-                        e(*lines)
+                self.guarded(e, updates)
             self.method(e)
             e("k += 1")
             self._checks = self.checks()
@@ -221,6 +278,10 @@ class _Gen:
                     for i, (x, _) in enumerate(self._checks):
                         e(f"{'if' if i == 0 else 'elif'} not math.isfinite({x}):")
                         e(f"    status = {i}")
+                    safe = [line for n in self.sched.order
+                            for line in n.block.emit_safe(n, self.ctx(n))]
+                    if safe:
+                        e("# outputs to their safe values before stopping", *safe)
                     e("break")
         e("return k, n_log, status")
 

@@ -160,9 +160,71 @@ def max_(a: float, b: float) -> float:
     return a if a >= b or b != b else b
 
 
+@_jit
+def wrap_(x: float, lo: float, hi: float) -> float:
+    """x moved by a whole number of periods (hi - lo) into [lo, hi); an x already there is
+    returned unchanged. nan when the interval is empty (hi <= lo, or a bound is nan), when x is
+    not finite, or when x is outside an interval of infinite width (no period to wrap by)."""
+    if lo <= x < hi:
+        return x
+    w = hi - lo
+    if not (w > 0.0 and math.isfinite(w) and math.isfinite(x)):
+        return math.nan
+    # np.fmod is exact (the IEEE remainder of the rounded operands, no rounding of its own), so
+    # the only rounding is in x - lo: floor-based a - w*floor(a/w) can be off by a whole period
+    # when a/w rounds to an integer. math.fmod is not available compiled, and its Python
+    # version raises where np.fmod gives nan; every argument here is finite and w > 0.
+    a = x - lo
+    if math.isfinite(a):
+        r = float(np.fmod(a, w))
+    else:  # x - lo overflowed: reduce both ends first (each remainder is exact, |r| < 2w)
+        r = float(np.fmod(x, w)) - float(np.fmod(lo, w))
+        if not math.isfinite(r):
+            return math.nan
+        r = float(np.fmod(r, w))
+    if r < 0.0:
+        r += w
+    y = lo + r
+    # r + w and lo + r can round up to the period's end; hi is the same point as lo modulo
+    # the period, and lo keeps the result inside [lo, hi).
+    return y if y < hi else lo
+
+
+@_jit
+def deadband_(u: float, lo: float, hi: float) -> float:
+    """0 inside [lo, hi], u - hi above it, u - lo below it (continuous); nan passes through."""
+    if u > hi:
+        return u - hi
+    if u < lo:
+        return u - lo
+    return 0.0 if u == u else u
+
+
+# Beyond |u/step| >= 2**50 the floats around u are more than step/8 apart: u is returned as is.
+# Below it, q = step*n for a whole n with |n| <= 2**50, and q/step rounds back to within 0.25 of
+# n (two roundings of relative size 2**-53 each), so QUANT(QUANT(u)) == QUANT(u) in both cases.
+_QUANT_LIMIT = 2.0**50
+
+
+@_jit
+def quant_(u: float, step: float) -> float:
+    """The multiple of step nearest to u, ties to the even multiple (IEEE round half to even,
+    decided on the computed u/step). u is returned unchanged when it is not finite or when
+    |u/step| >= 2**50; nan for a step that is not positive and finite (the block checks it)."""
+    if not (step > 0.0 and step < math.inf):
+        return math.nan
+    r = u / step
+    if not abs(r) < _QUANT_LIMIT:  # also nan and inf
+        return u
+    # np.rint rounds half to even and keeps a float (round() returns an int, which overflows
+    # when compiled); float() makes it a Python float in plain-Python mode.
+    return step * float(np.rint(r))
+
+
 # Names the code generator may emit, and the user-visible math functions: name -> (helper, arity).
 HELPERS = ("div_", "pow_", "mod_", "sqrt_", "exp_", "log_", "log10_", "asin_", "acos_", "sin_",
-           "cos_", "tan_", "sinh_", "cosh_", "floor_", "ceil_", "sign_", "clamp_", "min_", "max_")
+           "cos_", "tan_", "sinh_", "cosh_", "floor_", "ceil_", "sign_", "clamp_", "min_", "max_",
+           "wrap_", "deadband_", "quant_")
 
 FUNCTIONS: dict[str, tuple[str, int]] = {
     "sin": ("sin_", 1), "cos": ("cos_", 1), "tan": ("tan_", 1),
@@ -172,6 +234,7 @@ FUNCTIONS: dict[str, tuple[str, int]] = {
     "log10": ("log10_", 1), "sqrt": ("sqrt_", 1), "abs": ("abs", 1), "sign": ("sign_", 1),
     "floor": ("floor_", 1), "ceil": ("ceil_", 1), "min": ("min_", 2),
     "max": ("max_", 2), "hypot": ("math.hypot", 2), "pow": ("pow_", 2), "mod": ("mod_", 2),
+    "wrap": ("wrap_", 3),
 }
 
 

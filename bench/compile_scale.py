@@ -1,0 +1,95 @@
+"""Generated-code size and compile time against diagram size.
+
+Synthetic diagrams of N blocks (N = 100, 1000, 5000 by default): chains of cells, each cell a
+saturated proportional loop around a first-order lag with a table and a discrete integrator
+(5 blocks: EXPR, LIMIT, INT, TAB1, DINT), integrated with rk4 so that the continuous path is
+re-emitted per stage, as in a real model. For each N, in fresh processes: the cold compile (empty
+cache directory, runtime helpers already cached) and the warm start (second process, same cache),
+both as whole-process wall time; and the generated module's size in lines.
+
+    python bench/compile_scale.py [--sizes 100,1000,5000] [--reps 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+CHILD = """
+import sys, time
+t0 = time.perf_counter()
+import blockc
+p = blockc.compile_file(sys.argv[1])
+p.run(0.001)
+print(len(p.source.splitlines()), round(time.perf_counter() - t0, 3), p.compile_time)
+"""
+
+
+def diagram(n_blocks: int) -> str:
+    """A diagram of about n_blocks blocks (5 per cell)."""
+    cells = max(1, n_blocks // 5)
+    lines = [f"diagram scale{n_blocks}", "  frame 100 us", "  method rk4",
+             "  param kp = 2.0, tau = 0.05, ki = 0.1", "  r = STEP(at = 1 ms, to = 1.0)"]
+    prev = "r"
+    for i in range(cells):
+        lines += [
+            f"  e{i} = {prev} - x{i}",
+            f"  u{i} = LIMIT(kp * e{i}, -1, 1)",
+            f"  x{i} = INT((u{i} - x{i}) / tau)",
+            f"  y{i} = TAB1(x{i}, x = [-1, 0, 0.5, 1], y = [-1, 0, 0.7, 1])",
+            f"  z{i} = DINT(ki * y{i})",
+        ]
+        prev = f"y{i}"
+    lines += [f"  log x0, x{cells - 1}, z{cells - 1}", "end", ""]
+    return "\n".join(lines)
+
+
+def one_process(path: Path, cache: Path) -> tuple[int, float, float]:
+    env = {**os.environ, "BLOCKC_CACHE_DIR": str(cache)}
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, "-c", CHILD, str(path)], env=env, capture_output=True,
+                         text=True, timeout=3600)
+    wall = time.perf_counter() - t0
+    if out.returncode != 0:
+        raise SystemExit(out.stderr)
+    lines, _, compile_time = out.stdout.split()
+    return int(lines), wall, float(compile_time)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default="100,1000,5000")
+    ap.add_argument("--reps", type=int, default=1)
+    args = ap.parse_args(argv)
+    sizes = [int(s) for s in args.sizes.split(",")]
+    with open("/proc/loadavg") as f:
+        load = f.read().strip()
+    print(f"compile scale, rk4, 5 blocks per cell; python {sys.version.split()[0]}, "
+          f"nproc {os.cpu_count()}, loadavg {load}")
+    print(f"{'blocks':>7} {'lines':>7} {'cold s':>8} {'warm s':>8} {'cold compile_time':>18}")
+    with tempfile.TemporaryDirectory(prefix="blockc-scale-") as tmp:
+        for n in sizes:
+            path = Path(tmp) / f"scale{n}.blk"
+            path.write_text(diagram(n))
+            colds, warms, ctimes = [], [], []
+            lines = 0
+            for rep in range(args.reps):
+                cache = Path(tmp) / f"cache{n}_{rep}"
+                lines, cold, ctime = one_process(path, cache)
+                _, warm, _ = one_process(path, cache)
+                colds.append(cold)
+                warms.append(warm)
+                ctimes.append(ctime)
+            print(f"{n:>7} {lines:>7} {statistics.median(colds):>8.2f} "
+                  f"{statistics.median(warms):>8.2f} {statistics.median(ctimes):>18.2f}",
+                  flush=True)
+
+
+if __name__ == "__main__":
+    main()
