@@ -144,7 +144,8 @@ class _Gen:
         """Assign every continuous state from `fmt` ({x}, {x0}, {d1}.. placeholders), clamped."""
         for j, (node, key, var) in enumerate(self.cont):
             names = {f"d{s}": f"d{j}_{s}" for s in range(1, 5)}
-            e(f"{var} = " + fmt.format(x=var, x0=f"x0_{j}", dp=f"dp_{j}", **names))
+            e(f"{var} = " + fmt.format(x=var, x0=f"x0_{j}", dp=f"dp_{j}", dd=f"dd_{j}",
+                                        acc=f"acc_{j}", **names))
             e(*node.block.clamp(node, self.ctx(node), key))
 
     def stage(self, e: Emitter, ts: str, number: int) -> None:
@@ -178,13 +179,28 @@ class _Gen:
                 self.stage(e, "t + h", 2)
                 self.set_states(e, "{x0} + 0.5 * h * ({d1} + {d2})")
             else:
-                self.set_states(e, "{x0} + 0.5 * h * {d1}")
-                self.stage(e, "t + 0.5 * h", 2)
-                self.set_states(e, "{x0} + 0.5 * h * {d2}")
-                self.stage(e, "t + 0.5 * h", 3)
-                self.set_states(e, "{x0} + h * {d3}")
-                self.stage(e, "t + h", 4)
-                self.set_states(e, "{x0} + h / 6.0 * ({d1} + 2.0 * {d2} + 2.0 * {d3} + {d4})")
+                self.rk4(e)
+
+    def rk4(self, e: Emitter) -> None:
+        """Classic RK4 with its three later stages as one loop: the continuous path is emitted
+        once, not three times (compile time grows faster than the code). The arithmetic is the
+        textbook formula's, term by term: x0 + (c*h)*d for the stages (c = 1/2, 1/2, 1), and
+        x0 + h/6*(((d1 + 2*d2) + 2*d3) + d4) for the step."""
+        n = len(self.cont)
+        for j in range(n):
+            e(f"acc_{j} = d{j}_1", f"dd_{j} = d{j}_1")
+        e("for stage in range(3):")
+        with e.indent():
+            e("c = 0.5 if stage < 2 else 1.0", "w = 2.0 if stage < 2 else 1.0")
+            self.set_states(e, "{x0} + c * h * {dd}")
+            e("# re-evaluate the continuous path at the stage time", "ts = t + c * h")
+            for node in self.sched.path:
+                self.node_code(e, node, "ts")
+            for j, line in enumerate(self.derivative_lines(0)):
+                e(line.replace(f"d{j}_0 = ", f"dd_{j} = ", 1))
+            for j in range(n):
+                e(f"acc_{j} = acc_{j} + w * dd_{j}")
+        self.set_states(e, "{x0} + h / 6.0 * {acc}")
 
     def checks(self) -> list[tuple[str, StateCheck]]:
         out = []
