@@ -141,8 +141,13 @@ class Program:
 
     # ---- running
     def _call(self, P, h, n_frames, decim, LOG, IN, OUT):
-        return self.kernel(P, self.generated.table_data, float(h), int(n_frames), int(decim), LOG,
-                           IN, OUT)
+        """Run the kernel; status is the index of the first non-finite state check, or -1."""
+        CHK = np.zeros(max(1, len(self.generated.checks)))
+        done, n_log, status = self.kernel(P, self.generated.table_data, float(h), int(n_frames),
+                                          int(decim), LOG, IN, OUT, CHK)
+        if status >= 0:
+            status = int(np.flatnonzero(~np.isfinite(CHK))[0])
+        return done, n_log, status
 
     def input_image(self, inputs: Mapping[str, float | bool] | None) -> np.ndarray:
         """The input image for a run of the diagram alone: `{"AI3": 2.5, "DI0": True}`."""

@@ -225,12 +225,13 @@ class _Gen:
              f"from blockc.runtime import {', '.join(HELPERS)}", "",
              f"N_SLOTS = {len(self.slots.exprs)}", f"N_LOG = {len(self.log_names) + 1}", "", "",
              '@njit(cache=True, nogil=True, error_model="numpy")',
-             "def run(P, TD, h, n_frames, decim, LOG, IN, OUT):")
+             "def run(P, TD, h, n_frames, decim, LOG, IN, OUT, CHK):")
         with head.indent():
             head('"""Run n_frames frames; return (frames done, rows logged, status).',
                  "",
                  "IN and OUT are the I/O bus images (analog channels in volts, then digital",
-                 'lines as 0/1): IN is read by ADC and DIN blocks, OUT written by DAC and DOUT."""')
+                 "lines as 0/1): IN is read by ADC and DIN blocks, OUT written by DAC and DOUT.",
+                 'On a fault, CHK receives the checked states (status 0)."""')
             for i in range(len(self.slots.exprs)):
                 head(f"p{i} = P[{i}]")
         data = np.concatenate(self.tables) if self.tables else np.zeros(1)
@@ -287,13 +288,19 @@ class _Gen:
             e("k += 1")
             self._checks = self.checks()
             if self._checks:
-                cond = " and ".join(f"math.isfinite({x})" for x, _ in self._checks)
+                # x*0.0 is 0 for a finite x and nan otherwise: one sum tells whether every state
+                # is finite without a branch per state (branches are what makes numba's compile
+                # time grow faster than the code). Which one failed is found after the run.
                 e("# ---- a non-finite state stops the run (the log so far is kept)")
-                e(f"if not ({cond}):")
+                terms = [f"{x} * 0.0" for x, _ in self._checks]
+                parts = [" + ".join(terms[i:i + 32]) for i in range(0, len(terms), 32)]
+                for i, part in enumerate(parts):
+                    e(f"chk{i} = {part}")
+                e(f"if {' + '.join(f'chk{i}' for i in range(len(parts)))} != 0.0:")
                 with e.indent():
                     for i, (x, _) in enumerate(self._checks):
-                        e(f"{'if' if i == 0 else 'elif'} not math.isfinite({x}):")
-                        e(f"    status = {i}")
+                        e(f"CHK[{i}] = {x}")
+                    e("status = 0")
                     safe = [line for n in self.sched.order
                             for line in n.block.emit_safe(n, self.ctx(n))]
                     if safe:
