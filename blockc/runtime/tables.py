@@ -30,10 +30,8 @@ _piece = njit(cache=True, nogil=True, inline="always")
 
 
 @_piece
-def _bsearch(td: np.ndarray, off: int, n: int, u: float) -> int:
-    """Interval of u in breakpoints td[off:off+n] by binary search (0 for a nan)."""
-    lo = 0
-    hi = n - 1
+def _bisect(td: np.ndarray, off: int, lo: int, hi: int, u: float) -> int:
+    """The interval of u between breakpoints lo and hi (x[lo] <= u < x[hi]) by bisection."""
     while hi - lo > 1:
         mid = (lo + hi) >> 1
         if td[off + mid] <= u:
@@ -41,6 +39,12 @@ def _bsearch(td: np.ndarray, off: int, n: int, u: float) -> int:
         else:
             hi = mid
     return lo
+
+
+@_piece
+def _bsearch(td: np.ndarray, off: int, n: int, u: float) -> int:
+    """Interval of u in breakpoints td[off:off+n] by binary search (0 for a nan)."""
+    return _bisect(td, off, 0, n - 1, u)
 
 
 @_piece
@@ -71,13 +75,7 @@ def _find(td: np.ndarray, off: int, n: int, u: float, i: int) -> int:
             return i
         lo = 0
         hi = i  # x[hi] > u
-    while hi - lo > 1:
-        mid = (lo + hi) >> 1
-        if td[off + mid] <= u:
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    return _bisect(td, off, lo, hi, u)
 
 
 @_piece
