@@ -7,36 +7,33 @@ mistake of a file.
 
 from __future__ import annotations
 
-import difflib
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 
 from . import ast
-from .blocks import EXPR, REGISTRY, Block
-from .blocks.base import ArgSpec
+from .blockargs import BlockArgs, match_args
+from .blocks import EXPR, REGISTRY
 from .blocks.io import check_channels
-from .consteval import ParamEvaluator, fold
+from .consteval import ParamEvaluator
 from .errors import BlockcError, CompileErrors, Note, Span
 from .ir import (
-    Bin,
     Const,
     DiagramIR,
-    Fn,
     IExpr,
     LogItem,
     Node,
-    Par,
     ParamDecl,
     Sig,
     Task,
-    Un,
-    params_in,
 )
 from .loader import FileScope, Loader
+from .lowering import Lowering, dotted, require_const
 from .runtime import FUNCTIONS
+from .scope import Instance, Scope, suggest
 from .tasks import elaborate_task, resolve_periods
-from .units import TIME, Quantity, UnitError, check_dim, parse_unit, scale
+from .units import TIME, Quantity, check_dim
+
+_suggest = suggest  # the name other modules import
 
 __all__ = ["elaborate", "METHODS", "DEFAULT_FRAME", "DEFAULT_METHOD"]
 
@@ -46,30 +43,6 @@ DEFAULT_METHOD = "rk4"
 RESERVED = {"pi"}
 KEYWORDS = {"diagram", "subsystem", "end", "import", "frame", "method", "param", "input",
             "output", "log", "and", "or", "not", "true", "false"}
-
-
-@dataclass
-class Instance:
-    prefix: str  # "ctl."
-    unit: ast.Unit
-    outputs: list[str]
-
-
-@dataclass
-class Scope:
-    prefix: str
-    unit: ast.Unit
-    files: FileScope
-    params: dict[str, str] = field(default_factory=dict)  # local -> full name
-    signals: dict[str, str] = field(default_factory=dict)
-    instances: dict[str, Instance] = field(default_factory=dict)
-    declared: dict[str, Span] = field(default_factory=dict)
-    frac: str | None = None  # inside an event task: the detector whose output `frac` names
-
-
-def _suggest(name: str, candidates) -> str:
-    close = difflib.get_close_matches(name, list(candidates), n=3, cutoff=0.6)
-    return f" (did you mean {', '.join(repr(c) for c in close)}?)" if close else ""
 
 
 def _statements(body, task: ast.TaskStmt | None = None):
@@ -88,7 +61,7 @@ def _params_of(unit: ast.Unit) -> list[ast.ParamDef]:
     return [d for s in unit.body if isinstance(s, ast.ParamStmt) for d in s.defs]
 
 
-class Elaborator:
+class Elaborator(BlockArgs, Lowering):
     def __init__(self, loader: Loader, overrides: Mapping[str, Quantity],
                  frame: float | None = None):
         self.loader = loader
@@ -302,7 +275,7 @@ class Elaborator:
     def _statement(self, stmt: ast.Stmt, scope: Scope, stack: tuple[str, ...]) -> None:
         if isinstance(stmt, ast.LogStmt):
             for item in stmt.items:
-                path = _dotted(item)
+                path = dotted(item)
                 if path is None:
                     self.errors.append(BlockcError("log takes signal names (such as x or "
                                                    "ctl.loop.i)", item.span))
@@ -340,143 +313,20 @@ class Elaborator:
                               call.func_span)
         inputs = [n for n, _ in _ports_of(sub, "input")]
         params = [d.name for d in _params_of(sub)]
-        matched = _match_args(call, [(n, True) for n in inputs] + [(p, False) for p in params],
+        matched = match_args(call, [(n, True) for n in inputs] + [(p, False) for p in params],
                               f"subsystem '{sub.name}'")
         input_args: dict[str, tuple[IExpr, str]] = {}
         param_args: dict[str, IExpr] = {}
         for name, arg in matched.items():
             e = self.lower(arg.value, scope)
             if name in params:
-                _require_const(e, f"parameter '{name}' of subsystem '{sub.name}'")
+                require_const(e, f"parameter '{name}' of subsystem '{sub.name}'")
                 param_args[name] = e
             else:
                 input_args[name] = (e, ast.render(arg.value))
         self.instance_outputs[inst.prefix[:-1]] = inst.outputs
         self.instantiate(sub, inst.prefix, param_args, input_args, (*stack, sub.name),
                          self.loader.scope_of(sub))
-
-    # ---------------------------------------------------------------- blocks
-    def _block_node(self, name: str, block: Block, call: ast.Call, scope: Scope, text: str,
-                    anonymous: bool) -> None:
-        matched = _match_args(call, [(a.name, a.required) for a in block.args], block.name)
-        inputs: dict[str, IExpr] = {}
-        params: dict[str, IExpr] = {}
-        statics: dict[str, object] = {}
-        spans: dict[str, Span] = {}
-        outer, self._owner = self._owner, name
-        try:
-            for spec in block.args:
-                arg = matched.get(spec.name)
-                if arg is not None:
-                    spans[spec.name] = arg.value.span
-                self._lower_arg(block, spec, arg, scope, call, inputs, params, statics)
-        finally:
-            self._owner = outer
-        node = self._add_node(name, block, inputs, params, statics, call.span, spans, text,
-                              anonymous)
-        if node.task is not None and any(s.kind == "cont" for s in block.states(node)):
-            raise BlockcError(f"{block.name} integrates continuously, every frame, and cannot "
-                              "be inside a task: use a discrete block (DINT, ...) there",
-                              call.span)
-        block.check(node)
-
-    def _lower_arg(self, block: Block, spec: ArgSpec, arg: ast.Arg | None, scope: Scope,
-                   call: ast.Call, inputs, params, statics) -> None:
-        where = f"{block.name}: argument '{spec.name}'"
-        if spec.kind == "port":
-            inputs[spec.name] = (self.lower(arg.value, scope) if arg else
-                                 Const(call.span, spec.default))
-        elif spec.kind == "param":
-            if arg is None:
-                params[spec.name] = Const(call.span, float(spec.default))
-                return
-            e = self.lower(arg.value, scope)
-            _require_const(e, where)
-            value, dim = self.evaluator.eval(e)
-            msg = check_dim(dim, spec.dim, where)
-            if msg:
-                raise BlockcError(msg, arg.value.span)
-            params[spec.name] = e
-        elif spec.kind == "static":
-            statics[spec.name] = (spec.default if arg is None
-                                  else self._static_number(spec, arg, scope, where))
-        elif spec.kind == "choice":
-            if arg is None:
-                statics[spec.name] = spec.default
-                return
-            v = arg.value
-            word = (v.id if isinstance(v, ast.Name)
-                    else v.value if isinstance(v, ast.String) else None)
-            if word not in spec.choices:
-                raise BlockcError(f"{where} must be one of {', '.join(spec.choices)}", v.span)
-            statics[spec.name] = word
-        elif spec.kind == "array":
-            if arg is None:
-                statics[spec.name] = spec.default
-                return
-            if not isinstance(arg.value, ast.Array):
-                raise BlockcError(f"{where} must be a list of numbers: [1, 2, 3]", arg.value.span)
-            values = []
-            for item in arg.value.items:
-                e = self.lower(item, scope)
-                _require_const(e, where)
-                self._mark_structural(e)
-                values.append(float(self.evaluator.value(e)))
-            statics[spec.name] = values
-            statics[f"{spec.name}_spans"] = [i.span for i in arg.value.items]
-        elif spec.kind == "matrix":
-            if arg is None:
-                statics[spec.name] = spec.default
-                return
-            rows = arg.value.items if isinstance(arg.value, ast.Array) else None
-            if not rows or not all(isinstance(r, ast.Array) for r in rows):
-                raise BlockcError(f"{where} must be a list of rows: [[1, 2], [3, 4]]",
-                                  arg.value.span)
-            values = []
-            for row in rows:
-                if len(row.items) != len(rows[0].items):
-                    raise BlockcError(f"{where}: every row needs {len(rows[0].items)} values, "
-                                      f"this one has {len(row.items)}", row.span)
-                out_row = []
-                for item in row.items:
-                    e = self.lower(item, scope)
-                    _require_const(e, where)
-                    self._mark_structural(e)
-                    out_row.append(float(self.evaluator.value(e)))
-                values.append(out_row)
-            statics[spec.name] = values
-            statics[f"{spec.name}_spans"] = [[i.span for i in r.items] for r in rows]
-        elif spec.kind == "string":
-            if arg is None:
-                statics[spec.name] = spec.default
-                return
-            if not isinstance(arg.value, ast.String):
-                raise BlockcError(f"{where} must be a string in double quotes", arg.value.span)
-            statics[spec.name] = arg.value.value
-
-    def _static_number(self, spec: ArgSpec, arg: ast.Arg, scope: Scope, where: str):
-        e = self.lower(arg.value, scope)
-        _require_const(e, where)
-        self._mark_structural(e)
-        value = float(self.evaluator.value(e))
-        span = arg.value.span
-        if spec.integer and not value.is_integer():
-            raise BlockcError(f"{where} must be a whole number, got {value:g}", span)
-        if spec.minimum is not None and value < spec.minimum:
-            raise BlockcError(f"{where} must be at least {spec.minimum:g}, got {value:g}", span)
-        if spec.maximum is not None and value > spec.maximum:
-            raise BlockcError(f"{where} must be at most {spec.maximum:g}, got {value:g}", span)
-        return int(value) if spec.integer else value
-
-    def _mark_structural(self, e: IExpr) -> None:
-        """Parameters reached from `e` shape the generated code: changing them recompiles."""
-        todo = params_in(e)
-        while todo:
-            p = todo.pop()
-            if p in self.structural:
-                continue
-            self.structural.add(p)
-            todo.extend(params_in(self.params[p].expr))
 
     def _add_node(self, name, block, inputs, params, statics, span, spans, text,
                   anonymous: bool = False, unit: str | None = None) -> Node:
@@ -489,99 +339,6 @@ class Elaborator:
         self.signals[name] = node.id
         self.signal_spans[name] = span
         return node
-
-    # ---------------------------------------------------------------- expressions
-    def lower(self, e: ast.Expr, scope: Scope, owner: str | None = None) -> IExpr:
-        """AST expression -> IR expression in `scope`; nested block calls become nodes."""
-        if isinstance(e, ast.Number):
-            if e.unit is None:
-                return Const(e.span, e.value)
-            try:
-                factor, dim = parse_unit(e.unit)
-            except UnitError as exc:
-                raise BlockcError(str(exc), _unit_span(e)) from None
-            return Const(e.span, scale(e.value, factor), dim)
-        if isinstance(e, ast.Bool):
-            return Const(e.span, e.value)
-        if isinstance(e, ast.Name):
-            return self._name(e, scope)
-        if isinstance(e, ast.Member):
-            return self._member(e, scope)
-        if isinstance(e, ast.BinOp):
-            return fold(Bin(e.span, e.op, self.lower(e.left, scope, owner),
-                            self.lower(e.right, scope, owner)))
-        if isinstance(e, ast.UnaryOp):
-            inner = self.lower(e.operand, scope, owner)
-            return inner if e.op == "+" else fold(Un(e.span, e.op, inner))
-        if isinstance(e, ast.Call):
-            return self._call(e, scope, owner)
-        if isinstance(e, ast.Array):
-            raise BlockcError("a list is only allowed as a block argument (such as x = [...])",
-                              e.span)
-        if isinstance(e, ast.String):
-            raise BlockcError("a string is only allowed as a block argument (such as file = ...)",
-                              e.span)
-        raise TypeError(e)
-
-    def _name(self, e: ast.Name, scope: Scope) -> IExpr:
-        if e.id in scope.signals:
-            return Sig(e.span, scope.signals[e.id])
-        if e.id in scope.params:
-            return Par(e.span, scope.params[e.id])
-        if e.id in scope.instances:
-            inst = scope.instances[e.id]
-            if len(inst.outputs) == 1:
-                return Sig(e.span, inst.prefix + inst.outputs[0])
-            if not inst.outputs:
-                raise BlockcError(f"instance '{e.id}' of '{inst.unit.name}' has no outputs, so "
-                                  "it has no value", e.span)
-            raise BlockcError(f"instance '{e.id}' of '{inst.unit.name}' has outputs "
-                              f"{', '.join(inst.outputs) or '(none)'}: name one, as "
-                              f"{e.id}.{inst.outputs[0] if inst.outputs else 'y'}", e.span)
-        if e.id == "pi":
-            return Const(e.span, math.pi)
-        if e.id == "frac" and scope.frac is not None:
-            return Sig(e.span, scope.frac)
-        if e.id in REGISTRY or e.id in FUNCTIONS:
-            raise BlockcError(f"'{e.id}' is a block or function: call it, as {e.id}(...)", e.span)
-        known = list(scope.signals) + list(scope.params) + list(scope.instances)
-        raise BlockcError(f"unknown name '{e.id}'{_suggest(e.id, known)}", e.span)
-
-    def _member(self, e: ast.Member, scope: Scope) -> IExpr:
-        if not isinstance(e.base, ast.Name) or e.base.id not in scope.instances:
-            path = _dotted(e)
-            raise BlockcError(f"'{path or ast.render(e.base)}' is not an output of a subsystem "
-                              "instance of this scope", e.span)
-        inst = scope.instances[e.base.id]
-        if e.attr not in inst.outputs:
-            raise BlockcError(
-                f"'{e.attr}' is not an output of instance '{e.base.id}' (subsystem "
-                f"'{inst.unit.name}'); outputs: {', '.join(inst.outputs) or '(none)'}"
-                f"{_suggest(e.attr, inst.outputs)}", e.span)
-        return Sig(e.span, inst.prefix + e.attr)
-
-    def _call(self, e: ast.Call, scope: Scope, owner: str | None) -> IExpr:
-        if e.func in FUNCTIONS:
-            _, arity = FUNCTIONS[e.func]
-            if any(a.name for a in e.args):
-                raise BlockcError(f"function {e.func}() takes positional arguments only", e.span)
-            if len(e.args) != arity:
-                raise BlockcError(f"function {e.func}() takes {arity} argument"
-                                  f"{'s' if arity != 1 else ''}, got {len(e.args)}", e.span)
-            return fold(Fn(e.span, e.func, tuple(self.lower(a.value, scope, owner)
-                                                 for a in e.args)))
-        if e.func in REGISTRY:
-            self._anon += 1
-            base = owner or self._owner or f"{scope.prefix}_"
-            name = f"{base}.{e.func}{self._anon}"
-            self._block_node(name, REGISTRY[e.func], e, scope, ast.render(e), anonymous=True)
-            return Sig(e.span, name)
-        if e.func in scope.files.subsystems:
-            raise BlockcError(f"a subsystem instance needs a name: write 'name = {e.func}(...)' "
-                              "on a line of its own", e.span)
-        known = list(REGISTRY) + list(FUNCTIONS) + list(scope.files.subsystems)
-        raise BlockcError(f"unknown block or function '{e.func}'{_suggest(e.func, known)}",
-                          e.func_span)
 
     # ---------------------------------------------------------------- logs
     def _resolve_logs(self) -> list[LogItem]:
@@ -601,62 +358,6 @@ class Elaborator:
                 seen.add(label)
                 out.append(LogItem(name, span, label))
         return out
-
-
-def _unit_span(e: ast.Number) -> Span:
-    s = e.span
-    if s.end_line == s.line and e.unit:
-        return Span(s.file, s.line, max(s.col, s.end_col - len(e.unit)), s.line, s.end_col)
-    return s
-
-
-def _dotted(e: ast.Expr) -> str | None:
-    if isinstance(e, ast.Name):
-        return e.id
-    if isinstance(e, ast.Member):
-        base = _dotted(e.base)
-        return f"{base}.{e.attr}" if base else None
-    return None
-
-
-def _require_const(e: IExpr, where: str) -> None:
-    from .ir import signals_in
-
-    sigs = signals_in(e)
-    if sigs:
-        raise BlockcError(f"{where} must be a constant expression, but '{sigs[0]}' is a signal",
-                          e.span)
-
-
-def _match_args(call: ast.Call, specs: list[tuple[str, bool]], what: str) -> dict[str, ast.Arg]:
-    names = [n for n, _ in specs]
-    out: dict[str, ast.Arg] = {}
-    seen_named = False
-    positional = 0
-    for arg in call.args:
-        if arg.name is None:
-            if seen_named:
-                raise BlockcError("a positional argument cannot follow a named one", arg.span)
-            if positional >= len(names):
-                raise BlockcError(f"{what} takes at most {len(names)} argument"
-                                  f"{'s' if len(names) != 1 else ''} ({', '.join(names)}), "
-                                  f"got {len(call.args)}", arg.span)
-            out[names[positional]] = arg
-            positional += 1
-            continue
-        seen_named = True
-        if arg.name not in names:
-            raise BlockcError(f"{what} has no argument '{arg.name}'{_suggest(arg.name, names)}; "
-                              f"arguments: {', '.join(names) or '(none)'}",
-                              Span(arg.span.file, arg.span.line, arg.span.col, arg.span.line,
-                                   arg.span.col + len(arg.name)))
-        if arg.name in out:
-            raise BlockcError(f"argument '{arg.name}' is given twice", arg.span)
-        out[arg.name] = arg
-    for name, required in specs:
-        if required and name not in out:
-            raise BlockcError(f"{what}: missing argument '{name}'", call.span)
-    return out
 
 
 def elaborate(files: FileScope, loader: Loader, overrides: Mapping[str, Quantity],

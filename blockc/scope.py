@@ -1,0 +1,38 @@
+"""Scopes of elaboration: what the names of one diagram or subsystem instance stand for."""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+
+from . import ast
+from .errors import Span
+from .loader import FileScope
+
+__all__ = ["Instance", "Scope", "suggest"]
+
+
+@dataclass
+class Instance:
+    prefix: str  # "ctl."
+    unit: ast.Unit
+    outputs: list[str]
+
+
+@dataclass
+class Scope:
+    prefix: str
+    unit: ast.Unit
+    files: FileScope
+    params: dict[str, str] = field(default_factory=dict)  # local -> full name
+    signals: dict[str, str] = field(default_factory=dict)
+    instances: dict[str, Instance] = field(default_factory=dict)
+    declared: dict[str, Span] = field(default_factory=dict)
+    frac: str | None = None  # inside an event task: the detector whose output `frac` names
+
+
+def suggest(name: str, candidates) -> str:
+    close = difflib.get_close_matches(name, list(candidates), n=3, cutoff=0.6)
+    return f" (did you mean {', '.join(repr(c) for c in close)}?)" if close else ""
+
+
