@@ -944,7 +944,7 @@ def test_cli_out_with_unknown_suffix(tmp_path):
 
 INJECTED = ("import os", "os.system")
 EVIL = "x'); import os; os.system('echo pwned') #"
-ALLOWED_IMPORTS = {"math", "numpy", "numba", "blockc.runtime"}
+ALLOWED_IMPORTS = {"math", "numpy", "numba", "blockc.runtime", "blockc.runtime.pipeline"}
 
 
 def assert_clean_module(source: str) -> None:

@@ -222,9 +222,10 @@ class _Gen:
              f"'{self.ir.name}'. Do not edit:",
              "# the file name is the hash of this text, which is the compile cache key.",
              "import math", "", "import numpy as np", "from numba import njit", "",
-             f"from blockc.runtime import {', '.join(HELPERS)}", "",
+             f"from blockc.runtime import {', '.join(HELPERS)}",
+             "from blockc.runtime.pipeline import KernelPipeline", "",
              f"N_SLOTS = {len(self.slots.exprs)}", f"N_LOG = {len(self.log_names) + 1}", "", "",
-             '@njit(cache=True, nogil=True, error_model="numpy")',
+             '@njit(cache=True, nogil=True, error_model="numpy", pipeline_class=KernelPipeline)',
              "def run(P, TD, h, n_frames, decim, LOG, IN, OUT, CHK):")
         with head.indent():
             head('"""Run n_frames frames; return (frames done, rows logged, status).',
