@@ -99,3 +99,19 @@ def test_dc_motor_speed_loop_from_imported_nested_subsystems() -> None:
     assert r["w_set"][-1] == pytest.approx(w_ref)
     assert abs(r["w"][-1] - w_ref) < 0.01 * w_ref
     assert r["loop"].max() <= 12.0 and r["loop"].min() >= 0.0
+
+
+def test_crank_events_measure_the_cycle_from_sub_frame_event_times() -> None:
+    p = blockc.compile_file(EXAMPLES / "crank_events.blk")
+    r = p.run(0.5)
+    # 1500 rpm: 0.9 deg per 100 us frame, a cycle (720 deg) every 80 ms; the event at 90.45 deg
+    # falls half-way through frame 101, then every 800 frames
+    assert r["cycles"][-1] == 6
+    assert r["late"][-1] == pytest.approx(0.5, abs=1e-9)
+    assert r["period"][-1] == pytest.approx(0.08, abs=1e-12)
+    assert r["rpm_est"][-1] == pytest.approx(1500.0, rel=1e-9)
+    theta = r["theta"]
+    assert theta.min() >= 0 and theta.max() < 4 * math.pi
+    # at another speed, without recompiling: events follow the speed
+    r2 = p.run(0.5, params={"speed": "1000 rpm"})
+    assert r2["period"][-1] == pytest.approx(0.12, abs=1e-12)
