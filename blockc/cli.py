@@ -86,6 +86,23 @@ def _program(args: argparse.Namespace):
     return Program(path, _set_pairs(args.set), method=args.method, log=_log_list(args.log))
 
 
+def _library_harness(files):
+    """A diagram instantiating every subsystem of a library once, inputs tied to 0, so that
+    `blockc check lib.blk` elaborates and sorts each one (errors point into the library)."""
+    from . import ast
+
+    body = []
+    for name, unit in files.own.items():
+        span = unit.name_span
+        n_inputs = sum(len(s.names) for s in unit.body
+                       if isinstance(s, ast.PortStmt) and s.kind == "input")
+        zeros = tuple(ast.Arg(None, ast.Number(span, 0.0), span) for _ in range(n_inputs))
+        body.append(ast.Assign(span, f"check_{name}", span, ast.Call(span, name, zeros, span)))
+    first = next(iter(files.own.values()))
+    return ast.Unit("diagram", "library_check", first.name_span, tuple(body), first.span,
+                    files.path)
+
+
 def _cmd_check(args: argparse.Namespace) -> int:
     from .elaborate import elaborate
     from .loader import Loader
@@ -94,7 +111,15 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
     overrides = {k: _quantity(k, v) for k, v in _set_pairs(args.set).items()}
     loader = Loader()
-    ir = elaborate(loader.load(Path(args.file)), loader, overrides)
+    files = loader.load(Path(args.file))
+    if not files.diagrams and files.own:  # a library: check each subsystem in a harness
+        files.diagrams = [_library_harness(files)]
+        ir = elaborate(files, loader, overrides)
+        schedule(ir)
+        print(f"{args.file}: ok: library of {len(files.own)} subsystems "
+              f"({', '.join(files.own)}), {len(ir.nodes)} blocks when each is instantiated once")
+        return 0
+    ir = elaborate(files, loader, overrides)
     sched = schedule(ir)
     states = sum(len(n.block.states(n)) for n in ir.nodes)
     print(f"{args.file}: ok: diagram '{ir.name}', {len(ir.nodes)} blocks, {states} states, "

@@ -167,6 +167,8 @@ class Task:
     period_time: float | None = None  # the period as written, when given as a time
     offset_time: float | None = None
     event: str | None = None  # the detector node's signal (event): < 0 no event, else frac
+    period_span: Span | None = None  # where the period and the offset are written
+    offset_span: Span | None = None
 
 
 @dataclass(frozen=True)

@@ -50,6 +50,8 @@ def elaborate_task(el: Elaborator, stmt: ast.TaskStmt, scope: Scope,
                           stmt.span, [Note("the enclosing task", el.tasks[el._task].span)])
     task = Task(len(el.tasks), "every" if stmt.kind == "every" else "event", stmt.span)
     if stmt.kind == "every":
+        task.period_span = stmt.trigger.span
+        task.offset_span = stmt.offset.span if stmt.offset is not None else None
         period, task.period_time = _frames_or_time(el, stmt.trigger, scope, "every")
         task.period = 1 if period is None else period  # a time: resolved with the frame
         if stmt.offset is not None:
@@ -104,9 +106,10 @@ def resolve_periods(el: Elaborator, frame: float) -> None:
                 continue
             n = seconds / frame
             if not math.isfinite(n) or abs(n - round(n)) > 1e-9 * max(1.0, abs(n)):
+                where = task.period_span if attr == "period" else task.offset_span
                 el.errors.append(BlockcError(
                     f"{what} {seconds:g} s is not a whole number of frames of {frame:g} s "
-                    f"({n:.6g} frames)", task.span))
+                    f"({n:.6g} frames)", where or task.span))
                 setattr(task, attr, 1 if attr == "period" else 0)  # reported; go on checking
                 continue
             setattr(task, attr, int(round(n)))

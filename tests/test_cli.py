@@ -87,3 +87,13 @@ def test_non_finite_run_exits_1_and_keeps_the_log(tmp_path: Path) -> None:
     data = np.loadtxt(out_file, delimiter=",", skiprows=1)
     # x' = x^2, x(0) = 1 blows up at t = 1: the kept log ends before that, all finite
     assert 0.9 < data[-1, 0] < 1.1 and np.all(np.isfinite(data))
+
+
+def test_check_a_library_of_subsystems(tmp_path: Path) -> None:
+    out = blockc_cli("check", str(EXAMPLES / "pi_lib.blk"))
+    assert out.returncode == 0, out.stderr
+    assert "library of 3 subsystems (pi, prefilter, speed_loop)" in out.stdout
+    bad = tmp_path / "bad_lib.blk"
+    bad.write_text("subsystem bad\n  input u\n  output y\n  y = u + zz\nend\n")
+    out = blockc_cli("check", str(bad))
+    assert out.returncode == 1 and f"{bad}:4:11: error: unknown name 'zz'" in out.stderr

@@ -129,7 +129,7 @@ end
 @pytest.mark.parametrize(("text", "where", "words"), [
     ("diagram d\n  x = TIME()\n  on rise(x)\n    y = 1\n  end\nend\n", (3, 11),
      ["must be a condition"]),
-    ("diagram d\n  frame 100 us\n  every 0.25 ms\n    y = 1\n  end\nend\n", (3, 3),
+    ("diagram d\n  frame 100 us\n  every 0.25 ms\n    y = 1\n  end\nend\n", (3, 9),
      ["not a whole number of frames", "2.5 frames"]),
     ("diagram d\n  every 3\n    y = 1\n  end\nend\n", (2, 9), ["needs a unit", "3 frames"]),
     ("diagram d\n  every 2.5 frames\n    y = 1\n  end\nend\n", (2, 9), ["whole number"]),
