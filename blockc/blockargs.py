@@ -84,13 +84,7 @@ class BlockArgs:
                 return
             if not isinstance(arg.value, ast.Array):
                 raise BlockcError(f"{where} must be a list of numbers: [1, 2, 3]", arg.value.span)
-            values = []
-            for item in arg.value.items:
-                e = self.lower(item, scope)
-                require_const(e, where)
-                self._mark_structural(e)
-                values.append(float(self.evaluator.value(e)))
-            statics[spec.name] = values
+            statics[spec.name] = self._constants(arg.value.items, scope, where)
             statics[f"{spec.name}_spans"] = [i.span for i in arg.value.items]
         elif spec.kind == "matrix":
             if arg is None:
@@ -105,13 +99,7 @@ class BlockArgs:
                 if len(row.items) != len(rows[0].items):
                     raise BlockcError(f"{where}: every row needs {len(rows[0].items)} values, "
                                       f"this one has {len(row.items)}", row.span)
-                out_row = []
-                for item in row.items:
-                    e = self.lower(item, scope)
-                    require_const(e, where)
-                    self._mark_structural(e)
-                    out_row.append(float(self.evaluator.value(e)))
-                values.append(out_row)
+                values.append(self._constants(row.items, scope, where))
             statics[spec.name] = values
             statics[f"{spec.name}_spans"] = [[i.span for i in r.items] for r in rows]
         elif spec.kind == "string":
@@ -121,6 +109,16 @@ class BlockArgs:
             if not isinstance(arg.value, ast.String):
                 raise BlockcError(f"{where} must be a string in double quotes", arg.value.span)
             statics[spec.name] = arg.value.value
+
+    def _constants(self, items, scope: Scope, where: str) -> list[float]:
+        """The values of a list's constant expressions (their parameters become structural)."""
+        values = []
+        for item in items:
+            e = self.lower(item, scope)
+            require_const(e, where)
+            self._mark_structural(e)
+            values.append(float(self.evaluator.value(e)))
+        return values
 
     def _static_number(self, spec: ArgSpec, arg: ast.Arg, scope: Scope, where: str):
         e = self.lower(arg.value, scope)
