@@ -84,7 +84,7 @@ class BlockArgs:
                 return
             if not isinstance(arg.value, ast.Array):
                 raise BlockcError(f"{where} must be a list of numbers: [1, 2, 3]", arg.value.span)
-            statics[spec.name] = self._constants(arg.value.items, scope, where)
+            statics[spec.name] = self._constants(arg.value.items, scope, where, spec.dim)
             statics[f"{spec.name}_spans"] = [i.span for i in arg.value.items]
         elif spec.kind == "matrix":
             if arg is None:
@@ -110,14 +110,19 @@ class BlockArgs:
                 raise BlockcError(f"{where} must be a string in double quotes", arg.value.span)
             statics[spec.name] = arg.value.value
 
-    def _constants(self, items, scope: Scope, where: str) -> list[float]:
-        """The values of a list's constant expressions (their parameters become structural)."""
+    def _constants(self, items, scope: Scope, where: str, dim=None) -> list[float]:
+        """The values of a list's constant expressions (their parameters become structural),
+        each checked against the dimension the argument expects."""
         values = []
         for item in items:
             e = self.lower(item, scope)
             require_const(e, where)
             self._mark_structural(e)
-            values.append(float(self.evaluator.value(e)))
+            value, got = self.evaluator.eval(e)
+            msg = check_dim(got, dim, where)
+            if msg:
+                raise BlockcError(msg, item.span)
+            values.append(float(value))
         return values
 
     def _static_number(self, spec: ArgSpec, arg: ast.Arg, scope: Scope, where: str):

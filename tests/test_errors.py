@@ -1057,3 +1057,13 @@ def test_injection_through_log_and_method_options(tmp_path):
     assert_says(err, "unknown signal")
     err = only(errors_of(blockc.compile_file, blk, method="rk4; import os"))
     assert_says(err, "unknown method")
+
+
+def test_list_argument_elements_are_dimension_checked():
+    err = one_error("""\
+        diagram d
+          y = PROFILE(t = [0 s, 1 m], y = [0, 1])
+        end
+        """)
+    assert_at(err, 2, 25)
+    assert_says(err, "PROFILE", "'t' expects a time", "length")

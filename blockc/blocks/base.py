@@ -78,8 +78,9 @@ def choice(name: str, choices: tuple[str, ...], default: str, doc: str = "") -> 
     return ArgSpec(name, "choice", default, doc, choices=choices)
 
 
-def array(name: str, default: Any = REQUIRED, doc: str = "") -> ArgSpec:
-    return ArgSpec(name, "array", default, doc)
+def array(name: str, default: Any = REQUIRED, doc: str = "", *,
+          dim: Dim | None = None) -> ArgSpec:
+    return ArgSpec(name, "array", default, doc, dim=dim)
 
 
 def matrix(name: str, default: Any = REQUIRED, doc: str = "") -> ArgSpec:

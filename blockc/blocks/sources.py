@@ -151,7 +151,7 @@ class Profile(Block):
         "profile was compiled before).")
     time_source = True
     args = (
-        array("t", None, "times of the points (strictly increasing)"),
+        array("t", None, "times of the points (strictly increasing)", dim=TIME),
         array("y", None, "values at those times"),
         string("file", None, "CSV file with columns t, y (path relative to the diagram)"),
     )
