@@ -25,15 +25,13 @@ from .ir import (
     ParamDecl,
     Sig,
     Task,
+    resolve_path,
 )
-from .loader import FileScope, Loader
+from .loader import BUILTIN_NAMES, FileScope, Loader
 from .lowering import Lowering, dotted, require_const
-from .runtime import FUNCTIONS
 from .scope import Instance, Scope, suggest
 from .tasks import elaborate_task, resolve_periods
 from .units import TIME, Quantity, check_dim
-
-_suggest = suggest  # the name other modules import
 
 __all__ = ["elaborate", "METHODS", "DEFAULT_FRAME", "DEFAULT_METHOD"]
 
@@ -41,9 +39,6 @@ METHODS = ("euler", "ab2", "rk2", "rk4")
 DEFAULT_FRAME = 100e-6
 DEFAULT_METHOD = "rk4"
 RESERVED = {"pi"}
-KEYWORDS = {"diagram", "subsystem", "end", "import", "frame", "method", "param", "input",
-            "output", "log", "and", "or", "not", "true", "false"}
-
 
 def _statements(body, task: ast.TaskStmt | None = None):
     """Every statement of a body with the task it is in, task bodies included."""
@@ -113,12 +108,12 @@ class Elaborator(BlockArgs, Lowering):
                 if stmt.name not in METHODS:
                     self.errors.append(BlockcError(
                         f"unknown integration method '{stmt.name}'; choose one of "
-                        f"{', '.join(METHODS)}{_suggest(stmt.name, METHODS)}", stmt.name_span))
+                        f"{', '.join(METHODS)}{suggest(stmt.name, METHODS)}", stmt.name_span))
                 method = stmt.name
         for name in self.overrides:
             if name not in self.params:
                 self.errors.append(BlockcError(
-                    f"unknown parameter '{name}'{_suggest(name, self.params)}; parameters: "
+                    f"unknown parameter '{name}'{suggest(name, self.params)}; parameters: "
                     f"{', '.join(self.params) or '(none)'}"))
         if self.frame_override is not None:
             frame = self.frame_override
@@ -211,10 +206,6 @@ class Elaborator(BlockArgs, Lowering):
         unit, prefix = scope.unit, scope.prefix
 
         def declare(name: str, span: Span) -> bool:
-            if name in KEYWORDS:
-                self.errors.append(BlockcError(f"'{name}' is a reserved word and cannot name a "
-                                               "signal or parameter", span))
-                return False
             if name in RESERVED:
                 self.errors.append(BlockcError(f"'{name}' is a built-in constant and cannot be "
                                                "redefined", span))
@@ -268,7 +259,7 @@ class Elaborator(BlockArgs, Lowering):
                                                f"'{unit.name}'", span))
 
     def _subsystem_call(self, e: ast.Expr, scope: Scope) -> ast.Unit | None:
-        if isinstance(e, ast.Call) and e.func not in REGISTRY and e.func not in FUNCTIONS:
+        if isinstance(e, ast.Call) and e.func not in BUILTIN_NAMES:
             return scope.files.subsystems.get(e.func)
         return None
 
@@ -345,15 +336,12 @@ class Elaborator(BlockArgs, Lowering):
         out: list[LogItem] = []
         seen = set()
         for label, span in self.logs:
-            name = label
-            outs = self.instance_outputs.get(name)
-            if outs is not None and len(outs) == 1:  # an instance stands for its only output
-                name = f"{name}.{outs[0]}"
-            if name in self.failed or any(name.startswith(f + ".") for f in self.failed):
+            name = resolve_path(label, self.instance_outputs, self.signals)
+            if label in self.failed or any(label.startswith(f + ".") for f in self.failed):
                 continue
-            if name not in self.signals:
-                self.errors.append(BlockcError(f"log: unknown signal '{name}'"
-                                               f"{_suggest(name, self.signals)}", span))
+            if name is None:
+                self.errors.append(BlockcError(f"log: unknown signal '{label}'"
+                                               f"{suggest(label, self.signals)}", span))
             elif label not in seen:
                 seen.add(label)
                 out.append(LogItem(name, span, label))

@@ -92,13 +92,13 @@ def _resolve_logs(ir: DiagramIR, request: list[str] | None) -> tuple[list[str], 
     """(labels, signals) to record: the request, else the log statements, else every named
     top-level signal."""
     if request is not None:
-        from .elaborate import _suggest
+        from .scope import suggest
 
         labels, names = [], []
         for label in dict.fromkeys(request):
             name = ir.resolve(label)
             if name is None:
-                raise BlockcError(f"--log: unknown signal '{label}'{_suggest(label, ir.signals)}")
+                raise BlockcError(f"--log: unknown signal '{label}'{suggest(label, ir.signals)}")
             labels.append(label)
             names.append(name)
         return labels, names

@@ -8,7 +8,6 @@ not change the generated code.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -20,7 +19,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "IExpr", "Const", "Sig", "Par", "Bin", "Un", "Fn", "Node", "ParamDecl", "LogItem", "Task",
-    "DiagramIR", "Schedule", "is_const", "signals_in", "params_in", "REAL", "BOOL",
+    "DiagramIR", "Schedule", "resolve_path", "signals_in", "params_in", "REAL", "BOOL",
 ]
 
 REAL = "real"
@@ -104,21 +103,13 @@ def params_in(e: IExpr) -> list[str]:
     return list(out)
 
 
-def is_const(e: IExpr) -> bool:
-    return not signals_in(e)
-
-
-def is_literal(e: IExpr) -> bool:
-    return isinstance(e, Const)
-
-
-def const_value(e: IExpr) -> float:
-    assert isinstance(e, Const)
-    return float(e.value)
-
-
-def finite_literal(value: float) -> bool:
-    return math.isfinite(value)
+def resolve_path(path: str, instance_outputs: dict[str, list[str]],
+                 signals: dict[str, int]) -> str | None:
+    """The signal a dotted path names (an instance with one output names that output)."""
+    outs = instance_outputs.get(path)
+    if outs is not None and len(outs) == 1:
+        path = f"{path}.{outs[0]}"
+    return path if path in signals else None
 
 
 @dataclass
@@ -195,11 +186,7 @@ class DiagramIR:
     tasks: list[Task] = field(default_factory=list)
 
     def resolve(self, path: str) -> str | None:
-        """The signal a dotted path names (an instance with one output names that output)."""
-        outs = self.instance_outputs.get(path)
-        if outs is not None and len(outs) == 1:
-            path = f"{path}.{outs[0]}"
-        return path if path in self.signals else None
+        return resolve_path(path, self.instance_outputs, self.signals)
 
 
 @dataclass

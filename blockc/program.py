@@ -113,9 +113,9 @@ class Program:
         overrides.update({k: _quantity(k, v) for k, v in params.items()})
         for name in params:
             if name not in self.ir.params:
-                from .elaborate import _suggest
+                from .scope import suggest
 
-                raise BlockcError(f"unknown parameter '{name}'{_suggest(name, self.ir.params)}; "
+                raise BlockcError(f"unknown parameter '{name}'{suggest(name, self.ir.params)}; "
                                   f"parameters: {', '.join(self.ir.params) or '(none)'}")
         ev = ParamEvaluator(self.ir.params, overrides)
         P = np.array([float(ev.value(e)) for e in self.generated.slots] or [0.0], dtype=np.float64)

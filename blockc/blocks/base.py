@@ -8,12 +8,13 @@ literals and the helper names of `blockc.runtime` ever appear in what a block em
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from ..errors import BlockcError
-from ..ir import BOOL, REAL, Node
+from ..ir import REAL, Node
 from ..units import Dim
 
 __all__ = ["ArgSpec", "StateSpec", "Block", "EmitContext", "port", "param", "static", "choice",
@@ -174,6 +175,17 @@ class Block:
         span = node.arg_spans.get(arg, node.span) if arg else node.span
         return BlockcError(f"{self.name}: {message}", span)
 
+    def require_positive(self, node: Node, values: dict[str, float], name: str,
+                         what: str) -> None:
+        v = values[name]
+        if not (v > 0.0 and math.isfinite(v)):  # also rejects nan
+            raise self.fail(node, name, f"{what} '{name}' must be positive and finite, got {v:g}")
+
+    def require_finite(self, node: Node, values: dict[str, float], *names: str) -> None:
+        for name in names:
+            if not math.isfinite(values[name]):
+                raise self.fail(node, name, f"'{name}' must be finite, got {values[name]:g}")
+
     # ---- code
     def emit_init(self, node: Node, c: EmitContext) -> list[str]:
         return []
@@ -201,6 +213,3 @@ class Block:
         """Expressions that must stay finite after the update phase (default: scalar states)."""
         return [c.state(s.key) for s in self.states(node)]
 
-
-def bool_ok(t: str) -> bool:
-    return t == BOOL

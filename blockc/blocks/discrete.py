@@ -252,8 +252,7 @@ The output depends on `u` in the same frame (feedthrough).
             if not values[name] >= 0.0:  # also rejects nan
                 raise self.fail(node, name, f"'{name}' is a rate magnitude and must be >= 0, "
                                             f"got {values[name]:g}")
-        if not math.isfinite(values["ic"]):
-            raise self.fail(node, "ic", f"'ic' must be finite, got {values['ic']:g}")
+        self.require_finite(node, values, "ic")
 
     def emit_init(self, node: Node, c: EmitContext) -> list[str]:
         return [f"{c.state('z')} = {c.par('ic')}"]
@@ -301,8 +300,7 @@ constant input gives that constant to within `n` rounding errors.
                 StateSpec("tot", "disc", "moving average sum")]
 
     def check_values(self, node: Node, values: dict[str, float]) -> None:
-        if not math.isfinite(values["ic"]):
-            raise self.fail(node, "ic", f"'ic' must be finite, got {values['ic']:g}")
+        self.require_finite(node, values, "ic")
 
     def emit_init(self, node: Node, c: EmitContext) -> list[str]:
         n = node.statics["n"]

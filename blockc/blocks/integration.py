@@ -75,18 +75,6 @@ def _outputs_phase(c: EmitContext) -> bool:
     return not c.stage
 
 
-def _positive(block: Block, node: Node, values: dict[str, float], name: str, what: str) -> None:
-    v = values[name]
-    if not (v > 0.0 and math.isfinite(v)):  # also rejects nan
-        raise block.fail(node, name, f"{what} '{name}' must be positive and finite, got {v:g}")
-
-
-def _finite(block: Block, node: Node, values: dict[str, float], *names: str) -> None:
-    for name in names:
-        if not math.isfinite(values[name]):
-            raise block.fail(node, name, f"'{name}' must be finite, got {values[name]:g}")
-
-
 class Int(Block):
     name = "INT"
     family = "integration"
@@ -228,8 +216,8 @@ about `h/2.8` for rk4), so keep `tau` a few frames long.
         return [StateSpec("x", "cont", "lag state")]
 
     def check_values(self, node: Node, values: dict[str, float]) -> None:
-        _positive(self, node, values, "tau", "time constant")
-        _finite(self, node, values, "gain", "ic")
+        self.require_positive(node, values, "tau", "time constant")
+        self.require_finite(node, values, "gain", "ic")
 
     def emit_init(self, node: Node, c: EmitContext) -> list[str]:
         return [f"{c.state('x')} = {c.par('ic')}"]
@@ -267,8 +255,8 @@ positive; `t_lead` may be any finite time (0 gives a lag, a negative one a right
         return [StateSpec("x", "cont", "lead-lag state")]
 
     def check_values(self, node: Node, values: dict[str, float]) -> None:
-        _positive(self, node, values, "t_lag", "lag time constant")
-        _finite(self, node, values, "t_lead", "gain", "u0")
+        self.require_positive(node, values, "t_lag", "lag time constant")
+        self.require_finite(node, values, "t_lead", "gain", "u0")
 
     def emit_init(self, node: Node, c: EmitContext) -> list[str]:
         return [f"{c.state('x')} = {c.par('u0')}"]
@@ -310,12 +298,12 @@ times `h` leaves its stability region (at about 2.8 for rk4, 2 for euler).
                 StateSpec("v", "cont", "second-order filter rate state")]
 
     def check_values(self, node: Node, values: dict[str, float]) -> None:
-        _positive(self, node, values, "wn", "natural frequency")
+        self.require_positive(node, values, "wn", "natural frequency")
         z = values["zeta"]
         if not (z >= 0.0 and math.isfinite(z)):
             raise self.fail(node, "zeta", f"damping ratio 'zeta' must be >= 0 and finite, "
                                           f"got {z:g}")
-        _finite(self, node, values, "gain", "ic")
+        self.require_finite(node, values, "gain", "ic")
 
     def emit_init(self, node: Node, c: EmitContext) -> list[str]:
         return [f"{c.state('x')} = {c.par('ic')}", f"{c.state('v')} = 0.0"]
@@ -352,8 +340,8 @@ be positive (and a few frames long: the filter pole is at `-1/tau`).
         return [StateSpec("x", "cont", "derivative filter state")]
 
     def check_values(self, node: Node, values: dict[str, float]) -> None:
-        _positive(self, node, values, "tau", "time constant")
-        _finite(self, node, values, "u0")
+        self.require_positive(node, values, "tau", "time constant")
+        self.require_finite(node, values, "u0")
 
     def emit_init(self, node: Node, c: EmitContext) -> list[str]:
         return [f"{c.state('x')} = {c.par('u0')}"]
