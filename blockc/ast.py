@@ -8,7 +8,8 @@ from .errors import Span
 
 __all__ = [
     "Expr", "Number", "Name", "String", "Bool", "Array", "Member", "Call", "Arg",
-    "BinOp", "UnaryOp", "Stmt", "FrameStmt", "MethodStmt", "ParamDef", "ParamStmt",
+    "BinOp", "UnaryOp", "Index", "ForStmt", "Stmt", "FrameStmt", "MethodStmt", "ParamDef",
+    "ParamStmt",
     "PortStmt", "LogStmt", "Assign", "TaskStmt", "Unit", "Import", "SourceFile", "render",
 ]
 
@@ -48,6 +49,14 @@ class Array(Expr):
 class Member(Expr):
     base: Expr
     attr: str
+
+
+@dataclass(frozen=True)
+class Index(Expr):
+    """`base[index]`, or `base[*]` (index None: every instance of a replicated name)."""
+
+    base: Expr
+    index: Expr | None
 
 
 @dataclass(frozen=True)
@@ -127,10 +136,22 @@ class TaskStmt(Stmt):
 
 
 @dataclass(frozen=True)
+class ForStmt(Stmt):
+    """`for VAR in LO..HI ... end`: the body's definitions replicated for VAR = LO..HI."""
+
+    var: str
+    var_span: Span
+    lo: Expr
+    hi: Expr
+    body: tuple[Stmt, ...]
+
+
+@dataclass(frozen=True)
 class Assign(Stmt):
     target: str
     target_span: Span
     value: Expr
+    index: Expr | None = None  # `name[k] = ...` in a for loop
 
 
 @dataclass(frozen=True)
@@ -186,6 +207,8 @@ def _render(e: Expr, outer: int) -> str:
             return "[" + ", ".join(_render(i, 0) for i in items) + "]"
         case Member(base=b, attr=a):
             return f"{_render(b, 9)}.{a}"
+        case Index(base=b, index=i):
+            return f"{_render(b, 9)}[{'*' if i is None else _render(i, 0)}]"
         case Call(func=f, args=args):
             inner = ", ".join((f"{a.name} = " if a.name else "") + _render(a.value, 0)
                               for a in args)

@@ -23,12 +23,14 @@ from .ir import (
     LogItem,
     Node,
     ParamDecl,
+    Replica,
     Sig,
     Task,
     resolve_path,
 )
 from .loader import BUILTIN_NAMES, FileScope, Loader
-from .lowering import Lowering, dotted, require_const
+from .lowering import Lowering, require_const
+from .replication import declare_loop, elaborate_loop, expand_families
 from .scope import Instance, Scope, suggest
 from .tasks import elaborate_task, resolve_periods
 from .units import TIME, Quantity, check_dim
@@ -78,6 +80,8 @@ class Elaborator(BlockArgs, Lowering):
         self.failed: set[str] = set()  # signals whose definition had an error
         self.tasks: list[Task] = []
         self._task: int | None = None  # the task whose statements are being elaborated
+        self.replicas: list[Replica] = []
+        self._rep: tuple[int, int] | None = None  # (replica, instance) being elaborated
 
     # ---------------------------------------------------------------- entry
     def top(self, files: FileScope) -> DiagramIR:
@@ -126,7 +130,7 @@ class Elaborator(BlockArgs, Lowering):
         values = {n: self.evaluator.param(n)[0] for n in self.params}
         return DiagramIR(unit.name, files.path, frame, frame_span, method, self.nodes,
                          self.signals, self.params, self.structural, logs, values,
-                         self.instance_outputs, self.tasks)
+                         self.instance_outputs, self.tasks, self.replicas)
 
     def _frame(self, stmt: ast.FrameStmt, scope: Scope) -> float:
         try:
@@ -180,6 +184,7 @@ class Elaborator(BlockArgs, Lowering):
                     self.errors.append(exc)
                     expr = Const(d.span, 0.0)
             self.params[full] = ParamDecl(full, expr, d.span)
+        expand_families(self, scope)
         for name, _span in _ports_of(unit, "input"):
             if name not in input_args:  # a diagram with inputs: reported by _declare
                 continue
@@ -226,6 +231,12 @@ class Elaborator(BlockArgs, Lowering):
                     "a task holds equations and log statements only; declare parameters, "
                     "inputs and outputs outside it", stmt.span,
                     [Note("in this task", task.span)]))
+            elif isinstance(stmt, ast.ForStmt):
+                declare_loop(self, scope, stmt, declare)
+            elif isinstance(stmt, ast.Assign) and stmt.index is not None:
+                self.errors.append(BlockcError(
+                    f"'{stmt.target}[...] = ' defines a replicated name: write it inside a for "
+                    "loop (for k in 0..3 ... end)", stmt.target_span))
             elif isinstance(stmt, ast.ParamStmt):
                 for d in stmt.defs:
                     if declare(d.name, d.span):
@@ -266,15 +277,22 @@ class Elaborator(BlockArgs, Lowering):
     def _statement(self, stmt: ast.Stmt, scope: Scope, stack: tuple[str, ...]) -> None:
         if isinstance(stmt, ast.LogStmt):
             for item in stmt.items:
-                path = dotted(item)
-                if path is None:
-                    self.errors.append(BlockcError("log takes signal names (such as x or "
-                                                   "ctl.loop.i)", item.span))
+                try:
+                    paths = self.paths(item, scope)
+                except BlockcError as exc:
+                    self.errors.append(exc)
+                    continue
+                if paths is None:
+                    self.errors.append(BlockcError("log takes signal names (such as x, "
+                                                   "ctl.loop.i or cyl[*].p)", item.span))
                 else:
-                    self.logs.append((scope.prefix + path, item.span))
+                    self.logs += [(scope.prefix + path, item.span) for path in paths]
             return
         if isinstance(stmt, ast.TaskStmt):
             elaborate_task(self, stmt, scope, stack)
+            return
+        if isinstance(stmt, ast.ForStmt):
+            elaborate_loop(self, stmt, scope, stack)
             return
         if not isinstance(stmt, ast.Assign) or stmt.target not in scope.declared:
             return
@@ -323,7 +341,8 @@ class Elaborator(BlockArgs, Lowering):
                   anonymous: bool = False, unit: str | None = None) -> Node:
         node = Node(len(self.nodes), name, block, inputs, params, statics, span, spans, text,
                     anonymous=anonymous,
-                    unit=self._unit_name if unit is None else unit, task=self._task)
+                    unit=self._unit_name if unit is None else unit, task=self._task,
+                    rep=self._rep)
         if self._task is not None and self.tasks[self._task].event:
             node.after.append(self.tasks[self._task].event)
         self.nodes.append(node)

@@ -18,7 +18,8 @@ if TYPE_CHECKING:
     from .blocks.base import Block
 
 __all__ = [
-    "IExpr", "Const", "Sig", "Par", "Bin", "Un", "Fn", "Node", "ParamDecl", "LogItem", "Task",
+    "IExpr", "Const", "Sig", "Par", "Bin", "Un", "Fn", "Reduce", "Node", "Replica", "ParamDecl",
+    "LogItem", "Task",
     "DiagramIR", "Schedule", "resolve_path", "signals_in", "params_in", "REAL", "BOOL",
 ]
 
@@ -66,12 +67,20 @@ class Fn(IExpr):
     args: tuple[IExpr, ...]
 
 
+@dataclass(frozen=True)
+class Reduce(IExpr):
+    """sum/min/max/mean over the instances of a replicated signal (`sum(cyl[*].torque)`)."""
+
+    op: str
+    args: tuple[IExpr, ...]
+
+
 def _children(e: IExpr) -> tuple[IExpr, ...]:
     if isinstance(e, Bin):
         return (e.left, e.right)
     if isinstance(e, Un):
         return (e.operand,)
-    if isinstance(e, Fn):
+    if isinstance(e, Fn | Reduce):
         return e.args
     return ()
 
@@ -140,6 +149,7 @@ class Node:
     unit: str = ""  # the diagram or subsystem whose text defines this node
     task: int | None = None  # the multi-rate or event task the node runs in (None: every frame)
     after: list[str] = field(default_factory=list)  # signals it must follow (an event's detector)
+    rep: tuple[int, int] | None = None  # (replica, instance position) inside a for loop
 
     @property
     def kind(self) -> str:
@@ -160,6 +170,18 @@ class Task:
     event: str | None = None  # the detector node's signal (event): < 0 no event, else frac
     period_span: Span | None = None  # where the period and the offset are written
     offset_span: Span | None = None
+    rep: tuple[int, int] | None = None  # (replica, instance position) inside a for loop
+
+
+@dataclass
+class Replica:
+    """One elaborated `for` loop: its instances, in order of the index values."""
+
+    id: int
+    var: str
+    indices: list[int]
+    span: Span
+    prefix: str  # the scope the loop is written in ("" or "eng.")
 
 
 @dataclass(frozen=True)
@@ -184,6 +206,7 @@ class DiagramIR:
     param_values: dict[str, float] = field(default_factory=dict)
     instance_outputs: dict[str, list[str]] = field(default_factory=dict)
     tasks: list[Task] = field(default_factory=list)
+    replicas: list[Replica] = field(default_factory=list)
 
     def resolve(self, path: str) -> str | None:
         return resolve_path(path, self.instance_outputs, self.signals)

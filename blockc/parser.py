@@ -257,6 +257,14 @@ class _ToAst(Transformer):
         name, value = children
         return ast.Assign(self._s(meta), name.value, _tspan(self.file, name), value)
 
+    def indexed_assign(self, meta, children):
+        name, index, value = children
+        return ast.Assign(self._s(meta), name.value, _tspan(self.file, name), value, index)
+
+    def for_stmt(self, meta, children):
+        var, lo, hi, body = children
+        return ast.ForStmt(self._s(meta), var.value, _tspan(self.file, var), lo, hi, tuple(body))
+
     # ---- expressions
     def or_op(self, meta, c):
         return ast.BinOp(self._s(meta), "or", c[0], c[1])
@@ -278,6 +286,15 @@ class _ToAst(Transformer):
 
     def member(self, meta, c):
         return ast.Member(self._s(meta), c[0], c[1].value)
+
+    def index(self, meta, c):
+        return ast.Index(self._s(meta), c[0], c[1])
+
+    def index_all(self, meta, c):
+        if c[1].value != "*":
+            raise BlockcError(f"unexpected '{c[1].value}' in brackets; write name[*] for every "
+                              "instance or name[i] for one", _tspan(self.file, c[1]))
+        return ast.Index(self._s(meta), c[0], None)
 
     def call(self, meta, c):
         name = c[0]

@@ -9,7 +9,7 @@ from . import ast
 from .errors import Span
 from .loader import FileScope
 
-__all__ = ["Instance", "Scope", "suggest"]
+__all__ = ["Instance", "Family", "Scope", "suggest"]
 
 
 @dataclass
@@ -17,6 +17,19 @@ class Instance:
     prefix: str  # "ctl."
     unit: ast.Unit
     outputs: list[str]
+
+
+@dataclass
+class Family:
+    """A name defined in a for loop (`cyl[k] = ...`): one member per index value."""
+
+    name: str
+    span: Span
+    loop: ast.ForStmt
+    indices: list[int] = field(default_factory=list)  # filled once the range is evaluated
+
+    def key(self, index: int) -> str:
+        return f"{self.name}[{index}]"
 
 
 @dataclass
@@ -29,6 +42,8 @@ class Scope:
     instances: dict[str, Instance] = field(default_factory=dict)
     declared: dict[str, Span] = field(default_factory=dict)
     frac: str | None = None  # inside an event task: the detector whose output `frac` names
+    families: dict[str, Family] = field(default_factory=dict)  # replicated names
+    consts: dict[str, float] = field(default_factory=dict)  # loop variables being expanded
 
 
 def suggest(name: str, candidates) -> str:

@@ -48,7 +48,8 @@ def elaborate_task(el: Elaborator, stmt: ast.TaskStmt, scope: Scope,
     if el._task is not None:
         raise BlockcError("tasks cannot be nested: an 'every' or 'on' inside another one",
                           stmt.span, [Note("the enclosing task", el.tasks[el._task].span)])
-    task = Task(len(el.tasks), "every" if stmt.kind == "every" else "event", stmt.span)
+    task = Task(len(el.tasks), "every" if stmt.kind == "every" else "event", stmt.span,
+                rep=el._rep)
     if stmt.kind == "every":
         task.period_span = stmt.trigger.span
         task.offset_span = stmt.offset.span if stmt.offset is not None else None

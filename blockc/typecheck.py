@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from .errors import BlockcError
-from .ir import BOOL, REAL, Bin, Const, Fn, IExpr, Par, Sig, Un
+from .ir import BOOL, REAL, Bin, Const, Fn, IExpr, Par, Reduce, Sig, Un
 
 __all__ = ["ExprTyper", "ARITH", "COMPARE", "LOGIC"]
 
@@ -33,7 +33,7 @@ class ExprTyper:
                 self._need_bool(t, e.operand, "not")
                 return BOOL
             return REAL
-        if isinstance(e, Fn):
+        if isinstance(e, Fn | Reduce):
             for a in e.args:
                 self.type_of(a)
             return REAL

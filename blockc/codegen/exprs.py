@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from ..errors import BlockcError
-from ..ir import BOOL, REAL, Bin, Const, Fn, IExpr, Par, Sig, Un
+from ..ir import BOOL, REAL, Bin, Const, Fn, IExpr, Par, Reduce, Sig, Un
 from ..runtime import FUNCTIONS
 from ..typecheck import COMPARE, LOGIC, ExprTyper
 
@@ -39,6 +39,8 @@ def expr_key(e: IExpr) -> tuple:
         return ("u", e.op, expr_key(e.operand))
     if isinstance(e, Fn):
         return ("f", e.func, *[expr_key(a) for a in e.args])
+    if isinstance(e, Reduce):
+        return ("r", e.op, *[expr_key(a) for a in e.args])
     raise TypeError(e)
 
 
@@ -64,7 +66,7 @@ def _has_signal(e: IExpr) -> bool:
         return _has_signal(e.left) or _has_signal(e.right)
     if isinstance(e, Un):
         return _has_signal(e.operand)
-    if isinstance(e, Fn):
+    if isinstance(e, Fn | Reduce):
         return any(_has_signal(a) for a in e.args)
     return False
 
@@ -97,6 +99,8 @@ class ExprCompiler:
             if e.op == "not":
                 return f"(not {self.code(e.operand)})"
             return f"(-{self.real(e.operand)})"
+        if isinstance(e, Reduce):
+            return self.reduce(e)
         if isinstance(e, Fn):
             helper, _ = FUNCTIONS[e.func]
             return f"{helper}({', '.join(self.real(a) for a in e.args)})"
@@ -111,3 +115,23 @@ class ExprCompiler:
             if e.op == "^":
                 return f"pow_({a}, {b})"
         raise BlockcError(f"cannot generate code for {e!r}", getattr(e, "span", None))
+
+    def reduce(self, e: Reduce) -> str:
+        """A reduction over instances, in index order (the sum's rounding is fixed)."""
+        vector = self.vector_of(e)
+        if vector is not None:
+            return f"v{e.op}_({vector})"
+        terms = [self.real(a) for a in e.args]
+        if e.op in ("sum", "mean"):
+            total = terms[0]
+            for t in terms[1:]:
+                total = f"({total} + {t})"
+            return total if e.op == "sum" else f"({total} / {float(len(terms))!r})"
+        acc = terms[0]
+        for t in terms[1:]:
+            acc = f"{e.op}_({acc}, {t})"
+        return acc
+
+    def vector_of(self, e: Reduce) -> str | None:
+        """The array holding every argument in order, if they are one replicated signal."""
+        return None
