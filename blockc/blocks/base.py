@@ -94,17 +94,34 @@ def string(name: str, default: Any = REQUIRED, doc: str = "") -> ArgSpec:
 
 @dataclass(frozen=True)
 class StateSpec:
+    """A variable of one node that lives across phases or frames.
+
+    Every name a block emits through `EmitContext.state` is declared here, with its type and
+    size: a replicated node keeps it in an array with one element (or row) per instance.
+    """
+
     key: str  # suffix of the state's variable name
-    kind: str  # "cont" (integrated by the method) | "disc" (updated once per frame)
+    # "cont" integrated by the method | "disc" updated once per frame | "temp" a value the
+    # outputs phase hands to the update phase of the same frame (not a state: never checked)
+    kind: str
     what: str = ""  # human description for messages ("integrator state")
+    dtype: str = "f8"  # f8 (float) | b1 (bool) | i8 (integer)
+    size: int = 0  # 0: a scalar; n > 0: an array of n numbers
+
+    @property
+    def checked(self) -> bool:
+        """Part of the default finiteness check: a scalar float state."""
+        return self.kind != "temp" and self.dtype == "f8" and self.size == 0
 
 
 class EmitContext:
     """Names of one node's variables in the generated code (filled in by the code generator)."""
 
     def __init__(self, node: Node, out: str, inputs: dict[str, str], params: dict[str, str],
-                 state_name: Callable[[str], str], t: str, h: str, k: str, table_base: str):
+                 state_name: Callable[[str], str], t: str, h: str, k: str, table_base: str,
+                 const: Callable[[str], str] | None = None):
         self.node = node
+        self._const = const or (lambda key: str(node.block.instance_constants(node)[key]))
         self.out = out
         self._inputs = inputs
         self._params = params
@@ -124,10 +141,19 @@ class EmitContext:
         return self._params[name]
 
     def state(self, key: str) -> str:
+        """A declared state (`Block.states`) of this node."""
         return self._state_name(key)
+
+    def local(self, key: str) -> str:
+        """A scratch variable used within one phase's lines only (a loop counter)."""
+        return f"l{self.node.id}_{key}"
 
     def static(self, name: str) -> Any:
         return self.node.statics[name]
+
+    def const(self, key: str) -> str:
+        """An integer of `Block.instance_constants` (a channel, a stream key) as code."""
+        return self._const(key)
 
 
 class Block:
@@ -163,6 +189,11 @@ class Block:
 
     def out_type(self, node: Node, in_types: dict[str, str]) -> str:
         return self.output_type
+
+    def instance_constants(self, node: Node) -> dict[str, int]:
+        """Integers the emitted code uses that may differ between the instances of a for loop
+        (an I/O channel): emitted through `EmitContext.const`, from an array when replicated."""
+        return {}
 
     # ---- checks (raise BlockcError at node.arg_spans[...] / node.span)
     def check(self, node: Node) -> None:
@@ -211,5 +242,5 @@ class Block:
 
     def finite_checks(self, node: Node, c: EmitContext) -> list[str]:
         """Expressions that must stay finite after the update phase (default: scalar states)."""
-        return [c.state(s.key) for s in self.states(node)]
+        return [c.state(s.key) for s in self.states(node) if s.checked]
 

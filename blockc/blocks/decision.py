@@ -114,7 +114,7 @@ class Select(Block):
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
         ins = self._inputs(node)
-        i = c.state("i")  # the index, evaluated once
+        i = c.local("i")  # the index, evaluated once
         nan = "False" if node.out_type == BOOL else "math.nan"
         lines = [f"{i} = {c.inp('index')}", f"if {i} != {i}:", f"    {c.out} = {nan}"]
         for j, p in enumerate(ins[:-1]):
@@ -207,7 +207,7 @@ class Hyst(Block):
     )
 
     def states(self, node: Node) -> list[StateSpec]:
-        return [StateSpec("q", "disc", "relay state")]
+        return [StateSpec("q", "disc", "relay state", "b1")]
 
     def finite_checks(self, node: Node, c: EmitContext) -> list[str]:
         return []  # a boolean
@@ -251,7 +251,7 @@ class Latch(Block):
     )
 
     def states(self, node: Node) -> list[StateSpec]:
-        return [StateSpec("q", "disc", "latch state")]
+        return [StateSpec("q", "disc", "latch state", "b1")]
 
     def finite_checks(self, node: Node, c: EmitContext) -> list[str]:
         return []  # a boolean
@@ -292,7 +292,7 @@ class Edge(Block):
     )
 
     def states(self, node: Node) -> list[StateSpec]:
-        return [StateSpec("p", "disc", "previous input")]
+        return [StateSpec("p", "disc", "previous input", "b1")]
 
     def finite_checks(self, node: Node, c: EmitContext) -> list[str]:
         return []  # a boolean
@@ -338,7 +338,7 @@ class Count(Block):
     def states(self, node: Node) -> list[StateSpec]:
         st = [StateSpec("n", "disc", "count")]
         if node.statics["mode"] == "edges":
-            st.append(StateSpec("p", "disc", "previous input"))
+            st.append(StateSpec("p", "disc", "previous input", "b1"))
         return st
 
     def finite_checks(self, node: Node, c: EmitContext) -> list[str]:
@@ -385,7 +385,8 @@ class Timer(Block):
     )
 
     def states(self, node: Node) -> list[StateSpec]:
-        return [StateSpec("w", "disc", "previous input"), StateSpec("ton", "disc", "start time")]
+        return [StateSpec("w", "disc", "previous input", "b1"),
+                StateSpec("ton", "disc", "start time")]
 
     def finite_checks(self, node: Node, c: EmitContext) -> list[str]:
         return []  # a boolean and a frame time

@@ -28,10 +28,12 @@ class Delay(Block):
     )
 
     def states(self, node: Node) -> list[StateSpec]:
-        if node.statics["n"] == 1:
+        n = node.statics["n"]
+        if n == 1:
             return [StateSpec("z", "disc", "delay state")]
-        # A ring buffer: one array and its read/write position.
-        return []
+        # A ring buffer: one array and its read/write position (checked by finite_checks).
+        return [StateSpec("buf", "disc", "delay buffer", size=n),
+                StateSpec("pos", "disc", "delay position", "i8")]
 
     def emit_init(self, node: Node, c: EmitContext) -> list[str]:
         n = node.statics["n"]
@@ -91,6 +93,12 @@ def _check_controller(block: Block, node: Node, values: dict[str, float],
                                      f"limits [{lo:g}, {hi:g}]")
 
 
+# What the outputs phase of a PI or PID hands to its update: the error, the unlimited output and
+# the integrator's increment.
+_STEP_TEMPS = [StateSpec("e", "temp", "error"), StateSpec("v", "temp", "unlimited output"),
+               StateSpec("di", "temp", "integrator increment")]
+
+
 def _integrate_lines(node: Node, c: EmitContext, e: str, v: str) -> list[str]:
     """Forward-Euler integration of ki*e with anti-windup by conditional integration.
 
@@ -145,7 +153,7 @@ path): a loop straight around a DPI needs a state (the plant's `INT`/`LAG`, or a
     )
 
     def states(self, node: Node) -> list[StateSpec]:
-        return [StateSpec("i", "disc", "PI integrator state")]
+        return [StateSpec("i", "disc", "PI integrator state"), *_STEP_TEMPS]
 
     def check_values(self, node: Node, values: dict[str, float]) -> None:
         _check_controller(self, node, values, ("kp", "ki"))
@@ -191,7 +199,10 @@ the first frame has no derivative kick; `tf = 0` is the unfiltered backward diff
 
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("i", "disc", "PID integrator state"),
-                StateSpec("d", "disc", "PID derivative state")]
+                StateSpec("d", "disc", "PID derivative state"),
+                StateSpec("ep", "disc", "previous error"),
+                StateSpec("started", "disc", "first frame done", "b1"),
+                StateSpec("dk", "temp", "derivative this frame"), *_STEP_TEMPS]
 
     def check_values(self, node: Node, values: dict[str, float]) -> None:
         _check_controller(self, node, values, ("kp", "ki", "kd"))
@@ -297,14 +308,16 @@ constant input gives that constant to within `n` rounding errors.
     def states(self, node: Node) -> list[StateSpec]:
         # The buffer and its position are checked through `c`, which they are built from.
         return [StateSpec("c", "disc", "moving average sum"),
-                StateSpec("tot", "disc", "moving average sum")]
+                StateSpec("tot", "disc", "moving average sum"),
+                StateSpec("buf", "disc", "moving average prefix sums", size=node.statics["n"]),
+                StateSpec("pos", "disc", "moving average position", "i8")]
 
     def check_values(self, node: Node, values: dict[str, float]) -> None:
         self.require_finite(node, values, "ic")
 
     def emit_init(self, node: Node, c: EmitContext) -> list[str]:
         n = node.statics["n"]
-        buf, j, ic = c.state("buf"), c.state("j"), c.par("ic")
+        buf, j, ic = c.state("buf"), c.local("j"), c.par("ic")
         # The "previous pass" before t = 0 is n samples equal to ic.
         return [f"{buf} = np.empty({n})", f"for {j} in range({n}):",
                 f"    {buf}[{j}] = ({j} + 1) * {ic}", f"{c.state('tot')} = {float(n)!r} * {ic}",

@@ -69,7 +69,7 @@ class CrossEvent(Block):
         # d: the change over the frame (on a wrapped scale, the short way round); r: how far the
         # level lies ahead of the previous value in the direction of the change.
         x, xp, w = c.inp("x"), c.state("xp"), c.par("wrap")
-        d, r, rd = c.state("d"), c.state("r"), c.state("rd")
+        d, r, rd = c.local("d"), c.local("r"), c.local("rd")
         lines = [
             f"{d} = {x} - {xp}",
             f"{r} = {c.par('level')} - {xp}",

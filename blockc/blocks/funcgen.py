@@ -12,7 +12,7 @@ from pathlib import Path
 from ..errors import BlockcError, Span
 from ..ir import Node
 from ..tables import Axis, Grid, check_table1, check_table2, load_table_file, note_file_use
-from .base import Block, EmitContext, array, choice, matrix, port, string
+from .base import Block, EmitContext, StateSpec, array, choice, matrix, port, string
 
 __all__ = ["Tab1", "Tab2"]
 
@@ -79,6 +79,10 @@ class _Table(Block):
 
     def _table(self, node: Node) -> tuple:
         raise NotImplementedError
+
+    def states(self, node: Node) -> list[StateSpec]:
+        # the interval found last time: where the next search starts
+        return [StateSpec(k, "disc", "table interval", "i8") for k in self.index_keys]
 
     def emit_init(self, node: Node, c: EmitContext) -> list[str]:
         # Any valid interval is a correct start: the search result does not depend on it.

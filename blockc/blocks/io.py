@@ -36,7 +36,7 @@ def _converter_lines(node: Node, c: EmitContext, v: str, source: str) -> list[st
     lines = [f"{v} = clamp_({source}, {lo}, {hi})"]
     if bits > 0:
         levels = 2**bits
-        lsb = c.state("lsb")
+        lsb = c.local("lsb")
         # codes 0 .. 2^bits - 1 from the bottom of the range; full scale maps to the top code
         lines += [f"{lsb} = ({hi} - {lo}) / {levels}.0",
                   f"{v} = {lo} + {lsb} * clamp_(floor_(({v} - {lo}) / {lsb}), 0.0, "
@@ -54,7 +54,16 @@ _CONVERTER_ARGS = (
 )
 
 
-class Adc(Block):
+class _IoBlock(Block):
+    io_kind: str  # AI | AO | DI | DO
+
+    def instance_constants(self, node: Node) -> dict[str, int]:
+        # The block's element of its image: analog channels first, then the digital lines.
+        ch = node.statics["ch"]
+        return {"slot": ch if self.io_kind in ("AI", "AO") else N_ANALOG + ch}
+
+
+class Adc(_IoBlock):
     name = "ADC"
     family = "I/O"
     summary = "A/D converter: y = scale * quantize(saturate(input volts on channel ch)) + offset"
@@ -73,13 +82,13 @@ class Adc(Block):
             raise self.fail(node, "scale", "scale must not be zero")
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
-        v = c.state("v")
-        src = f"{c.image_in}[{node.statics['ch']}]"
+        v = c.local("v")
+        src = f"{c.image_in}[{c.const('slot')}]"
         return [*_converter_lines(node, c, v, src),
                 f"{c.out} = {c.par('scale')} * {v} + {c.par('offset')}"]
 
 
-class Dac(Block):
+class Dac(_IoBlock):
     name = "DAC"
     family = "I/O"
     summary = "D/A converter: channel ch = quantize(saturate((value - offset) / scale)) volts"
@@ -95,18 +104,18 @@ class Dac(Block):
     check_values = Adc.check_values
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
-        v = c.state("v")
+        v = c.local("v")
         volts = f"({c.inp('value')} - {c.par('offset')}) / {c.par('scale')}"
         return [*_converter_lines(node, c, v, volts), f"{c.out} = {v}",
-                f"{c.image_out}[{node.statics['ch']}] = {v}"]
+                f"{c.image_out}[{c.const('slot')}] = {v}"]
 
     def emit_safe(self, node: Node, c: EmitContext) -> list[str]:
-        v = c.state("v")
+        v = c.local("v")
         volts = f"({c.par('safe')} - {c.par('offset')}) / {c.par('scale')}"
-        return [*_converter_lines(node, c, v, volts), f"{c.image_out}[{node.statics['ch']}] = {v}"]
+        return [*_converter_lines(node, c, v, volts), f"{c.image_out}[{c.const('slot')}] = {v}"]
 
 
-class Din(Block):
+class Din(_IoBlock):
     name = "DIN"
     family = "I/O"
     summary = "digital input: y = line ch of the input image is high"
@@ -117,10 +126,10 @@ class Din(Block):
     io_kind = "DI"
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
-        return [f"{c.out} = {c.image_in}[{N_ANALOG + node.statics['ch']}] > 0.5"]
+        return [f"{c.out} = {c.image_in}[{c.const('slot')}] > 0.5"]
 
 
-class Dout(Block):
+class Dout(_IoBlock):
     name = "DOUT"
     family = "I/O"
     summary = "digital output: line ch = value (1.0 or 0.0); y = value"
@@ -134,11 +143,11 @@ class Dout(Block):
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
         return [f"{c.out} = {c.inp('value')}",
-                f"{c.image_out}[{N_ANALOG + node.statics['ch']}] = 1.0 if {c.out} else 0.0"]
+                f"{c.image_out}[{c.const('slot')}] = 1.0 if {c.out} else 0.0"]
 
     def emit_safe(self, node: Node, c: EmitContext) -> list[str]:
         level = "1.0" if node.statics["safe"] == "high" else "0.0"
-        return [f"{c.image_out}[{N_ANALOG + node.statics['ch']}] = {level}"]
+        return [f"{c.image_out}[{c.const('slot')}] = {level}"]
 
 
 def check_channels(nodes: list[Node]) -> list[BlockcError]:

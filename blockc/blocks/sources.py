@@ -125,7 +125,7 @@ class Pulse(Block):
             raise self.fail(node, "delay", f"delay must be finite, got {delay:g} s")
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
-        ph = c.state("ph")  # time since the first pulse's start, with the frame tolerance
+        ph = c.local("ph")  # time since the first pulse's start, with the frame tolerance
         return [f"{ph} = {c.t} - {c.par('delay')} + {_EPS_FRAMES} * {c.h}",
                 f"{c.out} = {c.par('amp')} if {ph} >= 0.0 and "
                 f"mod_({ph}, {c.par('period')}) < {c.par('width')} else 0.0"]
@@ -225,7 +225,7 @@ class Noise(Block):
     )
 
     def states(self, node: Node) -> list[StateSpec]:
-        return [StateSpec("s", "disc", "generator state")]
+        return [StateSpec("s", "disc", "generator state", "u8")]
 
     def finite_checks(self, node: Node, c: EmitContext) -> list[str]:
         return []  # a 64-bit integer
@@ -248,7 +248,10 @@ class Noise(Block):
                                           f"got {seed:g}")
 
     def emit_init(self, node: Node, c: EmitContext) -> list[str]:
-        return [f"{c.state('s')} = noise_seed_({c.par('seed')}, {stream_key(node.name)})"]
+        return [f"{c.state('s')} = noise_seed_({c.par('seed')}, {c.const('stream')})"]
+
+    def instance_constants(self, node: Node) -> dict[str, int]:
+        return {"stream": stream_key(node.name)}
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
         s = c.state("s")

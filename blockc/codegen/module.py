@@ -71,9 +71,16 @@ class _Gen:
         for p in node.block.ports():
             inputs[p.name] = self.exprs.typed(node.inputs[p.name], p.type)
         params = {name: self.exprs.real(e) for name, e in node.params.items()}
-        c = EmitContext(node, self.sig_var[node.name], inputs, params,
-                        lambda key, n=node: self._state_var(n, key), t, self._step(node), "k",
-                        "TD")
+        declared = {st.key for st in node.block.states(node)}
+
+        def state(key: str, n: Node = node) -> str:
+            if key not in declared:  # a block's bug, caught by every test that compiles it
+                raise AssertionError(f"{n.kind} uses state '{key}' that its states() does not "
+                                     "declare")
+            return self._state_var(n, key)
+
+        c = EmitContext(node, self.sig_var[node.name], inputs, params, state, t,
+                        self._step(node), "k", "TD")
         c.stage = t != "t"
         return c
 
