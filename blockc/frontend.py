@@ -50,7 +50,7 @@ def _file_digest(path: str) -> str | None:
 
 
 def _key(source: Path | tuple[str, str], overrides: Mapping[str, Quantity], method: str | None,
-         log: list[str] | None, frame: float | None) -> str | None:
+         log: list[str] | None, frame: float | None, loops: bool) -> str | None:
     if isinstance(source, Path):
         top = _file_digest(str(source))
         if top is None:
@@ -59,7 +59,8 @@ def _key(source: Path | tuple[str, str], overrides: Mapping[str, Quantity], meth
     else:
         top, where = _digest(source[0].encode("utf-8")), source[1]
     opts = sorted((k, repr(q.value), str(q.dim)) for k, q in overrides.items())
-    material = repr((_FORMAT, __version__, build_id(), where, top, opts, method, log, frame))
+    material = repr((_FORMAT, __version__, build_id(), where, top, opts, method, log, frame,
+                     loops))
     return _digest(material.encode("utf-8"))[:32]
 
 
@@ -109,7 +110,8 @@ def _resolve_logs(ir: DiagramIR, request: list[str] | None) -> tuple[list[str], 
 
 
 def _build(source: Path | tuple[str, str], overrides: Mapping[str, Quantity],
-           method: str | None, log: list[str] | None, frame: float | None) -> Compiled:
+           method: str | None, log: list[str] | None, frame: float | None,
+           loops: bool) -> Compiled:
     from .codegen import generate
     from .elaborate import METHODS, elaborate
     from .loader import Loader
@@ -123,7 +125,7 @@ def _build(source: Path | tuple[str, str], overrides: Mapping[str, Quantity],
         if method not in METHODS:
             raise BlockcError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
         ir.method = method
-    sched = schedule(ir)
+    sched = schedule(ir, loops)
     sched.graph = None  # not needed after sorting (and not worth pickling)
     labels, names = _resolve_logs(ir, log)
     generated = generate(ir, sched, names)
@@ -135,9 +137,9 @@ def _build(source: Path | tuple[str, str], overrides: Mapping[str, Quantity],
 
 def compile_front(source: Path | tuple[str, str], overrides: Mapping[str, Quantity],
                   method: str | None, log: list[str] | None,
-                  frame: float | None = None) -> Compiled:
+                  frame: float | None = None, loops: bool = True) -> Compiled:
     key = None if os.environ.get("BLOCKC_NO_FRONT_CACHE") else _key(source, overrides, method,
-                                                                       log, frame)
+                                                                       log, frame, loops)
     path = cache_dir() / f"front_{key}.pkl" if key else None
     if path is not None and path.exists():
         entry = _load(path)
@@ -145,7 +147,7 @@ def compile_front(source: Path | tuple[str, str], overrides: Mapping[str, Quanti
             if not isinstance(source, Path):
                 SourceText.register(source[1], source[0])
             return entry
-    entry = _build(source, overrides, method, log, frame)
+    entry = _build(source, overrides, method, log, frame, loops)
     if path is not None:
         _store(path, entry)
     return entry

@@ -18,7 +18,8 @@ if TYPE_CHECKING:
     from .blocks.base import Block
 
 __all__ = [
-    "IExpr", "Const", "Sig", "Par", "Bin", "Un", "Fn", "Reduce", "Node", "Replica", "ParamDecl",
+    "IExpr", "Const", "Sig", "Par", "Bin", "Un", "Fn", "Reduce", "Each", "PerInstance", "Node",
+    "Replica", "ParamDecl",
     "LogItem", "Task",
     "DiagramIR", "Schedule", "resolve_path", "signals_in", "params_in", "REAL", "BOOL",
 ]
@@ -73,6 +74,20 @@ class Reduce(IExpr):
 
     op: str
     args: tuple[IExpr, ...]
+
+
+@dataclass(frozen=True)
+class Each(Sig):
+    """In a replicated node's template: the same instance's element of a replicated signal
+    (`name` is instance 0's signal; the code reads element i of the loop)."""
+
+
+@dataclass(frozen=True)
+class PerInstance(IExpr):
+    """In a template: a constant expression that differs between instances (one per instance,
+    in order); the code reads element i of a vector of parameter slots."""
+
+    values: tuple[IExpr, ...]
 
 
 def _children(e: IExpr) -> tuple[IExpr, ...]:
@@ -182,6 +197,7 @@ class Replica:
     indices: list[int]
     span: Span
     prefix: str  # the scope the loop is written in ("" or "eng.")
+    unrolled: str = ""  # why its instances are emitted one by one instead of as a loop
 
 
 @dataclass(frozen=True)
@@ -220,3 +236,4 @@ class Schedule:
     path: list[Node]  # the continuous path: re-evaluated at each Runge-Kutta stage
     types: dict[str, str]  # signal -> real | bool
     graph: Any = None  # the networkx feedthrough graph (dropped once sorted)
+    groups: dict[int, Any] = field(default_factory=dict)  # looped replicas (grouping.Group)

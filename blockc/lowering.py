@@ -102,8 +102,8 @@ class Lowering:
 
     def _member_key(self, e: ast.Member, scope: Scope) -> str:
         """The instance a member expression's base names (`ctl` or `cyl[2]`)."""
-        if isinstance(e.base, ast.Index) and e.base.index is not None:
-            return self._indexed_key(e.base, scope)
+        if isinstance(e.base, ast.Index):
+            return self._indexed_key(e.base, scope)  # raises for name[*]: not one instance
         if isinstance(e.base, ast.Name) and e.base.id in scope.instances:
             return e.base.id
         if isinstance(e.base, ast.Name) and e.base.id in scope.families:

@@ -65,14 +65,15 @@ class Program:
 
     def __init__(self, source: Path | tuple[str, str],
                  params: Mapping[str, ParamValue] | None = None, *, method: str | None = None,
-                 log: list[str] | None = None, frame: float | None = None):
+                 log: list[str] | None = None, frame: float | None = None, loops: bool = True):
         self._source = source
+        self._loops = loops
         self._method = method
         self._frame = frame
         self._log_request = list(log) if log else None
         self.overrides = {k: _quantity(k, v) for k, v in (params or {}).items()}
         t0 = time.perf_counter()
-        front = compile_front(source, self.overrides, method, self._log_request, frame)
+        front = compile_front(source, self.overrides, method, self._log_request, frame, loops)
         self.ir: DiagramIR = front.ir
         self.schedule: Schedule = front.schedule
         self.log_labels, self.log_names = front.log_labels, front.log_names
@@ -137,7 +138,7 @@ class Program:
         """A program with new parameter defaults (recompiles only if the code changes)."""
         merged = {**self.overrides, **{k: _quantity(k, v) for k, v in params.items()}}
         return Program(self._source, merged, method=self._method, log=self._log_request,
-                       frame=self._frame)
+                       frame=self._frame, loops=self._loops)
 
     # ---- running
     def _call(self, P, h, n_frames, decim, LOG, IN, OUT):
@@ -180,7 +181,7 @@ class Program:
                                       for t in self.ir.tasks):
             # task periods written as times are whole numbers of frames of the compiled frame
             return Program(self._source, self.overrides, method=self._method,
-                           log=self._log_request, frame=h).run(
+                           log=self._log_request, frame=h, loops=self._loops).run(
                 duration, params=params, decimate=decimate, inputs=inputs)
         T = _seconds("duration", duration, allow_zero=True)
         if isinstance(decimate, bool) or not isinstance(decimate, int) or decimate < 1:
@@ -230,12 +231,14 @@ class Program:
 
 
 def compile_file(path: str | Path, *, method: str | None = None, log: list[str] | None = None,
-                 **params: ParamValue) -> Program:
-    """Compile a .blk file; keyword arguments override parameters (`kp=2.0`, `m="2 kg"`)."""
-    return Program(Path(path), params, method=method, log=log)
+                 loops: bool = True, **params: ParamValue) -> Program:
+    """Compile a .blk file; keyword arguments override parameters (`kp=2.0`, `m="2 kg"`).
+    `loops=False` emits each instance of a for loop as its own code (same numbers)."""
+    return Program(Path(path), params, method=method, log=log, loops=loops)
 
 
 def compile_string(text: str, name: str = "<string>", *, method: str | None = None,
-                   log: list[str] | None = None, **params: ParamValue) -> Program:
+                   log: list[str] | None = None, loops: bool = True,
+                   **params: ParamValue) -> Program:
     """Compile diagram text (`name` is used in error messages as the file name)."""
-    return Program((text, name), params, method=method, log=log)
+    return Program((text, name), params, method=method, log=log, loops=loops)

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 from . import ast
 from .errors import BlockcError, Note, Span
-from .ir import Replica
+from .ir import Replica, signals_in
 from .scope import Family, Instance
 
 if TYPE_CHECKING:
@@ -150,6 +150,9 @@ def index_value(el: Elaborator, e: ast.Index, scope: Scope) -> tuple[Family, int
         raise BlockcError(f"{base.id}[*] stands for every instance: it is allowed in sum(), "
                           "mean(), min(), max() and log only", e.span)
     expr = el.lower(e.index, scope)
+    if signals_in(expr):
+        raise BlockcError("an index must be a constant: a number, a parameter or the loop "
+                          "variable, not a signal", e.index.span)
     value, dim = el.evaluator.eval(expr)
     el._mark_structural(expr)
     if (dim is not None and not dim.is_dimensionless) or isinstance(value, bool) or \

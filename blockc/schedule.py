@@ -11,6 +11,7 @@ from __future__ import annotations
 import networkx as nx
 
 from .errors import BlockcError, Note
+from .grouping import Group, form_groups
 from .ir import BOOL, REAL, DiagramIR, Node, Schedule, signals_in
 from .typecheck import ExprTyper
 
@@ -77,18 +78,57 @@ def _continuous_path(ir: DiagramIR, g: nx.DiGraph, order: list[Node]) -> list[No
             and n.task is None]
 
 
-def schedule(ir: DiagramIR) -> Schedule:
+def schedule(ir: DiagramIR, loops: bool = True) -> Schedule:
+    """Sort the flat diagram; with `loops`, a replicated subsystem becomes loop templates."""
     g = _graph(ir)
-    loops = [c for c in nx.strongly_connected_components(g)
-             if len(c) > 1 or g.has_edge(next(iter(c)), next(iter(c)))]
-    if loops:
+    cycles = [c for c in nx.strongly_connected_components(g)
+              if len(c) > 1 or g.has_edge(next(iter(c)), next(iter(c)))]
+    if cycles:
         from .errors import CompileErrors
 
-        loops.sort(key=min)
-        raise CompileErrors([_loop_error(ir, g, c) for c in loops])
+        cycles.sort(key=min)
+        raise CompileErrors([_loop_error(ir, g, c) for c in cycles])
     order = [ir.nodes[i] for i in nx.lexicographical_topological_sort(g, key=lambda i: i)]
     types = _types(ir, order)
-    return Schedule(order, _continuous_path(ir, g, order), types, g)
+    groups = form_groups(ir) if loops else {}
+    if groups:
+        order = _looped_order(ir, g, groups)
+    return Schedule(order, _continuous_path(ir, g, order), types, g, groups)
+
+
+def _looped_order(ir: DiagramIR, g: nx.DiGraph, groups: dict[int, Group]) -> list[Node]:
+    """An order in which each template's instances are adjacent, so that the code generator can
+    emit consecutive templates of a replica as one loop over its instances.
+
+    The flat graph is contracted, each template's instances into one vertex. A replica whose
+    instances depend on each other within a frame (a self-loop or a cycle of the contraction,
+    through nodes outside the loop) cannot be evaluated instance by instance: it is unrolled.
+    """
+    while True:
+        rep = {m: t for grp in groups.values() for t, ms in grp.members.items() for m in ms}
+        owner = {t: grp.id for grp in groups.values() for t in grp.members}
+        q = nx.DiGraph()
+        q.add_nodes_from(rep.get(n.id, n.id) for n in ir.nodes)
+        coupled: int | None = None
+        for u, v in g.edges:
+            a, b = rep.get(u, u), rep.get(v, v)
+            if a == b:
+                coupled = owner[a]
+                break
+            q.add_edge(a, b)
+        if coupled is None:
+            try:
+                cycle = nx.find_cycle(q)
+                coupled = next(owner[a] for a, _ in cycle if a in owner)
+            except nx.NetworkXNoCycle:
+                break
+        ir.replicas[coupled].unrolled = ("its instances depend on each other within a frame")
+        del groups[coupled]
+    order = []
+    for t in nx.lexicographical_topological_sort(q, key=lambda i: i):
+        members = next((grp.members[t] for grp in groups.values() if t in grp.members), [t])
+        order += [ir.nodes[m] for m in members]
+    return order
 
 
 def _types(ir: DiagramIR, order: list[Node]) -> dict[str, str]:

@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from .errors import BlockcError
-from .ir import BOOL, REAL, Bin, Const, Fn, IExpr, Par, Reduce, Sig, Un
+from .ir import BOOL, REAL, Bin, Const, Fn, IExpr, Par, PerInstance, Reduce, Sig, Un
 
 __all__ = ["ExprTyper", "ARITH", "COMPARE", "LOGIC"]
 
@@ -25,6 +25,8 @@ class ExprTyper:
             return BOOL if isinstance(e.value, bool) else REAL
         if isinstance(e, Sig):
             return self.types.get(e.name, REAL)
+        if isinstance(e, PerInstance):
+            return self.type_of(e.values[0])
         if isinstance(e, Par):
             return BOOL if isinstance(self.param_values.get(e.name), bool) else REAL
         if isinstance(e, Un):

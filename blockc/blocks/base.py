@@ -170,6 +170,9 @@ class Block:
     # The output depends on time: recomputed at stage times when it feeds a continuous state.
     time_source: ClassVar[bool] = False
     output_type: ClassVar[str] = REAL
+    # Statics that reach the code only through `instance_constants` (an I/O channel): they may
+    # differ between the instances of a for loop that is emitted as one loop.
+    instance_statics: ClassVar[tuple[str, ...]] = ()
 
     # ---- declarations
     def arg(self, name: str) -> ArgSpec:

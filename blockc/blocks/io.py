@@ -56,6 +56,7 @@ _CONVERTER_ARGS = (
 
 class _IoBlock(Block):
     io_kind: str  # AI | AO | DI | DO
+    instance_statics = ("ch",)
 
     def instance_constants(self, node: Node) -> dict[str, int]:
         # The block's element of its image: analog channels first, then the digital lines.
@@ -161,7 +162,8 @@ def check_channels(nodes: list[Node]) -> list[BlockcError]:
         name = channel_name(kind, node.statics["ch"])
         if name in drivers:
             errors.append(BlockcError(
-                f"output channel {name} is written by two blocks", node.span,
+                f"output channel {name} is written by two blocks, '{drivers[name].name}' and "
+                f"'{node.name}'", node.span,
                 [Note(f"'{drivers[name].name}' writes it here", drivers[name].span)]))
         else:
             drivers[name] = node

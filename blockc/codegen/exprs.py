@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from ..errors import BlockcError
-from ..ir import BOOL, REAL, Bin, Const, Fn, IExpr, Par, Reduce, Sig, Un
+from ..ir import BOOL, REAL, Bin, Const, Each, Fn, IExpr, Par, PerInstance, Reduce, Sig, Un
 from ..runtime import FUNCTIONS
 from ..typecheck import COMPARE, LOGIC, ExprTyper
 
@@ -41,6 +41,8 @@ def expr_key(e: IExpr) -> tuple:
         return ("f", e.func, *[expr_key(a) for a in e.args])
     if isinstance(e, Reduce):
         return ("r", e.op, *[expr_key(a) for a in e.args])
+    if isinstance(e, PerInstance):
+        return ("v", *[expr_key(a) for a in e.values])
     raise TypeError(e)
 
 
@@ -58,6 +60,20 @@ class SlotTable:
             self.exprs.append(e)
         return f"p{self._index[key]}"
 
+    def scalar_slots(self) -> list[int]:
+        """The slots read into locals at the start of `run` (not the per-instance vectors)."""
+        in_vector = {i for key, base in self._index.items() if key[0] == "vector"
+                     for i in range(base, base + len(key) - 1)}
+        return [i for i in range(len(self.exprs)) if i not in in_vector]
+
+    def vector(self, values: tuple[IExpr, ...]) -> int:
+        """Consecutive slots holding one value per instance; returns the first."""
+        key = ("vector", *[expr_key(v) for v in values])
+        if key not in self._index:
+            self._index[key] = len(self.exprs)
+            self.exprs.extend(values)
+        return self._index[key]
+
 
 def _has_signal(e: IExpr) -> bool:
     if isinstance(e, Sig):
@@ -72,10 +88,14 @@ def _has_signal(e: IExpr) -> bool:
 
 
 class ExprCompiler:
-    def __init__(self, typer: ExprTyper, sig_var: dict[str, str], slots: SlotTable):
+    def __init__(self, typer: ExprTyper, sig_var: dict[str, str], slots: SlotTable,
+                 array_var: dict[str, str] | None = None,
+                 vectors: dict[tuple[str, ...], str] | None = None):
         self.typer = typer
         self.sig_var = sig_var
         self.slots = slots
+        self.array_var = array_var or {}  # a template's signal -> its array (`Each`)
+        self.vectors = vectors or {}  # every instance's signal, in order -> their array
 
     def real(self, e: IExpr) -> str:
         """Code of `e` as a number (a condition becomes 1.0 or 0.0)."""
@@ -90,6 +110,12 @@ class ExprCompiler:
     def code(self, e: IExpr) -> str:
         if isinstance(e, Const):
             return literal(e.value)
+        if isinstance(e, Each):  # inside the loop over a replica's instances
+            return f"{self.array_var[e.name]}[i]"
+        if isinstance(e, PerInstance):
+            base = self.slots.vector(e.values)
+            code = f"P[{base} + i]"
+            return f"({code} != 0.0)" if self.typer.type_of(e) == BOOL else code
         if not _has_signal(e):
             slot = self.slots.slot(e)  # P holds numbers: a constant condition is stored as 1/0
             return f"({slot} != 0.0)" if self.typer.type_of(e) == BOOL else slot
@@ -134,4 +160,6 @@ class ExprCompiler:
 
     def vector_of(self, e: Reduce) -> str | None:
         """The array holding every argument in order, if they are one replicated signal."""
-        return None
+        if not all(isinstance(a, Sig) for a in e.args):
+            return None
+        return self.vectors.get(tuple(a.name for a in e.args))  # type: ignore[attr-defined]

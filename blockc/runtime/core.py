@@ -222,9 +222,41 @@ def quant_(u: float, step: float) -> float:
 
 
 # Names the code generator may emit, and the user-visible math functions: name -> (helper, arity).
+# ---- reductions over the instances of a replicated signal, in index order: the same
+# operations, in the same order, as the unrolled expression ((a + b) + c) + d.
+
+@_jit
+def vsum_(a) -> float:
+    acc = a[0] * 1.0
+    for j in range(1, a.shape[0]):
+        acc = acc + a[j]
+    return acc
+
+
+@_jit
+def vmean_(a) -> float:
+    return vsum_(a) / float(a.shape[0])
+
+
+@_jit
+def vmin_(a) -> float:
+    acc = a[0] * 1.0
+    for j in range(1, a.shape[0]):
+        acc = min_(acc, a[j])
+    return acc
+
+
+@_jit
+def vmax_(a) -> float:
+    acc = a[0] * 1.0
+    for j in range(1, a.shape[0]):
+        acc = max_(acc, a[j])
+    return acc
+
+
 HELPERS = ("div_", "pow_", "mod_", "sqrt_", "exp_", "log_", "log10_", "asin_", "acos_", "sin_",
            "cos_", "tan_", "sinh_", "cosh_", "floor_", "ceil_", "sign_", "clamp_", "min_", "max_",
-           "wrap_", "deadband_", "quant_")
+           "wrap_", "deadband_", "quant_", "vsum_", "vmean_", "vmin_", "vmax_")
 
 FUNCTIONS: dict[str, tuple[str, int]] = {
     "sin": ("sin_", 1), "cos": ("cos_", 1), "tan": ("tan_", 1),

@@ -1,0 +1,163 @@
+"""Where every value of the generated frame function lives, and the emit contexts of nodes.
+
+A node outside a loop keeps its signal and states in locals (`s12`, `x12_x`). A replicated
+node is emitted once, as its template, inside `for i in range(n):`; its signal and states are
+arrays with one element per instance (`s12[i]`, `x12_x[i]`), and code outside the loop reads one
+instance's element (`s12[2]`). Numba keeps the locals in registers; the arrays are allocated once
+before the run loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..blocks.base import EmitContext, StateSpec
+from ..grouping import Group
+from ..ir import BOOL, DiagramIR, Node, Schedule
+from ..typecheck import ExprTyper
+from .exprs import ExprCompiler, SlotTable
+
+__all__ = ["Layout", "Loop", "DTYPES"]
+
+DTYPES = {"f8": "np.float64", "b1": "np.bool_", "i8": "np.int64", "u8": "np.uint64"}
+
+
+@dataclass
+class Loop:
+    """Consecutive templates of one replica, emitted in one loop over its instances."""
+
+    group: Group
+    nodes: list[Node]
+
+
+class Layout:
+    def __init__(self, ir: DiagramIR, sched: Schedule, slots: SlotTable):
+        self.ir = ir
+        self.sched = sched
+        self.groups: dict[int, Group] = sched.groups
+        self.group_of: dict[int, Group] = {}  # node id (any instance) -> its group
+        self.template_of: dict[int, int] = {}  # node id -> its template's id
+        self.sig_var: dict[str, str] = {}
+        array_var: dict[str, str] = {}  # instance 0's signal -> the array of its template
+        vectors: dict[tuple[str, ...], str] = {}  # every instance's signal, in order -> array
+        for grp in self.groups.values():
+            for t, members in grp.members.items():
+                names = []
+                for p, m in enumerate(members):
+                    self.group_of[m] = grp
+                    self.template_of[m] = t
+                    self.sig_var[ir.nodes[m].name] = f"s{t}[{p}]"
+                    names.append(ir.nodes[m].name)
+                array_var[names[0]] = f"s{t}"
+                vectors[tuple(names)] = f"s{t}"
+        for node in ir.nodes:
+            self.sig_var.setdefault(node.name, f"s{node.id}")
+        # Task ids of a looped replica's instances map to instance 0's (the template task).
+        self.task_template: dict[int, int] = {}
+        self.task_group: dict[int, Group] = {}
+        for grp in self.groups.values():
+            for t0, ts in grp.tasks.items():
+                self.task_group[t0] = grp
+                for t in ts:
+                    self.task_template[t] = t0
+        self.exprs = ExprCompiler(ExprTyper(sched.types, ir.param_values), self.sig_var, slots,
+                                  array_var, vectors)
+
+    # ---- what is emitted
+    def emitted(self, node: Node) -> Node | None:
+        """The node that is emitted for `node`: itself, its template (for instance 0), or None
+        (another instance of a looped replica)."""
+        grp = self.group_of.get(node.id)
+        if grp is None:
+            return node
+        t = self.template_of[node.id]
+        return grp.templates[t] if node.id == t else None
+
+    def units(self, nodes: list[Node]) -> list[Node | Loop]:
+        """`nodes` (in schedule order) as emitted: each replica's run of templates one loop."""
+        out: list[Node | Loop] = []
+        for node in nodes:
+            node = self.emitted(node)
+            if node is None:
+                continue
+            grp = self.group_of.get(node.id)
+            if grp is None:
+                out.append(node)
+            elif out and isinstance(out[-1], Loop) and out[-1].group is grp:
+                out[-1].nodes.append(node)
+            else:
+                out.append(Loop(grp, [node]))
+        return out
+
+    def looped(self, node: Node) -> bool:
+        return node.id in self.group_of
+
+    def task_is_array(self, task: int) -> bool:
+        """An event task of a looped replica fires per instance: its flags are arrays."""
+        grp = self.task_group.get(task)
+        return grp is not None and self.ir.tasks[task].kind == "event"
+
+    def task_var(self, name: str, task: int) -> str:
+        return f"{name}{task}[i]" if self.task_is_array(task) else f"{name}{task}"
+
+    def emitted_tasks(self) -> list[int]:
+        return [t.id for t in self.ir.tasks if self.task_template.get(t.id, t.id) == t.id]
+
+    # ---- names of one node's values
+    @staticmethod
+    def state_var(node: Node, key: str) -> str:
+        return f"x{node.id}_{key}"
+
+    def ctx(self, node: Node, t: str = "t") -> EmitContext:
+        looped = self.looped(node)
+        idx = "[i]" if looped else ""
+        inputs = {p.name: self.exprs.typed(node.inputs[p.name], p.type)
+                  for p in node.block.ports()}
+        params = {name: self.exprs.real(e) for name, e in node.params.items()}
+        declared = {st.key for st in node.block.states(node)}
+
+        def state(key: str) -> str:
+            if key not in declared:  # a block's bug, caught by every test that compiles it
+                raise AssertionError(f"{node.kind} uses state '{key}' that its states() does "
+                                     "not declare")
+            return self.state_var(node, key) + idx
+
+        def const(key: str) -> str:
+            if looped:
+                return f"K{node.id}_{key}[i]"
+            return str(node.block.instance_constants(node)[key])
+
+        out = f"s{node.id}{idx}"
+        c = EmitContext(node, out, inputs, params, state, t, self.step(node), "k", "TD", const)
+        c.stage = t != "t"
+        return c
+
+    def step(self, node: Node) -> str:
+        """The time step a node's discrete states advance by: its task's, or the frame."""
+        if node.task is None:
+            return "h"
+        task = self.ir.tasks[node.task]
+        if task.kind == "every":
+            return f"({task.period} * h)"
+        return self.task_var("hev", task.id)
+
+    # ---- allocation of a replica's arrays
+    def allocations(self, grp: Group) -> list[str]:
+        n = grp.n
+        lines = []
+        for t, node in grp.templates.items():
+            dtype = "np.bool_" if self.sched.types.get(node.name) == BOOL else "np.float64"
+            lines.append(f"s{t} = np.zeros({n}, dtype={dtype})")
+            for st in node.block.states(node):
+                lines.append(f"{self.state_var(node, st.key)} = {_zeros(n, st)}")
+            consts = [self.ir.nodes[m].block.instance_constants(self.ir.nodes[m])
+                      for m in grp.members[t]]
+            for key in consts[0]:
+                values = ", ".join(str(int(c[key])) for c in consts)
+                lines.append(f"K{t}_{key} = np.array(({values},), dtype=np.int64)")
+        return lines
+
+
+def _zeros(n: int, st: StateSpec) -> str:
+    shape = f"({n}, {st.size})" if st.size else f"{n}"
+    return f"np.zeros({shape}, dtype={DTYPES[st.dtype]})"
