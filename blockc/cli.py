@@ -56,6 +56,8 @@ def _parser() -> argparse.ArgumentParser:
                         help="integration method (default: the diagram's)")
         sp.add_argument("--log", metavar="SIG,...", help="signals to record (default: the "
                         "diagram's log statements)")
+        sp.add_argument("--unroll", action="store_true", help="emit each instance of a for "
+                        "loop as its own code instead of one loop (same results)")
 
     sp = sub.add_parser("check", help="parse, elaborate and sort a diagram; report errors")
     common(sp)
@@ -83,7 +85,8 @@ def _program(args: argparse.Namespace):
     from .program import Program
 
     path = Path(args.file)
-    return Program(path, _set_pairs(args.set), method=args.method, log=_log_list(args.log))
+    return Program(path, _set_pairs(args.set), method=args.method, log=_log_list(args.log),
+                   loops=not args.unroll)
 
 
 def _library_harness(files):
@@ -120,10 +123,15 @@ def _cmd_check(args: argparse.Namespace) -> int:
               f"({', '.join(files.own)}), {len(ir.nodes)} blocks when each is instantiated once")
         return 0
     ir = elaborate(files, loader, overrides)
-    sched = schedule(ir)
-    states = sum(len(n.block.states(n)) for n in ir.nodes)
+    sched = schedule(ir, loops=not args.unroll)
+    states = sum(1 for n in ir.nodes for s in n.block.states(n) if s.kind != "temp")
     print(f"{args.file}: ok: diagram '{ir.name}', {len(ir.nodes)} blocks, {states} states, "
           f"{len(ir.params)} parameters, {len(sched.path)} on the continuous path")
+    for rep in ir.replicas:
+        how = ("unrolled (--unroll)" if args.unroll else f"unrolled: {rep.unrolled}"
+               if rep.unrolled else "one loop in the generated code")
+        print(f"  {rep.span}: for {rep.var} in {rep.indices[0]}..{rep.indices[-1]}: "
+              f"{len(rep.indices)} instances, {how}")
     return 0
 
 

@@ -93,7 +93,10 @@ class _Merger:
             if all(self.own.get(n, (-1, ""))[0] == p for p, n in enumerate(names)) and \
                     len({self.own[n][1] for n in names}) == 1:
                 return Each(e0.span, self.own[names[0]][1])
-            raise _NotCopies("an instance reads a signal of another instance")
+            if all(n in self.own for n in names):
+                raise _NotCopies("an instance reads a signal of another instance")
+            raise _NotCopies("the instances read different signals from outside the loop (to "
+                             "be one loop, put those definitions in the same for loop)")
         if isinstance(e0, Bin):
             if any(e.op != e0.op for e in es):  # type: ignore[attr-defined]
                 raise _NotCopies("an expression differs between instances")

@@ -97,3 +97,29 @@ def test_check_a_library_of_subsystems(tmp_path: Path) -> None:
     bad.write_text("subsystem bad\n  input u\n  output y\n  y = u + zz\nend\n")
     out = blockc_cli("check", str(bad))
     assert out.returncode == 1 and f"{bad}:4:11: error: unknown name 'zz'" in out.stderr
+
+
+def test_check_reports_how_each_for_loop_is_emitted(tmp_path: Path) -> None:
+    out = blockc_cli("check", str(EXAMPLES / "four_cylinders.blk"))
+    assert out.returncode == 0, out.stderr
+    assert "four_cylinders.blk:31:5: for j in 0..3: 4 instances, one loop" in out.stdout
+    (tmp_path / "c.blk").write_text("diagram c\n  for k in 0..2\n    x[k] = INT(1)\n  end\n"
+                                    "  for k in 1..2\n    y[k] = x[k - 1]\n  end\nend\n")
+    out = blockc_cli("check", str(tmp_path / "c.blk"))
+    assert out.returncode == 0, out.stderr
+    assert "c.blk:2:3: for k in 0..2: 3 instances, one loop" in out.stdout
+    assert ("c.blk:5:3: for k in 1..2: 2 instances, unrolled: the instances read different "
+            "signals from outside the loop") in out.stdout
+
+
+def test_run_unrolled_gives_the_same_log(tmp_path: Path) -> None:
+    logs = []
+    for extra in ([], ["--unroll"]):
+        out_file = tmp_path / f"run{len(extra)}.npz"
+        out = blockc_cli("run", str(EXAMPLES / "four_cylinders.blk"), "--duration", "0.05s",
+                         "--out", str(out_file), *extra)
+        assert out.returncode == 0, out.stderr
+        logs.append(np.load(out_file))
+    assert logs[0].files == logs[1].files and len(logs[0].files) > 5
+    for name in logs[0].files:
+        np.testing.assert_array_equal(logs[0][name], logs[1][name])

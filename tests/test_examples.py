@@ -115,3 +115,37 @@ def test_crank_events_measure_the_cycle_from_sub_frame_event_times() -> None:
     # at another speed, without recompiling: events follow the speed
     r2 = p.run(0.5, params={"speed": "1000 rpm"})
     assert r2["period"][-1] == pytest.approx(0.12, abs=1e-12)
+
+
+def _cylinder_pressure(ang_deg: np.ndarray) -> np.ndarray:
+    """four_cylinders.blk's cylinder by hand: slider-crank volume, polytropic compression with
+    the valves closed (within 180 deg of compression TDC), the intake pressure otherwise."""
+    bore, stroke, rod, cr, p_bdc, n = 0.096, 0.0794, 0.132, 9.0, 1e5, 1.3
+    a, area = stroke / 2, math.pi / 4 * bore**2
+    v_c = area * stroke / (cr - 1)
+    ang = np.radians(ang_deg)
+    s = a * np.cos(ang) + np.sqrt(rod**2 - (a * np.sin(ang)) ** 2)
+    v = v_c + area * (rod + a - s)
+    closed = (ang_deg < 180.0) | (ang_deg > 540.0)
+    return np.where(closed, p_bdc * ((v_c + area * stroke) / v) ** n, p_bdc)
+
+
+def test_four_cylinders_fire_in_turn_with_the_slider_crank_pressure() -> None:
+    prog = blockc.compile_file(EXAMPLES / "four_cylinders.blk")
+    assert "for i in range(4)" in prog.source  # one loop, not four copies
+    r = prog.run(0.2)  # 2.5 cycles at 1500 rpm, 0.9 deg per frame
+    theta = np.degrees(r["theta"])
+    for j in range(4):
+        ang = np.mod(theta - 180.0 * j, 720.0)
+        p = r[f"cyl[{j}].p"]
+        np.testing.assert_allclose(p, _cylinder_pressure(ang), rtol=1e-12)
+        # the peak is the compression pressure p_bdc * cr^n, at this cylinder's own TDC
+        assert p.max() == pytest.approx(1e5 * 9.0**1.3, rel=1e-3)
+        at = np.mod(theta[np.argmax(p)] - 180.0 * j + 1.0, 720.0) - 1.0
+        assert abs(at) <= 0.9
+        # sampled by the event task in the frame after the angle passes 10 deg ATDC
+        sampled = r[f"cyl[{j}].p_atdc"][-1]
+        assert _cylinder_pressure(np.array([10.9]))[0] <= sampled
+        assert sampled <= _cylinder_pressure(np.array([10.0]))[0]
+    np.testing.assert_array_equal(r["p_max"], np.max([r[f"cyl[{j}].p"] for j in range(4)],
+                                                     axis=0))

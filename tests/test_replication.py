@@ -186,24 +186,32 @@ end
 
 
 def test_coupled_instances_fall_back_to_unrolled_code() -> None:
-    # x[k] reads the instance before it: not a set of independent copies
+    # y[k] reads x of another loop at another index; z[k] reads the next instance of its own loop
     prog = _compile("""
 diagram chain
     frame 1 ms
     for k in 0..3
-        x[k] = INT(1)
+        x[k] = INT(1 + k)
     end
     for k in 1..3
         y[k] = x[k] + x[k - 1]
     end
-    log y[*]
+    for k in 0..3
+        z[k] = INT(1 + k + 0 * z[mod(k + 1, 4)])
+    end
+    log y[*], x[*], z[*]
 end
 """)
-    assert [r.unrolled for r in prog.ir.replicas] == ["", "an instance reads a signal of "
-                                                          "another instance"]
+    assert [r.unrolled for r in prog.ir.replicas] == [
+        "", "the instances read different signals from outside the loop (to be one loop, put "
+            "those definitions in the same for loop)",
+        "an instance reads a signal of another instance"]
+    assert prog.source.count("for i in range(4)") >= 1  # x is still looped
     r = prog.run(0.1)
     for k in (1, 2, 3):
-        np.testing.assert_allclose(r[f"y[{k}]"], 2 * r["t"], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(r[f"y[{k}]"], (2 * k + 1) * r["t"], rtol=0, atol=1e-12)
+    for k in range(4):
+        np.testing.assert_allclose(r[f"z[{k}]"], (1 + k) * r["t"], rtol=0, atol=1e-12)
 
 
 def test_a_fault_names_the_instance() -> None:

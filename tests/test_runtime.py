@@ -36,7 +36,7 @@ def _run_process(args: list[str], env_extra: dict[str, str], cache: Path) -> dic
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-@pytest.mark.parametrize("example", ["spring_pi.blk", "dc_motor.blk"])
+@pytest.mark.parametrize("example", ["spring_pi.blk", "dc_motor.blk", "four_cylinders.blk"])
 def test_plain_python_run_equals_compiled_run(example: str, tmp_path: Path) -> None:
     """NUMBA_DISABLE_JIT=1 runs the same generated module as Python: same numbers."""
     path = str(EXAMPLES / example)
