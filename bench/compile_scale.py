@@ -7,7 +7,11 @@ re-emitted per stage, as in a real model. For each N, in fresh processes: the co
 cache directory, runtime helpers already cached) and the warm start (second process, same cache),
 both as whole-process wall time; and the generated module's size in lines.
 
-    python bench/compile_scale.py [--sizes 100,1000,5000] [--reps 1]
+Then the same for a replicated subsystem (`--replicas`, N = 1, 4, 16 by default): a subsystem of
+five such cells (25 blocks) instantiated N times by a for loop, whose instances are emitted as
+one loop: the generated code and its compile time should not grow with N.
+
+    python bench/compile_scale.py [--sizes 100,1000,5000] [--replicas 1,4,16] [--reps 1]
 """
 
 from __future__ import annotations
@@ -50,6 +54,27 @@ def diagram(n_blocks: int) -> str:
     return "\n".join(lines)
 
 
+def replicated(n: int) -> str:
+    """A subsystem of 5 cells (25 blocks) instantiated n times in a for loop."""
+    lines = ["subsystem cells", "  input r", "  output y", "  param kp = 2.0, tau = 0.05",
+             "  param ki = 0.1"]
+    prev = "r"
+    for i in range(5):
+        lines += [
+            f"  e{i} = {prev} - x{i}",
+            f"  u{i} = LIMIT(kp * e{i}, -1, 1)",
+            f"  x{i} = INT((u{i} - x{i}) / tau)",
+            f"  y{i} = TAB1(x{i}, x = [-1, 0, 0.5, 1], y = [-1, 0, 0.7, 1])",
+            f"  z{i} = DINT(ki * y{i})",
+        ]
+        prev = f"y{i}"
+    lines += ["  y = y4 + z4", "end", "", f"diagram rep{n}", "  frame 100 us", "  method rk4",
+              "  r = STEP(at = 1 ms, to = 1.0)", f"  for k in 1..{n}",
+              "    c[k] = cells(r = r * k, kp = 2.0 + k / 10)", "  end", "  total = sum(c[*])",
+              "  log total", "end", ""]
+    return "\n".join(lines)
+
+
 def one_process(path: Path, cache: Path) -> tuple[int, float, float]:
     env = {**os.environ, "BLOCKC_CACHE_DIR": str(cache)}
     t0 = time.perf_counter()
@@ -65,28 +90,34 @@ def one_process(path: Path, cache: Path) -> tuple[int, float, float]:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="100,1000,5000")
+    ap.add_argument("--replicas", default="1,4,16")
     ap.add_argument("--reps", type=int, default=1)
     args = ap.parse_args(argv)
-    sizes = [int(s) for s in args.sizes.split(",")]
+    sizes = [int(s) for s in args.sizes.split(",")] if args.sizes else []
+    replicas = [int(s) for s in args.replicas.split(",")] if args.replicas else []
     with open("/proc/loadavg") as f:
         load = f.read().strip()
     print(f"compile scale, rk4, 5 blocks per cell; python {sys.version.split()[0]}, "
           f"nproc {os.cpu_count()}, loadavg {load}")
     print(f"{'blocks':>7} {'lines':>7} {'cold s':>8} {'warm s':>8} {'cold compile_time':>18}")
     with tempfile.TemporaryDirectory(prefix="blockc-scale-") as tmp:
-        for n in sizes:
-            path = Path(tmp) / f"scale{n}.blk"
-            path.write_text(diagram(n))
+        cases = [(f"{n}", f"scale{n}", diagram(n)) for n in sizes]
+        cases += [(f"25 x {n}", f"rep{n}", replicated(n)) for n in replicas]
+        for label, name, text in cases:
+            if label.startswith("25 x ") and label.endswith(f" {replicas[0]}"):
+                print("replicated subsystem (25 blocks) in a for loop of N instances:")
+            path = Path(tmp) / f"{name}.blk"
+            path.write_text(text)
             colds, warms, ctimes = [], [], []
             lines = 0
             for rep in range(args.reps):
-                cache = Path(tmp) / f"cache{n}_{rep}"
+                cache = Path(tmp) / f"cache_{name}_{rep}"
                 lines, cold, ctime = one_process(path, cache)
                 _, warm, _ = one_process(path, cache)
                 colds.append(cold)
                 warms.append(warm)
                 ctimes.append(ctime)
-            print(f"{n:>7} {lines:>7} {statistics.median(colds):>8.2f} "
+            print(f"{label:>7} {lines:>7} {statistics.median(colds):>8.2f} "
                   f"{statistics.median(warms):>8.2f} {statistics.median(ctimes):>18.2f}",
                   flush=True)
 

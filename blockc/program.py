@@ -144,7 +144,8 @@ class Program:
     def _call(self, P, h, n_frames, decim, LOG, IN, OUT):
         """Run the kernel; status is the index of the first non-finite state check, or -1."""
         CHK = np.zeros(max(1, len(self.generated.checks)))
-        done, n_log, status = self.kernel(P, self.generated.table_data, float(h), int(n_frames),
+        done, n_log, status = self.kernel(P, self.generated.table_data, self.generated.int_data,
+                                          float(h), int(n_frames),
                                           int(decim), LOG, IN, OUT, CHK)
         if status >= 0:
             status = int(np.flatnonzero(~np.isfinite(CHK))[0])

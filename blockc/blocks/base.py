@@ -151,6 +151,10 @@ class EmitContext:
     def static(self, name: str) -> Any:
         return self.node.statics[name]
 
+    def table_int(self, k: int) -> str:
+        """The offset (k = 0) or the length of array k - 1 of this node's table data in TD."""
+        return f"TI[{self.node.statics['table_ints'] + k}]"
+
     def const(self, key: str) -> str:
         """An integer of `Block.instance_constants` (a channel, a stream key) as code."""
         return self._const(key)

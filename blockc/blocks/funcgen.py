@@ -86,7 +86,8 @@ class _Table(Block):
 
     def emit_init(self, node: Node, c: EmitContext) -> list[str]:
         # Any valid interval is a correct start: the search result does not depend on it.
-        return [f"{c.state(k)} = 0" for k in self.index_keys]
+        # np.int64: a literal 0 would be typed Literal[int](0) and specialize the helper
+        return [f"{c.state(k)} = np.int64(0)" for k in self.index_keys]
 
 
 def _listing(names) -> str:
@@ -136,11 +137,10 @@ the same as a binary search from scratch.
         return check_table1(x, y, self.name)
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
-        n = len(node.statics["table"][0])
-        off = node.statics["table_offset"]
         code = EXTRAP_CODES[node.statics["extrap"]]
         i = c.state("i")
-        return [f"{c.out}, {i} = tab1c_({c.td}, {off}, {n}, {c.inp('u')}, {i}, {code})"]
+        return [f"{c.out}, {i} = tab1c_({c.td}, {c.table_int(0)}, {c.table_int(1)}, "
+                f"{c.inp('u')}, {i}, {code})"]
 
 
 class Tab2(_Table):
@@ -212,11 +212,10 @@ from them, as TAB1 does: the result is the same as binary searches from scratch.
         return check_table2(*data, self.name)
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
-        x, y, _ = node.statics["table"]
-        off = node.statics["table_offset"]
         code = EXTRAP_CODES[node.statics["extrap"]]
         i, j = c.state("i"), c.state("j")
-        return [f"{c.out}, {i}, {j} = tab2c_({c.td}, {off}, {len(x)}, {len(y)}, "
+        return [f"{c.out}, {i}, {j} = tab2c_({c.td}, {c.table_int(0)}, {c.table_int(1)}, "
+                f"{c.table_int(2)}, "
                 f"{c.inp('u1')}, {c.inp('u2')}, {i}, {j}, {code})"]
 
 

@@ -186,9 +186,8 @@ class Profile(Block):
         s["table"] = (t, y)
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
-        n = len(node.statics["table"][0])
-        off = node.statics["table_offset"]
-        return [f"{c.out} = tab1_({c.td}, {off}, {n}, {c.t}, 0)"]  # 0: hold the end values
+        # 0: hold the end values
+        return [f"{c.out} = tab1_({c.td}, {c.table_int(0)}, {c.table_int(1)}, {c.t}, 0)"]
 
 
 # Seeds are whole numbers that a float64 parameter holds exactly.

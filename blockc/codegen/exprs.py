@@ -10,7 +10,7 @@ from ..ir import BOOL, REAL, Bin, Const, Each, Fn, IExpr, Par, PerInstance, Redu
 from ..runtime import FUNCTIONS
 from ..typecheck import COMPARE, LOGIC, ExprTyper
 
-__all__ = ["literal", "SlotTable", "ExprCompiler", "expr_key"]
+__all__ = ["literal", "SlotTable", "IntTable", "ExprCompiler", "expr_key"]
 
 
 def literal(value: float | bool) -> str:
@@ -44,6 +44,24 @@ def expr_key(e: IExpr) -> tuple:
     if isinstance(e, PerInstance):
         return ("v", *[expr_key(a) for a in e.values])
     raise TypeError(e)
+
+
+class IntTable:
+    """Integers the kernel reads from its array TI rather than from literals: table offsets and
+    lengths, I/O channels and noise streams. An integer literal passed to a helper would make
+    numba compile one specialization of the helper per value (Literal[int] types), a cost that
+    grows with the number of blocks; an element of TI is an int64 like any other."""
+
+    def __init__(self) -> None:
+        self.values: list[int] = []
+        self._index: dict[tuple[int, ...], int] = {}
+
+    def add(self, values: list[int] | tuple[int, ...]) -> int:
+        key = tuple(int(v) for v in values)
+        if key not in self._index:
+            self._index[key] = len(self.values)
+            self.values.extend(key)
+        return self._index[key]
 
 
 class SlotTable:

@@ -15,7 +15,7 @@ from ..blocks.base import EmitContext, StateSpec
 from ..grouping import Group
 from ..ir import BOOL, DiagramIR, Node, Schedule
 from ..typecheck import ExprTyper
-from .exprs import ExprCompiler, SlotTable
+from .exprs import ExprCompiler, IntTable, SlotTable
 
 __all__ = ["Layout", "Loop", "DTYPES"]
 
@@ -31,8 +31,9 @@ class Loop:
 
 
 class Layout:
-    def __init__(self, ir: DiagramIR, sched: Schedule, slots: SlotTable):
+    def __init__(self, ir: DiagramIR, sched: Schedule, slots: SlotTable, ints: IntTable):
         self.ir = ir
+        self.ints = ints
         self.sched = sched
         self.groups: dict[int, Group] = sched.groups
         self.group_of: dict[int, Group] = {}  # node id (any instance) -> its group
@@ -124,8 +125,11 @@ class Layout:
 
         def const(key: str) -> str:
             if looped:
-                return f"K{node.id}_{key}[i]"
-            return str(node.block.instance_constants(node)[key])
+                grp = self.group_of[node.id]
+                values = [self.ir.nodes[m].block.instance_constants(self.ir.nodes[m])[key]
+                          for m in grp.members[node.id]]
+                return f"TI[{self.ints.add(values)} + i]"
+            return f"TI[{self.ints.add([node.block.instance_constants(node)[key]])}]"
 
         out = f"s{node.id}{idx}"
         c = EmitContext(node, out, inputs, params, state, t, self.step(node), "k", "TD", const)
@@ -150,11 +154,6 @@ class Layout:
             lines.append(f"s{t} = np.zeros({n}, dtype={dtype})")
             for st in node.block.states(node):
                 lines.append(f"{self.state_var(node, st.key)} = {_zeros(n, st)}")
-            consts = [self.ir.nodes[m].block.instance_constants(self.ir.nodes[m])
-                      for m in grp.members[t]]
-            for key in consts[0]:
-                values = ", ".join(str(int(c[key])) for c in consts)
-                lines.append(f"K{t}_{key} = np.array(({values},), dtype=np.int64)")
         return lines
 
 

@@ -18,7 +18,7 @@ from ..errors import Span
 from ..ir import DiagramIR, IExpr, Node, Schedule
 from ..runtime import HELPERS
 from .emitter import Emitter, safe_comment
-from .exprs import SlotTable
+from .exprs import IntTable, SlotTable
 from .layout import Layout, Loop
 from .methods import ContinuousUpdate
 
@@ -40,6 +40,7 @@ class GeneratedModule:
     source: str
     slots: list[IExpr]
     table_data: np.ndarray
+    int_data: np.ndarray  # TI: table offsets and lengths, per-instance integers (int64)
     log_names: list[str]
     checks: list[StateCheck] = field(default_factory=list)
 
@@ -53,7 +54,8 @@ class _Gen:
         self.sched = sched
         self.log_names = log_names
         self.slots = SlotTable()
-        self.layout = Layout(ir, sched, self.slots)
+        self.ints = IntTable()
+        self.layout = Layout(ir, sched, self.slots, self.ints)
         self.tables: list[np.ndarray] = []
         self.table_len = 0
         self.event_tasks = {t.event: t.id for t in ir.tasks if t.kind == "event"}
@@ -65,7 +67,8 @@ class _Gen:
         for node in self.ir.nodes:
             table = node.statics.get("table")
             if table is not None:
-                node.statics["table_offset"] = self.table_len
+                node.statics["table_ints"] = self.ints.add([self.table_len,
+                                                            *(len(arr) for arr in table)])
                 for arr in table:
                     self.tables.append(np.asarray(arr, dtype=np.float64))
                     self.table_len += len(arr)
@@ -218,18 +221,20 @@ class _Gen:
              "from blockc.runtime.pipeline import KernelPipeline", "",
              f"N_SLOTS = {len(self.slots.exprs)}", f"N_LOG = {len(self.log_names) + 1}", "", "",
              '@njit(cache=True, nogil=True, error_model="numpy", pipeline_class=KernelPipeline)',
-             "def run(P, TD, h, n_frames, decim, LOG, IN, OUT, CHK):")
+             "def run(P, TD, TI, h, n_frames, decim, LOG, IN, OUT, CHK):")
         with head.indent():
             head('"""Run n_frames frames; return (frames done, rows logged, status).',
                  "",
                  "IN and OUT are the I/O bus images (analog channels in volts, then digital",
                  "lines as 0/1): IN is read by ADC and DIN blocks, OUT written by DAC and DOUT.",
+                 "TD holds table data (float64), TI table offsets and other integers (int64).",
                  'On a fault, CHK receives the checked states (status 0)."""')
             scalar_slots = self.slots.scalar_slots()
             for i in scalar_slots:
                 head(f"p{i} = P[{i}]")
         data = np.concatenate(self.tables) if self.tables else np.zeros(1)
-        return GeneratedModule(head.text() + body.text(), list(self.slots.exprs), data,
+        ints = np.array(self.ints.values or [0], dtype=np.int64)
+        return GeneratedModule(head.text() + body.text(), list(self.slots.exprs), data, ints,
                                self.log_names, self._checks)
 
     def init(self, e: Emitter) -> None:

@@ -92,7 +92,7 @@ def _mix64_py(z: int) -> int:
 
 def _noise_seed_py(seed: float, key: int) -> int:
     s = int(seed) & _MASK
-    return _mix64_py(_mix64_py(s ^ _SEED_SALT_INT) ^ (key & _MASK))
+    return _mix64_py(_mix64_py(s ^ _SEED_SALT_INT) ^ (int(key) & _MASK))  # key: np.int64 of TI
 
 
 def _noise_next_py(s: int, n: int) -> int:
