@@ -39,7 +39,8 @@ class Delay(Block):
         n = node.statics["n"]
         if n == 1:
             return [f"{c.state('z')} = {c.par('ic')}"]
-        return [f"{c.state('buf')} = np.full({n}, {c.par('ic')})", f"{c.state('pos')} = 0"]
+        # the buffer is allocated by the code generator; filled in place
+        return [f"{c.state('buf')}[:] = {c.par('ic')}", f"{c.state('pos')} = 0"]
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
         if node.statics["n"] == 1:
@@ -319,7 +320,7 @@ constant input gives that constant to within `n` rounding errors.
         n = node.statics["n"]
         buf, j, ic = c.state("buf"), c.local("j"), c.par("ic")
         # The "previous pass" before t = 0 is n samples equal to ic.
-        return [f"{buf} = np.empty({n})", f"for {j} in range({n}):",
+        return [f"for {j} in range({n}):",
                 f"    {buf}[{j}] = ({j} + 1) * {ic}", f"{c.state('tot')} = {float(n)!r} * {ic}",
                 f"{c.state('c')} = 0.0", f"{c.state('pos')} = 0"]
 

@@ -11,15 +11,32 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..blocks.base import EmitContext, StateSpec
+from ..blocks.base import EmitContext
 from ..grouping import Group
 from ..ir import BOOL, DiagramIR, Node, Schedule
 from ..typecheck import ExprTyper
 from .exprs import ExprCompiler, IntTable, SlotTable
 
-__all__ = ["Layout", "Loop", "DTYPES"]
+__all__ = ["Layout", "Loop", "Symbol", "DTYPES"]
+
+BOOL_DTYPE = "b1"
 
 DTYPES = {"f8": "np.float64", "b1": "np.bool_", "i8": "np.int64", "u8": "np.uint64"}
+
+
+@dataclass(frozen=True)
+class Symbol:
+    """A value of the frame function that lives across phases: a signal, a state, a method or
+    task variable. Scalars are locals; arrays (`shape`) are allocated once, before the loop."""
+
+    name: str
+    dtype: str  # f8 | b1 | i8 | u8
+    shape: tuple[int, ...] = ()
+
+    def zeros(self) -> str:
+        shape = f"({', '.join(map(str, self.shape))},)" if len(self.shape) > 1 else \
+            str(self.shape[0])
+        return f"np.zeros({shape}, dtype={DTYPES[self.dtype]})"
 
 
 @dataclass
@@ -63,6 +80,24 @@ class Layout:
                     self.task_template[t] = t0
         self.exprs = ExprCompiler(ExprTyper(sched.types, ir.param_values), self.sig_var, slots,
                                   array_var, vectors)
+        self.symbols: dict[str, Symbol] = {}
+        for node in ir.nodes:
+            emitted = self.emitted(node)
+            if emitted is None:
+                continue
+            grp = self.group_of.get(node.id)
+            lead = (grp.n,) if grp is not None else ()
+            self.declare(f"s{node.id}", BOOL_DTYPE if sched.types.get(node.name) == BOOL
+                         else "f8", lead)
+            for st in emitted.block.states(emitted):
+                self.declare(self.state_var(emitted, st.key), st.dtype,
+                             lead + ((st.size,) if st.size else ()))
+
+    def declare(self, name: str, dtype: str, shape: tuple[int, ...] = ()) -> None:
+        self.symbols[name] = Symbol(name, dtype, shape)
+
+    def arrays(self) -> list[Symbol]:
+        return [s for s in self.symbols.values() if s.shape]
 
     # ---- what is emitted
     def emitted(self, node: Node) -> Node | None:
@@ -145,18 +180,3 @@ class Layout:
             return f"({task.period} * h)"
         return self.task_var("hev", task.id)
 
-    # ---- allocation of a replica's arrays
-    def allocations(self, grp: Group) -> list[str]:
-        n = grp.n
-        lines = []
-        for t, node in grp.templates.items():
-            dtype = "np.bool_" if self.sched.types.get(node.name) == BOOL else "np.float64"
-            lines.append(f"s{t} = np.zeros({n}, dtype={dtype})")
-            for st in node.block.states(node):
-                lines.append(f"{self.state_var(node, st.key)} = {_zeros(n, st)}")
-        return lines
-
-
-def _zeros(n: int, st: StateSpec) -> str:
-    shape = f"({n}, {st.size})" if st.size else f"{n}"
-    return f"np.zeros({shape}, dtype={DTYPES[st.dtype]})"

@@ -47,23 +47,25 @@ class ContinuousUpdate:
             else:
                 loops.setdefault(s.group.id, []).append(s)
         for states in loops.values():
-            e(f"for i in range({states[0].group.n}):")  # type: ignore[union-attr]
-            with e.indent():
-                for s in states:
-                    e(*lines_of(s, "[i]"))
+            body = [line for s in states for line in lines_of(s, "[i]")]
+            if body:
+                e(f"for i in range({states[0].group.n}):")  # type: ignore[union-attr]
+                with e.indent():
+                    e(*body)
 
     def var(self, s: _State, idx: str) -> str:
         return self.layout.state_var(s.node, s.key) + idx
 
-    def init(self, e: Emitter) -> None:
+    def declare(self) -> None:
+        """The method's variables per state: arrays for a replica's states."""
         for s in self.states:
-            if s.group is None:
-                e(f"dp_{s.j} = 0.0")
-            else:
-                n = s.group.n
-                e(*(f"{v} = np.zeros({n})" for v in
-                    (f"d{s.j}_1", f"d{s.j}_2", f"dd_{s.j}", f"acc_{s.j}", f"x0_{s.j}",
-                     f"dp_{s.j}")))
+            shape = () if s.group is None else (s.group.n,)
+            for v in (f"d{s.j}_1", f"d{s.j}_2", f"dd_{s.j}", f"acc_{s.j}", f"x0_{s.j}",
+                      f"dp_{s.j}"):
+                self.layout.declare(v, "f8", shape)
+
+    def init(self, e: Emitter) -> None:
+        self.each(e, lambda s, idx: [] if idx else [f"dp_{s.j} = 0.0"])  # arrays: zeros
 
     def derivative(self, s: _State, target: str, idx: str) -> list[str]:
         expr = s.node.block.derivatives(s.node, self.layout.ctx(s.node))[s.key]

@@ -229,8 +229,7 @@ class _Gen:
                  "lines as 0/1): IN is read by ADC and DIN blocks, OUT written by DAC and DOUT.",
                  "TD holds table data (float64), TI table offsets and other integers (int64).",
                  'On a fault, CHK receives the checked states (status 0)."""')
-            scalar_slots = self.slots.scalar_slots()
-            for i in scalar_slots:
+            for i in self.slots.scalar_slots():
                 head(f"p{i} = P[{i}]")
         data = np.concatenate(self.tables) if self.tables else np.zeros(1)
         ints = np.array(self.ints.values or [0], dtype=np.int64)
@@ -239,10 +238,19 @@ class _Gen:
 
     def init(self, e: Emitter) -> None:
         lay = self.layout
-        if lay.groups:
-            e("# ---- the arrays of replicated subsystems (one element per instance)")
-            for grp in lay.groups.values():
-                e(*lay.allocations(grp))
+        if self.ir.tasks:
+            for tid in lay.emitted_tasks():
+                shape = (lay.task_group[tid].n,) if lay.task_is_array(tid) else ()
+                lay.declare(f"fire{tid}", "b1", shape)
+                if self.ir.tasks[tid].kind == "event":
+                    for v in ("tev", "tlast", "hev"):
+                        lay.declare(f"{v}{tid}", "f8", shape)
+        self.cont.declare()
+        arrays = lay.arrays()
+        if arrays:
+            e("# ---- arrays: buffers, and the values of replicated subsystems (one per instance)")
+            for sym in arrays:
+                e(f"{sym.name} = {sym.zeros()}")
         e("# ---- initial states")
         self.phase(e, self.units, lambda node: node.block.emit_init(node, lay.ctx(node)),
                    guard=False)
@@ -255,11 +263,7 @@ class _Gen:
                     e(f"s{unit.id} = {zero}")
             for tid in lay.emitted_tasks():
                 task = self.ir.tasks[tid]
-                if lay.task_is_array(tid):
-                    n = lay.task_group[tid].n
-                    e(f"fire{tid} = np.zeros({n}, dtype=np.bool_)",
-                      *(f"{v}{tid} = np.zeros({n})" for v in ("tev", "tlast", "hev")))
-                else:
+                if not lay.task_is_array(tid):  # (arrays start as zeros)
                     e(f"fire{tid} = False")
                     if task.kind == "event":
                         e(f"tev{tid} = 0.0", f"tlast{tid} = 0.0", f"hev{tid} = 0.0")
