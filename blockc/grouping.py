@@ -149,7 +149,7 @@ def _form(ir: DiagramIR, rid: int) -> Group:
         for other in nodes[1:]:
             if type(other.block) is not type(first.block):
                 raise _NotCopies("the instances have different blocks")
-            free = {"table_ints", *first.block.instance_statics}
+            free = {"table_offset", "table_lengths", *first.block.instance_statics}
             if set(other.statics) != set(first.statics) or any(
                     k not in free and not _same_static(first.statics[k], other.statics[k])
                     for k in first.statics):

@@ -152,8 +152,11 @@ class EmitContext:
         return self.node.statics[name]
 
     def table_int(self, k: int) -> str:
-        """The offset (k = 0) or the length of array k - 1 of this node's table data in TD."""
-        return f"TI[{self.node.statics['table_ints'] + k}]"
+        """The offset (k = 0) or the length of array k - 1 of this node's table data in TD, as
+        a literal: numba specializes the look-up helper for it, and LLVM folds the constants
+        into the search (a 1.6 times faster spring_pi than the same numbers read from TI)."""
+        offset, lengths = self.node.statics["table_offset"], self.node.statics["table_lengths"]
+        return str(offset if k == 0 else lengths[k - 1])
 
     def const(self, key: str) -> str:
         """An integer of `Block.instance_constants` (a channel, a stream key) as code."""

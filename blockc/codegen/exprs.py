@@ -47,10 +47,8 @@ def expr_key(e: IExpr) -> tuple:
 
 
 class IntTable:
-    """Integers the kernel reads from its array TI rather than from literals: table offsets and
-    lengths, I/O channels and noise streams. An integer literal passed to a helper would make
-    numba compile one specialization of the helper per value (Literal[int] types), a cost that
-    grows with the number of blocks; an element of TI is an int64 like any other."""
+    """Integers of the instances of a replicated subsystem (I/O channels, noise streams), read
+    by the loop from the kernel's int64 array TI at element `base + i`."""
 
     def __init__(self) -> None:
         self.values: list[int] = []

@@ -164,7 +164,9 @@ class Layout:
                 values = [self.ir.nodes[m].block.instance_constants(self.ir.nodes[m])[key]
                           for m in grp.members[node.id]]
                 return f"TI[{self.ints.add(values)} + i]"
-            return f"TI[{self.ints.add([node.block.instance_constants(node)[key]])}]"
+            # a literal outside loops: a channel number LLVM can fold (a NOISE block's stream key
+            # specializes its seeding helper, called once before the loop)
+            return str(node.block.instance_constants(node)[key])
 
         out = f"s{node.id}{idx}"
         c = EmitContext(node, out, inputs, params, state, t, self.step(node), "k", "TD", const)

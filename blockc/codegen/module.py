@@ -67,8 +67,8 @@ class _Gen:
         for node in self.ir.nodes:
             table = node.statics.get("table")
             if table is not None:
-                node.statics["table_ints"] = self.ints.add([self.table_len,
-                                                            *(len(arr) for arr in table)])
+                node.statics["table_offset"] = self.table_len
+                node.statics["table_lengths"] = [len(arr) for arr in table]
                 for arr in table:
                     self.tables.append(np.asarray(arr, dtype=np.float64))
                     self.table_len += len(arr)
