@@ -18,7 +18,8 @@ and, side by side in the same rounds, the baselines `python -c pass`, `python -c
 cache=True function loaded from its cache (numba's fixed cost of a first call, which every warm
 start pays). The numba floor and the warm start are also measured with scipy hidden
 (sys.modules["scipy"] = None): numba imports scipy.linalg at its first compile or cache load
-when scipy is installed, and scipy is only a test dependency of blockc.
+when scipy is installed (a BLAS probe; scipy is only a test dependency of blockc). blockc skips
+that probe (blockc/runtime/__init__.py), so its warm start can be below the numba floor.
 
 Rounds run the scenarios one after another (A B C ... A B C ...), so machine noise is spread over
 all of them; best and median over the rounds are printed. Goal: warm start under 1 s.
@@ -186,9 +187,11 @@ def main(argv: list[str] | None = None) -> int:
     med = {sc.name: statistics.median(sc.wall) for sc in scenarios}
     warm = med["blockc warm"]
     print(f"warm start: {warm:.3f} s median; of which python + numba import "
-          f"{med[scenarios[1].name]:.3f} s, numba floor {med[scenarios[3].name]:.3f} s; "
-          f"blockc above the numba floor {warm - med[scenarios[3].name]:.3f} s")
-    print(f"scipy import inside numba's first call (warm - warm with scipy hidden): "
+          f"{med[scenarios[1].name]:.3f} s, numba floor {med[scenarios[3].name]:.3f} s "
+          f"({med['numba floor, scipy hidden']:.3f} s with scipy hidden)")
+    print(f"blockc above the numba floor with scipy hidden: "
+          f"{med['blockc warm, scipy hidden'] - med['numba floor, scipy hidden']:.3f} s; "
+          f"scipy's cost in a warm start (warm - warm with scipy hidden): "
           f"{warm - med['blockc warm, scipy hidden']:.3f} s")
     print(f"goal warm start < 1 s: {'MET' if warm < 1.0 else 'NOT MET'} (by the median)")
     return 0

@@ -186,8 +186,11 @@ def test_wrap_lands_in_the_interval_and_moves_by_whole_periods(x: float, lo: flo
     y = rt.wrap_(x, lo, hi)
     assert lo <= y < hi
     assert rt.wrap_(y, lo, hi) == y
-    k = (x - y) / w  # a whole number of periods, up to the rounding of x - lo
-    assert abs(k - round(k)) <= 1e-9 + 4 * EPS * abs(x) / w
+    # A whole number of periods, up to the rounding of x - lo and of y (whose magnitude is that
+    # of lo when the interval is far from 0: x = 6894.875, lo = -517394.125, width = 1e-3 is off
+    # by 6e-8 periods, half an ulp of y over the width).
+    k = (x - y) / w
+    assert abs(k - round(k)) <= 1e-9 + 4 * EPS * (abs(x) + abs(lo) + abs(y)) / w
 
 
 @settings(max_examples=500, deadline=None)

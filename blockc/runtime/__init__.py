@@ -11,10 +11,34 @@ One module per family of helpers; each lists the names generated code may import
 
 from __future__ import annotations
 
+import sys
 from types import ModuleType
 
 from . import core, signals, tables
 from .core import FUNCTIONS
+
+
+def _skip_blas_probe() -> None:
+    """Import numba's array math without its BLAS probe.
+
+    At its first compilation or cache load numba imports `numba.np.arraymath`, which probes for
+    BLAS by importing `scipy.linalg` when scipy is installed: 0.2 to 0.5 s of every warm start,
+    for nothing blockc's kernels use. The probe's only effect is which inner loop numba's
+    `np.correlate` and `np.convolve` use; `np.dot` and `np.linalg` check for BLAS themselves
+    when they are compiled and are unaffected. So the probe is made to fail, once, unless scipy's
+    linear algebra is already loaded (then it costs nothing).
+    """
+    if "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    sys.modules["scipy.linalg"] = None  # type: ignore[assignment]  # import fails: no probe
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        if "scipy.linalg" in sys.modules and sys.modules["scipy.linalg"] is None:
+            del sys.modules["scipy.linalg"]
+
+
+_skip_blas_probe()
 
 __all__ = ["HELPERS", "FUNCTIONS", "python_impl", "helper_module"]
 
