@@ -1,0 +1,86 @@
+"""One motored cylinder of the engine model (models/engine/cylinder.blk): the first law closes,
+mass is conserved, and the gas exchange and the compression behave as an engine's do."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import blockc
+
+from .conftest import ROOT
+
+CYLINDER = ROOT / "models" / "engine" / "cylinder.blk"
+CV0, DCV, R = 718.0, 0.19, 287.0
+
+
+@pytest.fixture(scope="module")
+def motored() -> blockc.Result:
+    text = f"""import "{CYLINDER}"
+diagram motored
+    frame 100 us
+    param speed = 1500 rpm
+    theta = INT(speed, wrap = 720 deg)
+    c = cylinder(theta = theta, omega = speed, p_in = 1 bar, t_in = 300 K, p_ex = 1.05 bar,
+                 t_ex = 600 K)
+    log theta, c.p, c.t, c.m, c.v, c.mdot_in, c.mdot_ex, c.q_wall
+end
+"""
+    return blockc.compile_string(text, "motored.blk").run(0.32)  # four cycles at 1500 rpm
+
+
+def _closed_part(r: blockc.Result) -> np.ndarray:
+    """Frames of the last full closed part (IVC 596 deg to EVO 124 deg of the next cycle)."""
+    a = np.degrees(r["theta"])
+    k = np.flatnonzero((r["t"] > 0.16) & (a > 600.0))[0]  # into the third cycle's compression
+    end = k + np.flatnonzero((a[k:] > 120.0) & (a[k:] < 124.0))[0]
+    return np.arange(k, end + 1)
+
+
+def test_closed_part_conserves_mass_and_energy(motored) -> None:
+    r = motored
+    seg = _closed_part(r)
+    m, temp = r["c.m"][seg], r["c.t"][seg]
+    assert np.all(r["c.mdot_in"][seg] == 0) and np.all(r["c.mdot_ex"][seg] == 0)
+    assert np.ptp(m) == 0.0
+    # first law between IVC and EVO: change of internal energy = -(piston work) - (wall heat),
+    # with u(T) of the model's air and the integrals taken by the trapezoid rule on the log
+    u = (CV0 - 300 * DCV) * temp + DCV / 2 * temp**2
+    work = np.trapezoid(r["c.p"][seg], r["c.v"][seg])
+    heat = np.trapezoid(r["c.q_wall"][seg], r["t"][seg])
+    d_u = m[-1] * u[-1] - m[0] * u[0]
+    assert d_u == pytest.approx(-work - heat, rel=1e-3)
+    assert abs(heat) > 1e-3 * abs(work)  # the wall loss is there, and is not negligible
+    # the ideal gas law holds for the logged state
+    np.testing.assert_allclose(r["c.p"][seg], m * R * temp / r["c.v"][seg], rtol=1e-12)
+
+
+def test_gas_exchange_and_compression_look_like_an_engine(motored) -> None:
+    r = motored
+    a = np.degrees(r["theta"])
+    seg = _closed_part(r)
+    # trapped mass against the displaced volume of intake air: volumetric efficiency of a
+    # motored engine at wide open throttle (1 bar, 300 K)
+    v_d = math.pi / 4 * 0.096**2 * 0.0794
+    ve = r["c.m"][seg][0] / (1e5 / (R * 300.0) * v_d)
+    assert 0.8 < ve < 1.05
+    # the motored peak pressure is at TDC or just before it (heat loss), never after
+    peak = seg[np.argmax(r["c.p"][seg])]
+    lead = np.mod(a[peak] + 360.0, 720.0) - 360.0
+    assert -3.0 <= lead <= 0.5
+    # compression ratio 9: peak pressure well above 9 bar, below the adiabatic 9^1.4 bar
+    assert 15e5 < r["c.p"][peak] < 9.0**1.4 * 1e5
+    # the late intake closing (56 deg ABDC) pushes some charge back into the port
+    assert r["c.mdot_in"].max() > 0 > r["c.mdot_in"].min()
+
+
+def test_steady_cycles_pass_as_much_air_in_as_out(motored) -> None:
+    r = motored
+    cycle = (r["t"] >= 0.24 - 1e-9)  # the fourth cycle: 0.08 s at 1500 rpm
+    t = r["t"][cycle]
+    into = np.trapezoid(r["c.mdot_in"][cycle], t)
+    out = np.trapezoid(r["c.mdot_ex"][cycle], t)
+    assert into > 0.5e-3  # about the trapped charge per cycle, in kg
+    assert out == pytest.approx(into, rel=0.01)
