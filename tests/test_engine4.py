@@ -1,0 +1,65 @@
+"""The four-cylinder engine, motored on the dynamometer (models/engine/engine4.blk): the air path
+conserves mass, the throttle sets the manifold pressure, and the four cylinders (one for loop)
+repeat each other 180 deg apart."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import blockc
+
+from .conftest import ROOT
+
+ENGINE = ROOT / "models" / "engine" / "engine4.blk"
+CYCLE = 800  # frames per engine cycle at 1500 rpm and 100 us
+
+
+@pytest.fixture(scope="module")
+def engine() -> blockc.Program:
+    return blockc.compile_file(ENGINE)
+
+
+@pytest.fixture(scope="module")
+def runs(engine) -> dict[float, blockc.Result]:
+    # throttle openings are parameters: one compiled program for every run
+    return {deg: engine.run(1.2, params={"throttle_deg": deg}) for deg in (5.0, 10.0, 90.0)}
+
+
+def _last_cycle(r: blockc.Result) -> slice:
+    return slice(len(r) - CYCLE - 1, len(r))
+
+
+def test_the_cylinders_are_one_loop(engine) -> None:
+    assert engine.source.count("for i in range(4)") >= 5
+    assert [rep.unrolled for rep in engine.ir.replicas] == [""]
+
+
+def test_air_in_equals_air_out_over_a_steady_cycle(runs) -> None:
+    for r in runs.values():
+        last = _last_cycle(r)
+        t = r["t"][last]
+        throttle = np.trapezoid(r["mdot_th"][last], t)
+        inducted = sum(np.trapezoid(r[f"cyl[{j}].mdot_in"][last], t) for j in range(4))
+        tail = np.trapezoid(r["mdot_tail"][last], t)
+        assert throttle > 0
+        assert inducted == pytest.approx(throttle, rel=1e-3)
+        assert tail == pytest.approx(throttle, rel=1e-3)
+
+
+def test_more_throttle_more_manifold_pressure_and_air(runs) -> None:
+    mean = {deg: r["p_man"][_last_cycle(r)].mean() for deg, r in runs.items()}
+    air = {deg: np.trapezoid(r["mdot_th"][_last_cycle(r)], r["t"][_last_cycle(r)])
+           for deg, r in runs.items()}
+    assert mean[5.0] < mean[10.0] < mean[90.0]
+    assert air[5.0] < air[10.0] < air[90.0]
+    assert 0.2e5 < mean[5.0] < 0.6e5  # part load: a strongly throttled manifold
+    assert 0.95e5 < mean[90.0] < 1.0e5  # wide open: just below ambient
+
+
+def test_cylinders_repeat_each_other_180_degrees_apart(runs) -> None:
+    r = runs[10.0]
+    frames = slice(len(r) - CYCLE, len(r))  # exactly one cycle
+    p = [r[f"cyl[{j}].p"][frames] for j in range(4)]
+    for j in range(1, 4):  # cyl[j]'s TDC is j * 180 deg = j * 200 frames after cyl[0]'s
+        np.testing.assert_allclose(p[j], np.roll(p[0], 200 * j), rtol=0, atol=1e-3 * p[0].max())
