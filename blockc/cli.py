@@ -76,6 +76,18 @@ def _parser() -> argparse.ArgumentParser:
     common(sp)
     sp = sub.add_parser("dump", help="print the elaborated diagram and its schedule")
     common(sp)
+    sp = sub.add_parser("plot", help="draw logged signals (a .csv or .npz from run --out) "
+                        "into a PNG")
+    sp.add_argument("log", help="a .csv or .npz log written by blockc run --out")
+    sp.add_argument("--y", required=True, metavar="SIG,...", help="the signals to draw")
+    sp.add_argument("--x", default="t", metavar="SIG", help="the horizontal axis (default: t)")
+    sp.add_argument("--deg", action="store_true", help="x is an angle in radians: show degrees")
+    sp.add_argument("--from", dest="start", type=float, metavar="T",
+                    help="draw from time T (s)")
+    sp.add_argument("--to", dest="stop", type=float, metavar="T", help="draw up to time T (s)")
+    sp.add_argument("--title", help="the picture's title (default: the log's file name)")
+    sp.add_argument("--out", metavar="FILE.png", help="the picture (default: the log's name, "
+                    ".png)")
     sp = sub.add_parser("blocks", help="list every block with its arguments")
     sp.add_argument("--markdown", action="store_true", help="print docs/blocks.md")
     return p
@@ -174,6 +186,16 @@ def _cmd_dump(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from .plot import plot_log
+
+    names = [n.strip() for n in args.y.split(",") if n.strip()]
+    out = plot_log(args.log, names, x=args.x, out=args.out, degrees=args.deg, start=args.start,
+                   stop=args.stop, title=args.title)
+    print(f"wrote {out}")
+    return 0
+
+
 def _cmd_blocks(args: argparse.Namespace) -> int:
     from .docgen import blocks_markdown, blocks_text
 
@@ -182,7 +204,7 @@ def _cmd_blocks(args: argparse.Namespace) -> int:
 
 
 _COMMANDS = {"check": _cmd_check, "run": _cmd_run, "codegen": _cmd_codegen, "dump": _cmd_dump,
-             "blocks": _cmd_blocks}
+             "plot": _cmd_plot, "blocks": _cmd_blocks}
 
 
 def main(argv: list[str] | None = None) -> int:
