@@ -63,3 +63,14 @@ def test_cylinders_repeat_each_other_180_degrees_apart(runs) -> None:
     p = [r[f"cyl[{j}].p"][frames] for j in range(4)]
     for j in range(1, 4):  # cyl[j]'s TDC is j * 180 deg = j * 200 frames after cyl[0]'s
         np.testing.assert_allclose(p[j], np.roll(p[0], 200 * j), rtol=0, atol=1e-3 * p[0].max())
+
+
+def test_fired_torque_rises_with_throttle_and_motored_torque_is_a_loss(engine) -> None:
+    torque = {}
+    for deg in (6.0, 10.0, 90.0):  # `fired` is a parameter: the same compiled program
+        r = engine.run(1.2, params={"throttle_deg": deg, "fired": 1})
+        torque[deg] = r["torque_ind"][-CYCLE:].mean()
+    assert 0 < torque[6.0] < torque[10.0] < torque[90.0]
+    motored = engine.run(1.2, params={"throttle_deg": 10.0})
+    # pumping and wall heat: the motored cycle takes work from the crankshaft
+    assert -20.0 < motored["torque_ind"][-CYCLE:].mean() < 0.0

@@ -84,3 +84,55 @@ def test_steady_cycles_pass_as_much_air_in_as_out(motored) -> None:
     out = np.trapezoid(r["c.mdot_ex"][cycle], t)
     assert into > 0.5e-3  # about the trapped charge per cycle, in kg
     assert out == pytest.approx(into, rel=0.01)
+
+
+@pytest.fixture(scope="module")
+def fired_program() -> blockc.Program:
+    text = f"""import "{CYLINDER}"
+diagram fired
+    frame 100 us
+    param speed = 1500 rpm
+    theta = INT(speed, wrap = 720 deg)
+    c = cylinder(theta = theta, omega = speed, p_in = 0.5 bar, t_in = 300 K, p_ex = 1.05 bar,
+                 t_ex = 800 K, fired = 1)
+    log theta, c.p, c.t, c.m, c.v, c.q_wall, c.q_comb, c.x_b, c.mdot_in, c.mdot_ex
+end
+"""
+    return blockc.compile_string(text, "fired.blk")
+
+
+def test_fired_closed_cycle_energy_balance(fired_program) -> None:
+    """Released fuel energy = change of internal energy + piston work + wall heat (IVC to EVO)."""
+    r = fired_program.run(0.32)
+    seg = _closed_part(r)
+    m, temp, t = r["c.m"][seg], r["c.t"][seg], r["t"][seg]
+    assert np.ptp(m) == 0.0
+    u = (CV0 - 300 * DCV) * temp + DCV / 2 * temp**2
+    released = np.trapezoid(r["c.q_comb"][seg], t)
+    work = np.trapezoid(r["c.p"][seg], r["c.v"][seg])
+    heat = np.trapezoid(r["c.q_wall"][seg], t)
+    d_u = m[-1] * (u[-1] - u[0])
+    assert released == pytest.approx(d_u + work + heat, rel=0.01)
+    # the energy released is the trapped fuel's, burned to completion by EVO
+    assert released == pytest.approx(0.96 * 43.5e6 * m[0] / 15.6 * r["c.x_b"][seg][-1], rel=1e-3)
+    assert r["c.x_b"][seg][-1] > 0.99
+    assert work > 0.25 * released  # a positive cycle, at part load
+
+
+def test_more_spark_advance_burns_and_peaks_earlier(fired_program) -> None:
+    peaks = {}
+    for adv in (15.0, 25.0, 35.0):
+        r = fired_program.run(0.32, params={"c.spark_adv": f"{adv} deg"})
+        seg = _closed_part(r)
+        p = r["c.p"][seg]
+        a = np.mod(np.degrees(r["theta"][seg]) + 360.0, 720.0) - 360.0  # -180..180 about TDC
+        peaks[adv] = (a[np.argmax(p)], p.max())
+        half = a[np.argmax(r["c.x_b"][seg] >= 0.5)]
+        # Wiebe with a = 5, m = 2 over 60 deg: half burned (ln 2 / 5)^(1/3) of the way, within a
+        # frame (0.9 deg)
+        assert half == pytest.approx(-adv + 60.0 * (math.log(2) / 5) ** (1 / 3), abs=0.9)
+    locations = [peaks[adv][0] for adv in (15.0, 25.0, 35.0)]
+    heights = [peaks[adv][1] for adv in (15.0, 25.0, 35.0)]
+    assert locations[0] > locations[1] > locations[2]
+    assert heights[0] < heights[1] < heights[2]
+    assert 10.0 <= peaks[25.0][0] <= 20.0  # near MBT the peak is 10-20 deg after TDC
