@@ -112,6 +112,9 @@ class ExprCompiler:
         self.slots = slots
         self.array_var = array_var or {}  # a template's signal -> its array (`Each`)
         self.vectors = vectors or {}  # every instance's signal, in order -> their array
+        # Inside a loop over instances: template signals already computed in this iteration,
+        # read from the local that holds them rather than from their array.
+        self.local_each: dict[str, str] = {}
 
     def real(self, e: IExpr) -> str:
         """Code of `e` as a number (a condition becomes 1.0 or 0.0)."""
@@ -127,7 +130,7 @@ class ExprCompiler:
         if isinstance(e, Const):
             return literal(e.value)
         if isinstance(e, Each):  # inside the loop over a replica's instances
-            return f"{self.array_var[e.name]}[i]"
+            return self.local_each.get(e.name) or f"{self.array_var[e.name]}[i]"
         if isinstance(e, PerInstance):
             base = self.slots.vector(e.values)
             code = f"P[{base} + i]"

@@ -80,6 +80,7 @@ class Layout:
                     self.task_template[t] = t0
         self.exprs = ExprCompiler(ExprTyper(sched.types, ir.param_values), self.sig_var, slots,
                                   array_var, vectors)
+        self.local_outs = False  # emitting outputs inside a loop: outputs go to locals first
         self.symbols: dict[str, Symbol] = {}
         for node in ir.nodes:
             emitted = self.emitted(node)
@@ -168,10 +169,16 @@ class Layout:
             # specializes its seeding helper, called once before the loop)
             return str(node.block.instance_constants(node)[key])
 
-        out = f"s{node.id}{idx}"
+        # In an outputs loop a template's output is a local, stored to its array after the
+        # block's lines (the generator adds the store): later templates of the same iteration
+        # read the local, which LLVM keeps in a register (array elements it would reload).
+        out = f"o{node.id}" if self.local_out(node) else f"s{node.id}{idx}"
         c = EmitContext(node, out, inputs, params, state, t, self.step(node), "k", "TD", const)
         c.stage = t != "t"
         return c
+
+    def local_out(self, node: Node) -> bool:
+        return self.local_outs and self.looped(node) and node.task is None
 
     def step(self, node: Node) -> str:
         """The time step a node's discrete states advance by: its task's, or the frame."""

@@ -96,7 +96,7 @@ class ContinuousUpdate:
 
     def stage(self, e: Emitter, outputs_ts: Callable, target: str) -> None:
         """Re-evaluate the continuous path at ts and the derivatives into `target`."""
-        self.phase(e, self.path_units, outputs_ts)
+        self.phase(e, self.path_units, outputs_ts, local=True)
         self.each(e, lambda s, idx: self.derivative(s, target.format(j=s.j), idx))
 
     def method(self, e: Emitter, m: str, outputs_ts: Callable) -> None:

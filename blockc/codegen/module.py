@@ -81,7 +81,7 @@ class _Gen:
         e("# " + safe_comment(f"{node.text or node.name}    [{where}]"))
 
     def phase(self, e: Emitter, units: list[Node | Loop], lines_of: LinesOf,
-              outputs: bool = False, guard: bool = True) -> None:
+              outputs: bool = False, guard: bool = True, local: bool = False) -> None:
         """Emit each unit's lines in order (`Layout.units`): a replica's templates inside one
         loop over its instances, a task's nodes under its firing flag."""
         run: list[tuple[Node, list[str]]] = []
@@ -89,7 +89,7 @@ class _Gen:
             if isinstance(unit, Loop):
                 self.guarded(e, run, outputs, guard)
                 run = []
-                body = [(node, lines_of(node)) for node in unit.nodes]
+                body = self.loop_body(unit, lines_of, outputs or local)
                 if any(lines for _, lines in body):
                     e(f"for i in range({unit.group.n}):  # the instances of a for loop")
                     with e.indent():
@@ -97,6 +97,25 @@ class _Gen:
             else:
                 run.append((unit, lines_of(unit)))
         self.guarded(e, run, outputs, guard)
+
+    def loop_body(self, unit: Loop, lines_of: LinesOf,
+                  local: bool) -> list[tuple[Node, list[str]]]:
+        """The templates' lines for one iteration; with `local` (outputs), each output is
+        computed into a local and stored to its array once."""
+        lay = self.layout
+        body = []
+        lay.local_outs = local
+        try:
+            for node in unit.nodes:
+                lines = lines_of(node)
+                if lay.local_out(node) and lines:
+                    lines = [*lines, f"s{node.id}[i] = o{node.id}"]
+                    lay.exprs.local_each[node.name] = f"o{node.id}"
+                body.append((node, lines))
+        finally:
+            lay.local_outs = False
+            lay.exprs.local_each = {}
+        return body
 
     def guarded(self, e: Emitter, items: list[tuple[Node, list[str]]], outputs: bool,
                 guard: bool = True) -> None:
