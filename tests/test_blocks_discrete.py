@@ -407,3 +407,26 @@ def test_a_bad_value_set_at_run_time_is_reported_at_the_argument(disc: blockc.Pr
     line = DISC.splitlines()[7]
     assert err.span is not None and "DPI" in err.message
     assert (err.span.line, err.span.col) == (8, _col(line, "lo")), str(err)
+
+
+def test_hold_is_sampled_at_the_frame_start_and_kept_off_the_stages() -> None:
+    """x' = HOLD(cos(t)) under rk4 integrates the held samples exactly: x(t_k) = h * sum of
+    cos(t_j) for j < k; y' = cos(t) (no hold) follows sin(t) to rk4's accuracy."""
+    prog = blockc.compile_string("""diagram hold
+  frame 10 ms
+  method rk4
+  c = HOLD(cos(TIME()))
+  x = INT(c)
+  y = INT(cos(TIME()))
+  log c, x, y
+end
+""", "hold.blk")
+    r = prog.run(2.0)
+    h = 0.01
+    t = r["t"]
+    np.testing.assert_array_equal(r["c"], np.cos(t))
+    expected = h * np.concatenate(([0.0], np.cumsum(np.cos(t[:-1]))))
+    np.testing.assert_allclose(r["x"], expected, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(r["y"], np.sin(t), rtol=0, atol=1e-9)
+    assert not np.allclose(r["x"], np.sin(t), atol=1e-4)  # the hold's first-order error is there
+    assert "HOLD" not in {n.kind for n in prog.schedule.path}

@@ -25,10 +25,19 @@ diagram motored
     theta = INT(speed, wrap = 720 deg)
     c = cylinder(theta = theta, omega = speed, p_in = 1 bar, t_in = 300 K, p_ex = 1.05 bar,
                  t_ex = 600 K)
-    log theta, c.p, c.t, c.m, c.v, c.mdot_in, c.mdot_ex, c.q_wall
+    log theta, c.p, c.t, c.m, c.v, c.mdot_in, c.mdot_ex, c.q_wall, c.h_c
 end
 """
     return blockc.compile_string(text, "motored.blk").run(0.32)  # four cycles at 1500 rpm
+
+
+def _wall_heat(r: blockc.Result, seg: np.ndarray) -> float:
+    """The wall heat over `seg` as the model integrates it: Woschni's coefficient is held over
+    each frame (a HOLD), the rest of q_wall varies within it: the trapezoid rule on the varying
+    part, times each frame's held coefficient."""
+    q, h_c, t = r["c.q_wall"][seg], r["c.h_c"][seg], r["t"][seg]
+    g = q / h_c
+    return float(np.sum(0.5 * np.diff(t) * h_c[:-1] * (g[:-1] + g[1:])))
 
 
 def _closed_part(r: blockc.Result) -> np.ndarray:
@@ -49,7 +58,7 @@ def test_closed_part_conserves_mass_and_energy(motored) -> None:
     # with u(T) of the model's air and the integrals taken by the trapezoid rule on the log
     u = (CV0 - 300 * DCV) * temp + DCV / 2 * temp**2
     work = np.trapezoid(r["c.p"][seg], r["c.v"][seg])
-    heat = np.trapezoid(r["c.q_wall"][seg], r["t"][seg])
+    heat = _wall_heat(r, seg)
     d_u = m[-1] * u[-1] - m[0] * u[0]
     assert d_u == pytest.approx(-work - heat, rel=1e-3)
     assert abs(heat) > 1e-3 * abs(work)  # the wall loss is there, and is not negligible
@@ -95,7 +104,7 @@ diagram fired
     theta = INT(speed, wrap = 720 deg)
     c = cylinder(theta = theta, omega = speed, p_in = 0.5 bar, t_in = 300 K, p_ex = 1.05 bar,
                  t_ex = 800 K, fired = 1)
-    log theta, c.p, c.t, c.m, c.v, c.q_wall, c.q_comb, c.x_b, c.mdot_in, c.mdot_ex
+    log theta, c.p, c.t, c.m, c.v, c.q_wall, c.h_c, c.q_comb, c.x_b, c.mdot_in, c.mdot_ex
 end
 """
     return blockc.compile_string(text, "fired.blk")
@@ -110,7 +119,7 @@ def test_fired_closed_cycle_energy_balance(fired_program) -> None:
     u = (CV0 - 300 * DCV) * temp + DCV / 2 * temp**2
     released = np.trapezoid(r["c.q_comb"][seg], t)
     work = np.trapezoid(r["c.p"][seg], r["c.v"][seg])
-    heat = np.trapezoid(r["c.q_wall"][seg], t)
+    heat = _wall_heat(r, seg)
     d_u = m[-1] * (u[-1] - u[0])
     assert released == pytest.approx(d_u + work + heat, rel=0.01)
     # the energy released is the trapped fuel's, burned to completion by EVO

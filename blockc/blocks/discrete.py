@@ -13,7 +13,27 @@ from ..ir import Const, Node
 from ..units import TIME
 from .base import REQUIRED, Block, EmitContext, StateSpec, param, port, static
 
-__all__ = ["Delay", "Dpi", "Dpid", "RateLim", "Mavg"]
+__all__ = ["Hold", "Delay", "Dpi", "Dpid", "RateLim", "Mavg"]
+
+
+class Hold(Block):
+    """A zero-order hold at the frame rate. Its point is cost: an expression that changes
+    little within a frame (a heat-transfer coefficient, a gas property) is then computed once per
+    frame instead of at every Runge-Kutta stage."""
+
+    name = "HOLD"
+    family = "discrete"
+    summary = "zero-order hold: y = u sampled at the start of the frame, held over the frame"
+    details = (
+        "y is u at t_k, computed once per frame in the outputs phase; it is not re-evaluated "
+        "at the intermediate stages of a Runge-Kutta step even when u depends on the "
+        "continuous states. Feedthrough: y[k] depends on u[k] (a loop through HOLD alone is "
+        "algebraic, as through an expression).")
+    sampled = True
+    args = (port("u", "the value to hold"),)
+
+    def emit_output(self, node: Node, c: EmitContext) -> list[str]:
+        return [f"{c.out} = {c.inp('u')}"]
 
 
 class Delay(Block):
@@ -346,4 +366,4 @@ constant input gives that constant to within `n` rounding errors.
 
 
 # The blocks of this family, in the order `blockc blocks` lists them.
-BLOCKS = [Delay, Dpi, Dpid, RateLim, Mavg]
+BLOCKS = [Hold, Delay, Dpi, Dpid, RateLim, Mavg]
