@@ -18,13 +18,21 @@ __all__ = ["HELPERS", "FUNCTIONS", "PYTHON_IMPLS"]
 from ._jit import jit as _jit
 
 
-@_jit
-def div_(a: float, b: float) -> float:
+def _div_python(a: float, b: float) -> float:
+    """a / b as compiled code computes it (IEEE): Python raises ZeroDivisionError instead."""
     if b == 0.0:
         if a == 0.0 or a != a:
             return math.nan
         return math.copysign(math.inf, a) * math.copysign(1.0, b)
     return a / b
+
+
+@_jit
+def _div_compiled(a: float, b: float) -> float:
+    return a / b  # IEEE under the numpy error model: no branch, no exception
+
+
+div_ = _div_python if numba.config.DISABLE_JIT else _div_compiled
 
 
 def _pow_python(a: float, b: float) -> float:
@@ -271,4 +279,4 @@ FUNCTIONS: dict[str, tuple[str, int]] = {
 
 
 # Helpers whose plain-Python implementation is not the compiled function's own source.
-PYTHON_IMPLS = {"pow_": _pow_python}
+PYTHON_IMPLS = {"pow_": _pow_python, "div_": _div_python}
