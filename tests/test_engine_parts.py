@@ -102,3 +102,24 @@ def test_orifice_flow_both_ways_with_the_linear_range_near_ratio_one() -> None:
     edge = np.argmin(np.abs(p2 - 0.98 * p1))
     assert abs(r["o.mdot"][edge]) == pytest.approx(scale[edge] * _psi(np.array([p2[edge] / p1]))[0],
                                                    rel=2e-3)
+
+
+def test_fuel_film_step_response_is_the_analytic_x_tau_response() -> None:
+    """A step of the injected flow from a to b at t0: the fuel reaching the cylinder jumps to
+    a + (1 - X)(b - a) and approaches b as b - X (b - a) exp(-(t - t0)/tau)."""
+    text = f"""import "{PARTS}"
+diagram film
+    frame 100 us
+    inj = 1 g/s + 1 g/s * STEP(0.1 s)
+    f = fuel_film(mdot_inj = inj, x_frac = 0.3, tau = 0.15 s, m0 = 0.3 * 1 g/s * 0.15 s)
+    log inj, f.mdot_fuel, f.m_film
+end
+"""
+    r = blockc.compile_string(text, "film.blk").run(1.0)
+    a, b, x, tau, t0 = 1e-3, 2e-3, 0.3, 0.15, 0.1
+    t = r["t"]
+    expected = np.where(t < t0 - 1e-9, a, b - x * (b - a) * np.exp(-(t - t0) / tau))
+    np.testing.assert_allclose(r["f.mdot_fuel"], expected, rtol=1e-9)
+    # the film starts at its equilibrium for a (X a tau) and ends near that for b
+    assert r["f.m_film"][0] == pytest.approx(x * a * tau, rel=1e-12)
+    assert r["f.m_film"][-1] == pytest.approx(x * b * tau, rel=1e-2)
