@@ -74,3 +74,20 @@ def test_fired_torque_rises_with_throttle_and_motored_torque_is_a_loss(engine) -
     motored = engine.run(1.2, params={"throttle_deg": 10.0})
     # pumping and wall heat: the motored cycle takes work from the crankshaft
     assert -20.0 < motored["torque_ind"][-CYCLE:].mean() < 0.0
+
+
+def test_the_dynamometer_holds_the_speed_and_measures_the_brake_torque(engine) -> None:
+    r = engine.run(2.0, params={"throttle_deg": 8.0, "fired": 1, "ideal_dyno": 0})
+    last = slice(len(r) - CYCLE, len(r))  # one cycle, after 1.9 s
+    rpm = r["rpm"][last]
+    assert rpm.mean() == pytest.approx(1500.0, rel=1e-3)
+    assert np.ptp(rpm) > 1.0  # the crankshaft's speed ripples with the firing pulses
+    # friction: Heywood's FMEP correlation at 1500 rpm on the 2.3 L displacement
+    fmep = (0.97 + 0.15 * 1.5 + 0.05 * 1.5**2) * 1e5
+    v_disp = 4 * np.pi / 4 * 0.096**2 * 0.0794
+    assert r["t_fric"][last].mean() == pytest.approx(fmep * v_disp / (4 * np.pi), rel=2e-3)
+    # steady state: what the cylinders give, less friction, is what the dynamometer takes
+    brake = r["t_dyno"][last].mean()
+    assert brake == pytest.approx(r["torque_ind"][last].mean() - r["t_fric"][last].mean(),
+                                  rel=0.01)
+    assert brake > 0
