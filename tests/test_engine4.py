@@ -91,3 +91,23 @@ def test_the_dynamometer_holds_the_speed_and_measures_the_brake_torque(engine) -
     assert brake == pytest.approx(r["torque_ind"][last].mean() - r["t_fric"][last].mean(),
                                   rel=0.01)
     assert brake > 0
+
+
+def test_cycle_to_cycle_variability_is_seeded_and_off_by_default(engine) -> None:
+    base = {"throttle_deg": 8.0, "fired": 1}
+    off = engine.run(0.8, params=base)
+    assert np.all(off["cyl[0].burn_cycle"] == np.radians(60.0))
+    on = engine.run(0.8, params={**base, "ccv": 0.1, "seed": 7})
+    again = engine.run(0.8, params={**base, "ccv": 0.1, "seed": 7})
+    other = engine.run(0.8, params={**base, "ccv": 0.1, "seed": 8})
+    np.testing.assert_array_equal(on.data, again.data)  # replicated bit for bit by its seed
+    assert not np.array_equal(on["cyl[0].burn_cycle"], other["cyl[0].burn_cycle"])
+    # one draw per cycle, per cylinder, each cylinder its own stream
+    draws = {j: np.unique(on[f"cyl[{j}].burn_cycle"]) for j in range(4)}
+    assert all(8 <= len(d) <= 12 for d in draws.values())  # 10 cycles, and the initial 60 deg
+    assert len({tuple(d) for d in draws.values()}) == 4
+    spread = np.std(np.concatenate([d[d != np.radians(60.0)] for d in draws.values()]))
+    assert 0.03 * np.radians(60.0) < spread < 0.2 * np.radians(60.0)  # about ccv = 10%
+    # and the cycles differ: the peak pressures of cylinder 1 over the cycles spread out
+    peaks = on["cyl[0].p"].reshape(-1)[: 10 * CYCLE].reshape(10, CYCLE).max(axis=1)
+    assert np.ptp(peaks[3:]) > 0.02 * peaks[3:].mean()
