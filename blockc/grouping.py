@@ -32,6 +32,7 @@ from .ir import (
     Reduce,
     Sig,
     Un,
+    expr_key,
     signals_in,
 )
 
@@ -47,7 +48,6 @@ class Group:
     members: dict[int, list[int]]  # template id (instance 0's node id) -> node id per instance
     templates: dict[int, Node]  # template id -> the merged node
     tasks: dict[int, list[int]] = field(default_factory=dict)  # template task -> per instance
-    position: dict[int, int] = field(default_factory=dict)  # node id -> instance position
 
 
 class _NotCopies(Exception):
@@ -62,12 +62,6 @@ def _same_static(a, b) -> bool:
     return bool(a == b)
 
 
-def _key(e: IExpr) -> tuple:
-    from .codegen.exprs import expr_key
-
-    return expr_key(e)
-
-
 class _Merger:
     def __init__(self, ir: DiagramIR, n: int, by_pos: list[list[Node]]):
         self.n = n
@@ -80,7 +74,7 @@ class _Merger:
     def merge(self, es: list[IExpr]) -> IExpr:
         e0 = es[0]
         if not any(signals_in(e) for e in es):
-            keys = [_key(e) for e in es]
+            keys = [expr_key(e) for e in es]
             if all(k == keys[0] for k in keys):
                 return e0
             return PerInstance(e0.span, tuple(es))
@@ -161,8 +155,6 @@ def _form(ir: DiagramIR, rid: int) -> Group:
         params = {name: merger.merge([nd.params[name] for nd in nodes]) for name in first.params}
         group.templates[first.id] = replace(first, inputs=inputs, params=params)
         group.members[first.id] = [nd.id for nd in nodes]
-        for p, nd in enumerate(nodes):
-            group.position[nd.id] = p
     return group
 
 

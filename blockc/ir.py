@@ -21,7 +21,7 @@ __all__ = [
     "IExpr", "Const", "Sig", "Par", "Bin", "Un", "Fn", "Reduce", "Each", "PerInstance", "Node",
     "Replica", "ParamDecl",
     "LogItem", "Task",
-    "DiagramIR", "Schedule", "resolve_path", "signals_in", "params_in", "REAL", "BOOL",
+    "DiagramIR", "Schedule", "resolve_path", "signals_in", "expr_key", "params_in", "REAL", "BOOL",
 ]
 
 REAL = "real"
@@ -98,6 +98,27 @@ def _children(e: IExpr) -> tuple[IExpr, ...]:
     if isinstance(e, Fn | Reduce):
         return e.args
     return ()
+
+
+def expr_key(e: IExpr) -> tuple:
+    """Structural identity of an expression, ignoring source positions."""
+    if isinstance(e, Const):
+        return ("c", type(e.value).__name__, e.value)
+    if isinstance(e, Par):
+        return ("p", e.name)
+    if isinstance(e, Sig):
+        return ("s", e.name)
+    if isinstance(e, Bin):
+        return ("b", e.op, expr_key(e.left), expr_key(e.right))
+    if isinstance(e, Un):
+        return ("u", e.op, expr_key(e.operand))
+    if isinstance(e, Fn):
+        return ("f", e.func, *[expr_key(a) for a in e.args])
+    if isinstance(e, Reduce):
+        return ("r", e.op, *[expr_key(a) for a in e.args])
+    if isinstance(e, PerInstance):
+        return ("v", *[expr_key(a) for a in e.values])
+    raise TypeError(e)
 
 
 def signals_in(e: IExpr) -> list[str]:

@@ -134,7 +134,7 @@ class Lowering:
 
             index_value(self, base, scope)  # raises: not a replicated name
         fam = scope.families[base.base.id]
-        keys = [fam.key(i) for i in fam.indices]
+        keys = fam.keys()
         if isinstance(e, ast.Member):
             return [self._member(e, scope, key) for key in keys]
         return [self._value_of(key, scope, e.span) for key in keys]
@@ -146,8 +146,7 @@ class Lowering:
         if isinstance(e, ast.Index):
             if e.index is None:
                 if isinstance(e.base, ast.Name) and e.base.id in scope.families:
-                    fam = scope.families[e.base.id]
-                    return [fam.key(i) for i in fam.indices]
+                    return scope.families[e.base.id].keys()
                 return None
             return [self._indexed_key(e, scope)]
         if isinstance(e, ast.Member):

@@ -124,11 +124,9 @@ def _looped_order(ir: DiagramIR, g: nx.DiGraph, groups: dict[int, Group]) -> lis
                 break
         ir.replicas[coupled].unrolled = ("its instances depend on each other within a frame")
         del groups[coupled]
-    order = []
-    for t in nx.lexicographical_topological_sort(q, key=lambda i: i):
-        members = next((grp.members[t] for grp in groups.values() if t in grp.members), [t])
-        order += [ir.nodes[m] for m in members]
-    return order
+    members = {t: ms for grp in groups.values() for t, ms in grp.members.items()}
+    return [ir.nodes[m] for t in nx.lexicographical_topological_sort(q, key=lambda i: i)
+            for m in members.get(t, [t])]
 
 
 def _types(ir: DiagramIR, order: list[Node]) -> dict[str, str]:

@@ -31,6 +31,9 @@ class Family:
     def key(self, index: int) -> str:
         return f"{self.name}[{index}]"
 
+    def keys(self) -> list[str]:
+        return [self.key(i) for i in self.indices]
+
 
 @dataclass
 class Scope:

@@ -209,9 +209,6 @@ class Hyst(Block):
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("q", "disc", "relay state", "b1")]
 
-    def finite_checks(self, node: Node, c: EmitContext) -> list[str]:
-        return []  # a boolean
-
     def check_values(self, node: Node, values: dict[str, float]) -> None:
         on, off = values["on"], values["off"]
         if not on > off:
@@ -253,9 +250,6 @@ class Latch(Block):
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("q", "disc", "latch state", "b1")]
 
-    def finite_checks(self, node: Node, c: EmitContext) -> list[str]:
-        return []  # a boolean
-
     def check_values(self, node: Node, values: dict[str, float]) -> None:
         _check_bool_ic(self, node, values)
 
@@ -293,9 +287,6 @@ class Edge(Block):
 
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("p", "disc", "previous input", "b1")]
-
-    def finite_checks(self, node: Node, c: EmitContext) -> list[str]:
-        return []  # a boolean
 
     def check_values(self, node: Node, values: dict[str, float]) -> None:
         if values["ic"] not in (0.0, 1.0):

@@ -25,10 +25,7 @@ class EdgeEvent(Block):
     )
 
     def states(self, node: Node) -> list[StateSpec]:
-        return [StateSpec("prev", "disc", "previous condition")]
-
-    def finite_checks(self, node: Node, c: EmitContext) -> list[str]:
-        return []
+        return [StateSpec("prev", "disc", "previous condition", "b1")]
 
     def emit_init(self, node: Node, c: EmitContext) -> list[str]:
         return [f"{c.state('prev')} = False"]

@@ -226,9 +226,6 @@ class Noise(Block):
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("s", "disc", "generator state", "u8")]
 
-    def finite_checks(self, node: Node, c: EmitContext) -> list[str]:
-        return []  # a 64-bit integer
-
     def check(self, node: Node) -> None:
         wrong = "sigma" if node.statics["kind"] == "uniform" else "amp"
         if wrong in node.arg_spans:

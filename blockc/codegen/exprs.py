@@ -6,7 +6,20 @@ from __future__ import annotations
 import math
 
 from ..errors import BlockcError
-from ..ir import BOOL, REAL, Bin, Const, Each, Fn, IExpr, Par, PerInstance, Reduce, Sig, Un
+from ..ir import (
+    BOOL,
+    REAL,
+    Bin,
+    Const,
+    Each,
+    Fn,
+    IExpr,
+    PerInstance,
+    Reduce,
+    Sig,
+    Un,
+    expr_key,
+)
 from ..runtime import FUNCTIONS
 from ..typecheck import COMPARE, LOGIC, ExprTyper
 
@@ -23,27 +36,6 @@ def literal(value: float | bool) -> str:
         return "math.inf" if v > 0 else "(-math.inf)"
     text = repr(v)
     return f"({text})" if v < 0 or text.startswith("-") else text
-
-
-def expr_key(e: IExpr) -> tuple:
-    """Structural identity of an expression, ignoring source positions."""
-    if isinstance(e, Const):
-        return ("c", type(e.value).__name__, e.value)
-    if isinstance(e, Par):
-        return ("p", e.name)
-    if isinstance(e, Sig):
-        return ("s", e.name)
-    if isinstance(e, Bin):
-        return ("b", e.op, expr_key(e.left), expr_key(e.right))
-    if isinstance(e, Un):
-        return ("u", e.op, expr_key(e.operand))
-    if isinstance(e, Fn):
-        return ("f", e.func, *[expr_key(a) for a in e.args])
-    if isinstance(e, Reduce):
-        return ("r", e.op, *[expr_key(a) for a in e.args])
-    if isinstance(e, PerInstance):
-        return ("v", *[expr_key(a) for a in e.values])
-    raise TypeError(e)
 
 
 class IntTable:

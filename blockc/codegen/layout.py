@@ -26,12 +26,13 @@ DTYPES = {"f8": "np.float64", "b1": "np.bool_", "i8": "np.int64", "u8": "np.uint
 
 @dataclass(frozen=True)
 class Symbol:
-    """A value of the frame function that lives across phases: a signal, a state, a method or
-    task variable. Scalars are locals; arrays (`shape`) are allocated once, before the loop."""
+    """An array of the frame function, allocated once before the loop: a block's buffer, or a
+    signal, state, method or task variable of a replicated subsystem (one element per
+    instance). Every other value is a scalar local and needs no declaration."""
 
     name: str
     dtype: str  # f8 | b1 | i8 | u8
-    shape: tuple[int, ...] = ()
+    shape: tuple[int, ...]
 
     def zeros(self) -> str:
         shape = f"({', '.join(map(str, self.shape))},)" if len(self.shape) > 1 else \
@@ -94,11 +95,13 @@ class Layout:
                 self.declare(self.state_var(emitted, st.key), st.dtype,
                              lead + ((st.size,) if st.size else ()))
 
-    def declare(self, name: str, dtype: str, shape: tuple[int, ...] = ()) -> None:
-        self.symbols[name] = Symbol(name, dtype, shape)
+    def declare(self, name: str, dtype: str, shape: tuple[int, ...]) -> None:
+        """A value of the frame function; it is allocated only if it is an array."""
+        if shape:
+            self.symbols[name] = Symbol(name, dtype, shape)
 
     def arrays(self) -> list[Symbol]:
-        return [s for s in self.symbols.values() if s.shape]
+        return list(self.symbols.values())
 
     # ---- what is emitted
     def emitted(self, node: Node) -> Node | None:
