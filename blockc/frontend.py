@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import os
 import pickle
+import re
 import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -89,6 +90,21 @@ def _store(path: Path, entry: Compiled) -> None:
         pass  # a read-only cache only costs speed
 
 
+def _expand_all_instances(ir: DiagramIR, request: list[str]) -> list[str]:
+    """`cyl[*].p` in a log request stands for every instance, `cyl[0].p, cyl[1].p, ...` in index
+    order, as in a log statement; a pattern that matches nothing is kept, to be reported."""
+    out: list[str] = []
+    for label in request:
+        if "[*]" not in label:
+            out.append(label)
+            continue
+        pattern = re.compile(re.escape(label).replace(r"\[\*\]", r"\[(-?\d+)\]") + "$")
+        found = sorted((tuple(int(g) for g in m.groups()), name)
+                       for name in ir.signals if (m := pattern.match(name)))
+        out.extend([name for _, name in found] or [label])
+    return out
+
+
 def _resolve_logs(ir: DiagramIR, request: list[str] | None) -> tuple[list[str], list[str]]:
     """(labels, signals) to record: the request, else the log statements, else every named
     top-level signal."""
@@ -96,7 +112,7 @@ def _resolve_logs(ir: DiagramIR, request: list[str] | None) -> tuple[list[str], 
         from .scope import suggest
 
         labels, names = [], []
-        for label in dict.fromkeys(request):
+        for label in dict.fromkeys(_expand_all_instances(ir, request)):
             name = ir.resolve(label)
             if name is None:
                 raise BlockcError(f"--log: unknown signal '{label}'{suggest(label, ir.signals)}")

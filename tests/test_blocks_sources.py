@@ -111,6 +111,29 @@ def test_profile_is_evaluated_at_stage_times(short) -> None:
     np.testing.assert_allclose(short["ip"], integral, rtol=0, atol=1e-9)
 
 
+def test_duty_is_the_covered_fraction_of_each_frame_and_its_integral_is_exact() -> None:
+    """Pulses with edges between frame boundaries (1 ms frames): the frames an edge falls in
+    carry the covered fraction, so `rate * DUTY` delivers exactly rate * width."""
+    prog = blockc.compile_string("""diagram d
+    frame 1 ms
+    s = IF(TIME() < 4.5 ms, 1.25 ms, 6.6 ms)       # a second pulse, inside one frame
+    w = IF(TIME() < 4.5 ms, 2.5 ms, 0.3 ms)
+    d = DUTY(start = s, width = w)
+    q = INT(3 * d)
+    n = DUTY(start = 2 ms, width = -1 ms)           # no pulse
+    log d, q, n
+end
+""", "duty.blk")
+    r = prog.run(0.009)
+    # frames [k, k+1) ms: the pulse 1.25..3.75 covers 0.75 of frame 1, all of frame 2 and 0.75
+    # of frame 3; the pulse 6.6..6.9 covers 0.3 of frame 6
+    want = np.zeros(10)
+    want[[1, 2, 3, 6]] = [0.75, 1.0, 0.75, 0.3]
+    np.testing.assert_allclose(r["d"], want, rtol=0, atol=1e-12)
+    assert r["q"][-1] == pytest.approx(3 * (2.5e-3 + 0.3e-3), rel=1e-12)
+    assert np.all(r["n"] == 0)
+
+
 def _bad(text: str, tmp_path: Path | None = None) -> blockc.BlockcError:
     with pytest.raises(blockc.BlockcError) as info:
         src = f"diagram d\n  frame 1 s\n  {text}\n  log y\nend\n"

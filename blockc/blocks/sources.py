@@ -18,9 +18,9 @@ from ..errors import BlockcError
 from ..ir import Node
 from ..tables import check_breakpoints, load_csv_columns
 from ..units import ANGLE, FREQUENCY, TIME
-from .base import Block, EmitContext, StateSpec, array, choice, param, string
+from .base import Block, EmitContext, StateSpec, array, choice, param, port, string
 
-__all__ = ["Time", "Step", "Ramp", "Sine", "Pulse", "Profile", "Noise", "Frame"]
+__all__ = ["Time", "Step", "Ramp", "Sine", "Pulse", "Profile", "Noise", "Frame", "Duty"]
 
 # A step at time T fires on the first frame with t_k >= T. t_k = k*h is rounded, so a switching
 # time that is a whole number of frames is compared with a tolerance of a millionth of a frame.
@@ -272,5 +272,32 @@ class Frame(Block):
         return [f"{c.out} = {c.k} * 1.0"]  # k is an integer; * 1.0 makes a real in both modes
 
 
+class Duty(Block):
+    """A pulse whose edges fall between frame boundaries, such as an injector's 5 ms opening or
+    a stepper's step, averaged over each frame: the quantity a pulse delivers (fuel, charge) is
+    then exact, where a pulse quantized to frames would be off by up to a frame at each edge
+    (2% of a 5 ms pulse at 100 us)."""
+
+    name = "DUTY"
+    family = "sources"
+    summary = "the fraction of this frame inside the pulse [start, start + width): 0..1"
+    details = ("y = clamp((min(t_k + h, start + width) - max(t_k, start)) / h, 0, 1) for the "
+               "frame [t_k, t_k + h): 1 for a frame wholly inside the pulse, 0 outside it, the "
+               "covered fraction for a frame an edge falls in. `start` and `width` are "
+               "signals (times in seconds), usually latched by an event task; a width <= 0 is "
+               "no pulse. `rate * DUTY(...)` integrates to exactly `rate * width` over the "
+               "pulse. Like STEP it is held over the frame.")
+    sampled = True
+    args = (
+        port("start", "pulse start time (s)"),
+        port("width", "pulse width (s)"),
+    )
+
+    def emit_output(self, node: Node, c: EmitContext) -> list[str]:
+        s, w = c.inp("start"), c.inp("width")
+        return [f"{c.out} = clamp_((min({c.t} + {c.h}, {s} + {w}) - max({c.t}, {s})) / {c.h}, "
+                "0.0, 1.0)"]
+
+
 # The blocks of this family, in the order `blockc blocks` lists them.
-BLOCKS = [Time, Step, Ramp, Sine, Pulse, Profile, Noise, Frame]
+BLOCKS = [Time, Step, Ramp, Sine, Pulse, Profile, Noise, Frame, Duty]

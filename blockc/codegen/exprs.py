@@ -150,6 +150,8 @@ class ExprCompiler:
             if e.op == "/":
                 return f"div_({a}, {b})"
             if e.op == "^":
+                if isinstance(e.right, Const) and float(e.right.value) == 2.0:
+                    return f"sq_({a})"
                 return f"pow_({a}, {b})"
         raise BlockcError(f"cannot generate code for {e!r}", getattr(e, "span", None))
 

@@ -59,6 +59,13 @@ pow_ = _pow_python if numba.config.DISABLE_JIT else _pow_compiled
 
 
 @_jit
+def sq_(a: float) -> float:
+    """a^2, the commonest power: a product, not a call to pow (the same correctly rounded
+    result, several times faster; an overflow is inf in both modes)."""
+    return a * a
+
+
+@_jit
 def mod_(a: float, b: float) -> float:
     """Remainder with the sign of the divisor (a - b*floor(a/b)); nan for b = 0."""
     if b == 0.0:
@@ -262,9 +269,9 @@ def vmax_(a) -> float:
     return acc
 
 
-HELPERS = ("div_", "pow_", "mod_", "sqrt_", "exp_", "log_", "log10_", "asin_", "acos_", "sin_",
-           "cos_", "tan_", "sinh_", "cosh_", "floor_", "ceil_", "sign_", "clamp_", "min_", "max_",
-           "wrap_", "deadband_", "quant_", "vsum_", "vmean_", "vmin_", "vmax_")
+HELPERS = ("div_", "pow_", "sq_", "mod_", "sqrt_", "exp_", "log_", "log10_", "asin_", "acos_",
+           "sin_", "cos_", "tan_", "sinh_", "cosh_", "floor_", "ceil_", "sign_", "clamp_", "min_",
+           "max_", "wrap_", "deadband_", "quant_", "vsum_", "vmean_", "vmin_", "vmax_")
 
 FUNCTIONS: dict[str, tuple[str, int]] = {
     "sin": ("sin_", 1), "cos": ("cos_", 1), "tan": ("tan_", 1),
