@@ -66,9 +66,12 @@ def _read_csv(p: Path) -> dict[str, np.ndarray]:
 
 
 def broken_at_wraps(xs: np.ndarray, *ys: np.ndarray) -> list[np.ndarray]:
-    """x and each y with a nan inserted wherever x steps back (a wrapped angle starting its next
-    cycle), so that a line is not drawn across the plot at the wrap."""
-    breaks = np.flatnonzero(np.diff(xs) < 0) + 1
+    """x and each y with a nan inserted wherever x jumps back by more than half its span (a
+    wrapped angle starting its next cycle), so that a line is not drawn across the plot at the
+    wrap. An x that goes back smoothly (a volume in a p-V loop) is drawn as one line."""
+    xs = np.asarray(xs, dtype=float)
+    span = float(np.nanmax(xs) - np.nanmin(xs)) if xs.size else 0.0
+    breaks = np.flatnonzero(np.diff(xs) < -0.5 * span) + 1
     return [np.insert(np.asarray(a, dtype=float), breaks, np.nan) for a in (xs, *ys)]
 
 

@@ -45,6 +45,20 @@ def test_run_writes_csv_with_overrides_and_log_choice(tmp_path: Path) -> None:
     np.testing.assert_array_equal(data, api.data)
 
 
+def test_a_closed_pipe_ends_the_output_quietly_and_the_file_is_written(tmp_path: Path) -> None:
+    """`blockc run ... | head -1`: the reader leaves after one line; no traceback, no error."""
+    out_file = tmp_path / "run.npz"
+    proc = subprocess.Popen([sys.executable, "-m", "blockc", "run", str(EXAMPLES / "spring_pi.blk"),
+                             "--duration", "0.1s", "--log", "x", "--out", str(out_file)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT)
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # nobody reads the output
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=300) == 0, err
+    assert err == ""
+    assert np.load(out_file)["x"].shape == (1001,)  # the log was written before any output
+
+
 def test_run_writes_npz_with_decimation(tmp_path: Path) -> None:
     out_file = tmp_path / "run.npz"
     out = blockc_cli("run", str(EXAMPLES / "first_order_lag.blk"), "--duration", "1s",

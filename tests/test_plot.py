@@ -59,6 +59,15 @@ def test_a_wrapped_angle_is_drawn_cycle_over_cycle() -> None:
     np.testing.assert_array_equal(ys[~np.isnan(ys)], y)
 
 
+def test_an_x_that_goes_back_smoothly_is_one_line() -> None:
+    """A p-V loop: the volume falls and rises again; nothing is broken."""
+    a = np.linspace(0, 4 * np.pi, 200)
+    v, p = 1.5 - np.cos(a), 1 / (1.5 - np.cos(a))
+    xs, ps = broken_at_wraps(v, p)
+    assert not np.isnan(xs).any()
+    np.testing.assert_array_equal(ps, p)
+
+
 @pytest.mark.parametrize(("args", "words"), [
     (dict(ys=["z"]), ["no signal 'z'", "the log has t, theta, y"]),
     (dict(ys=["yy"]), ["did you mean 'y'"]),
