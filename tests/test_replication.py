@@ -228,3 +228,14 @@ end
     assert "INT 'x[2]'" in str(info.value)
     kept = info.value.result
     assert np.all(np.isfinite(kept["x[1]"])) and kept["x[1]"][-1] > 0
+
+
+def test_a_log_request_takes_every_instance_with_star(looped) -> None:
+    """`--log c[*].p` (and `log=` in the API) stands for c[0].p .. c[3].p in index order, as in a
+    log statement; a pattern that matches nothing is an unknown signal."""
+    prog = _compile(log=["theta", "c[*].p", "torque"])
+    r = prog.run(0.01)
+    assert r.names == ["theta", "c[0].p", "c[1].p", "c[2].p", "c[3].p", "torque"]
+    np.testing.assert_array_equal(r["c[2].p"], looped.run(0.01)["c[2].p"])
+    with pytest.raises(blockc.BlockcError, match=r"unknown signal 'c\[\*\]\.nope'"):
+        _compile(log=["c[*].nope"])
