@@ -11,12 +11,13 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 from .errors import BlockcError, CompileErrors, SimulationError, Span  # noqa: E402
-from .program import Program, Result, compile_file, compile_string  # noqa: E402
+from .program import Program, Result, compile_file, compile_string, compile_system  # noqa: E402
 
 __all__ = [
     "__version__",
     "compile_file",
     "compile_string",
+    "compile_system",
     "Program",
     "Result",
     "BlockcError",

@@ -22,11 +22,15 @@ from .cache import build_id, cache_dir
 from .codegen.module import GeneratedModule
 from .errors import BlockcError, SourceText
 from .ir import DiagramIR, Schedule
+from .system import SystemSource
 from .units import Quantity
 
 __all__ = ["Compiled", "compile_front"]
 
-_FORMAT = 1  # bump when the pickled layout changes
+_FORMAT = 2  # bump when the pickled layout changes
+
+# What a program is compiled from: a diagram file, diagram text (text, name), or a system
+Source = Path | tuple[str, str] | SystemSource
 
 
 @dataclass
@@ -50,9 +54,14 @@ def _file_digest(path: str) -> str | None:
         return None
 
 
-def _key(source: Path | tuple[str, str], overrides: Mapping[str, Quantity], method: str | None,
+def _key(source: Source, overrides: Mapping[str, Quantity], method: str | None,
          log: list[str] | None, frame: float | None, loops: bool) -> str | None:
-    if isinstance(source, Path):
+    if isinstance(source, SystemSource):
+        tops = [_file_digest(str(path)) for _, path in source.parts]
+        if None in tops:
+            return None
+        top, where = repr(tops), repr([(p, str(f.resolve())) for p, f in source.parts])
+    elif isinstance(source, Path):
         top = _file_digest(str(source))
         if top is None:
             return None  # let the real compile report the missing file
@@ -125,7 +134,7 @@ def _resolve_logs(ir: DiagramIR, request: list[str] | None) -> tuple[list[str], 
     return names, names
 
 
-def _build(source: Path | tuple[str, str], overrides: Mapping[str, Quantity],
+def _build(source: Source, overrides: Mapping[str, Quantity],
            method: str | None, log: list[str] | None, frame: float | None,
            loops: bool) -> Compiled:
     from .codegen import generate
@@ -134,9 +143,16 @@ def _build(source: Path | tuple[str, str], overrides: Mapping[str, Quantity],
     from .schedule import schedule
 
     loader = Loader()
-    files = (loader.load(source) if isinstance(source, Path)
-             else loader.load_text(source[0], source[1]))
-    ir = elaborate(files, loader, overrides, frame)
+    if isinstance(source, SystemSource):
+        from .system import merge_parts, split_overrides
+
+        by_part = split_overrides(source, overrides)
+        ir = merge_parts([(prefix, elaborate(loader.load(path), loader, by_part[prefix], frame))
+                          for prefix, path in source.parts])
+    else:
+        files = (loader.load(source) if isinstance(source, Path)
+                 else loader.load_text(source[0], source[1]))
+        ir = elaborate(files, loader, overrides, frame)
     if method is not None:
         if method not in METHODS:
             raise BlockcError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
@@ -151,7 +167,7 @@ def _build(source: Path | tuple[str, str], overrides: Mapping[str, Quantity],
     return Compiled(ir, sched, labels, names, generated, deps)
 
 
-def compile_front(source: Path | tuple[str, str], overrides: Mapping[str, Quantity],
+def compile_front(source: Source, overrides: Mapping[str, Quantity],
                   method: str | None, log: list[str] | None,
                   frame: float | None = None, loops: bool = True) -> Compiled:
     key = None if os.environ.get("BLOCKC_NO_FRONT_CACHE") else _key(source, overrides, method,
@@ -160,7 +176,7 @@ def compile_front(source: Path | tuple[str, str], overrides: Mapping[str, Quanti
     if path is not None and path.exists():
         entry = _load(path)
         if entry is not None:
-            if not isinstance(source, Path):
+            if isinstance(source, tuple):
                 SourceText.register(source[1], source[0])
             return entry
     entry = _build(source, overrides, method, log, frame, loops)

@@ -186,6 +186,8 @@ class Node:
     task: int | None = None  # the multi-rate or event task the node runs in (None: every frame)
     after: list[str] = field(default_factory=list)  # signals it must follow (an event's detector)
     rep: tuple[int, int] | None = None  # (replica, instance position) inside a for loop
+    home: str = ""  # in a system, the part's prefix ("plant."): `name` without it is the
+    # name within its own diagram
 
     @property
     def kind(self) -> str:
@@ -244,6 +246,10 @@ class DiagramIR:
     instance_outputs: dict[str, list[str]] = field(default_factory=dict)
     tasks: list[Task] = field(default_factory=list)
     replicas: list[Replica] = field(default_factory=list)
+    # a system (blockc/system.py): one I/O bus per part, and the channels copied between them
+    buses: int = 1
+    bus_names: list[str] = field(default_factory=list)  # the parts' prefixes, in bus order
+    links: list[tuple[int, int]] = field(default_factory=list)  # (input slot, output slot)
 
     def resolve(self, path: str) -> str | None:
         return resolve_path(path, self.instance_outputs, self.signals)

@@ -20,7 +20,7 @@ from .ir import DiagramIR, Schedule
 from .result import Result
 from .units import TIME, Quantity, check_dim, parse_quantity_text
 
-__all__ = ["Program", "Result", "compile_file", "compile_string"]
+__all__ = ["Program", "Result", "compile_file", "compile_string", "compile_system"]
 
 ParamValue = float | int | bool | str | Quantity
 
@@ -82,10 +82,15 @@ class Program:
         self.kernel = self.module.run
         self._P = self._bind({})
         self._call(self._P, self.ir.frame, 0, 1, np.empty((1, len(self.log_names) + 1)),
-                   np.zeros(IMAGE_SIZE), np.zeros(IMAGE_SIZE))
+                   np.zeros(self.image_size), np.zeros(self.image_size))
         self.compile_time = time.perf_counter() - t0
 
     # ---- facts
+    @property
+    def image_size(self) -> int:
+        """Elements of each I/O image: one bus, or one per part of a system."""
+        return IMAGE_SIZE * self.ir.buses
+
     @property
     def source(self) -> str:
         """The generated Python module (what `blockc codegen` prints)."""
@@ -152,19 +157,25 @@ class Program:
         return done, n_log, status
 
     def input_image(self, inputs: Mapping[str, float | bool] | None) -> np.ndarray:
-        """The input image for a run of the diagram alone: `{"AI3": 2.5, "DI0": True}`."""
-        image = np.zeros(IMAGE_SIZE)
+        """The input image for a run of the diagram alone: `{"AI3": 2.5, "DI0": True}`; for a
+        system, a part's unconnected inputs by its prefix: `{"ctl.AI9": 1.0}`."""
+        image = np.zeros(self.image_size)
+        buses = self.ir.bus_names
         for name, value in (inputs or {}).items():
-            m = re.fullmatch(r"(AI|DI)(\d+)", name)
+            part, _, channel = name.rpartition(".")
+            m = re.fullmatch(r"(AI|DI)(\d+)", channel)
             limit = N_ANALOG if m and m.group(1) == "AI" else N_DIGITAL
-            if m is None or int(m.group(2)) >= limit:
-                raise BlockcError(f"input '{name}': expected AI0..AI{N_ANALOG - 1} (volts) or "
-                                  f"DI0..DI{N_DIGITAL - 1} (0 or 1)")
+            if m is None or int(m.group(2)) >= limit or (part or None) not in (buses or [None]):
+                where = f"a part ({', '.join(buses)}) and " if buses else ""
+                raise BlockcError(f"input '{name}': expected {where}AI0..AI{N_ANALOG - 1} (volts) "
+                                  f"or DI0..DI{N_DIGITAL - 1} (0 or 1)"
+                                  + (", as in 'ctl.AI3'" if buses else ""))
             try:
                 v = float(value)
             except (TypeError, ValueError):
                 raise BlockcError(f"input {name}: expected a number, got {value!r}") from None
-            image[int(m.group(2)) + (0 if m.group(1) == "AI" else N_ANALOG)] = v
+            bus = buses.index(part) if buses else 0
+            image[bus * IMAGE_SIZE + int(m.group(2)) + (0 if m.group(1) == "AI" else N_ANALOG)] = v
         return image
 
     def run(self, duration: float | str, *, frame: float | str | None = None,
@@ -191,7 +202,7 @@ class Program:
         P = self._bind(params) if params else self._P
         rows = (n_frames + decimate - 1) // decimate
         LOG = np.empty((rows, len(self.log_names) + 1), dtype=np.float64)
-        IN, OUT = self.input_image(inputs), np.zeros(IMAGE_SIZE)
+        IN, OUT = self.input_image(inputs), np.zeros(self.image_size)
         t0 = time.perf_counter()
         done, n_log, status = self._call(P, h, n_frames, decimate, LOG, IN, OUT)
         wall = time.perf_counter() - t0
@@ -211,8 +222,10 @@ class Program:
         for node in self.ir.nodes:
             kind = getattr(node.block, "io_kind", None)
             if kind in ("AO", "DO"):
-                ch = node.statics["ch"]
-                out[channel_name(kind, ch)] = float(OUT[ch + (N_ANALOG if kind == "DO" else 0)])
+                ch, bus = node.statics["ch"], node.statics.get("bus", 0)
+                part = f"{self.ir.bus_names[bus]}." if self.ir.bus_names else ""
+                slot = bus * IMAGE_SIZE + ch + (N_ANALOG if kind == "DO" else 0)
+                out[part + channel_name(kind, ch)] = float(OUT[slot])
         return out
 
     # ---- listings
@@ -236,6 +249,19 @@ def compile_file(path: str | Path, *, method: str | None = None, log: list[str] 
     """Compile a .blk file; keyword arguments override parameters (`kp=2.0`, `m="2 kg"`).
     `loops=False` emits each instance of a for loop as its own code (same numbers)."""
     return Program(Path(path), params, method=method, log=log, loops=loops)
+
+
+def compile_system(plant: str | Path, controller: str | Path, *, method: str | None = None,
+                   log: list[str] | None = None, loops: bool = True,
+                   **params: ParamValue) -> Program:
+    """A plant and a controller in one run loop (the sim backend, blockc/system.py): names and
+    parameters get the prefixes `plant.` and `ctl.`, and each channel one drives on its outputs
+    the other reads on the same input channel one frame later. Keyword arguments override
+    parameters by those names: `compile_system(p, c, **{"plant.speed": "2000 rpm"})`."""
+    from .system import SystemSource
+
+    source = SystemSource((("plant", Path(plant)), ("ctl", Path(controller))))
+    return Program(source, params, method=method, log=log, loops=loops)
 
 
 def compile_string(text: str, name: str = "<string>", *, method: str | None = None,

@@ -59,9 +59,11 @@ class _IoBlock(Block):
     instance_statics = ("ch",)
 
     def instance_constants(self, node: Node) -> dict[str, int]:
-        # The block's element of its image: analog channels first, then the digital lines.
+        # The block's element of its image: analog channels first, then the digital lines; in a
+        # system (blockc/system.py) each part's bus is its own region of the images.
         ch = node.statics["ch"]
-        return {"slot": ch if self.io_kind in ("AI", "AO") else N_ANALOG + ch}
+        slot = ch if self.io_kind in ("AI", "AO") else N_ANALOG + ch
+        return {"slot": node.statics.get("bus", 0) * IMAGE_SIZE + slot}
 
 
 class Adc(_IoBlock):

@@ -247,7 +247,8 @@ class Noise(Block):
         return [f"{c.state('s')} = noise_seed_({c.par('seed')}, {c.const('stream')})"]
 
     def instance_constants(self, node: Node) -> dict[str, int]:
-        return {"stream": stream_key(node.name)}
+        # the name within its own diagram: a system's part draws the numbers it draws alone
+        return {"stream": stream_key(node.name.removeprefix(node.home))}
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
         s = c.state("s")

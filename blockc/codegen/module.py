@@ -316,6 +316,9 @@ class _Gen:
                 e("# ---- discrete update (inputs at t_k)")
                 e.lines += update.lines
             self.cont.method(e, self.ir.method, self.outputs_of("ts"))
+            if self.ir.links:
+                e("# ---- the system's bus: what each part wrote, the other reads next frame")
+                e(*(f"IN[{a}] = OUT[{b}]" for a, b in self.ir.links))
             e("k += 1")
             self.emit_checks(e)
         e("return k, n_log, status")
