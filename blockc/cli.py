@@ -61,9 +61,12 @@ def _parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("check", help="parse, elaborate and sort a diagram; report errors")
     common(sp)
-    sp = sub.add_parser("run", help="compile and run a diagram at its fixed frame")
+    sp = sub.add_parser("run", help="compile and run a diagram at its fixed frame, or a "
+                        "scenario (.yaml): a plant and a controller, a run per seed")
     common(sp)
-    sp.add_argument("--duration", default="10s", help="simulated time (default 10s)")
+    sp.add_argument("--duration", help="simulated time (default 10s, or the scenario's)")
+    sp.add_argument("--runs", type=int, metavar="N",
+                    help="a scenario: run only its first N seeds")
     sp.add_argument("--frame", help="frame time, such as 100us (default: the diagram's)")
     sp.add_argument("--input", action="append", default=[], metavar="CH=VALUE",
                     help="input image for a diagram run alone: AI3=2.5 (volts), DI1=1; "
@@ -147,13 +150,45 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_scenario(args: argparse.Namespace) -> int:
+    from . import experiment, scenario
+
+    scn = scenario.load(args.file)
+    scn.params.update(_pairs(args.set, "--set", "plant.speed=2000rpm"))
+    if args.runs is not None and args.runs < 1:
+        raise BlockcError(f"--runs must be a whole number >= 1, got {args.runs}")
+    duration = None if args.duration is None else _seconds_arg(args.duration)
+    if not args.quiet:
+        print(f"{scn.name}: {scn.plant.name} + {scn.controller.name} on the {scn.backend} "
+              f"backend, {len(scn.seeds[:args.runs] if args.runs else scn.seeds)} runs")
+    exp = experiment.run(scn, duration=duration, runs=args.runs, progress=not args.quiet)
+    if not args.quiet:
+        frames = sum(r.frames for r in exp.results.values())
+        per_frame = sum(r.wall_time for r in exp.results.values()) / max(frames, 1) * 1e6
+        first = next(iter(exp.results.values()))
+        print(f"compile and load {exp.compile_time:.2f} s; {len(exp.results)} runs of "
+              f"{first.frames} frames in {exp.wall:.2f} s ({per_frame:.3f} us/frame, "
+              f"{first.frame * 1e6 / per_frame:.0f}x real time per run)")
+        print(experiment.table(exp.rows), end="")
+        print(f"wrote {len(exp.files)} files to {scn.out_dir}")
+    return 0
+
+
+def _seconds_arg(text: str) -> float:
+    from .program import _seconds
+
+    return _seconds("--duration", text)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    if Path(args.file).suffix.lower() in (".yaml", ".yml"):
+        return _cmd_scenario(args)
     if args.out and Path(args.out).suffix.lower() not in (".csv", ".npz"):
         raise BlockcError(f"--out must name a .csv or .npz file, got '{args.out}'")
     program = _program(args)
     try:
         inputs = {k: v for k, v in _pairs(args.input, "--input", "AI3=2.5").items()}
-        result = program.run(args.duration, frame=args.frame, decimate=args.decimate,
+        result = program.run(args.duration or "10s", frame=args.frame, decimate=args.decimate,
                              inputs=inputs)
     except SimulationError as exc:
         if args.out:
