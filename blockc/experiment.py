@@ -56,7 +56,8 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
 
     t0 = time.perf_counter()
     params = dict(scn.params)
-    program = compile_system(scn.plant, scn.controller, log=scn.log, **params)
+    program = compile_system(scn.plant, scn.controller, log=scn.log,
+                             disconnected=tuple(scn.disconnect), **params)
     compile_time = time.perf_counter() - t0
     seeds = scn.seeds[:runs] if runs else scn.seeds
     T = duration if duration is not None else scn.duration

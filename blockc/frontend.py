@@ -60,7 +60,8 @@ def _key(source: Source, overrides: Mapping[str, Quantity], method: str | None,
         tops = [_file_digest(str(path)) for _, path in source.parts]
         if None in tops:
             return None
-        top, where = repr(tops), repr([(p, str(f.resolve())) for p, f in source.parts])
+        top = repr(tops)
+        where = repr(([(p, str(f.resolve())) for p, f in source.parts], source.disconnected))
     elif isinstance(source, Path):
         top = _file_digest(str(source))
         if top is None:
@@ -148,7 +149,7 @@ def _build(source: Source, overrides: Mapping[str, Quantity],
 
         by_part = split_overrides(source, overrides)
         ir = merge_parts([(prefix, elaborate(loader.load(path), loader, by_part[prefix], frame))
-                          for prefix, path in source.parts])
+                          for prefix, path in source.parts], source.disconnected)
     else:
         files = (loader.load(source) if isinstance(source, Path)
                  else loader.load_text(source[0], source[1]))

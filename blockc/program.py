@@ -253,14 +253,16 @@ def compile_file(path: str | Path, *, method: str | None = None, log: list[str] 
 
 def compile_system(plant: str | Path, controller: str | Path, *, method: str | None = None,
                    log: list[str] | None = None, loops: bool = True,
-                   **params: ParamValue) -> Program:
+                   disconnected: tuple[str, ...] = (), **params: ParamValue) -> Program:
     """A plant and a controller in one run loop (the sim backend, blockc/system.py): names and
     parameters get the prefixes `plant.` and `ctl.`, and each channel one drives on its outputs
     the other reads on the same input channel one frame later. Keyword arguments override
-    parameters by those names: `compile_system(p, c, **{"plant.speed": "2000 rpm"})`."""
+    parameters by those names: `compile_system(p, c, **{"plant.speed": "2000 rpm"})`.
+    `disconnected` leaves inputs unwired (`("ctl.AI2",)`: a dead pressure channel)."""
     from .system import SystemSource
 
-    source = SystemSource((("plant", Path(plant)), ("ctl", Path(controller))))
+    source = SystemSource((("plant", Path(plant)), ("ctl", Path(controller))),
+                          tuple(disconnected))
     return Program(source, params, method=method, log=log, loops=loops)
 
 

@@ -32,6 +32,7 @@ KEYS: dict[str, tuple[str, bool]] = {
     "params": ("parameter overrides by part: plant.x: 1, ctl.y: '2 deg'", False),
     "seeds": ("a list of whole numbers: one run each", False),
     "seed_param": ("the parameter each run's seed is given to, as plant.seed", False),
+    "disconnect": ("inputs left unwired, as [ctl.AI2]: a wiring fault", False),
     "log": ("the signals to record, as ctl.torque or plant.cyl[*].p", True),
     "decimate": ("log every n-th frame (default 1)", False),
     "outputs": ("where the logs, the picture and the summary go", True),
@@ -61,6 +62,7 @@ class Scenario:
     seeds: list[int]
     seed_param: str | None
     log: list[str]
+    disconnect: list[str]
     decimate: int
     out_dir: Path
     plot: str | None
@@ -181,6 +183,9 @@ def load(path: str | Path) -> Scenario:
     log = doc.value(get["log"])
     if not isinstance(log, list) or not log or not all(isinstance(s, str) for s in log):
         raise doc.fail(get["log"], "'log' must be a list of signal names")
+    disconnect = doc.value(get["disconnect"]) if "disconnect" in get else []
+    if not isinstance(disconnect, list) or not all(isinstance(s, str) for s in disconnect):
+        raise doc.fail(get["disconnect"], "'disconnect' must be a list of inputs, as [ctl.AI2]")
     decimate = doc.value(get["decimate"]) if "decimate" in get else 1
     if isinstance(decimate, bool) or not isinstance(decimate, int) or decimate < 1:
         raise doc.fail(get["decimate"], "'decimate' must be a whole number >= 1")
@@ -201,7 +206,8 @@ def load(path: str | Path) -> Scenario:
         controller=_file(doc, "controller", get["controller"]), backend=backend,
         duration=_seconds(doc, "duration", get["duration"]),
         frame=_seconds(doc, "frame", get["frame"]) if "frame" in get else None,
-        params=params, seeds=seeds or [0], seed_param=seed_param, log=log, decimate=decimate,
+        params=params, seeds=seeds or [0], seed_param=seed_param, log=log,
+        disconnect=disconnect, decimate=decimate,
         out_dir=(doc.path.parent / _text(doc, "dir", outs["dir"])).resolve(), plot=plot,
         plot_signal=_text(doc, "plot_signal", outs["plot_signal"]) if "plot_signal" in outs
         else None,

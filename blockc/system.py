@@ -47,6 +47,8 @@ class SystemSource:
     """What a system is compiled from: its parts, in bus order, as (prefix, diagram file)."""
 
     parts: tuple[tuple[str, Path], ...]
+    # inputs left unconnected, as "ctl.AI2": a wiring fault, simulated by the backend alone
+    disconnected: tuple[str, ...] = ()
 
     def describe(self) -> str:
         return " + ".join(f"{prefix}={path}" for prefix, path in self.parts)
@@ -91,8 +93,10 @@ def _has_continuous_states(ir: DiagramIR) -> bool:
     return any(spec.kind == "cont" for n in ir.nodes for spec in n.block.states(n))
 
 
-def merge_parts(parts: list[tuple[str, DiagramIR]]) -> DiagramIR:
-    """One IR holding every part, with prefixed names, a bus per part, and the links."""
+def merge_parts(parts: list[tuple[str, DiagramIR]], disconnected: tuple[str, ...] = ()
+                ) -> DiagramIR:
+    """One IR holding every part, with prefixed names, a bus per part, and the links (less the
+    `disconnected` inputs, as "ctl.AI2")."""
     first = parts[0][1]
     for prefix, ir in parts[1:]:
         if ir.frame != first.frame:
@@ -152,8 +156,33 @@ def merge_parts(parts: list[tuple[str, DiagramIR]]) -> DiagramIR:
         param_values=values, instance_outputs=inst, tasks=tasks, replicas=replicas)
     merged.buses = len(parts)
     merged.bus_names = [prefix for prefix, _ in parts]
-    merged.links = _links(nodes, len(parts))
+    links = _links(nodes, len(parts))
+    for name in disconnected:
+        slot = _input_slot(name, merged.bus_names)
+        if slot not in {a for a, _ in links}:
+            wired = ", ".join(_slot_name(a, merged.bus_names) for a, _ in links)
+            raise BlockcError(f"disconnect '{name}': no part reads that channel from another; "
+                              f"connected inputs: {wired}")
+        links = [(a, b) for a, b in links if a != slot]
+    merged.links = links
     return merged
+
+
+def _input_slot(name: str, buses: list[str]) -> int:
+    import re
+
+    m = re.fullmatch(r"(\w+)\.(AI|DI)(\d+)", name)
+    if m is None or m.group(1) not in buses:
+        raise BlockcError(f"disconnect '{name}': expected a part ({', '.join(buses)}) and an "
+                          "input channel, as 'ctl.AI2' or 'ctl.DI0'")
+    ch = int(m.group(3))
+    return buses.index(m.group(1)) * IMAGE_SIZE + (ch if m.group(2) == "AI" else N_ANALOG + ch)
+
+
+def _slot_name(slot: int, buses: list[str]) -> str:
+    bus, rest = divmod(slot, IMAGE_SIZE)
+    kind, ch = ("AI", rest) if rest < N_ANALOG else ("DI", rest - N_ANALOG)
+    return f"{buses[bus]}.{kind}{ch}"
 
 
 def _slot(node: Node) -> int:

@@ -118,3 +118,19 @@ def test_the_parts_must_agree_on_the_frame_and_the_method(tmp_path, files) -> No
     with pytest.raises(blockc.BlockcError, match="one integration method, got plant euler, "
                                                  "ctl rk4"):
         blockc.compile_system(files[0], rk4)
+
+
+def test_a_disconnected_input_reads_nothing(files) -> None:
+    """A wiring fault, simulated by the backend alone: ctl.AI6 unwired, the echo never arrives;
+    the other channels still do."""
+    cut = blockc.compile_system(*files, disconnected=("ctl.AI6",))
+    r = cut.run(0.05)
+    assert np.all(r["ctl.back"] == 0)
+    assert r["plant.x"][-1] > 0  # the loop through AO0 and AI1 still runs
+    with pytest.raises(blockc.BlockcError, match=r"disconnect 'ctl.AI9': no part reads that "
+                       r"channel from another; connected inputs: plant.AI0, plant.AI5, "
+                       r"ctl.AI1, ctl.AI6"):
+        blockc.compile_system(*files, disconnected=("ctl.AI9",))
+    with pytest.raises(blockc.BlockcError, match=r"expected a part \(plant, ctl\) and an input "
+                                                 r"channel"):
+        blockc.compile_system(*files, disconnected=("AI6",))
