@@ -35,7 +35,8 @@ diagram synth
     open = theta > 180 deg and theta < 540 deg
     p = INT(-gamma * p / geo.v * geo.dvda * speed + (gamma - 1) / geo.v * q_tot * dxdt,
             ic = p_map, reset = open, reset_value = p_map)
-    an = burn_analysis(p_rel = p + offset, theta = theta, p_ref = p_map, spark = spark)
+    an = burn_analysis(p_rel = p + offset, theta = theta, sin_th = sin(theta),
+                       cos_th = cos(theta), p_ref = p_map, spark = spark)
     log theta, p, an.p, an.a10, an.a50, an.a90, an.a99, an.d10, an.d90, an.imep, an.p_max, \\
         an.a_pmax, an.q_total, an.cycles
 end
