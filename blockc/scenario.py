@@ -8,14 +8,13 @@ compiles the system once and runs it once per seed.
 
 from __future__ import annotations
 
-import difflib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from .errors import BlockcError
+from .yamldoc import AnyKey, YamlDoc
 
 __all__ = ["Scenario", "load"]
 
@@ -71,58 +70,14 @@ class Scenario:
     summary: dict[str, Any] = field(default_factory=dict)
 
 
-class _Doc:
-    """The parsed YAML with the position of every node, for located messages."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise BlockcError(f"cannot read scenario {path}: {exc.strerror}") from None
-        try:
-            self.root = yaml.compose(text, Loader=yaml.SafeLoader)
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark else str(path)
-            problem = getattr(exc, "problem", None) or str(exc)
-            raise BlockcError(f"{where}: not valid YAML: {problem}") from None
-
-    def fail(self, node: yaml.Node | None, message: str) -> BlockcError:
-        if node is None:
-            return BlockcError(f"{self.path}: {message}")
-        m = node.start_mark
-        return BlockcError(f"{self.path}:{m.line + 1}:{m.column + 1}: {message}")
-
-    def value(self, node: yaml.Node) -> Any:
-        return yaml.safe_load(yaml.serialize(node))
-
-    def mapping(self, node: yaml.Node | None, what: str, allowed: dict[str, Any]
-                ) -> dict[str, tuple[yaml.Node, yaml.Node]]:
-        if not isinstance(node, yaml.MappingNode):
-            raise self.fail(node, f"{what} must be a mapping of keys to values")
-        out: dict[str, tuple[yaml.Node, yaml.Node]] = {}
-        for k, v in node.value:
-            key = str(k.value)
-            if key not in allowed:
-                close = difflib.get_close_matches(key, list(allowed), n=1)
-                hint = f" (did you mean '{close[0]}'?)" if close else ""
-                raise self.fail(k, f"unknown key '{key}' in {what}{hint}; the keys are "
-                                   f"{', '.join(allowed)}")
-            if key in out:
-                raise self.fail(k, f"key '{key}' is given twice")
-            out[key] = (k, v)
-        return out
-
-
-def _text(doc: _Doc, key: str, node: yaml.Node) -> str:
+def _text(doc: YamlDoc, key: str, node: yaml.Node) -> str:
     v = doc.value(node)
     if not isinstance(v, str) or not v.strip():
         raise doc.fail(node, f"'{key}' must be text ({KEYS.get(key, ('',))[0]})")
     return v
 
 
-def _seconds(doc: _Doc, key: str, node: yaml.Node, positive: bool = True) -> float:
+def _seconds(doc: YamlDoc, key: str, node: yaml.Node, positive: bool = True) -> float:
     from .units import TIME, check_dim, parse_quantity_text
 
     v = doc.value(node)
@@ -144,7 +99,7 @@ def _seconds(doc: _Doc, key: str, node: yaml.Node, positive: bool = True) -> flo
     return seconds
 
 
-def _file(doc: _Doc, key: str, node: yaml.Node) -> Path:
+def _file(doc: YamlDoc, key: str, node: yaml.Node) -> Path:
     p = (doc.path.parent / _text(doc, key, node)).resolve()
     if not p.is_file():
         raise doc.fail(node, f"'{key}': no such file {p}")
@@ -153,7 +108,7 @@ def _file(doc: _Doc, key: str, node: yaml.Node) -> Path:
 
 def load(path: str | Path) -> Scenario:
     """Read and check a scenario file."""
-    doc = _Doc(Path(path))
+    doc = YamlDoc(Path(path))
     top = doc.mapping(doc.root, "the scenario", KEYS)
     for key, (what, required) in KEYS.items():
         if required and key not in top:
@@ -165,7 +120,7 @@ def load(path: str | Path) -> Scenario:
                                        f"{', '.join(BACKENDS)}")
     params: dict[str, Any] = {}
     if "params" in get:
-        for k, v in doc.mapping(get["params"], "params", _AnyKey()).items():
+        for k, v in doc.mapping(get["params"], "params", AnyKey()).items():
             value = doc.value(v[1])
             if isinstance(value, bool) or not isinstance(value, int | float | str):
                 raise doc.fail(v[1], f"parameter '{k}': a number or a quantity as '2 deg'")
@@ -214,10 +169,3 @@ def load(path: str | Path) -> Scenario:
         plot_reference=_text(doc, "plot_reference", outs["plot_reference"])
         if "plot_reference" in outs else None,
         summary=summary)
-
-
-class _AnyKey(dict):
-    """`mapping()`'s allowed keys for a mapping whose keys are free (parameter names)."""
-
-    def __contains__(self, key: object) -> bool:
-        return True
