@@ -55,16 +55,20 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
     from .program import compile_system
 
     t0 = time.perf_counter()
-    params = dict(scn.params)
+    # the parameters are given to each run, not to the compile: the compiled system (and its
+    # cache entry) is the same for every scenario of this plant, controller and log
     program = compile_system(scn.plant, scn.controller, log=scn.log,
-                             disconnected=tuple(scn.disconnect), **params)
+                             disconnected=tuple(scn.disconnect))
     compile_time = time.perf_counter() - t0
     seeds = scn.seeds[:runs] if runs else scn.seeds
     T = duration if duration is not None else scn.duration
 
+    program.check_params(scn.params)  # a wrong name fails once, before any run
+
     def one(seed: int) -> Result:
         extra = {scn.seed_param: float(seed)} if scn.seed_param else {}
-        return program.run(T, frame=scn.frame, params=extra, decimate=scn.decimate)
+        return program.run(T, frame=scn.frame, params={**scn.params, **extra},
+                           decimate=scn.decimate)
 
     stream = sys.stderr
     show = progress and stream is not None

@@ -131,6 +131,10 @@ class Program:
                                                for k, e in node.params.items()})
         return P
 
+    def check_params(self, params: Mapping[str, ParamValue]) -> None:
+        """Raise BlockcError for a parameter the program does not have or a value it rejects."""
+        self._bind(params)
+
     def _structural_change(self, params: Mapping[str, ParamValue]) -> bool:
         for name, value in params.items():
             if name in self.ir.structural:

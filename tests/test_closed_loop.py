@@ -22,14 +22,15 @@ LOG = ["ctl.demand", "ctl.torque", "ctl.throttle", "ctl.spark", "ctl.status", "c
        "plant.inj[*].pw", "plant.cyl[0].spark_cycle"]
 # 20 ft-lbf, a ramp to 70 from 2 to 4 s, held, and back from 6 to 8 s
 SHORT = {"ctl.up_start": "2 s", "ctl.up_end": "4 s", "ctl.down_start": "6 s",
-         "ctl.down_end": "8 s"}
+         "ctl.down_end": "8 s", "plant.bus": 1, "plant.throttle_deg": 5}
 HOLDS = [(1.5, 2.0), (4.8, 6.0), (9.0, 10.0)]
 
 
 @pytest.fixture(scope="module")
 def system() -> blockc.Program:
-    return blockc.compile_system(PLANT, CONTROLLER, log=LOG, **{"plant.bus": 1,
-                                                                "plant.throttle_deg": 5})
+    # no overrides at compile time: the parameters go to each run (the scenario runner's way,
+    # so that tests/test_experiment.py finds this compiled system in the cache)
+    return blockc.compile_system(PLANT, CONTROLLER, log=LOG)
 
 
 _RUNS: dict[tuple, blockc.Result] = {}
