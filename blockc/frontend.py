@@ -55,7 +55,8 @@ def _file_digest(path: str) -> str | None:
 
 
 def _key(source: Source, overrides: Mapping[str, Quantity], method: str | None,
-         log: list[str] | None, frame: float | None, loops: bool) -> str | None:
+         log: list[str] | None, frame: float | None, loops: bool,
+         hardware: bool = False) -> str | None:
     if isinstance(source, SystemSource):
         tops = [_file_digest(str(path)) for _, path in source.parts]
         if None in tops:
@@ -71,7 +72,7 @@ def _key(source: Source, overrides: Mapping[str, Quantity], method: str | None,
         top, where = _digest(source[0].encode("utf-8")), source[1]
     opts = sorted((k, repr(q.value), str(q.dim)) for k, q in overrides.items())
     material = repr((_FORMAT, __version__, build_id(), where, top, opts, method, log, frame,
-                     loops))
+                     loops, hardware))
     return _digest(material.encode("utf-8"))[:32]
 
 
@@ -137,7 +138,7 @@ def _resolve_logs(ir: DiagramIR, request: list[str] | None) -> tuple[list[str], 
 
 def _build(source: Source, overrides: Mapping[str, Quantity],
            method: str | None, log: list[str] | None, frame: float | None,
-           loops: bool) -> Compiled:
+           loops: bool, hardware: bool = False) -> Compiled:
     from .codegen import generate
     from .elaborate import METHODS, elaborate
     from .loader import Loader
@@ -158,6 +159,7 @@ def _build(source: Source, overrides: Mapping[str, Quantity],
         if method not in METHODS:
             raise BlockcError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
         ir.method = method
+    ir.hardware = hardware
     sched = schedule(ir, loops)
     sched.graph = None  # not needed after sorting (and not worth pickling)
     labels, names = _resolve_logs(ir, log)
@@ -170,9 +172,11 @@ def _build(source: Source, overrides: Mapping[str, Quantity],
 
 def compile_front(source: Source, overrides: Mapping[str, Quantity],
                   method: str | None, log: list[str] | None,
-                  frame: float | None = None, loops: bool = True) -> Compiled:
+                  frame: float | None = None, loops: bool = True,
+                  hardware: bool = False) -> Compiled:
     key = None if os.environ.get("BLOCKC_NO_FRONT_CACHE") else _key(source, overrides, method,
-                                                                       log, frame, loops)
+                                                                       log, frame, loops,
+                                                                       hardware)
     path = cache_dir() / f"front_{key}.pkl" if key else None
     if path is not None and path.exists():
         entry = _load(path)
@@ -180,7 +184,7 @@ def compile_front(source: Source, overrides: Mapping[str, Quantity],
             if isinstance(source, tuple):
                 SourceText.register(source[1], source[0])
             return entry
-    entry = _build(source, overrides, method, log, frame, loops)
+    entry = _build(source, overrides, method, log, frame, loops, hardware)
     if path is not None:
         _store(path, entry)
     return entry

@@ -250,6 +250,7 @@ class DiagramIR:
     buses: int = 1
     bus_names: list[str] = field(default_factory=list)  # the parts' prefixes, in bus order
     links: list[tuple[int, int]] = field(default_factory=list)  # (input slot, output slot)
+    hardware: bool = False  # a hardware kernel: the I/O unit's exchange at every frame's end
 
     def resolve(self, path: str) -> str | None:
         return resolve_path(path, self.instance_outputs, self.signals)

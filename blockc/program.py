@@ -24,6 +24,9 @@ __all__ = ["Program", "Result", "compile_file", "compile_string", "compile_syste
 
 ParamValue = float | int | bool | str | Quantity
 
+# what a kernel without an I/O link is given for its link's arrays
+_NO_LINK = (np.zeros(8, dtype=np.int64), np.zeros(1, dtype=np.uint8), np.zeros(1, dtype=np.int64))
+
 
 def _quantity(name: str, value: ParamValue) -> Quantity:
     if isinstance(value, Quantity):
@@ -65,15 +68,18 @@ class Program:
 
     def __init__(self, source: Path | tuple[str, str],
                  params: Mapping[str, ParamValue] | None = None, *, method: str | None = None,
-                 log: list[str] | None = None, frame: float | None = None, loops: bool = True):
+                 log: list[str] | None = None, frame: float | None = None, loops: bool = True,
+                 hardware: bool = False):
         self._source = source
+        self._hardware = hardware
         self._loops = loops
         self._method = method
         self._frame = frame
         self._log_request = list(log) if log else None
         self.overrides = {k: _quantity(k, v) for k, v in (params or {}).items()}
         t0 = time.perf_counter()
-        front = compile_front(source, self.overrides, method, self._log_request, frame, loops)
+        front = compile_front(source, self.overrides, method, self._log_request, frame, loops,
+                              hardware)
         self.ir: DiagramIR = front.ir
         self.schedule: Schedule = front.schedule
         self.log_labels, self.log_names = front.log_labels, front.log_names
@@ -147,15 +153,20 @@ class Program:
         """A program with new parameter defaults (recompiles only if the code changes)."""
         merged = {**self.overrides, **{k: _quantity(k, v) for k, v in params.items()}}
         return Program(self._source, merged, method=self._method, log=self._log_request,
-                       frame=self._frame, loops=self._loops)
+                       frame=self._frame, loops=self._loops, hardware=self._hardware)
 
     # ---- running
-    def _call(self, P, h, n_frames, decim, LOG, IN, OUT):
-        """Run the kernel; status is the index of the first non-finite state check, or -1."""
+    def _call(self, P, h, n_frames, decim, LOG, IN, OUT, link=None):
+        """Run the kernel; status is the index of the first non-finite state check, -1 (none),
+        or -2 (the I/O link's watchdog)."""
         CHK = np.zeros(max(1, len(self.generated.checks)))
+        if link is None:
+            IO, BUF, COUNTS = _NO_LINK
+        else:
+            IO, BUF, COUNTS = link.io, link.buf, link.counts
         done, n_log, status = self.kernel(P, self.generated.table_data, self.generated.int_data,
                                           float(h), int(n_frames),
-                                          int(decim), LOG, IN, OUT, CHK)
+                                          int(decim), LOG, IN, OUT, CHK, IO, BUF, COUNTS)
         if status >= 0:
             status = int(np.flatnonzero(~np.isfinite(CHK))[0])
         return done, n_log, status
@@ -184,10 +195,13 @@ class Program:
 
     def run(self, duration: float | str, *, frame: float | str | None = None,
             params: Mapping[str, ParamValue] | None = None, decimate: int = 1,
-            inputs: Mapping[str, float | bool] | None = None) -> Result:
+            inputs: Mapping[str, float | bool] | None = None, link=None) -> Result:
         """Run from t = 0 to t = duration (inclusive) at the fixed frame; log every `decimate`
-        frames. `inputs` holds the input image for the run (`{"AI3": 2.5}`). Raises
-        SimulationError (with `.result` holding the log so far) on a fault."""
+        frames. `inputs` holds the input image for the run (`{"AI3": 2.5}`). `link` (a
+        hardware program only, blockc/udp.py) exchanges the images with an I/O unit at every
+        frame. Raises SimulationError (with `.result` holding the log so far) on a fault."""
+        if link is not None and not self._hardware:
+            raise BlockcError("an I/O link needs a hardware kernel: compile with hardware=True")
         params = dict(params or {})
         if self._structural_change(params):
             return self.with_params(**params).run(duration, frame=frame, decimate=decimate,
@@ -208,10 +222,17 @@ class Program:
         LOG = np.empty((rows, len(self.log_names) + 1), dtype=np.float64)
         IN, OUT = self.input_image(inputs), np.zeros(self.image_size)
         t0 = time.perf_counter()
-        done, n_log, status = self._call(P, h, n_frames, decimate, LOG, IN, OUT)
+        done, n_log, status = self._call(P, h, n_frames, decimate, LOG, IN, OUT, link)
         wall = time.perf_counter() - t0
         result = Result(LOG[:n_log], self.log_labels, h, int(done), wall, self.ir.name)
         result.outputs = self._output_channels(OUT)
+        if link is not None:
+            result.io_counts = link.report()
+        if status == -2:
+            raise SimulationError(
+                f"the I/O watchdog stopped the run at t = {(done - 1) * h:.9g} s (frame "
+                f"{done - 1}): no input from the peer for {link.watchdog} frames; the outputs "
+                "were set to their safe values, the log up to there is kept", None, result)
         if status >= 0:
             check = self.generated.checks[status]
             raise SimulationError(

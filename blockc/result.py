@@ -27,6 +27,7 @@ class Result:
         self.diagram = diagram
         self._index = {n: i + 1 for i, n in enumerate(self.names)}
         self.outputs: dict[str, float] = {}  # the final output image (AO0, DO1, ...)
+        self.io_counts: dict[str, int] = {}  # a run on an I/O link: what it received, rejected
 
     @property
     def t(self) -> np.ndarray:

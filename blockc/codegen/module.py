@@ -215,15 +215,18 @@ class _Gen:
                     e(f"    CHK[{base} + i * {m} + {j}] = {x}")
                 base += n * m
             e("status = 0")
-            safe = Emitter()
-            safe.level = e.level
-            self.phase(safe, self.units,
-                       lambda node: node.block.emit_safe(node, self.layout.ctx(node)),
-                       guard=False)
-            if safe.lines:
-                e("# outputs to their safe values before stopping")
-                e.lines += safe.lines
+            self.safe_outputs(e)
             e("break")
+
+    def safe_outputs(self, e: Emitter) -> None:
+        """Every output to its declared safe value (before a run stops on a fault)."""
+        safe = Emitter()
+        safe.level = e.level
+        self.phase(safe, self.units,
+                   lambda node: node.block.emit_safe(node, self.layout.ctx(node)), guard=False)
+        if safe.lines:
+            e("# outputs to their safe values before stopping")
+            e.lines += safe.lines
 
     # ---- the module
     def generate(self) -> GeneratedModule:
@@ -240,14 +243,16 @@ class _Gen:
              "from blockc.runtime.pipeline import KernelPipeline", "",
              f"N_SLOTS = {len(self.slots.exprs)}", f"N_LOG = {len(self.log_names) + 1}", "", "",
              '@njit(cache=True, nogil=True, error_model="numpy", pipeline_class=KernelPipeline)',
-             "def run(P, TD, TI, h, n_frames, decim, LOG, IN, OUT, CHK):")
+             "def run(P, TD, TI, h, n_frames, decim, LOG, IN, OUT, CHK, IO, BUF, COUNTS):")
         with head.indent():
             head('"""Run n_frames frames; return (frames done, rows logged, status).',
                  "",
                  "IN and OUT are the I/O bus images (analog channels in volts, then digital",
                  "lines as 0/1): IN is read by ADC and DIN blocks, OUT written by DAC and DOUT.",
                  "TD holds table data (float64), TI table offsets and other integers (int64).",
-                 'On a fault, CHK receives the checked states (status 0)."""')
+                 "On a fault, CHK receives the checked states (status 0). IO, BUF and COUNTS",
+                 "are the I/O unit's link (blockc/runtime/hw.py) in a hardware kernel; status",
+                 '-2: its watchdog stopped the run."""')
             for i in self.slots.scalar_slots():
                 head(f"p{i} = P[{i}]")
         data = np.concatenate(self.tables) if self.tables else np.zeros(1)
@@ -319,6 +324,13 @@ class _Gen:
             if self.ir.links:
                 e("# ---- the system's bus: what each part wrote, the other reads next frame")
                 e(*(f"IN[{a}] = OUT[{b}]" for a, b in self.ir.links))
+            if self.ir.hardware:
+                e("# ---- the I/O unit: this frame's outputs out, the peer's frame in (IN)",
+                  "send_(IO, BUF, OUT, k)", "if receive_(IO, BUF, IN, k, COUNTS) < 0:")
+                with e.indent():
+                    e("status = -2  # the watchdog: no input for too many frames")
+                    self.safe_outputs(e)
+                    e("k += 1", "break")
             e("k += 1")
             self.emit_checks(e)
         e("return k, n_log, status")
