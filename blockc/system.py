@@ -144,7 +144,7 @@ def merge_parts(parts: list[tuple[str, DiagramIR]], disconnected: tuple[str, ...
         structural |= {rn(s) for s in ir.structural}
         values.update({rn(k): v for k, v in ir.param_values.items()})
         logs += [LogItem(rn(i.name), i.span, rn(i.label) if i.label else "") for i in ir.logs]
-        inst.update({rn(k): [rn(v) for v in vs] for k, vs in ir.instance_outputs.items()})
+        inst.update({rn(k): list(vs) for k, vs in ir.instance_outputs.items()})  # (own names)
         tasks += [replace(t, id=t.id + task0, event=rn(t.event) if t.event else None,
                           rep=rep(t.rep)) for t in ir.tasks]
         replicas += [replace(r, id=r.id + rep0, prefix=f"{prefix}.{r.prefix}")

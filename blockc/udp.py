@@ -65,7 +65,7 @@ def _link(sock: socket.socket, kind_out: int, kind_in: int, session: int, timeou
 
 
 def connect(address: tuple[str, int], *, timeout: float = 0.1, watchdog: int = 0,
-            hello_wait: float = 10.0) -> Link:
+            hello_wait: float = 60.0) -> Link:
     """The controller's side: open a session with the unit at `address`."""
     session = secrets.randbits(32) or 1
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -94,7 +94,7 @@ def connect(address: tuple[str, int], *, timeout: float = 0.1, watchdog: int = 0
 
 
 def listen(address: tuple[str, int], *, timeout: float = 0.1, watchdog: int = 0,
-           hello_wait: float = 30.0) -> Link:
+           hello_wait: float = 600.0) -> Link:
     """The unit's side: wait for a controller's hello on `address`, answer it, and take its
     session; datagrams from any other address are refused from then on (a connected socket)."""
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

@@ -134,3 +134,24 @@ def test_a_disconnected_input_reads_nothing(files) -> None:
     with pytest.raises(blockc.BlockcError, match=r"expected a part \(plant, ctl\) and an input "
                                                  r"channel"):
         blockc.compile_system(*files, disconnected=("AI6",))
+
+
+def test_an_instance_names_its_only_output_in_a_system(tmp_path, files) -> None:
+    """As alone, `s` stands for the output of an instance with one output: `plant.s`."""
+    plant = tmp_path / "sub_plant.blk"
+    plant.write_text("""subsystem twice
+    input u
+    output y
+    y = 2 * u
+end
+diagram sub_plant
+    frame 1 ms
+    s = twice(u = ADC(ch = 0, bits = 0))
+    v = DAC(s, ch = 1, bits = 0)
+    log s
+end
+""")
+    system = blockc.compile_system(plant, files[1], log=["plant.s", "ctl.u"])
+    r = system.run(0.01)
+    assert r.names == ["plant.s", "ctl.u"]
+    np.testing.assert_array_equal(r["plant.s"][1:], 2 * r["ctl.u"][:-1])
