@@ -15,14 +15,13 @@ A channel the map does not name is wired to the unit's channel of the same name,
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-from .blocks.io import IMAGE_SIZE, N_ANALOG, N_DIGITAL
+from .blocks.io import IMAGE_SIZE, N_ANALOG, N_DIGITAL, image_slot, parse_channel
 from .yamldoc import AnyKey, YamlDoc
 
 __all__ = ["ChannelMap", "identity", "load"]
@@ -75,15 +74,13 @@ def identity(unit: str = "") -> ChannelMap:
 
 def _slot(doc: YamlDoc, node: yaml.Node, kinds: tuple[str, ...], what: str) -> int:
     name = str(doc.value(node))
-    m = re.fullmatch(r"(AI|AO|DI|DO)(\d+)", name)
-    limit = N_ANALOG if m and m.group(1)[0] == "A" else N_DIGITAL
-    if m is None or int(m.group(2)) >= limit:
+    parsed = parse_channel(name)
+    if parsed is None:
         raise doc.fail(node, f"{what} '{name}' is not a channel: AI0..AI{N_ANALOG - 1}, "
                              f"AO.., DI0..DI{N_DIGITAL - 1}, DO..")
-    if m.group(1) not in kinds:
+    if parsed[0] not in kinds:
         raise doc.fail(node, f"{what} '{name}' must be {' or '.join(k + 'n' for k in kinds)}")
-    ch = int(m.group(2))
-    return ch if m.group(1)[0] == "A" else N_ANALOG + ch
+    return image_slot(*parsed)
 
 
 def load(path: str | Path) -> ChannelMap:

@@ -147,13 +147,12 @@ def _run_linked(args: argparse.Namespace, program, link) -> int:
 
 def _cmd_rig(args: argparse.Namespace) -> int:
     from . import udp
-    from .program import _seconds
 
     address = udp.parse_address(args.listen, "--listen")
     program = _program(args, hardware=True)
     if not args.quiet:
         print(f"rig: {program.ir.name} waiting on {address[0]}:{address[1]}", flush=True)
-    link = udp.listen(address, timeout=_seconds("--timeout", args.timeout),
+    link = udp.listen(address, timeout=_seconds_arg("--timeout", args.timeout),
                       watchdog=args.watchdog)
     return _run_linked(args, program, link)
 
@@ -211,7 +210,7 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
     scn.params.update(_pairs(args.set, "--set", "plant.speed=2000rpm"))
     if args.runs is not None and args.runs < 1:
         raise BlockcError(f"--runs must be a whole number >= 1, got {args.runs}")
-    duration = None if args.duration is None else _seconds_arg(args.duration)
+    duration = None if args.duration is None else _seconds_arg("--duration", args.duration)
     if not args.quiet:
         print(f"{scn.name}: {scn.plant.name} + {scn.controller.name} on the {scn.backend} "
               f"backend, {len(scn.seeds[:args.runs] if args.runs else scn.seeds)} runs")
@@ -228,10 +227,11 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
     return 0
 
 
-def _seconds_arg(text: str) -> float:
+def _seconds_arg(option: str, text: str) -> float:
+    """A time option's value in seconds ("100ms", "2 s"), or a clear error naming it."""
     from .program import _seconds
 
-    return _seconds("--duration", text)
+    return _seconds(option, text)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -239,13 +239,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         return _cmd_scenario(args)
     if args.backend == "udp":
         from . import udp
-        from .program import _seconds
 
         if not args.connect:
             raise BlockcError("--backend udp needs --connect HOST:PORT (the I/O unit)")
         program = _program(args, hardware=True)
         link = udp.connect(udp.parse_address(args.connect, "--connect"),
-                           timeout=_seconds("--timeout", args.timeout), watchdog=args.watchdog)
+                           timeout=_seconds_arg("--timeout", args.timeout),
+                           watchdog=args.watchdog)
         return _run_linked(args, program, link)
     if args.out and Path(args.out).suffix.lower() not in (".csv", ".npz"):
         raise BlockcError(f"--out must name a .csv or .npz file, got '{args.out}'")

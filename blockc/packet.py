@@ -36,8 +36,12 @@ MAGIC = b"BKIO"
 VERSION = 1
 COMMAND, SENSORS = 1, 2
 _HEAD = struct.Struct("<4sHHIIQHH")
-SIZE = _HEAD.size + 8 * N_ANALOG + 8 + 4 + 4
-assert _HEAD.size == 28 and SIZE == 556
+ANALOG_AT = _HEAD.size  # 28: where the payload's analog values start
+LINES_AT = ANALOG_AT + 8 * N_ANALOG  # 540
+CRC_AT = LINES_AT + 8 + 4  # 552
+SIZE = CRC_AT + 4  # 556
+# why a datagram is not the next packet of this run (the counters a run reports)
+REJECTIONS = ("size", "magic", "version", "checksum", "kind", "session", "duplicate", "late")
 
 
 @dataclass(frozen=True)
@@ -82,8 +86,8 @@ def decode(data: bytes, *, kind: int, session: int) -> Packet:
         raise Rejected("magic", f"not a blockc I/O packet (magic {magic!r})")
     if version != VERSION:
         raise Rejected("version", f"version {version}, this side speaks {VERSION}")
-    (crc,) = struct.unpack_from("<I", data, SIZE - 4)
-    if crc != zlib.crc32(data[:SIZE - 4]):
+    (crc,) = struct.unpack_from("<I", data, CRC_AT)
+    if crc != zlib.crc32(data[:CRC_AT]):
         raise Rejected("checksum", "the checksum does not match: the packet is damaged")
     if na != N_ANALOG or nd != N_DIGITAL:
         raise Rejected("size", f"{na} analog channels and {nd} lines, expected "
@@ -92,8 +96,8 @@ def decode(data: bytes, *, kind: int, session: int) -> Packet:
         raise Rejected("kind", f"kind {k}, expected {kind}")
     if sess != session & 0xFFFFFFFF:
         raise Rejected("session", f"session {sess:#x} is not this run's {session:#x}")
-    analog = np.frombuffer(data, dtype="<f8", count=N_ANALOG, offset=_HEAD.size).copy()
-    (bits,) = struct.unpack_from("<Q", data, _HEAD.size + 8 * N_ANALOG)
+    analog = np.frombuffer(data, dtype="<f8", count=N_ANALOG, offset=ANALOG_AT).copy()
+    (bits,) = struct.unpack_from("<Q", data, LINES_AT)
     digital = np.array([(bits >> i) & 1 == 1 for i in range(N_DIGITAL)])
     return Packet(k, sess, seq, frame, analog, digital)
 
@@ -107,8 +111,7 @@ class Receiver:
     last_seq: int = 0
     accepted: int = 0
     lost: int = 0  # sequence numbers skipped over
-    counts: dict[str, int] = field(default_factory=lambda: dict.fromkeys(
-        ("size", "magic", "version", "checksum", "kind", "session", "duplicate", "late"), 0))
+    counts: dict[str, int] = field(default_factory=lambda: dict.fromkeys(REJECTIONS, 0))
 
     def take(self, data: bytes) -> Packet | None:
         """The packet if it is the next one of this run (a later one counts the gap as lost),

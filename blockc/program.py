@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import math
-import re
 import time
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
-from .blocks.io import IMAGE_SIZE, N_ANALOG, N_DIGITAL, channel_name
+from .blocks.io import IMAGE_SIZE, N_ANALOG, N_DIGITAL, channel_name, image_slot, input_slot
 from .cache import load_generated
 from .codegen.module import GeneratedModule
 from .consteval import ParamEvaluator
@@ -177,10 +176,8 @@ class Program:
         image = np.zeros(self.image_size)
         buses = self.ir.bus_names
         for name, value in (inputs or {}).items():
-            part, _, channel = name.rpartition(".")
-            m = re.fullmatch(r"(AI|DI)(\d+)", channel)
-            limit = N_ANALOG if m and m.group(1) == "AI" else N_DIGITAL
-            if m is None or int(m.group(2)) >= limit or (part or None) not in (buses or [None]):
+            slot = input_slot(name, buses)
+            if slot is None:
                 where = f"a part ({', '.join(buses)}) and " if buses else ""
                 raise BlockcError(f"input '{name}': expected {where}AI0..AI{N_ANALOG - 1} (volts) "
                                   f"or DI0..DI{N_DIGITAL - 1} (0 or 1)"
@@ -189,8 +186,7 @@ class Program:
                 v = float(value)
             except (TypeError, ValueError):
                 raise BlockcError(f"input {name}: expected a number, got {value!r}") from None
-            bus = buses.index(part) if buses else 0
-            image[bus * IMAGE_SIZE + int(m.group(2)) + (0 if m.group(1) == "AI" else N_ANALOG)] = v
+            image[slot] = v
         return image
 
     def run(self, duration: float | str, *, frame: float | str | None = None,
@@ -249,8 +245,7 @@ class Program:
             if kind in ("AO", "DO"):
                 ch, bus = node.statics["ch"], node.statics.get("bus", 0)
                 part = f"{self.ir.bus_names[bus]}." if self.ir.bus_names else ""
-                slot = bus * IMAGE_SIZE + ch + (N_ANALOG if kind == "DO" else 0)
-                out[part + channel_name(kind, ch)] = float(OUT[slot])
+                out[part + channel_name(kind, ch)] = float(OUT[image_slot(kind, ch, bus)])
         return out
 
     # ---- listings

@@ -18,7 +18,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .blocks.io import IMAGE_SIZE, N_ANALOG
+from .blocks.io import IMAGE_SIZE, N_ANALOG, image_slot, input_slot
 from .errors import BlockcError
 from .ir import (
     Bin,
@@ -169,25 +169,17 @@ def merge_parts(parts: list[tuple[str, DiagramIR]], disconnected: tuple[str, ...
 
 
 def _input_slot(name: str, buses: list[str]) -> int:
-    import re
-
-    m = re.fullmatch(r"(\w+)\.(AI|DI)(\d+)", name)
-    if m is None or m.group(1) not in buses:
+    slot = input_slot(name, buses)
+    if slot is None:
         raise BlockcError(f"disconnect '{name}': expected a part ({', '.join(buses)}) and an "
                           "input channel, as 'ctl.AI2' or 'ctl.DI0'")
-    ch = int(m.group(3))
-    return buses.index(m.group(1)) * IMAGE_SIZE + (ch if m.group(2) == "AI" else N_ANALOG + ch)
+    return slot
 
 
 def _slot_name(slot: int, buses: list[str]) -> str:
     bus, rest = divmod(slot, IMAGE_SIZE)
     kind, ch = ("AI", rest) if rest < N_ANALOG else ("DI", rest - N_ANALOG)
     return f"{buses[bus]}.{kind}{ch}"
-
-
-def _slot(node: Node) -> int:
-    ch = node.statics["ch"]
-    return ch if node.block.io_kind in ("AI", "AO") else N_ANALOG + ch
 
 
 def _links(nodes: list[Node], buses: int) -> list[tuple[int, int]]:
@@ -198,9 +190,9 @@ def _links(nodes: list[Node], buses: int) -> list[tuple[int, int]]:
     for n in nodes:
         kind = getattr(n.block, "io_kind", None)
         if kind in ("AO", "DO"):
-            driven[n.statics["bus"]][_slot(n)] = n
+            driven[n.statics["bus"]][image_slot(kind, n.statics["ch"])] = n
         elif kind in ("AI", "DI"):
-            read[n.statics["bus"]].add(_slot(n))
+            read[n.statics["bus"]].add(image_slot(kind, n.statics["ch"]))
     links = []
     for b in range(buses):
         other = (b + 1) % buses

@@ -26,3 +26,15 @@ def spring_pi():
     import blockc
 
     return blockc.compile_file(EXAMPLES / "spring_pi.blk")
+
+
+def assert_error_at(load, path: Path, where: str, message: str) -> None:
+    """`load(path)` fails with one message that starts with `path:line:col: ` and says
+    `message`: how each located mistake in a YAML file is checked."""
+    import blockc
+
+    with pytest.raises(blockc.BlockcError) as info:
+        load(path)
+    text = str(info.value)
+    assert text.startswith(f"{path}:{where}: "), text
+    assert message in text

@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import blockc
 from blockc import channel_map
+
+from .conftest import assert_error_at
 
 GOOD = """unit: rig-a
 inputs:
@@ -77,8 +78,4 @@ def test_each_mistake_is_located(tmp_path, old, new, where, message) -> None:
     assert old in GOOD
     path = tmp_path / "map.yaml"
     path.write_text(GOOD.replace(old, new))
-    with pytest.raises(blockc.BlockcError) as info:
-        channel_map.load(path)
-    text = str(info.value)
-    assert text.startswith(f"{path}:{where}: "), text
-    assert message in text
+    assert_error_at(channel_map.load, path, where, message)

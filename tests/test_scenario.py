@@ -10,7 +10,7 @@ import pytest
 import blockc
 from blockc import scenario
 
-from .conftest import ROOT
+from .conftest import ROOT, assert_error_at
 from .test_cli import blockc_cli
 
 GOOD = """name: ramp
@@ -76,11 +76,7 @@ def test_a_good_file(tmp_path) -> None:
 def test_each_mistake_is_located(tmp_path, old, new, where, message) -> None:
     assert old in GOOD
     path = _write(tmp_path, GOOD.replace(old, new))
-    with pytest.raises(blockc.BlockcError) as info:
-        scenario.load(path)
-    text = str(info.value)
-    assert text.startswith(f"{path}:{where}: "), text
-    assert message in text
+    assert_error_at(scenario.load, path, where, message)
 
 
 def test_a_missing_diagram_is_named(tmp_path) -> None:

@@ -10,13 +10,15 @@ voltage onto the trunkline).
 
 from __future__ import annotations
 
+import re
+
 from ..errors import BlockcError, Note
 from ..ir import BOOL, Node
 from ..units import VOLTAGE
 from .base import Block, EmitContext, choice, param, port, static
 
 __all__ = ["Adc", "Dac", "Din", "Dout", "BLOCKS", "N_ANALOG", "N_DIGITAL", "IMAGE_SIZE",
-           "check_channels", "channel_name"]
+           "check_channels", "channel_name", "image_slot", "input_slot", "parse_channel"]
 
 N_ANALOG = 64
 N_DIGITAL = 64
@@ -26,6 +28,30 @@ IMAGE_SIZE = N_ANALOG + N_DIGITAL
 def channel_name(kind: str, ch: int) -> str:
     """`AI3`, `AO0`, `DI5`, `DO1`: how channels are named in options, maps and messages."""
     return f"{kind}{ch}"
+
+
+def parse_channel(name: str) -> tuple[str, int] | None:
+    """("AI", 3) for "AI3"; None for a name that is not a channel or is out of range."""
+    m = re.fullmatch(r"(AI|AO|DI|DO)(\d+)", name)
+    if m is None or int(m.group(2)) >= (N_ANALOG if m.group(1)[0] == "A" else N_DIGITAL):
+        return None
+    return m.group(1), int(m.group(2))
+
+
+def input_slot(name: str, buses: list[str]) -> int | None:
+    """The image element of an input channel named `AI3` (one diagram, `buses` empty) or
+    `ctl.AI3` (a part of a system); None if the name is not one."""
+    part, _, channel = name.rpartition(".")
+    parsed = parse_channel(channel)
+    if parsed is None or parsed[0] not in ("AI", "DI") or (part or None) not in (buses or [None]):
+        return None
+    return image_slot(*parsed, buses.index(part) if buses else 0)
+
+
+def image_slot(kind: str, ch: int, bus: int = 0) -> int:
+    """The element of an image a channel is: analog channels first, then the digital lines; in
+    a system (blockc/system.py) each part's bus is its own region of the images."""
+    return bus * IMAGE_SIZE + (ch if kind[0] == "A" else N_ANALOG + ch)
 
 
 def _converter_lines(node: Node, c: EmitContext, v: str, source: str) -> list[str]:
@@ -59,11 +85,7 @@ class _IoBlock(Block):
     instance_statics = ("ch",)
 
     def instance_constants(self, node: Node) -> dict[str, int]:
-        # The block's element of its image: analog channels first, then the digital lines; in a
-        # system (blockc/system.py) each part's bus is its own region of the images.
-        ch = node.statics["ch"]
-        slot = ch if self.io_kind in ("AI", "AO") else N_ANALOG + ch
-        return {"slot": node.statics.get("bus", 0) * IMAGE_SIZE + slot}
+        return {"slot": image_slot(self.io_kind, node.statics["ch"], node.statics.get("bus", 0))}
 
 
 class Adc(_IoBlock):

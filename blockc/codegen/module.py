@@ -240,6 +240,9 @@ class _Gen:
              "# the file name is the hash of this text, which is the compile cache key.",
              "import math", "", "import numpy as np", "from numba import njit", "",
              f"from blockc.runtime import {', '.join(HELPERS)}",
+             # the I/O unit's exchange (libc bindings) only where it is called: not a start-up
+             # cost of every program
+             *(["from blockc.runtime.hw import receive_, send_"] if self.ir.hardware else []),
              "from blockc.runtime.pipeline import KernelPipeline", "",
              f"N_SLOTS = {len(self.slots.exprs)}", f"N_LOG = {len(self.log_names) + 1}", "", "",
              '@njit(cache=True, nogil=True, error_model="numpy", pipeline_class=KernelPipeline)',

@@ -14,7 +14,7 @@ from __future__ import annotations
 import sys
 from types import ModuleType
 
-from . import core, hw, signals, tables
+from . import core, signals, tables
 from .core import FUNCTIONS
 
 
@@ -42,7 +42,7 @@ _skip_blas_probe()
 
 __all__ = ["HELPERS", "FUNCTIONS", "python_impl", "helper_module"]
 
-_MODULES: tuple[ModuleType, ...] = (core, tables, signals, hw)
+_MODULES: tuple[ModuleType, ...] = (core, tables, signals)
 HELPERS: tuple[str, ...] = tuple(name for m in _MODULES for name in m.HELPERS)
 for _m in _MODULES:  # generated modules import every helper from this package
     for _name in _m.HELPERS:

@@ -19,9 +19,10 @@ import llvmlite.binding as llvm
 import numpy as np
 from numba import njit, types
 
-from ..blocks.io import N_ANALOG
+from ..blocks.io import N_ANALOG, N_DIGITAL
+from ..packet import ANALOG_AT, CRC_AT, LINES_AT, MAGIC, REJECTIONS, SIZE, VERSION
 
-__all__ = ["COUNTERS", "HELPERS", "IO_SIZE", "receive_", "send_"]
+__all__ = ["COUNTERS", "IO_SIZE", "receive_", "send_"]
 
 llvm.load_library_permanently(ctypes.util.find_library("c"))
 _send = types.ExternalFunction("send", types.intp(types.int32, types.voidptr, types.uintp,
@@ -29,10 +30,10 @@ _send = types.ExternalFunction("send", types.intp(types.int32, types.voidptr, ty
 _recv = types.ExternalFunction("recv", types.intp(types.int32, types.voidptr, types.uintp,
                                                   types.int32))
 
-SIZE = 556
 IO_SIZE = 8
-COUNTERS = ("accepted", "size", "magic", "version", "checksum", "kind", "session", "duplicate",
-            "late", "lost", "timeout")
+COUNTERS = ("accepted", *REJECTIONS, "lost", "timeout")
+_M0, _M1, _M2, _M3 = MAGIC
+_END = ANALOG_AT + 8 * N_ANALOG
 _ACCEPTED, _SIZE, _MAGIC, _VERSION, _CHECKSUM, _KIND, _SESSION, _DUP, _LATE, _LOST, \
     _TIMEOUT = range(len(COUNTERS))
 
@@ -77,23 +78,23 @@ def _get(buf, at: int, nbytes: int) -> int:
 def send_(IO, BUF, OUT, k) -> None:
     """Send OUT as the image of frame k (the first half of BUF is the datagram)."""
     tx = BUF[:SIZE]
-    tx[0], tx[1], tx[2], tx[3] = 66, 75, 73, 79  # b"BKIO"
-    _put(tx, 4, 1, 2)
+    tx[0], tx[1], tx[2], tx[3] = _M0, _M1, _M2, _M3
+    _put(tx, 4, VERSION, 2)
     _put(tx, 6, IO[1], 2)
     _put(tx, 8, IO[3], 4)
     _put(tx, 12, IO[4], 4)
     IO[4] += 1
     _put(tx, 16, k, 8)
     _put(tx, 24, N_ANALOG, 2)
-    _put(tx, 26, 64, 2)
-    tx[28:28 + 8 * N_ANALOG] = OUT[:N_ANALOG].view(np.uint8)  # (a little-endian machine)
+    _put(tx, 26, N_DIGITAL, 2)
+    tx[ANALOG_AT:_END] = OUT[:N_ANALOG].view(np.uint8)  # (a little-endian machine)
     bits = 0
-    for i in range(64):
+    for i in range(N_DIGITAL):
         if OUT[N_ANALOG + i] > 0.5:
             bits |= 1 << i
-    _put(tx, 540, bits, 8)
-    _put(tx, 548, 0, 4)
-    _put(tx, 552, _crc32(tx, 0, 552), 4)
+    _put(tx, LINES_AT, bits, 8)
+    _put(tx, LINES_AT + 8, 0, 4)
+    _put(tx, CRC_AT, _crc32(tx, 0, CRC_AT), 4)
     _send(np.int32(IO[0]), tx.ctypes.data, SIZE, 0)
 
 
@@ -110,16 +111,16 @@ def receive_(IO, BUF, IN, k, COUNTS) -> int:
             if IO[7] > 0 and IO[6] >= IO[7]:
                 return -1
             return 0
-        if n != SIZE or _get(rx, 24, 2) != N_ANALOG or _get(rx, 26, 2) != 64:
+        if n != SIZE or _get(rx, 24, 2) != N_ANALOG or _get(rx, 26, 2) != N_DIGITAL:
             COUNTS[_SIZE] += 1
             continue
-        if rx[0] != 66 or rx[1] != 75 or rx[2] != 73 or rx[3] != 79:
+        if rx[0] != _M0 or rx[1] != _M1 or rx[2] != _M2 or rx[3] != _M3:
             COUNTS[_MAGIC] += 1
             continue
-        if _get(rx, 4, 2) != 1:
+        if _get(rx, 4, 2) != VERSION:
             COUNTS[_VERSION] += 1
             continue
-        if _get(rx, 552, 4) != _crc32(rx, 0, 552):
+        if _get(rx, CRC_AT, 4) != _crc32(rx, 0, CRC_AT):
             COUNTS[_CHECKSUM] += 1
             continue
         if _get(rx, 6, 2) != IO[2]:
@@ -143,11 +144,10 @@ def receive_(IO, BUF, IN, k, COUNTS) -> int:
             continue
         COUNTS[_ACCEPTED] += 1
         IO[6] = 0
-        IN[:N_ANALOG] = rx[28:28 + 8 * N_ANALOG].view(np.float64)
-        bits = _get(rx, 540, 8)
-        for i in range(64):
+        IN[:N_ANALOG] = rx[ANALOG_AT:_END].view(np.float64)
+        bits = _get(rx, LINES_AT, 8)
+        for i in range(N_DIGITAL):
             IN[N_ANALOG + i] = 1.0 if (bits >> i) & 1 else 0.0
         return 0
 
 
-HELPERS = ("send_", "receive_")
