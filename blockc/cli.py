@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from .cli_link import add_link_options
 from .errors import BlockcError, SimulationError
 
 __all__ = ["main"]
@@ -75,27 +76,24 @@ def _parser() -> argparse.ArgumentParser:
                     help="log every N-th frame (default 1)")
     sp.add_argument("--out", metavar="FILE", help="write the log as .csv or .npz")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    sp.add_argument("--backend", choices=["sim", "udp"], default="sim",
-                    help="sim (the diagram alone) or udp (its I/O images exchanged with an I/O "
-                         "unit or `blockc rig` every frame, lock-step)")
-    sp.add_argument("--connect", metavar="HOST:PORT", help="the I/O unit (--backend udp)")
-    sp.add_argument("--timeout", default="100ms",
-                    help="--backend udp: wait this long for each frame's input (default 100ms)")
-    sp.add_argument("--watchdog", type=int, default=0, metavar="N",
-                    help="--backend udp: stop after N frames without input, outputs safe "
-                         "(default 0: never)")
+    sp.add_argument("--backend", choices=["sim", "udp", "shm"], default="sim",
+                    help="sim (the diagram alone), or the hardware backend: its I/O images "
+                         "exchanged every frame with an I/O unit or `blockc rig` over UDP or "
+                         "shared memory (docs/io.md)")
+    sp.add_argument("--connect", metavar="ADDRESS",
+                    help="the I/O unit: HOST:PORT (udp) or NAME (shm)")
+    add_link_options(sp, "controller")
     sp = sub.add_parser("rig", help="the rig emulator: serve a plant diagram behind the I/O "
-                        "protocol (docs/io.md), lock-step, one plant frame per controller frame")
+                        "protocol (docs/io.md), lock-step or --realtime")
     common(sp)
-    sp.add_argument("--listen", default="127.0.0.1:5555", metavar="HOST:PORT",
-                    help="where to wait for the controller (default 127.0.0.1:5555, loopback)")
+    sp.add_argument("--listen", default="127.0.0.1:5555", metavar="ADDRESS",
+                    help="where to wait for the controller: HOST:PORT (UDP, default "
+                         "127.0.0.1:5555, loopback) or shm:NAME (shared memory)")
     sp.add_argument("--duration", default="10s", help="simulated time (default 10s)")
-    sp.add_argument("--timeout", default="100ms", help="wait this long for each command")
-    sp.add_argument("--watchdog", type=int, default=0, metavar="N",
-                    help="stop after N frames without a command, plant inputs safe (0: never)")
     sp.add_argument("--decimate", type=int, default=1, metavar="N")
     sp.add_argument("--out", metavar="FILE", help="write the plant's log as .csv or .npz")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    add_link_options(sp, "rig")
     sp = sub.add_parser("codegen", help="print the generated Python module")
     common(sp)
     sp = sub.add_parser("dump", help="print the elaborated diagram and its schedule")
@@ -125,36 +123,20 @@ def _program(args: argparse.Namespace, hardware: bool = False):
                    loops=not args.unroll, hardware=hardware)
 
 
-def _run_linked(args: argparse.Namespace, program, link) -> int:
-    """Run on an I/O link; write the log (also up to a fault), report the link's counts."""
-    try:
-        result = program.run(args.duration or "10s", decimate=args.decimate, link=link)
-    except SimulationError as exc:
-        if args.out:
-            exc.result.save(args.out)
-        raise
-    finally:
-        link.close()
-    if args.out:
-        result.save(args.out)
-    if not args.quiet:
-        bad = {k: v for k, v in result.io_counts.items() if v and k != "accepted"}
-        print(f"{program.ir.name}: {result.frames} frames over UDP with {link.peer[0]}:"
-              f"{link.peer[1]}; {result.io_counts['accepted']} inputs accepted"
-              + (f", {', '.join(f'{k} {v}' for k, v in bad.items())}" if bad else ""))
-    return 0
-
-
 def _cmd_rig(args: argparse.Namespace) -> int:
-    from . import udp
+    from .cli_link import open_for, run_on_link
 
-    address = udp.parse_address(args.listen, "--listen")
+    _check_out(args)
     program = _program(args, hardware=True)
     if not args.quiet:
-        print(f"rig: {program.ir.name} waiting on {address[0]}:{address[1]}", flush=True)
-    link = udp.listen(address, timeout=_seconds_arg("--timeout", args.timeout),
-                      watchdog=args.watchdog)
-    return _run_linked(args, program, link)
+        print(f"rig: {program.ir.name} waiting on {args.listen}", flush=True)
+    return run_on_link(args, program, open_for(args, args.listen, True, "udp"))
+
+
+def _check_out(args: argparse.Namespace) -> None:
+    """A bad --out is refused before the run, not after it."""
+    if args.out and Path(args.out).suffix.lower() not in (".csv", ".npz"):
+        raise BlockcError(f"--out must name a .csv or .npz file, got '{args.out}'")
 
 
 def _library_harness(files):
@@ -237,18 +219,15 @@ def _seconds_arg(option: str, text: str) -> float:
 def _cmd_run(args: argparse.Namespace) -> int:
     if Path(args.file).suffix.lower() in (".yaml", ".yml"):
         return _cmd_scenario(args)
-    if args.backend == "udp":
-        from . import udp
+    _check_out(args)
+    if args.backend in ("udp", "shm"):
+        from .cli_link import open_for, run_on_link
 
         if not args.connect:
-            raise BlockcError("--backend udp needs --connect HOST:PORT (the I/O unit)")
+            where = "HOST:PORT" if args.backend == "udp" else "NAME"
+            raise BlockcError(f"--backend {args.backend} needs --connect {where} (the I/O unit)")
         program = _program(args, hardware=True)
-        link = udp.connect(udp.parse_address(args.connect, "--connect"),
-                           timeout=_seconds_arg("--timeout", args.timeout),
-                           watchdog=args.watchdog)
-        return _run_linked(args, program, link)
-    if args.out and Path(args.out).suffix.lower() not in (".csv", ".npz"):
-        raise BlockcError(f"--out must name a .csv or .npz file, got '{args.out}'")
+        return run_on_link(args, program, open_for(args, args.connect, False, args.backend))
     program = _program(args)
     try:
         inputs = {k: v for k, v in _pairs(args.input, "--input", "AI3=2.5").items()}

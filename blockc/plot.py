@@ -33,7 +33,9 @@ def read_log(path: str | Path) -> dict[str, np.ndarray]:
     if suffix == ".npz":
         try:
             with np.load(p, allow_pickle=False) as data:
-                columns = {name: np.asarray(data[name], dtype=float) for name in data.files}
+                # (`rt:` arrays are a link run's report and timing, not signals)
+                columns = {name: np.asarray(data[name], dtype=float) for name in data.files
+                           if not name.startswith("rt:")}
         except (OSError, ValueError) as exc:
             raise BlockcError(f"{p}: not a readable .npz log ({exc})") from None
     else:

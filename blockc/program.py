@@ -23,8 +23,10 @@ __all__ = ["Program", "Result", "compile_file", "compile_string", "compile_syste
 
 ParamValue = float | int | bool | str | Quantity
 
-# what a kernel without an I/O link is given for its link's arrays
-_NO_LINK = (np.zeros(8, dtype=np.int64), np.zeros(1, dtype=np.uint8), np.zeros(1, dtype=np.int64))
+# what a kernel without an I/O link is given for its link's arrays (blockc/runtime/hw.py)
+_NO_LINK = (np.zeros(64, dtype=np.int64), np.zeros(1, dtype=np.uint8),
+            np.zeros(1, dtype=np.uint8), np.zeros((1, 1)), np.zeros(1, dtype=np.int64),
+            np.zeros((1, 1), dtype=np.int64))
 
 
 def _quantity(name: str, value: ParamValue) -> Quantity:
@@ -157,15 +159,12 @@ class Program:
     # ---- running
     def _call(self, P, h, n_frames, decim, LOG, IN, OUT, link=None):
         """Run the kernel; status is the index of the first non-finite state check, -1 (none),
-        or -2 (the I/O link's watchdog)."""
+        or the I/O link's reason to stop: -2 the watchdog, -3 an overrun, -4 a stop request."""
         CHK = np.zeros(max(1, len(self.generated.checks)))
-        if link is None:
-            IO, BUF, COUNTS = _NO_LINK
-        else:
-            IO, BUF, COUNTS = link.io, link.buf, link.counts
+        LINK = _NO_LINK if link is None else link.arrays(n_frames, h)
         done, n_log, status = self.kernel(P, self.generated.table_data, self.generated.int_data,
                                           float(h), int(n_frames),
-                                          int(decim), LOG, IN, OUT, CHK, IO, BUF, COUNTS)
+                                          int(decim), LOG, IN, OUT, CHK, LINK)
         if status >= 0:
             status = int(np.flatnonzero(~np.isfinite(CHK))[0])
         return done, n_log, status
@@ -198,6 +197,8 @@ class Program:
         frame. Raises SimulationError (with `.result` holding the log so far) on a fault."""
         if link is not None and not self._hardware:
             raise BlockcError("an I/O link needs a hardware kernel: compile with hardware=True")
+        if link is None and self._hardware:
+            raise BlockcError("a hardware kernel runs on an I/O link (blockc.udp, blockc.shm)")
         params = dict(params or {})
         if self._structural_change(params):
             return self.with_params(**params).run(duration, frame=frame, decimate=decimate,
@@ -224,11 +225,19 @@ class Program:
         result.outputs = self._output_channels(OUT)
         if link is not None:
             result.io_counts = link.report()
+            result.frame_stats = link.stats[:done]
+        where = f"at t = {done * h:.9g} s (frame {done})"
+        kept = f"the outputs were set to their safe values, the log up to frame {done - 1} is kept"
         if status == -2:
             raise SimulationError(
-                f"the I/O watchdog stopped the run at t = {(done - 1) * h:.9g} s (frame "
-                f"{done - 1}): no input from the peer for {link.watchdog} frames; the outputs "
-                "were set to their safe values, the log up to there is kept", None, result)
+                f"the I/O watchdog stopped the run {where}: no input from the peer for "
+                f"{link.behaviour.watchdog} frames; {kept}", None, result)
+        if status == -3:
+            raise SimulationError(
+                f"an overrun stopped the run {where}: frame {done - 1} was still running at "
+                f"this frame's tick (overrun policy: stop); {kept}", None, result)
+        if status == -4:
+            result.stopped_at = int(done)
         if status >= 0:
             check = self.generated.checks[status]
             raise SimulationError(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,9 @@ class Result:
         self._index = {n: i + 1 for i, n in enumerate(self.names)}
         self.outputs: dict[str, float] = {}  # the final output image (AO0, DO1, ...)
         self.io_counts: dict[str, int] = {}  # a run on an I/O link: what it received, rejected
+        self.frame_stats: np.ndarray | None = None  # ... and each frame's timing (ns, hw.STATS)
+        self.stopped_at: int | None = None  # ... stopped on request before this frame
+        self.report = None  # ... the real-time report (blockc/realtime.py)
 
     @property
     def t(self) -> np.ndarray:
@@ -75,12 +79,26 @@ class Result:
             raise BlockcError(f"output file must end in .csv or .npz, got '{p.name}'")
         try:
             if suffix == ".npz":
-                np.savez(p, **self.as_dict())
+                np.savez(p, **self.as_dict(), **self._report_arrays())
             else:
                 with p.open("w", newline="", encoding="utf-8") as f:
                     w = csv.writer(f)
                     w.writerow([self.time_column, *self.names])
                     for row in self.data:
                         w.writerow([repr(float(v)) for v in row])
+            if suffix == ".csv" and self.report is not None:
+                p.with_suffix(".report.json").write_text(json.dumps(self.report, indent=1))
         except OSError as exc:
             raise BlockcError(f"cannot write {p}: {exc.strerror}") from None
+
+    def _report_arrays(self) -> dict[str, np.ndarray]:
+        """A run on a link keeps its report and every frame's timing in its .npz, under names
+        no signal can have (`rt:`): `rt:report` (JSON text), `rt:lateness_ns`, ..."""
+        if self.report is None:
+            return {}
+        from .runtime.hw import STATS
+
+        out = {"rt:report": np.array(json.dumps(self.report))}
+        if self.frame_stats is not None:
+            out.update({f"rt:{name}_ns": self.frame_stats[:, i] for i, name in enumerate(STATS)})
+        return out

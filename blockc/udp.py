@@ -13,33 +13,16 @@ import secrets
 import socket
 import struct
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
 from .errors import BlockcError
-from .packet import COMMAND, SENSORS, SIZE, Receiver, Rejected, decode, encode
-from .runtime.hw import COUNTERS, IO_SIZE
+from .link import DEFAULT, Behaviour, Link
+from .packet import COMMAND, SENSORS, Receiver, Rejected, decode, encode
 
-__all__ = ["HELLO", "Link", "connect", "listen", "parse_address"]
+__all__ = ["HELLO", "connect", "listen", "parse_address"]
 
 HELLO = 3
-
-
-@dataclass
-class Link:
-    sock: socket.socket
-    io: np.ndarray
-    buf: np.ndarray
-    counts: np.ndarray
-    watchdog: int  # frames without input before the run stops (0: never)
-    peer: tuple[str, int]
-
-    def report(self) -> dict[str, int]:
-        return {name: int(v) for name, v in zip(COUNTERS, self.counts, strict=True)}
-
-    def close(self) -> None:
-        self.sock.close()
 
 
 def parse_address(text: str, what: str) -> tuple[str, int]:
@@ -49,22 +32,7 @@ def parse_address(text: str, what: str) -> tuple[str, int]:
     return host or "127.0.0.1", int(port)
 
 
-def _timeval(seconds: float) -> bytes:
-    sec = int(seconds)
-    return struct.pack("ll", sec, int((seconds - sec) * 1e6))
-
-
-def _link(sock: socket.socket, kind_out: int, kind_in: int, session: int, timeout: float,
-          watchdog: int, peer: tuple[str, int]) -> Link:
-    sock.settimeout(None)  # blocking: the kernel's recv waits, up to SO_RCVTIMEO
-    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO, _timeval(timeout))
-    io = np.zeros(IO_SIZE, dtype=np.int64)
-    io[:8] = (sock.fileno(), kind_out, kind_in, session, 1, 0, 0, watchdog)
-    return Link(sock, io, np.zeros(SIZE + 1024, dtype=np.uint8),
-                np.zeros(len(COUNTERS), dtype=np.int64), watchdog, peer)
-
-
-def connect(address: tuple[str, int], *, timeout: float = 0.1, watchdog: int = 0,
+def connect(address: tuple[str, int], behaviour: Behaviour = DEFAULT, *,
             hello_wait: float = 60.0) -> Link:
     """The controller's side: open a session with the unit at `address`."""
     session = secrets.randbits(32) or 1
@@ -90,10 +58,10 @@ def connect(address: tuple[str, int], *, timeout: float = 0.1, watchdog: int = 0
     except BaseException:
         sock.close()
         raise
-    return _link(sock, COMMAND, SENSORS, session, timeout, watchdog, address)
+    return Link(f"{address[0]}:{address[1]}", COMMAND, SENSORS, session, behaviour, sock=sock)
 
 
-def listen(address: tuple[str, int], *, timeout: float = 0.1, watchdog: int = 0,
+def listen(address: tuple[str, int], behaviour: Behaviour = DEFAULT, *,
            hello_wait: float = 600.0) -> Link:
     """The unit's side: wait for a controller's hello on `address`, answer it, and take its
     session; datagrams from any other address are refused from then on (a connected socket)."""
@@ -117,7 +85,7 @@ def listen(address: tuple[str, int], *, timeout: float = 0.1, watchdog: int = 0,
     except BaseException:
         sock.close()
         raise
-    return _link(sock, SENSORS, COMMAND, p.session, timeout, watchdog, peer)
+    return Link(f"{peer[0]}:{peer[1]}", SENSORS, COMMAND, p.session, behaviour, sock=sock)
 
 
 def _session_of(data: bytes) -> int:

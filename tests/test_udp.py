@@ -15,6 +15,7 @@ import pytest
 
 import blockc
 from blockc import packet, udp
+from blockc.link import Behaviour
 
 from .conftest import ROOT
 from .test_system import CONTROLLER, PLANT
@@ -33,9 +34,11 @@ def parts(tmp_path):
     return tmp_path / "plant.blk", tmp_path / "ctl.blk"
 
 
-def _rig(plant, port: int, out, *extra: str) -> subprocess.Popen:
+def _rig(plant, where: int | str, out, *extra: str) -> subprocess.Popen:
+    """`blockc rig` in its own process, on a UDP port of loopback or an address (shm:NAME)."""
+    address = f"127.0.0.1:{where}" if isinstance(where, int) else where
     return subprocess.Popen(
-        [sys.executable, "-m", "blockc", "rig", str(plant), "--listen", f"127.0.0.1:{port}",
+        [sys.executable, "-m", "blockc", "rig", str(plant), "--listen", address,
          "--out", str(out), "--quiet", *extra],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
@@ -46,7 +49,7 @@ def test_lock_step_over_udp_is_the_sim_backend_bit_for_bit(parts, tmp_path) -> N
     rig = _rig(plant, port, tmp_path / "rig.npz", "--duration", "0.5s", "--timeout", "2s")
     try:
         controller = blockc.Program(ctl, hardware=True)
-        link = udp.connect(("127.0.0.1", port), timeout=2.0, hello_wait=120.0)
+        link = udp.connect(("127.0.0.1", port), Behaviour(timeout=2.0), hello_wait=120.0)
         r = controller.run(0.5, link=link)
         link.close()
         _, err = rig.communicate(timeout=120)
@@ -59,7 +62,7 @@ def test_lock_step_over_udp_is_the_sim_backend_bit_for_bit(parts, tmp_path) -> N
         np.testing.assert_array_equal(r[name], sim[f"ctl.{name}"], err_msg=name)
     for name in ("x", "n", "u"):
         np.testing.assert_array_equal(plant_log[name], sim[f"plant.{name}"], err_msg=name)
-    assert r.io_counts["accepted"] == len(r) == 501
+    assert r.io_counts["accepted"] == len(r) - 1 == 500  # (frame 0 has no input yet)
     assert r.io_counts["timeout"] == 0 and r.io_counts["lost"] == 0
     np.testing.assert_array_equal(r["back"][2:], r["k"][:-2])  # the round trip: two frames
 
@@ -80,9 +83,11 @@ def test_a_silent_peer_trips_the_watchdog_and_the_outputs_go_safe(parts) -> None
     t = threading.Thread(target=answer_hello_only)
     t.start()
     controller = blockc.Program(ctl, hardware=True)
-    link = udp.connect(("127.0.0.1", port), timeout=0.01, watchdog=5)
+    link = udp.connect(("127.0.0.1", port), Behaviour(timeout=0.01, watchdog=5))
     with pytest.raises(blockc.SimulationError, match="I/O watchdog stopped the run at t = "
-                       r"0.004 s \(frame 4\): no input from the peer for 5 frames") as info:
+                       r"0.005 s \(frame 5\): no input from the peer for 5 frames; the "
+                       "outputs were set to their safe values, the log up to frame 4 is kept"
+                       ) as info:
         controller.run(1.0, link=link)
     t.join()
     server.close()
@@ -131,15 +136,16 @@ def test_bad_packets_are_counted_and_never_stop_the_run(parts) -> None:
     t = threading.Thread(target=peer)
     t.start()
     controller = blockc.Program(ctl, hardware=True)
-    link = udp.connect(("127.0.0.1", port), timeout=2.0)
+    link = udp.connect(("127.0.0.1", port), Behaviour(timeout=2.0))
     r = controller.run((frames - 1) * 1e-3, link=link)
     t.join()
     server.close()
     link.close()
     c = r.io_counts
-    assert c["accepted"] == frames and len(r) == frames
-    assert c["checksum"] == frames and c["session"] == frames and c["size"] == frames
-    assert c["duplicate"] == frames - 1 and c["timeout"] == 0 and c["lost"] == 0
+    # frame k + 1 takes the peer's answer to frame k: the last answer is not read
+    assert c["accepted"] == frames - 1 and len(r) == frames
+    assert c["checksum"] == c["session"] == c["size"] == frames - 1
+    assert c["duplicate"] == frames - 2 and c["timeout"] == 0 and c["lost"] == 0
     assert np.all(r["e"][1:] == 1 - 0.25)  # the good packets' AI1, from frame 1 on
 
 
@@ -159,7 +165,9 @@ def test_the_command_line_retargets_the_controller(parts, tmp_path) -> None:
     finally:
         rig.kill()
     assert out.returncode == 0, out.stderr
-    assert f"ctl: 201 frames over UDP with 127.0.0.1:{port}; 201 inputs accepted" in out.stdout
+    assert (f"ctl: 201 frames of 1000 us over UDP with 127.0.0.1:{port}, lock-step"
+            in out.stdout)
+    assert "link: 200 inputs accepted\n" in out.stdout
     sim = blockc.compile_system(plant, ctl).run(0.2)
     np.testing.assert_array_equal(np.load(tmp_path / "ctl.npz")["u"], sim["ctl.u"])
     np.testing.assert_array_equal(np.load(tmp_path / "rig.npz")["x"], sim["plant.x"])

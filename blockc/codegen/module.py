@@ -242,20 +242,21 @@ class _Gen:
              f"from blockc.runtime import {', '.join(HELPERS)}",
              # the I/O unit's exchange (libc bindings) only where it is called: not a start-up
              # cost of every program
-             *(["from blockc.runtime.hw import receive_, send_"] if self.ir.hardware else []),
+             *(["from blockc.runtime.hw import frame_end_, frame_start_, tripped_"]
+               if self.ir.hardware else []),
              "from blockc.runtime.pipeline import KernelPipeline", "",
              f"N_SLOTS = {len(self.slots.exprs)}", f"N_LOG = {len(self.log_names) + 1}", "", "",
              '@njit(cache=True, nogil=True, error_model="numpy", pipeline_class=KernelPipeline)',
-             "def run(P, TD, TI, h, n_frames, decim, LOG, IN, OUT, CHK, IO, BUF, COUNTS):")
+             "def run(P, TD, TI, h, n_frames, decim, LOG, IN, OUT, CHK, LINK):")
         with head.indent():
             head('"""Run n_frames frames; return (frames done, rows logged, status).',
                  "",
                  "IN and OUT are the I/O bus images (analog channels in volts, then digital",
                  "lines as 0/1): IN is read by ADC and DIN blocks, OUT written by DAC and DOUT.",
                  "TD holds table data (float64), TI table offsets and other integers (int64).",
-                 "On a fault, CHK receives the checked states (status 0). IO, BUF and COUNTS",
-                 "are the I/O unit's link (blockc/runtime/hw.py) in a hardware kernel; status",
-                 '-2: its watchdog stopped the run."""')
+                 "On a fault, CHK receives the checked states (status 0). LINK is the I/O",
+                 "unit's link in a hardware kernel (blockc/runtime/hw.py); status -2: its",
+                 'watchdog stopped the run, -3: an overrun, -4: a stop request."""')
             for i in self.slots.scalar_slots():
                 head(f"p{i} = P[{i}]")
         data = np.concatenate(self.tables) if self.tables else np.zeros(1)
@@ -301,6 +302,13 @@ class _Gen:
         e("while k < n_frames:")
         with e.indent():
             e("t = k * h")
+            if self.ir.hardware:
+                e("# ---- the I/O unit: wait for the frame's tick, the peer's image in (IN)",
+                  "hw = frame_start_(LINK, IN, k)", "if hw < 0:")
+                with e.indent():
+                    e("status = hw  # the watchdog, an overrun or a stop request")
+                    self.safe_outputs(e)
+                    e("frame_end_(LINK, OUT, k)", "break")
             for tid in self.layout.emitted_tasks():
                 task = self.ir.tasks[tid]
                 if task.kind == "every":
@@ -328,14 +336,19 @@ class _Gen:
                 e("# ---- the system's bus: what each part wrote, the other reads next frame")
                 e(*(f"IN[{a}] = OUT[{b}]" for a, b in self.ir.links))
             if self.ir.hardware:
-                e("# ---- the I/O unit: this frame's outputs out, the peer's frame in (IN)",
-                  "send_(IO, BUF, OUT, k)", "if receive_(IO, BUF, IN, k, COUNTS) < 0:")
+                e("# ---- the I/O unit: this frame's outputs out (safe while the watchdog holds)",
+                  "if tripped_(LINK):")
                 with e.indent():
-                    e("status = -2  # the watchdog: no input for too many frames")
                     self.safe_outputs(e)
-                    e("k += 1", "break")
+                    e("pass")
+                e("frame_end_(LINK, OUT, k)")
             e("k += 1")
             self.emit_checks(e)
+        if self.ir.hardware:
+            e("if status >= -1 and k > 0:  # the run is over, or a state faulted: outputs safe")
+            with e.indent():
+                self.safe_outputs(e)
+                e("frame_end_(LINK, OUT, k)")
         e("return k, n_log, status")
 
 
