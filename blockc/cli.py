@@ -90,6 +90,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="where to wait for the controller: HOST:PORT (UDP, default "
                          "127.0.0.1:5555, loopback) or shm:NAME (shared memory)")
     sp.add_argument("--duration", default="10s", help="simulated time (default 10s)")
+    sp.add_argument("--frame", help="frame time, such as 100us (default: the diagram's)")
     sp.add_argument("--decimate", type=int, default=1, metavar="N")
     sp.add_argument("--out", metavar="FILE", help="write the plant's log as .csv or .npz")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")

@@ -90,7 +90,8 @@ def run_on_link(args: argparse.Namespace, program, link) -> int:
     duration = args.duration or "10s"
     try:
         outcome = realtime.run_linked(
-            lambda: program.run(duration, decimate=args.decimate, link=link), link, priority)
+            lambda: program.run(duration, frame=args.frame, decimate=args.decimate,
+                                link=link), link, priority)
     finally:
         link.close()
     error = outcome.error

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import experiment_hw
 from .errors import BlockcError
 from .result import Result
 from .scenario import Scenario
@@ -52,21 +53,28 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
         progress: bool = True, workers: int | None = None) -> Experiment:
     """Compile the scenario's system and run it once per seed; write the logs, the picture and
     the summary into the scenario's output directory."""
-    from .program import compile_system
+    from .program import Program, compile_system
 
     t0 = time.perf_counter()
-    # the parameters are given to each run, not to the compile: the compiled system (and its
-    # cache entry) is the same for every scenario of this plant, controller and log
-    program = compile_system(scn.plant, scn.controller, log=scn.log,
-                             disconnected=tuple(scn.disconnect))
+    hardware = scn.backend != "sim"
+    if hardware:  # the controller here, the plant in the rig emulator
+        program = Program(scn.controller, log=experiment_hw.split(scn.log, "ctl"),
+                          hardware=True)
+        program.check_params({k[4:]: v for k, v in scn.params.items() if k.startswith("ctl.")})
+    else:
+        # the parameters are given to each run, not to the compile: the compiled system (and
+        # its cache entry) is the same for every scenario of this plant, controller and log
+        program = compile_system(scn.plant, scn.controller, log=scn.log,
+                                 disconnected=tuple(scn.disconnect))
+        program.check_params(scn.params)  # a wrong name fails once, before any run
     compile_time = time.perf_counter() - t0
     seeds = scn.seeds[:runs] if runs else scn.seeds
     T = duration if duration is not None else scn.duration
 
-    program.check_params(scn.params)  # a wrong name fails once, before any run
-
     def one(seed: int) -> Result:
         extra = {scn.seed_param: float(seed)} if scn.seed_param else {}
+        if hardware:
+            return experiment_hw.run_seed(scn, program, T, {**scn.params, **extra})
         return program.run(T, frame=scn.frame, params={**scn.params, **extra},
                            decimate=scn.decimate)
 
@@ -74,7 +82,8 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
     show = progress and stream is not None
     started = time.perf_counter()
     results: dict[int, Result] = {}
-    n_workers = workers or min(len(seeds), os.cpu_count() or 1)
+    # one rig at a time: a hardware run has the machine to itself
+    n_workers = 1 if hardware else workers or min(len(seeds), os.cpu_count() or 1)
     with ThreadPoolExecutor(max_workers=n_workers) as pool:
         futures = {seed: pool.submit(one, seed) for seed in seeds}
         for i, seed in enumerate(seeds, start=1):
@@ -135,18 +144,22 @@ def summarize(scn: Scenario, results: dict[int, Result]) -> list[dict[str, str]]
             for span in s["holds"]:
                 steady |= _window(r, span)
             err = response[steady] - demand[steady]
-            row["torque error rms (N m)"] = _fmt(float(np.sqrt(np.mean(err**2))))
-            row["torque error mean (N m)"] = _fmt(float(np.mean(err)))
+            some = bool(steady.any())  # (a run shorter than the holds: no figure, "-")
+            row["torque error rms (N m)"] = _fmt(float(np.sqrt(np.mean(err**2))) if some
+                                                 else math.nan)
+            row["torque error mean (N m)"] = _fmt(float(np.mean(err)) if some else math.nan)
             for i, (m, sp) in enumerate(s.get("burn_error", [])):
                 rel = np.abs(r[m][steady] - r[sp][steady]) / np.abs(r[sp][steady])
-                row[f"burn error {i + 1} (%)"] = _fmt(100 * float(np.mean(rel)), 1)
+                row[f"burn error {i + 1} (%)"] = _fmt(100 * float(np.mean(rel)) if some
+                                                      else math.nan, 1)
         for name, unit in (s.get("ranges") or {}).items():
             x = r[name][r.t > 1.0]
             if unit == "deg":
                 x = np.degrees(x)
             elif unit == "afr":  # an equivalence ratio shown as the air/fuel ratio
                 x = 14.6 / x[x > 0]
-            row[f"{name} ({unit})"] = f"{_fmt(float(np.min(x)), 1)}..{_fmt(float(np.max(x)), 1)}"
+            row[f"{name} ({unit})"] = (f"{_fmt(float(np.min(x)), 1)}..{_fmt(float(np.max(x)), 1)}"
+                                       if len(x) else "-")
         rows.append(row)
     return rows
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import mmap
 import socket
+import struct
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,7 +62,7 @@ class Link:
     def __init__(self, peer: str, kind_out: int, kind_in: int, session: int,
                  behaviour: Behaviour, *, sock: socket.socket | None = None,
                  shared: mmap.mmap | None = None, tx_ring: int = 0, rx_ring: int = 0,
-                 on_close=None) -> None:
+                 on_close=None, peer_address: tuple[str, int] | None = None) -> None:
         self.peer = peer
         self.behaviour = behaviour
         self.sock = sock
@@ -93,6 +94,10 @@ class Link:
                             cmap.out_dst, cmap.out_gain, cmap.out_offset, cmap.out_invert)
             io[Io.MAPPED] = 1
         # the safe inputs (MAP row 8) are 0 V and low lines
+        if peer_address is not None:  # the sockaddr_in the kernel sends to and checks against
+            raw = (struct.pack("<H", socket.AF_INET) + struct.pack(">H", peer_address[1])
+                   + socket.inet_aton(peer_address[0]) + bytes(8))
+            io[Io.PEER_ADDR:Io.PEER_ADDR + 2] = np.frombuffer(raw, dtype=np.int64)
         if sock is not None:
             sock.settimeout(None)  # blocking: the kernel's recv waits, up to SO_RCVTIMEO
             sec = int(b.timeout)
@@ -106,7 +111,7 @@ class Link:
     def arrays(self, n_frames: int, frame: float) -> tuple:
         """The kernel's LINK for a run of n_frames frames of `frame` seconds."""
         self.io[Io.PERIOD] = round(frame * 1e9)
-        self.io[Io.STOP] = 0
+        self.io[Io.STOP] = self.io[Io.FINAL] = self.io[Io.PEER_ENDED] = 0
         self.stats = np.zeros((n_frames, len(STATS)), dtype=np.int64)
         return self.io, self.buf, self.shm, self.map, self.counts, self.stats
 

@@ -13,7 +13,8 @@ Little-endian, fixed size (556 bytes):
     26     2     digital lines in the payload (64)
     28     512   analog values, float64 volts, channel 0 first
     540    8     digital lines, bit i = line i
-    548    4     reserved (0)
+    548    4     flags: bit 0 "final", the sender's last datagram (its outputs are safe and it
+                 stops); the other bits 0
     552    4     CRC-32 (zlib) of bytes 0..551
 
 `decode` checks a datagram and says why it is rejected; `Receiver` keeps the counts a run
@@ -52,9 +53,14 @@ class Packet:
     frame: int
     analog: np.ndarray  # N_ANALOG volts
     digital: np.ndarray  # N_DIGITAL booleans
+    flags: int = 0
 
 
-def encode(kind: int, session: int, seq: int, frame: int, image: np.ndarray) -> bytes:
+FINAL = 1  # the flag of a sender's last datagram
+
+
+def encode(kind: int, session: int, seq: int, frame: int, image: np.ndarray,
+           flags: int = 0) -> bytes:
     """A datagram for one image (analog channels then digital lines, as the kernel's images)."""
     image = np.asarray(image, dtype=np.float64)
     if image.shape != (N_ANALOG + N_DIGITAL,):
@@ -65,7 +71,7 @@ def encode(kind: int, session: int, seq: int, frame: int, image: np.ndarray) -> 
             bits |= 1 << i
     body = (_HEAD.pack(MAGIC, VERSION, kind, session & 0xFFFFFFFF, seq & 0xFFFFFFFF, frame,
                        N_ANALOG, N_DIGITAL)
-            + image[:N_ANALOG].astype("<f8").tobytes() + struct.pack("<QI", bits, 0))
+            + image[:N_ANALOG].astype("<f8").tobytes() + struct.pack("<QI", bits, flags))
     return body + struct.pack("<I", zlib.crc32(body))
 
 
@@ -97,9 +103,9 @@ def decode(data: bytes, *, kind: int, session: int) -> Packet:
     if sess != session & 0xFFFFFFFF:
         raise Rejected("session", f"session {sess:#x} is not this run's {session:#x}")
     analog = np.frombuffer(data, dtype="<f8", count=N_ANALOG, offset=ANALOG_AT).copy()
-    (bits,) = struct.unpack_from("<Q", data, LINES_AT)
+    bits, flags = struct.unpack_from("<QI", data, LINES_AT)
     digital = np.array([(bits >> i) & 1 == 1 for i in range(N_DIGITAL)])
-    return Packet(k, sess, seq, frame, analog, digital)
+    return Packet(k, sess, seq, frame, analog, digital, flags)
 
 
 @dataclass

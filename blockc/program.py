@@ -159,7 +159,8 @@ class Program:
     # ---- running
     def _call(self, P, h, n_frames, decim, LOG, IN, OUT, link=None):
         """Run the kernel; status is the index of the first non-finite state check, -1 (none),
-        or the I/O link's reason to stop: -2 the watchdog, -3 an overrun, -4 a stop request."""
+        or the I/O link's reason to stop: -2 the watchdog, -3 an overrun, -4 a stop request,
+        -5 the peer's end."""
         CHK = np.zeros(max(1, len(self.generated.checks)))
         LINK = _NO_LINK if link is None else link.arrays(n_frames, h)
         done, n_log, status = self.kernel(P, self.generated.table_data, self.generated.int_data,
@@ -238,6 +239,8 @@ class Program:
                 f"this frame's tick (overrun policy: stop); {kept}", None, result)
         if status == -4:
             result.stopped_at = int(done)
+        if status == -5:
+            result.peer_ended_at = int(done)
         if status >= 0:
             check = self.generated.checks[status]
             raise SimulationError(

@@ -31,6 +31,7 @@ class Result:
         self.io_counts: dict[str, int] = {}  # a run on an I/O link: what it received, rejected
         self.frame_stats: np.ndarray | None = None  # ... and each frame's timing (ns, hw.STATS)
         self.stopped_at: int | None = None  # ... stopped on request before this frame
+        self.peer_ended_at: int | None = None  # ... the peer's last datagram came before it
         self.report = None  # ... the real-time report (blockc/realtime.py)
 
     @property

@@ -37,7 +37,8 @@ def build(result, link, outcome, *, realtime: bool) -> dict:
         "diagram": result.diagram, "transport": link.transport, "peer": link.peer,
         "mode": "real time, free running" if realtime else "lock-step",
         "frame_us": result.frame * 1e6, "frames": frames,
-        "stopped": outcome.signal, "setup": outcome.setup,
+        "stopped": outcome.signal, "peer_ended_at": result.peer_ended_at,
+        "setup": outcome.setup,
         "wall_s": outcome.wall, "cpu_s": outcome.cpu_seconds,
         "cpu_use": outcome.cpu_seconds / outcome.wall if outcome.wall > 0 else 0.0,
         "load_average": list(os.getloadavg()), "link": counts,
@@ -59,7 +60,9 @@ def text(report: dict) -> str:
     """The report as a few lines for the terminal."""
     lines = [f"{report['diagram']}: {report['frames']} frames of {report['frame_us']:g} us over "
              f"{report['transport']} with {report['peer']}, {report['mode']}"
-             + (f"; stopped by {report['stopped']}" if report["stopped"] else "")]
+             + (f"; stopped by {report['stopped']}" if report["stopped"] else "")
+             + (f"; the peer ended the session before frame {report['peer_ended_at']}"
+                if report["peer_ended_at"] is not None else "")]
     if report["setup"]:
         lines.append("  set-up: " + "; ".join(report["setup"]))
     if "overruns" in report:

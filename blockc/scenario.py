@@ -18,14 +18,15 @@ from .yamldoc import AnyKey, YamlDoc
 
 __all__ = ["Scenario", "load"]
 
-BACKENDS = ("sim",)  # the hardware backends come with issue 6
+BACKENDS = ("sim", "udp", "shm")  # the hardware backends: blockc/experiment_hw.py
 
 # key -> (what it holds, required)
 KEYS: dict[str, tuple[str, bool]] = {
     "name": ("the experiment's name (used for the output files)", True),
     "plant": ("the plant diagram, relative to the scenario file", True),
     "controller": ("the controller diagram, relative to the scenario file", True),
-    "backend": ("sim", False),
+    "backend": ("sim, or udp or shm: the plant in the rig emulator", False),
+    "link": ("the hardware backend's link: timeout, watchdog, realtime", False),
     "duration": ("simulated time of each run, as '60 s'", True),
     "frame": ("the frame time, as '100 us' (default: the diagrams')", False),
     "params": ("parameter overrides by part: plant.x: 1, ctl.y: '2 deg'", False),
@@ -41,6 +42,9 @@ OUTPUT_KEYS = {"dir": "a directory, relative to the scenario file",
                "plot": "the composite picture's file name (.png)",
                "plot_signal": "the signal drawn for every run",
                "plot_reference": "a signal drawn once, over them (the demand)"}
+LINK_KEYS = {"timeout": "the longest wait for a frame's input, as '100 ms'",
+             "watchdog": "frames without input that stop the run (0: never)",
+             "realtime": "true: paced at the frame, free running; false: lock-step"}
 SUMMARY_KEYS = {"demand": "the demanded signal", "response": "the signal that follows it",
                 "holds": "time windows [from, to] of steady demand, in seconds",
                 "rise": "[from, to] in seconds: the ramp whose rise time is measured",
@@ -68,6 +72,7 @@ class Scenario:
     plot_signal: str | None
     plot_reference: str | None
     summary: dict[str, Any] = field(default_factory=dict)
+    link: dict[str, Any] = field(default_factory=dict)
 
 
 def _text(doc: YamlDoc, key: str, node: yaml.Node) -> str:
@@ -106,6 +111,28 @@ def _file(doc: YamlDoc, key: str, node: yaml.Node) -> Path:
     return p
 
 
+def _link(doc: YamlDoc, node: yaml.Node | None, backend: str) -> dict[str, Any]:
+    link: dict[str, Any] = {"timeout": 0.1, "watchdog": 0, "realtime": False}
+    if node is None:
+        return link
+    if backend == "sim":
+        raise doc.fail(node, "'link' is for the hardware backends (backend: udp or shm)")
+    keys = {k: v for k, (_, v) in doc.mapping(node, "link", LINK_KEYS).items()}
+    if "timeout" in keys:
+        link["timeout"] = _seconds(doc, "timeout", keys["timeout"])
+    if "watchdog" in keys:
+        w = doc.value(keys["watchdog"])
+        if isinstance(w, bool) or not isinstance(w, int) or w < 0:
+            raise doc.fail(keys["watchdog"], "'watchdog' must be a whole number of frames >= 0")
+        link["watchdog"] = w
+    if "realtime" in keys:
+        rt = doc.value(keys["realtime"])
+        if not isinstance(rt, bool):
+            raise doc.fail(keys["realtime"], "'realtime' must be true or false")
+        link["realtime"] = rt
+    return link
+
+
 def load(path: str | Path) -> Scenario:
     """Read and check a scenario file."""
     doc = YamlDoc(Path(path))
@@ -118,6 +145,10 @@ def load(path: str | Path) -> Scenario:
     if backend not in BACKENDS:
         raise doc.fail(get["backend"], f"unknown backend '{backend}'; this version has "
                                        f"{', '.join(BACKENDS)}")
+    link = _link(doc, get.get("link"), backend)
+    if backend != "sim" and "disconnect" in get:
+        raise doc.fail(get["disconnect"], f"'disconnect' is a wiring fault the sim backend "
+                                          f"simulates; on the {backend} backend, unplug it")
     params: dict[str, Any] = {}
     if "params" in get:
         for k, v in doc.mapping(get["params"], "params", AnyKey()).items():
@@ -168,4 +199,4 @@ def load(path: str | Path) -> Scenario:
         else None,
         plot_reference=_text(doc, "plot_reference", outs["plot_reference"])
         if "plot_reference" in outs else None,
-        summary=summary)
+        summary=summary, link=link)

@@ -32,13 +32,35 @@ def parse_address(text: str, what: str) -> tuple[str, int]:
     return host or "127.0.0.1", int(port)
 
 
+def _resolve(address: tuple[str, int], what: str) -> tuple[str, int]:
+    try:
+        return socket.gethostbyname(address[0]), address[1]
+    except OSError:
+        raise BlockcError(f"{what}: cannot resolve the host '{address[0]}'") from None
+
+
+def _bound(host: str, port: int, what: str) -> socket.socket:
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        raise BlockcError(f"{what}: cannot bind {host}:{port}: {exc.strerror}") from None
+    return sock
+
+
 def connect(address: tuple[str, int], behaviour: Behaviour = DEFAULT, *,
             hello_wait: float = 60.0) -> Link:
     """The controller's side: open a session with the unit at `address`."""
+    peer = _resolve(address, "--connect")
     session = secrets.randbits(32) or 1
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    # bound to the interface that reaches the peer (loopback for a local rig), not connected:
+    # the kernel checks each datagram's source itself, and counts strangers
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.connect(peer)
+        local = probe.getsockname()[0]
+    sock = _bound(local, 0, "--connect")
     try:
-        sock.connect(address)
         sock.settimeout(0.2)
         hello = encode(HELLO, session, 0, 0, np.zeros(128))
         rx = Receiver(HELLO, session)
@@ -48,8 +70,9 @@ def connect(address: tuple[str, int], behaviour: Behaviour = DEFAULT, *,
                 raise BlockcError(f"no I/O unit answers at {address[0]}:{address[1]} "
                                   f"(waited {hello_wait:g} s)")
             try:
-                sock.send(hello)
-                if rx.take(sock.recv(2048)) is not None:
+                sock.sendto(hello, peer)
+                data, source = sock.recvfrom(2048)
+                if source == peer and rx.take(data) is not None:
                     break
             except TimeoutError:
                 pass
@@ -58,16 +81,16 @@ def connect(address: tuple[str, int], behaviour: Behaviour = DEFAULT, *,
     except BaseException:
         sock.close()
         raise
-    return Link(f"{address[0]}:{address[1]}", COMMAND, SENSORS, session, behaviour, sock=sock)
+    return Link(f"{address[0]}:{address[1]}", COMMAND, SENSORS, session, behaviour, sock=sock,
+                peer_address=peer)
 
 
 def listen(address: tuple[str, int], behaviour: Behaviour = DEFAULT, *,
            hello_wait: float = 600.0) -> Link:
     """The unit's side: wait for a controller's hello on `address`, answer it, and take its
-    session; datagrams from any other address are refused from then on (a connected socket)."""
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    session; the kernel then counts and drops datagrams from any other address."""
+    sock = _bound(*_resolve(address, "--listen"), "--listen")
     try:
-        sock.bind(address)
         sock.settimeout(hello_wait)
         while True:
             try:
@@ -80,12 +103,12 @@ def listen(address: tuple[str, int], behaviour: Behaviour = DEFAULT, *,
             except Rejected:
                 continue
             break
-        sock.connect(peer)
-        sock.send(encode(HELLO, p.session, 1, 0, np.zeros(128)))
+        sock.sendto(encode(HELLO, p.session, 1, 0, np.zeros(128)), peer)
     except BaseException:
         sock.close()
         raise
-    return Link(f"{peer[0]}:{peer[1]}", SENSORS, COMMAND, p.session, behaviour, sock=sock)
+    return Link(f"{peer[0]}:{peer[1]}", SENSORS, COMMAND, p.session, behaviour, sock=sock,
+                peer_address=peer)
 
 
 def _session_of(data: bytes) -> int:

@@ -4,18 +4,17 @@ keeps the books of what it did, so that a test can check the link's counts again
 The controller connects to the proxy's port; the proxy forwards to the rig. Each data
 datagram (not the hello) of a frame inside `window` may get one fault, drawn with the seeded
 generator: drop, duplicate, corrupt (one payload byte flipped), reorder (sent after the next
-one of its direction) or delay (held `delay` seconds while later ones pass). Faults are at
-least `spacing` frames apart, so that each one's effect on a lock-step run can be told apart.
+one of its direction) or delay (held while `delay` later ones of its direction pass: overtaken
+whatever the machine's speed). Faults are at least `spacing` frames apart, so that each one's
+effect on a lock-step run can be told apart.
 """
 
 from __future__ import annotations
 
-import heapq
 import random
 import select
 import socket
 import threading
-import time
 from collections import Counter
 
 FAULTS = ("drop", "duplicate", "corrupt", "reorder", "delay")
@@ -24,7 +23,7 @@ FAULTS = ("drop", "duplicate", "corrupt", "reorder", "delay")
 class FaultyProxy(threading.Thread):
     def __init__(self, rig: tuple[str, int], rates: dict[str, float], *, seed: int = 1,
                  window: tuple[int, int] = (10, 10**9), spacing: int = 10,
-                 delay: float = 0.002) -> None:
+                 delay: int = 20) -> None:
         super().__init__(daemon=True)
         self.rates, self.window, self.spacing, self.delay = rates, window, spacing, delay
         self.rng = random.Random(seed)
@@ -37,7 +36,7 @@ class FaultyProxy(threading.Thread):
         # what was done to the traffic towards the rig ("to_rig") and towards the controller
         self.done = {"to_rig": Counter(), "to_controller": Counter()}
         self._held: dict[str, bytes | None] = {"to_rig": None, "to_controller": None}
-        self._later: list[tuple[float, int, str, bytes]] = []
+        self._later: list[list] = []  # [datagrams still to pass, direction, datagram]
         self._last_fault = -(10**9)
         self._halt = threading.Event()
 
@@ -79,10 +78,15 @@ class FaultyProxy(threading.Thread):
             self._held[direction] = data
             data = None
         elif fault == "delay":
-            heapq.heappush(self._later, (time.monotonic() + self.delay, len(self._later),
-                                         direction, data))
+            self._later.append([self.delay, direction, data])
         else:
             self._out(direction, data)
+            for held_late in self._later:
+                if held_late[1] == direction:
+                    held_late[0] -= 1
+                    if held_late[0] == 0:
+                        self._out(direction, held_late[2])
+            self._later = [h for h in self._later if h[0] > 0]
         if held is not None and fault != "reorder":
             self._out(direction, held)  # the reordered one, after its successor
             self._held[direction] = None
@@ -100,10 +104,6 @@ class FaultyProxy(threading.Thread):
                         self._forward("to_controller", self.back.recv(4096))
                 except ConnectionRefusedError:  # a hello before the rig listens
                     pass
-            now = time.monotonic()
-            while self._later and self._later[0][0] <= now:
-                _, _, direction, data = heapq.heappop(self._later)
-                self._out(direction, data)
 
     def close(self) -> None:
         self._halt.set()

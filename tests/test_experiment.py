@@ -42,3 +42,21 @@ def test_the_torque_ramp_scenario_runs_end_to_end(tmp_path) -> None:
     text = (tmp_path / "torque_ramp_summary.md").read_text()
     assert text.startswith("# torque_ramp: 2 runs") and "| seed |" in text
     assert experiment.table(exp.rows) in text
+
+
+def test_the_scenario_on_the_udp_backend_is_the_sim_backend_bit_for_bit(tmp_path) -> None:
+    """`backend: udp`: the controller here on a hardware kernel, the engine in the rig emulator
+    in its own process, lock-step over loopback; every logged signal of both parts is the sim
+    backend's, bit for bit."""
+    runs = {}
+    for backend in ("sim", "udp"):
+        scn = scenario.load(ROOT / "scenarios" / "torque_ramp.yaml")
+        scn.log, scn.out_dir, scn.backend = LOG, tmp_path / backend, backend
+        scn.link["timeout"] = 10.0  # (a loaded CI machine)
+        runs[backend] = experiment.run(scn, duration=0.3, runs=1, progress=False)
+    sim, hw = runs["sim"].results[1], runs["udp"].results[1]
+    assert len(hw) == len(sim) == 301 and hw.names and set(hw.names) <= set(sim.names)
+    assert any(n.startswith("plant.") for n in hw.names)
+    for name in hw.names:
+        np.testing.assert_array_equal(hw[name], sim[name], err_msg=name)
+    assert hw.io_counts["lost"] == 0 and hw.io_counts["timeout"] == 0

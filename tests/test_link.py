@@ -76,10 +76,9 @@ def test_faults_on_the_wire_are_counted_as_the_proxy_made_them(parts, tmp_path) 
     plant, ctl = parts
     port = _free_port()
     frames = 4001
-    # a delay longer than the timeout: the delayed packet is always overtaken (late)
     rig = _rig(plant, port, tmp_path / "rig.npz", "--duration", "4s", "--timeout", "10ms")
     rates = dict.fromkeys(("drop", "duplicate", "corrupt", "reorder", "delay"), 0.01)
-    proxy = FaultyProxy(("127.0.0.1", port), rates, seed=7, window=(10, 1500), delay=0.03)
+    proxy = FaultyProxy(("127.0.0.1", port), rates, seed=7, window=(10, 2000), delay=20)
     proxy.start()
     try:
         controller = blockc.Program(ctl, hardware=True)
@@ -139,8 +138,8 @@ def test_channel_maps_rewire_and_calibrate_both_ends(parts, tmp_path) -> None:
 
 
 class _FakeController:
-    """A controller by hand: says hello to a rig, sends `frames` commands with AO0 = 1 V, then
-    goes silent; keeps what the rig sends."""
+    """A controller by hand: says hello to a rig, sends `frames` commands with AO0 = 1 V at
+    once, then goes silent; keeps what the rig sends."""
 
     def __init__(self, port: int, frames: int) -> None:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -160,11 +159,9 @@ class _FakeController:
                 time.sleep(0.1)
         command = np.zeros(128)
         command[0] = 1.0
-        for k in range(self.frames):
+        for k in range(self.frames):  # all at once: the rig takes one per frame, in order
             self.sock.send(packet.encode(packet.COMMAND, self.session, k + 1, k, command))
-            self.received.append(packet.decode(self.sock.recv(2048), kind=packet.SENSORS,
-                                               session=self.session))
-        self.sock.settimeout(0.01)
+        self.sock.settimeout(0.5)
         try:
             while True:
                 self.received.append(packet.decode(self.sock.recv(2048), kind=packet.SENSORS,
@@ -176,7 +173,7 @@ class _FakeController:
 def test_the_rig_holds_safe_plant_inputs_while_the_controller_is_silent(parts, tmp_path):
     plant, _ = parts
     port = _free_port()
-    rig = _rig(plant, port, tmp_path / "rig.npz", "--duration", "0.06s", "--timeout", "2ms",
+    rig = _rig(plant, port, tmp_path / "rig.npz", "--duration", "0.03s", "--timeout", "50ms",
                "--watchdog", "3")
     fake = _FakeController(port, 10)
     fake.run()
@@ -186,8 +183,8 @@ def test_the_rig_holds_safe_plant_inputs_while_the_controller_is_silent(parts, t
     with np.load(tmp_path / "rig.npz") as log:
         u, n = log["u"], len(log["u"])
     report = _report(tmp_path / "rig.npz")
-    assert n == 61 and report["link"]["trips"] == 1
-    assert report["link"]["timeout"] == 61 - 11  # frames 11..60 waited in vain
+    assert n == 31 and report["link"]["trips"] == 1
+    assert report["link"]["timeout"] == 31 - 11  # frames 11..30 waited in vain
     # frames 1..10 have the commands, 11 and 12 hold the last one, the trip at 13 makes them 0
     np.testing.assert_array_equal(u[1:13], 1.0)
     np.testing.assert_array_equal(u[13:], 0.0)
@@ -218,7 +215,7 @@ def test_a_controller_that_continues_holds_its_outputs_safe_until_input_returns(
 
     t = threading.Thread(target=peer)
     t.start()
-    link = udp.connect(server.getsockname(), Behaviour(timeout=0.005, watchdog=3,
+    link = udp.connect(server.getsockname(), Behaviour(timeout=0.05, watchdog=3,
                                                         on_watchdog="continue"))
     r = blockc.Program(ctl, hardware=True).run(0.019, link=link)
     t.join()
@@ -310,12 +307,11 @@ def test_an_overrun_skips_ticks_or_stops_the_run_by_policy(tmp_path) -> None:
 def test_sigint_mid_run_sends_safe_outputs_and_keeps_the_whole_log(parts, tmp_path) -> None:
     """Ctrl-C to a controller in a long lock-step run: it stops at a frame boundary, sends its
     safe outputs, writes its log up to the stop and the report, and exits 130. The log is the
-    sim backend's, row for row, up to there; the rig's watchdog then stops the rig, its log
-    kept as well."""
+    sim backend's, row for row, up to there. Its last datagram, flagged final, ends the rig's
+    run as well, its log kept."""
     plant, ctl = parts
     port = _free_port()
-    rig = _rig(plant, port, tmp_path / "rig.npz", "--duration", "600s", "--timeout", "20ms",
-               "--watchdog", "5", "--on-watchdog", "stop")
+    rig = _rig(plant, port, tmp_path / "rig.npz", "--duration", "600s", "--timeout", "20ms")
     controller = subprocess.Popen(
         [sys.executable, "-m", "blockc", "run", str(ctl), "--backend", "udp", "--connect",
          f"127.0.0.1:{port}", "--duration", "600s", "--out", str(tmp_path / "ctl.npz")],
@@ -332,9 +328,12 @@ def test_sigint_mid_run_sends_safe_outputs_and_keeps_the_whole_log(parts, tmp_pa
         rig.kill()
     assert controller.returncode == 130, cerr
     assert "stopped by SIGINT" in out + cerr
-    assert rig.returncode == 1 and "I/O watchdog stopped the run" in rerr
+    assert rig.returncode == 0, rerr
     report = _report(tmp_path / "ctl.npz")
     assert report["stopped"] == "SIGINT"
+    n = report["frames"]
+    # the rig ran frame n on the controller's frame n - 1; the final datagram ended it
+    assert _report(tmp_path / "rig.npz")["peer_ended_at"] == n + 1
     with np.load(tmp_path / "ctl.npz") as c, np.load(tmp_path / "rig.npz") as p:
         n = len(c["t"])
         assert n == report["frames"] > 1000
@@ -342,6 +341,6 @@ def test_sigint_mid_run_sends_safe_outputs_and_keeps_the_whole_log(parts, tmp_pa
         sim = blockc.compile_system(plant, ctl).run((n - 1) * 1e-3)
         for name in ("e", "u", "k", "back"):
             np.testing.assert_array_equal(c[name], sim[f"ctl.{name}"], err_msg=name)
-        # the rig ran past the stop by its watchdog's frames, on held and then no input
+        assert len(p["x"]) == n + 1
         np.testing.assert_array_equal(p["x"][:n], sim["plant.x"])
     assert "Traceback" not in cerr + rerr

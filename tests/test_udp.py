@@ -105,7 +105,8 @@ def test_a_program_without_a_hardware_kernel_refuses_a_link(parts) -> None:
 
 def test_bad_packets_are_counted_and_never_stop_the_run(parts) -> None:
     """A peer (a thread here) that answers every frame, and before each answer sends the
-    kernel a damaged copy, one of another session, a short one and the previous answer again:
+    kernel a damaged copy, one of another session, a short one, a good copy from another
+    address and the previous answer again:
     the kernel counts each by its reason and runs all its frames."""
     _, ctl = parts
     server = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -128,11 +129,13 @@ def test_bad_packets_are_counted_and_never_stop_the_run(parts) -> None:
             server.sendto(bytes(damaged), addr)
             server.sendto(packet.encode(packet.SENSORS, session + 1, k + 1, k, image), addr)
             server.sendto(good[:100], addr)
+            stranger.sendto(good, addr)  # a good packet, from the wrong address
             if previous is not None:
                 server.sendto(previous, addr)
             server.sendto(good, addr)
             previous = good
 
+    stranger = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     t = threading.Thread(target=peer)
     t.start()
     controller = blockc.Program(ctl, hardware=True)
@@ -144,7 +147,8 @@ def test_bad_packets_are_counted_and_never_stop_the_run(parts) -> None:
     c = r.io_counts
     # frame k + 1 takes the peer's answer to frame k: the last answer is not read
     assert c["accepted"] == frames - 1 and len(r) == frames
-    assert c["checksum"] == c["session"] == c["size"] == frames - 1
+    assert c["checksum"] == c["session"] == c["size"] == c["source"] == frames - 1
+    stranger.close()
     assert c["duplicate"] == frames - 2 and c["timeout"] == 0 and c["lost"] == 0
     assert np.all(r["e"][1:] == 1 - 0.25)  # the good packets' AI1, from frame 1 on
 

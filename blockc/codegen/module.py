@@ -242,8 +242,8 @@ class _Gen:
              f"from blockc.runtime import {', '.join(HELPERS)}",
              # the I/O unit's exchange (libc bindings) only where it is called: not a start-up
              # cost of every program
-             *(["from blockc.runtime.hw import frame_end_, frame_start_, tripped_"]
-               if self.ir.hardware else []),
+             *(["from blockc.runtime.hw import (frame_end_, frame_last_, frame_start_,",
+                "                                 tripped_)"] if self.ir.hardware else []),
              "from blockc.runtime.pipeline import KernelPipeline", "",
              f"N_SLOTS = {len(self.slots.exprs)}", f"N_LOG = {len(self.log_names) + 1}", "", "",
              '@njit(cache=True, nogil=True, error_model="numpy", pipeline_class=KernelPipeline)',
@@ -256,7 +256,8 @@ class _Gen:
                  "TD holds table data (float64), TI table offsets and other integers (int64).",
                  "On a fault, CHK receives the checked states (status 0). LINK is the I/O",
                  "unit's link in a hardware kernel (blockc/runtime/hw.py); status -2: its",
-                 'watchdog stopped the run, -3: an overrun, -4: a stop request."""')
+                 "watchdog stopped the run, -3: an overrun, -4: a stop request, -5: the peer",
+                 'ended the session."""')
             for i in self.slots.scalar_slots():
                 head(f"p{i} = P[{i}]")
         data = np.concatenate(self.tables) if self.tables else np.zeros(1)
@@ -306,9 +307,9 @@ class _Gen:
                 e("# ---- the I/O unit: wait for the frame's tick, the peer's image in (IN)",
                   "hw = frame_start_(LINK, IN, k)", "if hw < 0:")
                 with e.indent():
-                    e("status = hw  # the watchdog, an overrun or a stop request")
+                    e("status = hw  # the watchdog, an overrun, a stop, the peer's end")
                     self.safe_outputs(e)
-                    e("frame_end_(LINK, OUT, k)", "break")
+                    e("frame_last_(LINK, OUT, k)", "break")
             for tid in self.layout.emitted_tasks():
                 task = self.ir.tasks[tid]
                 if task.kind == "every":
@@ -348,7 +349,7 @@ class _Gen:
             e("if status >= -1 and k > 0:  # the run is over, or a state faulted: outputs safe")
             with e.indent():
                 self.safe_outputs(e)
-                e("frame_end_(LINK, OUT, k)")
+                e("frame_last_(LINK, OUT, k)")
         e("return k, n_log, status")
 
 

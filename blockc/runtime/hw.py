@@ -3,8 +3,9 @@ the output image out, in the frame format of docs/io.md (blockc/packet.py is the
 of the same format; tests check that they agree byte for byte).
 
 Two transports carry the same datagrams (blockc/link.py opens them):
-- UDP: numba calls libc's `send` and `recv` on a connected socket; its receive timeout
-  (SO_RCVTIMEO) bounds a lock-step wait, MSG_DONTWAIT drains it in free-running mode.
+- UDP: numba calls libc's `sendto` and `recvfrom`; a datagram from any address but the peer's
+  is counted (`source`) and dropped. The socket's receive timeout (SO_RCVTIMEO) bounds a
+  lock-step wait, MSG_DONTWAIT drains it in free-running mode.
 - shared memory: per direction a ring of SLOTS datagrams and a head word (the newest seq) in
   SHM, the shared mapping. A datagram read while it is being written fails its
   CRC and is read again, so no atomics are needed.
@@ -30,17 +31,17 @@ import numpy as np
 from numba import njit, types
 
 from ..blocks.io import IMAGE_SIZE, N_ANALOG, N_DIGITAL
-from ..packet import ANALOG_AT, CRC_AT, LINES_AT, MAGIC, REJECTIONS, SIZE, VERSION
+from ..packet import ANALOG_AT, CRC_AT, FINAL, LINES_AT, MAGIC, REJECTIONS, SIZE, VERSION
 from .pacing import now_ns, sleep_until
 
 __all__ = ["COUNTERS", "IO_SIZE", "MAP_ROWS", "RING_BYTES", "SLOTS", "STATS", "Io",
-           "frame_end_", "frame_start_", "tripped_"]
+           "frame_end_", "frame_last_", "frame_start_", "tripped_"]
 
 llvm.load_library_permanently(ctypes.util.find_library("c"))
-_send = types.ExternalFunction("send", types.intp(types.int32, types.voidptr, types.uintp,
-                                                  types.int32))
-_recv = types.ExternalFunction("recv", types.intp(types.int32, types.voidptr, types.uintp,
-                                                  types.int32))
+_sendto = types.ExternalFunction("sendto", types.intp(
+    types.int32, types.voidptr, types.uintp, types.int32, types.voidptr, types.uint32))
+_recvfrom = types.ExternalFunction("recvfrom", types.intp(
+    types.int32, types.voidptr, types.uintp, types.int32, types.voidptr, types.voidptr))
 _DONTWAIT = 0x40
 
 
@@ -72,16 +73,21 @@ class Io(IntEnum):
     MAPPED = 22  # 1: apply the channel map (MAP) on the link
     TIMEOUT = 23  # ns, a lock-step wait on shared memory
     T_IN = 24  # scratch: when this frame's input was in (ns)
+    FINAL = 25  # 1: the datagram being sent is this side's last
+    PEER_ENDED = 26  # the peer's last datagram has arrived
+    PEER_ADDR = 56  # IO[56:58]: the peer's sockaddr_in (UDP), IO[58:60] a datagram's source,
+    SOURCE_ADDR = 58  # IO[60] its length
 
 
 IO_SIZE = 64
 STATS = ("lateness", "compute", "io")  # per frame, ns: the columns of ST
 # lost: sequence numbers the accepted stream skipped (dropped, rejected or out of order);
 # old: in order, but a frame older than the one a lock-step frame waits for
-COUNTERS = ("accepted", *REJECTIONS, "lost", "old", "timeout", "stale", "trips", "overruns",
-            "skipped", "torn")
-(_ACCEPTED, _SIZE, _MAGIC, _VERSION, _CHECKSUM, _KIND, _SESSION, _DUP, _LATE, _LOST, _OLD,
- _TIMEOUT, _STALE, _TRIPS, _OVERRUNS, _SKIPPED, _TORN) = range(len(COUNTERS))
+# source: a datagram from an address other than the peer's (UDP)
+COUNTERS = ("accepted", *REJECTIONS, "source", "lost", "old", "timeout", "stale", "trips",
+            "overruns", "skipped", "torn")
+(_ACCEPTED, _SIZE, _MAGIC, _VERSION, _CHECKSUM, _KIND, _SESSION, _DUP, _LATE, _SOURCE, _LOST,
+ _OLD, _TIMEOUT, _STALE, _TRIPS, _OVERRUNS, _SKIPPED, _TORN) = range(len(COUNTERS))
 # MAP (float64): 0 in_src, 1 in_gain, 2 in_offset, 3 in_invert, 4 out_dst, 5 out_gain,
 # 6 out_offset, 7 out_invert (blockc/channel_map.py), 8 the safe input image, 9 scratch
 MAP_ROWS = 10
@@ -161,7 +167,7 @@ def _encode(IO, BUF, OUT, MAP, k) -> None:
                 bits |= 1 << (dst - N_ANALOG)
         tx[ANALOG_AT:_END] = unit[:N_ANALOG].view(np.uint8)
     _put(tx, LINES_AT, bits, 8)
-    _put(tx, LINES_AT + 8, 0, 4)
+    _put(tx, LINES_AT + 8, FINAL if IO[Io.FINAL] != 0 else 0, 4)
     _put(tx, CRC_AT, _crc32(tx, 0, CRC_AT), 4)
 
 
@@ -234,9 +240,15 @@ def _udp_next(IO, BUF, wait: bool, COUNTS) -> int:
     rx = BUF[_RX:]
     flags = np.int32(0 if wait else _DONTWAIT)
     while True:
-        n = _recv(fd, rx.ctypes.data, rx.size, flags)
+        IO[Io.SOURCE_ADDR + 2] = 16
+        n = _recvfrom(fd, rx.ctypes.data, rx.size, flags, IO[Io.SOURCE_ADDR:].ctypes.data,
+                      IO[Io.SOURCE_ADDR + 2:].ctypes.data)
         if n < 0:
             return -1
+        # family, port and address: the first 8 bytes of a sockaddr_in
+        if IO[Io.SOURCE_ADDR] != IO[Io.PEER_ADDR]:
+            COUNTS[_SOURCE] += 1
+            continue
         seq = _check(IO, BUF, n, COUNTS)
         if seq >= 0:
             return seq
@@ -268,7 +280,8 @@ def _shm_next(IO, BUF, SHM, wait: bool, newest: bool, COUNTS) -> int:
 @njit(cache=True, nogil=True)
 def _send_datagram(IO, BUF, SHM) -> None:
     if IO[Io.SHM] == 0:
-        _send(np.int32(IO[Io.FD]), BUF.ctypes.data, SIZE, 0)
+        _sendto(np.int32(IO[Io.FD]), BUF.ctypes.data, SIZE, 0, IO[Io.PEER_ADDR:].ctypes.data,
+                np.uint32(16))
         return
     ring, seq = IO[Io.TX_RING], IO[Io.NEXT_SEQ]
     at = ring + 64 + (seq % SLOTS) * _SLOT
@@ -301,7 +314,7 @@ def _pace(IO, COUNTS, ST, k) -> int:
 @njit(cache=True, nogil=True)
 def frame_start_(LINK, IN, k) -> int:
     """Before frame k: pace it (real time), then take the peer's image into IN. 0, or why the
-    run stops: -2 the watchdog, -3 an overrun, -4 a stop request."""
+    run stops: -2 the watchdog, -3 an overrun, -4 a stop request, -5 the peer has ended."""
     IO, BUF, SHM, MAP, COUNTS, ST = LINK
     if IO[Io.STOP] != 0:
         return -4
@@ -328,6 +341,8 @@ def frame_start_(LINK, IN, k) -> int:
             _decode(IO, BUF, IN, MAP)
             COUNTS[_ACCEPTED] += 1
             got = True
+            if _get(BUF, _RX + LINES_AT + 8, 4) & FINAL:
+                IO[Io.PEER_ENDED] = 1
             if not free:
                 break
         if got:
@@ -344,6 +359,8 @@ def frame_start_(LINK, IN, k) -> int:
                 IO[Io.TRIPPED] = 1
                 if IO[Io.SAFE_INPUTS] != 0:
                     IN[:IMAGE_SIZE] = MAP[_SAFE_ROW]
+    if IO[Io.PEER_ENDED] != 0:
+        return -5
     t_in = now_ns(IO)
     IO[Io.T_IN] = t_in
     if k < ST.shape[0]:
@@ -363,6 +380,13 @@ def frame_end_(LINK, OUT, k) -> None:
     if k < ST.shape[0]:
         ST[k, 1] = t_out - IO[Io.T_IN]
         ST[k, 2] += now_ns(IO) - t_out
+
+
+@njit(cache=True, nogil=True)
+def frame_last_(LINK, OUT, k) -> None:
+    """The last datagram of the run: the (safe) outputs, flagged final."""
+    LINK[0][Io.FINAL] = 1
+    frame_end_(LINK, OUT, k)
 
 
 @njit(cache=True, nogil=True)

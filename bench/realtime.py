@@ -1,0 +1,116 @@
+"""The hardware backend in real time: the engine controller against the rig emulator serving the
+engine model, both free running at the 100 us frame, in two processes, as a user runs them:
+
+    blockc rig models/engine/engine4.blk --listen ADDRESS --realtime --set bus=1 ...
+    blockc run controllers/engine_ctl.blk --backend udp|shm --connect ADDRESS --realtime
+
+What is measured, from the reports both ends write into their logs (docs/io.md, "The report"):
+
+  overruns     frames that ran past the next tick (and the ticks skipped), per 10,000 frames
+  lateness     wake-up after each tick: p50, p99, p99.9, max (us)
+  compute      the frame's own work (us)
+  I/O          receive and send within the frame (us)
+  stale        frames in which no new input had arrived
+  CPU use      of the controller's real-time thread, of one core
+  round trip   a separate lock-step run: the controller's I/O time per frame is its send, the
+               rig's receive, frame and send, and its own receive (p50, p99)
+
+The machine's load average is printed before each run. Goal (issue 6): fewer than 1 missed frame
+in 10,000 on a quiet machine, lateness p99 under 20 us.
+
+Run: python bench/realtime.py [--duration S] [--transports udp,shm] [--spin 20us]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+PLANT = ROOT / "models" / "engine" / "engine4.blk"
+CONTROLLER = ROOT / "controllers" / "engine_ctl.blk"
+PLANT_SET = ["--set", "bus=1", "--set", "throttle_deg=5"]  # as scenarios/torque_ramp.yaml
+
+
+def _address(transport: str) -> str:
+    if transport == "shm":
+        return f"shm:bench-{os.getpid()}"
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return f"127.0.0.1:{s.getsockname()[1]}"
+
+
+def _report(path: Path) -> dict:
+    with np.load(path) as data:
+        return json.loads(str(data["rt:report"]))
+
+
+def one(transport: str, duration: float, realtime: bool, spin: str, tmp: Path) -> tuple:
+    address = _address(transport)
+    rt = ["--realtime", "--spin", spin] if realtime else []
+    blockc = [sys.executable, "-m", "blockc"]
+    rig = subprocess.Popen(
+        [*blockc, "rig", str(PLANT), "--listen", address, "--duration", f"{duration + 0.5}s",
+         "--out", str(tmp / "rig.npz"), "--quiet", "--log", "t_brake", *PLANT_SET, *rt],
+        cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    ctl = subprocess.run(
+        [*blockc, "run", str(CONTROLLER), "--backend", transport, "--connect", address,
+         "--duration", f"{duration}s", "--out", str(tmp / "ctl.npz"), "--quiet",
+         "--log", "torque", *rt], cwd=ROOT, capture_output=True, text=True)
+    _, rig_err = rig.communicate(timeout=600)
+    if ctl.returncode != 0 or rig.returncode != 0:
+        raise SystemExit(f"run failed:\n{ctl.stderr}\n{rig_err}")
+    return _report(tmp / "ctl.npz"), _report(tmp / "rig.npz")
+
+
+def _row(name: str, r: dict) -> str:
+    lat, comp, io = r.get("lateness_us", {}), r["compute_us"], r["io_us"]
+    link = r["link"]
+    def fmt(s: dict) -> str:
+        return f"{s['p50']:.1f} / {s['p99']:.1f} / {s['p99.9']:.1f} / {s['max']:.0f}"
+
+    return (f"| {name} | {r['frames']} | {r.get('overruns', '-')} ({r.get('skipped_ticks', '-')})"
+            f" | {r.get('missed_per_10000', float('nan')):.2f} | {fmt(lat) if lat else '-'} | "
+            f"{fmt(comp)} | {fmt(io)} | {link['stale']} | {100 * r['cpu_use']:.0f}% |")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=10.0)
+    ap.add_argument("--transports", default="udp,shm")
+    ap.add_argument("--spin", default="20us")
+    args = ap.parse_args(argv)
+    transports = args.transports.split(",")
+    print(f"# bench/realtime.py: {args.duration:g} s at 10 kHz, spin {args.spin}\n")
+    print("| run | frames | overruns (ticks skipped) | missed per 10,000 | lateness p50 / p99 / "
+          "p99.9 / max (us) | compute (us) | I/O (us) | stale frames | CPU |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    rows, setup = [], ""
+    with tempfile.TemporaryDirectory() as tmp:
+        for transport in transports:
+            load = os.getloadavg()[0]
+            ctl, rig = one(transport, args.duration, True, args.spin, Path(tmp))
+            setup = "; ".join(ctl["setup"]) + " | rig: " + "; ".join(rig["setup"])
+            print(_row(f"{transport} controller (load {load:.2f})", ctl))
+            print(_row(f"{transport} rig", rig))
+        for transport in transports:
+            ctl, _ = one(transport, 1.0, False, args.spin, Path(tmp))
+            io = ctl["io_us"]
+            rows.append(f"- lock-step round trip over {transport}: p50 {io['p50']:.1f} us, "
+                        f"p99 {io['p99']:.1f} us, max {io['max']:.0f} us "
+                        f"({ctl['frames']} frames)")
+    print("\nset-up: " + setup)
+    print("\n".join(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
