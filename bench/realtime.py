@@ -14,6 +14,9 @@ What is measured, from the reports both ends write into their logs (docs/io.md, 
   CPU use      of the controller's real-time thread, of one core
   round trip   a separate lock-step run: the controller's I/O time per frame is its send, the
                rig's receive, frame and send, and its own receive (p50, p99)
+  the floor    the machine's own: the same sleep-and-spin to each tick in a bare numba loop (no
+               diagram, no I/O), same set-up, same length, in this process, before the runs;
+               "missed" there is a wake-up a whole frame late
 
 The machine's load average is printed before each run. Goal (issue 6): fewer than 1 missed frame
 in 10,000 on a quiet machine, lateness p99 under 20 us.
@@ -82,6 +85,41 @@ def _row(name: str, r: dict) -> str:
             f"{fmt(comp)} | {fmt(io)} | {link['stale']} | {100 * r['cpu_use']:.0f}% |")
 
 
+def bare_pacing(duration: float, spin: str) -> dict:
+    """The pacing loop alone, at the real-time set-up of a controller: the machine's floor."""
+    import threading
+
+    from numba import njit
+
+    from blockc.program import _seconds
+    from blockc.realtime import Priority, _apply, _restore
+    from blockc.runtime.pacing import now_ns, sleep_until
+
+    @njit(nogil=True)
+    def loop(IO, period, spin_ns, late):
+        t0 = now_ns(IO) + period
+        for k in range(late.size):
+            late[k] = sleep_until(IO, t0 + k * period, spin_ns) - (t0 + k * period)
+
+    period, spin_ns = 100_000, round(_seconds("--spin", spin) * 1e9)
+    io, late = np.zeros(64, dtype=np.int64), np.zeros(int(duration * 1e4), dtype=np.int64)
+    loop(io, period, spin_ns, late[:10])  # compile
+    setup: list[str] = []
+
+    def work() -> None:
+        setup.extend(_apply(Priority()))
+        loop(io, period, spin_ns, late)
+        _restore()
+
+    t = threading.Thread(target=work)
+    t.start()
+    t.join()
+    us = late / 1e3
+    return {"frames": late.size, "missed": int((late >= period).sum()),
+            "p": [float(np.percentile(us, q)) for q in (50, 99, 99.9)], "max": float(us.max()),
+            "setup": setup}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=10.0)
@@ -94,6 +132,12 @@ def main(argv: list[str] | None = None) -> int:
           "p99.9 / max (us) | compute (us) | I/O (us) | stale frames | CPU |")
     print("|---|---|---|---|---|---|---|---|---|")
     rows, setup = [], ""
+    load = os.getloadavg()[0]
+    floor = bare_pacing(args.duration, args.spin)
+    p = floor["p"]
+    print(f"| the floor: bare pacing loop (load {load:.2f}) | {floor['frames']} | "
+          f"{floor['missed']} missed | {1e4 * floor['missed'] / floor['frames']:.2f} | "
+          f"{p[0]:.1f} / {p[1]:.1f} / {p[2]:.1f} / {floor['max']:.0f} | - | - | - | - |")
     with tempfile.TemporaryDirectory() as tmp:
         for transport in transports:
             load = os.getloadavg()[0]

@@ -125,13 +125,15 @@ def _program(args: argparse.Namespace, hardware: bool = False):
 
 
 def _cmd_rig(args: argparse.Namespace) -> int:
-    from .cli_link import open_for, run_on_link
+    from .cli_link import check_options, open_for, run_on_link
 
     _check_out(args)
+    behaviour, priority = check_options(args, rig=True)
     program = _program(args, hardware=True)
     if not args.quiet:
         print(f"rig: {program.ir.name} waiting on {args.listen}", flush=True)
-    return run_on_link(args, program, open_for(args, args.listen, True, "udp"))
+    return run_on_link(args, program, open_for(args, args.listen, True, "udp", behaviour),
+                       priority)
 
 
 def _check_out(args: argparse.Namespace) -> None:
@@ -222,13 +224,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
         return _cmd_scenario(args)
     _check_out(args)
     if args.backend in ("udp", "shm"):
-        from .cli_link import open_for, run_on_link
+        from .cli_link import check_options, open_for, run_on_link
 
         if not args.connect:
             where = "HOST:PORT" if args.backend == "udp" else "NAME"
             raise BlockcError(f"--backend {args.backend} needs --connect {where} (the I/O unit)")
+        behaviour, priority = check_options(args, rig=False)
         program = _program(args, hardware=True)
-        return run_on_link(args, program, open_for(args, args.connect, False, args.backend))
+        link = open_for(args, args.connect, False, args.backend, behaviour)
+        return run_on_link(args, program, link, priority)
     program = _program(args)
     try:
         inputs = {k: v for k, v in _pairs(args.input, "--input", "AI3=2.5").items()}

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from .errors import BlockcError, SimulationError
 
-__all__ = ["add_link_options", "open_for", "run_on_link"]
+__all__ = ["add_link_options", "check_options", "open_for", "run_on_link"]
 
 
 def add_link_options(sp: argparse.ArgumentParser, role: str) -> None:
@@ -48,23 +48,30 @@ def add_link_options(sp: argparse.ArgumentParser, role: str) -> None:
                          "OUT_timing.png)")
 
 
-def _behaviour(args: argparse.Namespace, rig: bool):
-    from . import channel_map
+def check_options(args: argparse.Namespace, rig: bool):
+    """The link's behaviour and the real-time set-up from the options, every mistake reported
+    before anything compiles or connects."""
+    from . import channel_map, realtime
     from .link import Behaviour
     from .program import _seconds
 
-    return Behaviour(timeout=_seconds("--timeout", args.timeout), watchdog=args.watchdog,
-                     on_watchdog=args.on_watchdog, safe_inputs=rig, realtime=args.realtime,
-                     on_overrun=args.overrun, spin=_seconds("--spin", args.spin, True),
-                     channel_map=channel_map.load(args.map) if args.map else None)
+    if args.histogram and Path(args.histogram).suffix.lower() != ".png":
+        raise BlockcError(f"--histogram must name a .png file, got '{args.histogram}'")
+    behaviour = Behaviour(timeout=_seconds("--timeout", args.timeout), watchdog=args.watchdog,
+                          on_watchdog=args.on_watchdog, safe_inputs=rig,
+                          realtime=args.realtime, on_overrun=args.overrun,
+                          spin=_seconds("--spin", args.spin, True),
+                          channel_map=channel_map.load(args.map) if args.map else None)
+    priority = (realtime.Priority(args.priority, args.cpu, rig=rig) if args.realtime
+                else None)
+    return behaviour, priority
 
 
-def open_for(args: argparse.Namespace, address: str, rig: bool, transport: str):
+def open_for(args: argparse.Namespace, address: str, rig: bool, transport: str, behaviour):
     """Open the link: listen (the rig) or connect (a controller) on UDP or shared memory."""
     from . import shm, udp
 
     what = "--listen" if rig else "--connect"
-    behaviour = _behaviour(args, rig)
     name = shm.parse_name(address, what)
     if transport == "shm" and name is None:
         name = shm.parse_name(f"shm:{address}", what)
@@ -74,7 +81,7 @@ def open_for(args: argparse.Namespace, address: str, rig: bool, transport: str):
     return udp.listen(host_port, behaviour) if rig else udp.connect(host_port, behaviour)
 
 
-def run_on_link(args: argparse.Namespace, program, link) -> int:
+def run_on_link(args: argparse.Namespace, program, link, priority) -> int:
     """Run on the link; write the log (also up to a fault or a stop), the report and the
     histogram; exit 128 + the signal's number after a stop by SIGINT or SIGTERM."""
     import signal
@@ -85,8 +92,6 @@ def run_on_link(args: argparse.Namespace, program, link) -> int:
         mode = "real time, free running" if args.realtime else "lock-step"
         print(f"{program.ir.name}: running on {link.transport} with {link.peer}, {mode}",
               flush=True)
-    priority = (realtime.Priority(args.priority, args.cpu, rig=args.command == "rig")
-                if args.realtime else None)
     duration = args.duration or "10s"
     try:
         outcome = realtime.run_linked(
@@ -105,8 +110,6 @@ def run_on_link(args: argparse.Namespace, program, link) -> int:
     picture = args.histogram or (str(Path(args.out).with_suffix("")) + "_timing.png"
                                  if args.out else None)
     if picture:
-        if Path(picture).suffix.lower() != ".png":
-            raise BlockcError(f"--histogram must name a .png file, got '{picture}'")
         rtreport.histogram(result, report, picture)
     if not args.quiet or outcome.signal:
         print(rtreport.text(report), end="", file=sys.stdout if not args.quiet else sys.stderr)

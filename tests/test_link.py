@@ -304,11 +304,14 @@ def test_an_overrun_skips_ticks_or_stops_the_run_by_policy(tmp_path) -> None:
     assert info.value.result.io_counts["overruns"] == 1
 
 
-def test_sigint_mid_run_sends_safe_outputs_and_keeps_the_whole_log(parts, tmp_path) -> None:
-    """Ctrl-C to a controller in a long lock-step run: it stops at a frame boundary, sends its
-    safe outputs, writes its log up to the stop and the report, and exits 130. The log is the
-    sim backend's, row for row, up to there. Its last datagram, flagged final, ends the rig's
-    run as well, its log kept."""
+@pytest.mark.parametrize(("stopped", "sig", "code"), [("controller", signal.SIGINT, 130),
+                                                   ("rig", signal.SIGTERM, 143)])
+def test_a_signal_mid_run_sends_safe_outputs_and_keeps_the_whole_log(parts, tmp_path, stopped,
+                                                                     sig, code) -> None:
+    """Ctrl-C to the controller (or SIGTERM to the rig) in a long lock-step run: it stops at a
+    frame boundary, sends its safe outputs, writes its log up to the stop and the report, and
+    exits 128 + the signal. Its last datagram, flagged final, ends the other side's run, one
+    frame later, its log kept too. Both logs are the sim backend's, row for row."""
     plant, ctl = parts
     port = _free_port()
     rig = _rig(plant, port, tmp_path / "rig.npz", "--duration", "600s", "--timeout", "20ms")
@@ -317,30 +320,94 @@ def test_sigint_mid_run_sends_safe_outputs_and_keeps_the_whole_log(parts, tmp_pa
          f"127.0.0.1:{port}", "--duration", "600s", "--out", str(tmp_path / "ctl.npz")],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        # the controller says when it runs; then it runs for a while
+        # the controller says when it runs; then both run for a while
         assert "running on UDP" in controller.stdout.readline()
         time.sleep(3.0)
-        controller.send_signal(signal.SIGINT)
+        (controller if stopped == "controller" else rig).send_signal(sig)
         out, cerr = controller.communicate(timeout=60)
         _, rerr = rig.communicate(timeout=60)
     finally:
         controller.kill()
         rig.kill()
-    assert controller.returncode == 130, cerr
-    assert "stopped by SIGINT" in out + cerr
-    assert rig.returncode == 0, rerr
-    report = _report(tmp_path / "ctl.npz")
-    assert report["stopped"] == "SIGINT"
-    n = report["frames"]
-    # the rig ran frame n on the controller's frame n - 1; the final datagram ended it
-    assert _report(tmp_path / "rig.npz")["peer_ended_at"] == n + 1
-    with np.load(tmp_path / "ctl.npz") as c, np.load(tmp_path / "rig.npz") as p:
-        n = len(c["t"])
-        assert n == report["frames"] > 1000
-        np.testing.assert_array_equal(c["t"], np.arange(n) * 1e-3)
-        sim = blockc.compile_system(plant, ctl).run((n - 1) * 1e-3)
-        for name in ("e", "u", "k", "back"):
-            np.testing.assert_array_equal(c[name], sim[f"ctl.{name}"], err_msg=name)
-        assert len(p["x"]) == n + 1
-        np.testing.assert_array_equal(p["x"][:n], sim["plant.x"])
     assert "Traceback" not in cerr + rerr
+    codes = {"controller": controller.returncode, "rig": rig.returncode}
+    other = "rig" if stopped == "controller" else "controller"
+    assert codes[stopped] == code and codes[other] == 0, (codes, cerr, rerr)
+    reports = {"controller": _report(tmp_path / "ctl.npz"), "rig": _report(tmp_path / "rig.npz")}
+    assert reports[stopped]["stopped"] == signal.Signals(sig).name
+    n = reports[stopped]["frames"]
+    assert n > 1000
+    # the other side ran frame n on the stopped one's frame n - 1; the final datagram ended it
+    assert reports[other]["peer_ended_at"] == reports[other]["frames"] == n + 1
+    if stopped == "controller":
+        assert "stopped by SIGINT" in out + cerr
+    with np.load(tmp_path / "ctl.npz") as c, np.load(tmp_path / "rig.npz") as p:
+        rows = min(len(c["t"]), len(p["t"]))
+        assert {len(c["t"]), len(p["t"])} == {n, n + 1}
+        np.testing.assert_array_equal(c["t"], np.arange(len(c["t"])) * 1e-3)
+        sim = blockc.compile_system(plant, ctl).run((rows - 1) * 1e-3)
+        for name in ("e", "u", "k", "back"):
+            np.testing.assert_array_equal(c[name][:rows], sim[f"ctl.{name}"], err_msg=name)
+        np.testing.assert_array_equal(p["x"][:rows], sim["plant.x"])
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--priority", "500"], "the SCHED_FIFO priority is 1..99 (or 0: normal scheduling), got 500"),
+    (["--cpu", "4096"], "CPU 4096 is not one this process may use"),
+    (["--histogram", "timing.txt"], "--histogram must name a .png file, got 'timing.txt'"),
+    (["--watchdog", "-1"], "the watchdog counts frames: a whole number >= 0, got -1"),
+    (["--timeout", "0s"], "--timeout"),
+    (["--spin", "3 kg"], "--spin"),
+    (["--connect", "no.such.host.invalid:5555"], "cannot resolve the host 'no.such.host.invalid'"),
+    (["--connect", "5555"], "--connect expects HOST:PORT"),
+    (["--backend", "shm", "--connect", "a/b"], "shm:NAME takes a name of letters"),
+])
+def test_bad_link_options_are_one_clear_message_before_anything_runs(parts, args, message):
+    _, ctl = parts
+    base = ["run", str(ctl), "--backend", "udp", "--connect", "127.0.0.1:9", "--realtime"]
+    if "--connect" in args or "--backend" in args:
+        base = ["run", str(ctl), "--realtime", *([] if "--backend" in args else
+                                                  ["--backend", "udp"])]
+    res = _blockc(*base, *args, timeout=120)
+    assert res.returncode == 1, res.stderr
+    assert message in res.stderr and "Traceback" not in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_where_real_time_is_not_permitted_the_run_says_so_and_goes_on(monkeypatch) -> None:
+    """The fall-back path of the set-up (as root here everything is granted): SCHED_FIFO and
+    mlockall refused, the run at normal priority, with the reason in the report's set-up."""
+    from blockc import realtime
+
+    def refuse(*_args):
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(realtime.os, "sched_setscheduler", refuse)
+    monkeypatch.setattr(realtime, "_libc", _RefusingLibc(realtime._libc))
+    notes = []
+    outcome = realtime.run_linked(lambda: notes.append("ran") or "result", _NoLink(),
+                                  realtime.Priority(fifo=80))
+    assert outcome.result == "result" and notes == ["ran"] and outcome.error is None
+    text = "; ".join(outcome.setup)
+    assert "SCHED_FIFO 80 not permitted (Operation not permitted: it needs CAP_SYS_NICE or an " \
+           "rtprio limit): running at normal priority" in text
+    assert "memory not locked" in text
+
+
+class _RefusingLibc:
+    def __init__(self, libc) -> None:
+        self._libc = libc
+
+    def mlockall(self, _flags) -> int:
+        import ctypes
+
+        ctypes.set_errno(1)
+        return -1
+
+    def __getattr__(self, name):
+        return getattr(self._libc, name)
+
+
+class _NoLink:
+    def stop(self) -> None:
+        pass
