@@ -79,7 +79,7 @@ def test_imports_resolve_relative_to_the_importing_file(tmp_path: Path) -> None:
 def test_codegen_prints_the_module_with_source_comments() -> None:
     out = blockc_cli("codegen", str(EXAMPLES / "spring_pi.blk"))
     assert out.returncode == 0, out.stderr
-    signature = "def run(P, TD, TI, h, n_frames, decim, LOG, IN, OUT, CHK, IO, BUF, COUNTS):"
+    signature = "def run(P, TD, TI, h, n_frames, decim, LOG, IN, OUT, CHK, LINK):"
     assert signature in out.stdout
     assert "# i = DINT(ki * e)    [DINT @ spring_pi:12:7]" in out.stdout
     compile(out.stdout, "codegen.py", "exec")

@@ -97,3 +97,18 @@ def test_images_must_be_whole() -> None:
     with pytest.raises(ValueError, match="128 elements"):
         encode(SENSORS, 1, 1, 0, np.zeros(10))
     assert packet.VERSION == 1
+
+
+def test_the_kernels_checksum_is_zlibs() -> None:
+    """The hardware kernel's CRC-32 (eight bytes a step) against zlib's, on random bytes of
+    every length up to two datagrams' and at odd offsets."""
+    from numba import njit
+
+    from blockc.runtime.hw import _crc32
+
+    crc = njit(lambda buf, start, n: _crc32(buf, start, n))
+    rng = np.random.default_rng(3)
+    data = rng.integers(0, 256, 1200, dtype=np.uint8)
+    for n in [*range(0, 40), 551, 552, 553, 1100]:
+        for start in (0, 1, 7):
+            assert crc(data, start, n) == zlib.crc32(data[start:start + n].tobytes()), (n, start)

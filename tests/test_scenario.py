@@ -60,7 +60,16 @@ def test_a_good_file(tmp_path) -> None:
     ("duration: 2 s", "duration: 2 kg", "5:11", "'duration' must be a time, as '60 s', got "
                                                 "'2 kg'"),
     ("duration: 2 s", "duration: -1 s", "5:11", "'duration' must be a positive time"),
-    ("backend: sim", "backend: udp", "4:10", "unknown backend 'udp'"),
+    ("backend: sim", "backend: fpga", "4:10", "unknown backend 'fpga'; this version has sim, "
+                                              "udp, shm"),
+    ("backend: sim", "backend: sim\nlink: {{realtime: true}}", "5:7",
+     "'link' is for the hardware backends (backend: udp or shm)"),
+    ("backend: sim", "backend: udp\nlink: {{watchdog: -1}}", "5:18",
+     "'watchdog' must be a whole number of frames >= 0"),
+    ("backend: sim", "backend: udp\nlink: {{realtime: 1}}", "5:18",
+     "'realtime' must be true or false"),
+    ("backend: sim", "backend: udp\nlink: {{timeout: 2 kg}}", "5:17", "'timeout' must be a time"),
+    ("backend: sim", "backend: udp\nlink: {{rate: 1}}", "5:8", "unknown key 'rate' in link"),
     ("seeds: [1, 2]", "seeds: [1, two]", "10:8", "'seeds' must be a list of whole numbers"),
     ("seed_param: plant.seed\n", "", "10:8", "'seeds' needs 'seed_param'"),
     ("  plot: ramp.png", "  plot: ramp.jpg", "16:9", "it must end in .png, got 'ramp.jpg'"),
@@ -90,4 +99,4 @@ def test_the_cli_reports_a_bad_scenario_without_a_traceback(tmp_path) -> None:
     out = blockc_cli("run", str(path))
     assert out.returncode == 1
     assert out.stderr.strip() == (f"blockc: error: {path}:4:10: unknown backend 'hw'; this "
-                                  "version has sim")
+                                  "version has sim, udp, shm")

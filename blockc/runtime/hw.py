@@ -100,25 +100,42 @@ _M0, _M1, _M2, _M3 = MAGIC
 _END = ANALOG_AT + 8 * N_ANALOG
 
 
-def _crc_table() -> np.ndarray:
-    table = np.zeros(256, dtype=np.uint32)
+def _crc_tables() -> np.ndarray:
+    """CRC-32 (zlib's polynomial) tables for slicing by 8: a byte's table, then each table
+    the previous one advanced by a zero byte."""
+    table = np.zeros((8, 256), dtype=np.uint32)
     for i in range(256):
         c = i
         for _ in range(8):
             c = (c >> 1) ^ 0xEDB88320 if c & 1 else c >> 1
-        table[i] = c
+        table[0, i] = c
+    for k in range(1, 8):
+        for i in range(256):
+            table[k, i] = (table[k - 1, i] >> 8) ^ table[0, table[k - 1, i] & 0xFF]
     return table
 
 
-_CRC = _crc_table()
+_CRC = _crc_tables()
 _piece = njit(cache=True, nogil=True, inline="always")
+_U8, _U16, _U24 = np.uint32(8), np.uint32(16), np.uint32(24)
 
 
 @_piece
 def _crc32(buf, start: int, n: int) -> int:
+    """zlib.crc32 of buf[start:start + n], eight bytes a step (0.3 us for a datagram, against
+    1.2 us a byte at a time)."""
     c = np.uint32(0xFFFFFFFF)
-    for i in range(start, start + n):
-        c = _CRC[(c ^ buf[i]) & 0xFF] ^ (c >> np.uint32(8))
+    i, whole = start, start + n - n % 8
+    while i < whole:
+        lo = c ^ (np.uint32(buf[i]) | (np.uint32(buf[i + 1]) << _U8)
+                  | (np.uint32(buf[i + 2]) << _U16) | (np.uint32(buf[i + 3]) << _U24))
+        c = (_CRC[7, lo & 0xFF] ^ _CRC[6, (lo >> _U8) & 0xFF] ^ _CRC[5, (lo >> _U16) & 0xFF]
+             ^ _CRC[4, lo >> _U24] ^ _CRC[3, buf[i + 4]] ^ _CRC[2, buf[i + 5]]
+             ^ _CRC[1, buf[i + 6]] ^ _CRC[0, buf[i + 7]])
+        i += 8
+    while i < start + n:
+        c = _CRC[0, (c ^ buf[i]) & 0xFF] ^ (c >> _U8)
+        i += 1
     return int(c ^ np.uint32(0xFFFFFFFF))
 
 
