@@ -76,10 +76,10 @@ def _parser() -> argparse.ArgumentParser:
                     help="log every N-th frame (default 1)")
     sp.add_argument("--out", metavar="FILE", help="write the log as .csv or .npz")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    sp.add_argument("--backend", choices=["sim", "udp", "shm"], default="sim",
-                    help="sim (the diagram alone), or the hardware backend: its I/O images "
-                         "exchanged every frame with an I/O unit or `blockc rig` over UDP or "
-                         "shared memory (docs/io.md)")
+    sp.add_argument("--backend", choices=["sim", "udp", "shm"],
+                    help="sim (the diagram alone; the default), or the hardware backend: its I/O "
+                         "images exchanged every frame with an I/O unit or `blockc rig` over UDP "
+                         "or shared memory (docs/io.md); for a scenario, instead of its own")
     sp.add_argument("--connect", metavar="ADDRESS",
                     help="the I/O unit: HOST:PORT (udp) or NAME (shm)")
     add_link_options(sp, "controller")
@@ -193,6 +193,15 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
 
     scn = scenario.load(args.file)
     scn.params.update(_pairs(args.set, "--set", "plant.speed=2000rpm"))
+    if args.backend is not None:
+        if args.backend != "sim" and scn.disconnect:
+            raise BlockcError(f"{args.file}: 'disconnect' is a wiring fault the sim backend "
+                              f"simulates; it cannot run on the {args.backend} backend")
+        scn.backend = args.backend
+    if args.realtime:
+        if scn.backend == "sim":
+            raise BlockcError("--realtime is for the hardware backends (--backend udp or shm)")
+        scn.link["realtime"] = True
     if args.runs is not None and args.runs < 1:
         raise BlockcError(f"--runs must be a whole number >= 1, got {args.runs}")
     duration = None if args.duration is None else _seconds_arg("--duration", args.duration)
@@ -207,6 +216,11 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
         print(f"compile and load {exp.compile_time:.2f} s; {len(exp.results)} runs of "
               f"{first.frames} frames in {exp.wall:.2f} s ({per_frame:.3f} us/frame, "
               f"{first.frame * 1e6 / per_frame:.0f}x real time per run)")
+        if scn.backend != "sim":
+            from . import rtreport
+
+            for r in exp.results.values():
+                print(rtreport.text(r.report), end="")
         print(experiment.table(exp.rows), end="")
         print(f"wrote {len(exp.files)} files to {scn.out_dir}")
     return 0

@@ -4,7 +4,8 @@ process) on loopback or in shared memory, one run per seed, one after the other.
 
 Each run's logs are merged under the sim backend's names (`ctl.x`, `plant.y`), so the summary,
 the picture and the files are those of a sim run, and a lock-step run can be compared with one
-bit for bit (tests/test_experiment.py).
+bit for bit (tests/test_experiment.py). Free running, the plant's rows are those current at each
+controller row's tick (the ends' frames differ by the ticks each skipped).
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ def _rig_command(scn: Scenario, address: str, duration: float, params: dict, out
 
 def run_seed(scn: Scenario, controller, duration: float, params: dict[str, object]) -> Result:
     """One run: the rig emulator for the plant, the controller on its link; the merged log."""
-    from . import shm, udp
+    from . import rtreport, shm, udp
     from .link import Behaviour
     from .realtime import Priority, run_linked
 
@@ -69,7 +70,10 @@ def run_seed(scn: Scenario, controller, duration: float, params: dict[str, objec
     address = _address(scn)
     with tempfile.TemporaryDirectory(prefix="blockc-rig-") as tmp:
         out = Path(tmp) / "plant.npz"
-        rig = subprocess.Popen(_rig_command(scn, address, duration, plant_params, out),
+        # free running, the rig outlives the controller (each end skips its own ticks), and
+        # the controller's last datagram ends it; in lock-step both run the same frames
+        rig_duration = duration * 1.1 + 1.0 if link_opts["realtime"] else duration
+        rig = subprocess.Popen(_rig_command(scn, address, rig_duration, plant_params, out),
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         try:
             behaviour = Behaviour(timeout=link_opts["timeout"], watchdog=link_opts["watchdog"],
@@ -96,8 +100,26 @@ def run_seed(scn: Scenario, controller, duration: float, params: dict[str, objec
         with np.load(out) as plant_log:
             plant = {n: np.asarray(plant_log[n]) for n in plant_log.files
                      if not n.startswith("rt:")}
+            plant_ticks = np.asarray(plant_log["rt:tick_ns"])
     ctl = outcome.result
-    return _merge(ctl, plant, scn)
+    if link_opts["realtime"]:
+        plant = _on_controller_ticks(plant, plant_ticks, ctl, scn.decimate)
+    merged = _merge(ctl, plant, scn)
+    # the controller's report and frame timing go into the run's log
+    merged.report = rtreport.build(ctl, link, outcome, realtime=link_opts["realtime"])
+    merged.frame_stats = ctl.frame_stats
+    return merged
+
+
+def _on_controller_ticks(plant: dict[str, np.ndarray], plant_ticks: np.ndarray, ctl: Result,
+                         decimate: int) -> dict[str, np.ndarray]:
+    """Free running, each end has its own frames (ticks either skipped are not the other's):
+    the plant's rows as they stood at each controller row's tick, by the one clock of the
+    machine (the newest plant row that had begun by then)."""
+    rig_at = plant_ticks[::decimate][:len(next(iter(plant.values())))]
+    ctl_at = ctl.frame_stats[::decimate, 3][:len(ctl)]
+    row = np.clip(np.searchsorted(rig_at, ctl_at, side="right") - 1, 0, len(rig_at) - 1)
+    return {n: v[row] for n, v in plant.items()}
 
 
 def _merge(ctl: Result, plant: dict[str, np.ndarray], scn: Scenario) -> Result:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .runtime.hw import STATS
+from .runtime.hw import DURATIONS
 
 __all__ = ["PERCENTILES", "build", "histogram", "text"]
 
@@ -30,7 +30,8 @@ def _summary(ns: np.ndarray) -> dict[str, float]:
 
 def build(result, link, outcome, *, realtime: bool) -> dict:
     """The report of `result` (a Result of a run on `link`, RunOutcome `outcome`)."""
-    stats = result.frame_stats if result.frame_stats is not None else np.zeros((0, 3))
+    stats = (result.frame_stats if result.frame_stats is not None
+             else np.zeros((0, len(DURATIONS))))
     counts = dict(result.io_counts)
     frames = int(result.frames)
     report: dict = {
@@ -45,7 +46,7 @@ def build(result, link, outcome, *, realtime: bool) -> dict:
     }
     # the first frame starts the clock and has no input: it is left out of the figures
     body = stats[1:frames]
-    for i, name in enumerate(STATS):
+    for i, name in enumerate(DURATIONS):
         if name == "lateness" and not realtime:
             continue
         report[f"{name}_us"] = _summary(body[:, i])
@@ -68,7 +69,7 @@ def text(report: dict) -> str:
     if "overruns" in report:
         lines.append(f"  overruns {report['overruns']} ({report['missed_per_10000']:.2f} per "
                      f"10,000 frames), ticks skipped {report['skipped_ticks']}")
-    for name in STATS:
+    for name in DURATIONS:
         s = report.get(f"{name}_us")
         if s:
             lines.append(f"  {name:9s} us: " + ", ".join(
@@ -92,7 +93,7 @@ def histogram(result, report: dict, path: str | Path) -> Path:
     import matplotlib.pyplot as plt
 
     stats = result.frame_stats[1:result.frames] / 1e3
-    shown = [(i, n) for i, n in enumerate(STATS) if f"{n}_us" in report]
+    shown = [(i, n) for i, n in enumerate(DURATIONS) if f"{n}_us" in report]
     fig, axes = plt.subplots(len(shown), 1, figsize=(8, 2.4 * len(shown)), squeeze=False)
     for ax, (i, name) in zip(axes[:, 0], shown, strict=True):
         values = stats[:, i]

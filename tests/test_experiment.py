@@ -60,3 +60,36 @@ def test_the_scenario_on_the_udp_backend_is_the_sim_backend_bit_for_bit(tmp_path
     for name in hw.names:
         np.testing.assert_array_equal(hw[name], sim[name], err_msg=name)
     assert hw.io_counts["lost"] == 0 and hw.io_counts["timeout"] == 0
+
+
+def test_the_scenario_runs_free_running_in_real_time(tmp_path) -> None:
+    """`link: {realtime: true}`: both ends paced at the 100 us frame, each on its own clock; the
+    plant's rows are lined up with the controller's by the machine's clock."""
+    scn = scenario.load(ROOT / "scenarios" / "torque_ramp.yaml")
+    scn.log, scn.out_dir, scn.backend = LOG, tmp_path, "udp"
+    scn.link["realtime"] = True
+    exp = experiment.run(scn, duration=0.5, runs=1, progress=False)
+    r = exp.results[1]
+    assert len(r) == 501 and r.t[-1] == 0.5  # every 10th frame of 5001
+    plant = [n for n in r.names if n.startswith("plant.")]
+    assert plant and all(np.all(np.isfinite(r[n])) for n in plant)
+    assert r.io_counts["accepted"] > 1000  # one datagram a frame from the rig, most frames
+
+
+def test_free_running_plant_rows_are_those_current_at_each_controller_tick() -> None:
+    """The alignment, on made-up ticks: the rig skipped two ticks after its third frame, and
+    began 30 us after the controller."""
+    from blockc import experiment_hw
+    from blockc.result import Result
+
+    h = 100_000
+    ctl_ticks = np.arange(8) * h
+    rig_ticks = 30_000 + np.array([0, 1, 2, 5, 6, 7, 8, 9]) * h
+    ctl = Result(np.zeros((8, 1)), [], 1e-4, 8, 0.0, "ctl")
+    ctl.frame_stats = np.zeros((8, 4), dtype=np.int64)
+    ctl.frame_stats[:, 3] = ctl_ticks
+    plant = {"t": np.arange(8) * 1e-4, "x": np.arange(8.0)}
+    rows = experiment_hw._on_controller_ticks(plant, rig_ticks, ctl, 1)
+    # controller tick 0 is before the rig's first frame (its first row stands in); ticks 1, 2
+    # see rig frames 0, 1; ticks 3, 4, 5 see rig frame 2 (then it skipped); 6 sees 3, 7 sees 4
+    np.testing.assert_array_equal(rows["x"], [0, 0, 1, 2, 2, 2, 3, 4])

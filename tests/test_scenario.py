@@ -100,3 +100,18 @@ def test_the_cli_reports_a_bad_scenario_without_a_traceback(tmp_path) -> None:
     assert out.returncode == 1
     assert out.stderr.strip() == (f"blockc: error: {path}:4:10: unknown backend 'hw'; this "
                                   "version has sim, udp, shm")
+
+
+def test_the_command_line_can_move_a_scenario_to_a_hardware_backend(tmp_path) -> None:
+    """`--backend udp` and `--realtime` apply to a scenario; where they cannot, one message."""
+    path = _write(tmp_path, GOOD)
+    out = blockc_cli("run", str(path), "--realtime")
+    assert out.returncode == 1 and "Traceback" not in out.stderr
+    assert out.stderr.strip() == ("blockc: error: --realtime is for the hardware backends "
+                                  "(--backend udp or shm)")
+    unplugged = _write(tmp_path, GOOD.replace("backend: sim", "backend: sim\ndisconnect: "
+                                                              "[ctl.AI2]"))
+    out = blockc_cli("run", str(unplugged), "--backend", "udp")
+    assert out.returncode == 1
+    assert out.stderr.strip() == (f"blockc: error: {unplugged}: 'disconnect' is a wiring fault "
+                                  "the sim backend simulates; it cannot run on the udp backend")

@@ -34,7 +34,7 @@ from ..blocks.io import IMAGE_SIZE, N_ANALOG, N_DIGITAL
 from ..packet import ANALOG_AT, CRC_AT, FINAL, LINES_AT, MAGIC, REJECTIONS, SIZE, VERSION
 from .pacing import now_ns, sleep_until
 
-__all__ = ["COUNTERS", "IO_SIZE", "MAP_ROWS", "RING_BYTES", "SLOTS", "STATS", "Io",
+__all__ = ["COUNTERS", "DURATIONS", "IO_SIZE", "MAP_ROWS", "RING_BYTES", "SLOTS", "STATS", "Io",
            "frame_end_", "frame_last_", "frame_start_", "tripped_"]
 
 llvm.load_library_permanently(ctypes.util.find_library("c"))
@@ -80,7 +80,10 @@ class Io(IntEnum):
 
 
 IO_SIZE = 64
-STATS = ("lateness", "compute", "io")  # per frame, ns: the columns of ST
+# per frame, ns: the columns of ST; "tick" is when the frame began (CLOCK_MONOTONIC), which
+# lines up the logs of two free-running ends on one machine
+STATS = ("lateness", "compute", "io", "tick")
+DURATIONS = STATS[:3]
 # lost: sequence numbers the accepted stream skipped (dropped, rejected or out of order);
 # old: in order, but a frame older than the one a lock-step frame waits for
 # source: a datagram from an address other than the peer's (UDP)
@@ -383,6 +386,7 @@ def frame_start_(LINK, IN, k) -> int:
     if k < ST.shape[0]:
         ST[k, 0] = lateness
         ST[k, 2] = t_in - t_start
+        ST[k, 3] = t_start
     return 0
 
 
