@@ -92,7 +92,7 @@ def bare_pacing(duration: float, spin: str) -> dict:
     from numba import njit
 
     from blockc.program import _seconds
-    from blockc.realtime import Priority, _apply, _restore
+    from blockc.realtime import Priority, _apply, _restore, lock_memory
     from blockc.runtime.pacing import now_ns, sleep_until
 
     @njit(nogil=True)
@@ -107,7 +107,7 @@ def bare_pacing(duration: float, spin: str) -> dict:
     setup: list[str] = []
 
     def work() -> None:
-        setup.extend(_apply(Priority()))
+        setup.extend(_apply(Priority()) + lock_memory(Priority()))
         loop(io, period, spin_ns, late)
         _restore()
 

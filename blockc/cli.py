@@ -128,12 +128,15 @@ def _cmd_rig(args: argparse.Namespace) -> int:
     from .cli_link import check_options, open_for, run_on_link
 
     _check_out(args)
+    from .realtime import lock_memory
+
     behaviour, priority = check_options(args, rig=True)
     program = _program(args, hardware=True)
+    setup = lock_memory(priority)
     if not args.quiet:
         print(f"rig: {program.ir.name} waiting on {args.listen}", flush=True)
     return run_on_link(args, program, open_for(args, args.listen, True, "udp", behaviour),
-                       priority)
+                       priority, setup)
 
 
 def _check_out(args: argparse.Namespace) -> None:
@@ -243,10 +246,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         if not args.connect:
             where = "HOST:PORT" if args.backend == "udp" else "NAME"
             raise BlockcError(f"--backend {args.backend} needs --connect {where} (the I/O unit)")
+        from .realtime import lock_memory
+
         behaviour, priority = check_options(args, rig=False)
         program = _program(args, hardware=True)
+        setup = lock_memory(priority)
         link = open_for(args, args.connect, False, args.backend, behaviour)
-        return run_on_link(args, program, link, priority)
+        return run_on_link(args, program, link, priority, setup)
     program = _program(args)
     try:
         inputs = {k: v for k, v in _pairs(args.input, "--input", "AI3=2.5").items()}

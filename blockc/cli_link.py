@@ -81,7 +81,7 @@ def open_for(args: argparse.Namespace, address: str, rig: bool, transport: str, 
     return udp.listen(host_port, behaviour) if rig else udp.connect(host_port, behaviour)
 
 
-def run_on_link(args: argparse.Namespace, program, link, priority) -> int:
+def run_on_link(args: argparse.Namespace, program, link, priority, setup: list[str]) -> int:
     """Run on the link; write the log (also up to a fault or a stop), the report and the
     histogram; exit 128 + the signal's number after a stop by SIGINT or SIGTERM."""
     import signal
@@ -96,7 +96,7 @@ def run_on_link(args: argparse.Namespace, program, link, priority) -> int:
     try:
         outcome = realtime.run_linked(
             lambda: program.run(duration, frame=args.frame, decimate=args.decimate,
-                                link=link), link, priority)
+                                link=link), link, priority, setup)
     finally:
         link.close()
     error = outcome.error

@@ -62,7 +62,7 @@ def run_seed(scn: Scenario, controller, duration: float, params: dict[str, objec
     """One run: the rig emulator for the plant, the controller on its link; the merged log."""
     from . import rtreport, shm, udp
     from .link import Behaviour
-    from .realtime import Priority, run_linked
+    from .realtime import Priority, lock_memory, run_linked
 
     plant_params = {k[6:]: v for k, v in params.items() if k.startswith("plant.")}
     ctl_params = {k[4:]: v for k, v in params.items() if k.startswith("ctl.")}
@@ -78,6 +78,8 @@ def run_seed(scn: Scenario, controller, duration: float, params: dict[str, objec
         try:
             behaviour = Behaviour(timeout=link_opts["timeout"], watchdog=link_opts["watchdog"],
                                   realtime=link_opts["realtime"])
+            priority = Priority() if link_opts["realtime"] else None
+            setup = lock_memory(priority)
             name = shm.parse_name(address, "the rig's address")
             link = (shm.open_link(name, behaviour, hello_wait=600.0) if name else
                     udp.connect(udp.parse_address(address, "the rig's address"), behaviour,
@@ -86,7 +88,7 @@ def run_seed(scn: Scenario, controller, duration: float, params: dict[str, objec
                 outcome = run_linked(
                     lambda: controller.run(duration, frame=scn.frame, params=ctl_params,
                                            decimate=scn.decimate, link=link),
-                    link, Priority() if link_opts["realtime"] else None)
+                    link, priority, setup)
             finally:
                 link.close()
             _, err = rig.communicate(timeout=600)

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 from .errors import BlockcError
 
-__all__ = ["Priority", "RunOutcome", "run_linked"]
+__all__ = ["Priority", "RunOutcome", "lock_memory", "run_linked"]
 
 _PR_SET_TIMERSLACK = 29
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
@@ -71,13 +71,18 @@ def _apply(priority: Priority) -> list[str]:
                          "CAP_SYS_NICE or an rtprio limit): running at normal priority")
     else:
         notes.append("normal scheduling (--priority 0)")
-    if priority.lock_memory:
-        if _libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) == 0:
-            notes.append("memory locked")
-        else:
-            notes.append(f"memory not locked ({os.strerror(ctypes.get_errno())}: it needs "
-                         "CAP_IPC_LOCK or a memlock limit)")
     return notes
+
+
+def lock_memory(priority: Priority | None) -> list[str]:
+    """Lock the process's memory (mlockall), before the link opens: locking a process with
+    LLVM loaded takes a while, and the peer's clock may already run."""
+    if priority is None or not priority.lock_memory:
+        return []
+    if _libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) == 0:
+        return ["memory locked"]
+    return [f"memory not locked ({os.strerror(ctypes.get_errno())}: it needs CAP_IPC_LOCK or a "
+            "memlock limit)"]
 
 
 def _restore() -> None:
@@ -97,15 +102,16 @@ class RunOutcome:
     signal: str | None = None  # the signal that stopped the run
 
 
-def run_linked(run, link, priority: Priority | None) -> RunOutcome:
+def run_linked(run, link, priority: Priority | None, setup: list[str] = ()) -> RunOutcome:
     """Call `run()` (a Program.run bound to `link`) in a worker thread, with the real-time set-up
     if `priority` is given; SIGINT and SIGTERM stop it at a frame boundary. What `run` raised
-    is in the outcome's `error`, for the caller to write what was logged first."""
+    is in the outcome's `error`, for the caller to write what was logged first. `setup` is what
+    lock_memory said."""
     outcome = RunOutcome()
 
     def work() -> None:
         if priority is not None:
-            outcome.setup = _apply(priority)
+            outcome.setup = _apply(priority) + list(setup)
         t0, c0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_THREAD)
         try:
             outcome.result = run()

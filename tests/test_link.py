@@ -235,7 +235,8 @@ def test_real_time_runs_are_paced_and_reported(parts, tmp_path) -> None:
     report (in the log file and the PNG) has what the frames did."""
     plant, ctl = parts
     port = _free_port()
-    rig = _rig(plant, port, tmp_path / "rig.npz", "--duration", "0.6s", "--realtime",
+    # each end starts its clock when it is ready; the controller's last datagram ends the rig
+    rig = _rig(plant, port, tmp_path / "rig.npz", "--duration", "60s", "--realtime",
                "--priority", "0")
     try:
         t0 = time.perf_counter()
@@ -248,6 +249,7 @@ def test_real_time_runs_are_paced_and_reported(parts, tmp_path) -> None:
     assert rig.returncode == 0, err
     report = _report(tmp_path / "ctl.npz")
     assert report["mode"] == "real time, free running" and report["frames"] == 501
+    assert _report(tmp_path / "rig.npz")["peer_ended_at"] is not None
     # paced: 501 frames of 1 ms (and any skipped ticks) take their time; unpaced they take ~20 ms
     wall = report["wall_s"]
     assert wall >= 0.5 + 1e-3 * report["skipped_ticks"] - 0.01 and wall < time.perf_counter() - t0
@@ -385,8 +387,9 @@ def test_where_real_time_is_not_permitted_the_run_says_so_and_goes_on(monkeypatc
     monkeypatch.setattr(realtime.os, "sched_setscheduler", refuse)
     monkeypatch.setattr(realtime, "_libc", _RefusingLibc(realtime._libc))
     notes = []
+    priority = realtime.Priority(fifo=80)
     outcome = realtime.run_linked(lambda: notes.append("ran") or "result", _NoLink(),
-                                  realtime.Priority(fifo=80))
+                                  priority, realtime.lock_memory(priority))
     assert outcome.result == "result" and notes == ["ran"] and outcome.error is None
     text = "; ".join(outcome.setup)
     assert "SCHED_FIFO 80 not permitted (Operation not permitted: it needs CAP_SYS_NICE or an " \
