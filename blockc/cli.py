@@ -210,13 +210,13 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
     duration = None if args.duration is None else _seconds_arg("--duration", args.duration)
     if not args.quiet:
         print(f"{scn.name}: {scn.plant.name} + {scn.controller.name} on the {scn.backend} "
-              f"backend, {len(scn.seeds[:args.runs] if args.runs else scn.seeds)} runs")
+              f"backend, {_count(len(scn.seeds[:args.runs] if args.runs else scn.seeds), 'run')}")
     exp = experiment.run(scn, duration=duration, runs=args.runs, progress=not args.quiet)
     if not args.quiet:
         frames = sum(r.frames for r in exp.results.values())
         per_frame = sum(r.wall_time for r in exp.results.values()) / max(frames, 1) * 1e6
         first = next(iter(exp.results.values()))
-        print(f"compile and load {exp.compile_time:.2f} s; {len(exp.results)} runs of "
+        print(f"compile and load {exp.compile_time:.2f} s; {_count(len(exp.results), 'run')} of "
               f"{first.frames} frames in {exp.wall:.2f} s ({per_frame:.3f} us/frame, "
               f"{first.frame * 1e6 / per_frame:.0f}x real time per run)")
         if scn.backend != "sim":
@@ -227,6 +227,10 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
         print(experiment.table(exp.rows), end="")
         print(f"wrote {len(exp.files)} files to {scn.out_dir}")
     return 0
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" + ("" if n == 1 else "s")
 
 
 def _seconds_arg(option: str, text: str) -> float:
