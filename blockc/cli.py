@@ -226,6 +226,12 @@ def _cmd_scenario(args: argparse.Namespace) -> int:
                 print(rtreport.text(r.report), end="")
         print(experiment.table(exp.rows), end="")
         print(f"wrote {len(exp.files)} files to {scn.out_dir}")
+    if exp.stopped:
+        import signal
+
+        print(f"{scn.name}: stopped by {exp.stopped} after {_count(len(exp.results), 'run')} "
+              f"(the last one up to the stop); the logs are written", file=sys.stderr)
+        return 128 + signal.Signals[exp.stopped].value
     return 0
 
 

@@ -35,6 +35,7 @@ class Experiment:
     files: list[Path]
     wall: float  # seconds for all the runs (compile excluded)
     compile_time: float
+    stopped: str | None = None  # the signal that stopped a hardware run (the rest not run)
 
 
 def _progress(done: int, total: int, started: float, stream) -> None:
@@ -74,22 +75,39 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
     def one(seed: int) -> Result:
         extra = {scn.seed_param: float(seed)} if scn.seed_param else {}
         if hardware:
-            return experiment_hw.run_seed(scn, program, T, {**scn.params, **extra})
+            return experiment_hw.run_seed(scn, program, T, {**scn.params, **extra},
+                                          notify=_say if show else None)
         return program.run(T, frame=scn.frame, params={**scn.params, **extra},
                            decimate=scn.decimate)
 
     stream = sys.stderr
     show = progress and stream is not None
+
+    def _say(text: str) -> None:
+        stream.write(f"  {text}\n")
+        stream.flush()
+
     started = time.perf_counter()
     results: dict[int, Result] = {}
-    # one rig at a time: a hardware run has the machine to itself
-    n_workers = 1 if hardware else workers or min(len(seeds), os.cpu_count() or 1)
-    with ThreadPoolExecutor(max_workers=n_workers) as pool:
-        futures = {seed: pool.submit(one, seed) for seed in seeds}
+    stopped = None
+    if hardware:
+        # one rig at a time, from this thread: a hardware run has the machine to itself, and
+        # Ctrl-C stops it at a frame boundary (blockc/realtime.py), the runs so far kept
         for i, seed in enumerate(seeds, start=1):
-            results[seed] = futures[seed].result()
             if show:
-                _progress(i, len(seeds), started, stream)
+                _say(f"run {i} of {len(seeds)} (seed {seed}) on the {scn.backend} backend")
+            results[seed] = one(seed)
+            stopped = results[seed].report.get("stopped")
+            if stopped:
+                break
+    else:
+        n_workers = workers or min(len(seeds), os.cpu_count() or 1)
+        with ThreadPoolExecutor(max_workers=n_workers) as pool:
+            futures = {seed: pool.submit(one, seed) for seed in seeds}
+            for i, seed in enumerate(seeds, start=1):
+                results[seed] = futures[seed].result()
+                if show:
+                    _progress(i, len(seeds), started, stream)
     wall = time.perf_counter() - started
 
     try:
@@ -106,7 +124,7 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
     files += _write_summary(scn, rows)
     if scn.plot:
         files.append(composite(scn, results))
-    return Experiment(scn, results, rows, files, wall, compile_time)
+    return Experiment(scn, results, rows, files, wall, compile_time, stopped)
 
 
 def _window(r: Result, span: list[float]) -> np.ndarray:

@@ -58,8 +58,10 @@ def _rig_command(scn: Scenario, address: str, duration: float, params: dict, out
     return cmd
 
 
-def run_seed(scn: Scenario, controller, duration: float, params: dict[str, object]) -> Result:
-    """One run: the rig emulator for the plant, the controller on its link; the merged log."""
+def run_seed(scn: Scenario, controller, duration: float, params: dict[str, object],
+             notify=None) -> Result:
+    """One run: the rig emulator for the plant, the controller on its link; the merged log.
+    `notify(text)`, if given, hears when the run begins."""
     from . import rtreport, shm, udp
     from .link import Behaviour
     from .realtime import Priority, lock_memory, run_linked
@@ -84,6 +86,8 @@ def run_seed(scn: Scenario, controller, duration: float, params: dict[str, objec
             link = (shm.open_link(name, behaviour, hello_wait=600.0) if name else
                     udp.connect(udp.parse_address(address, "the rig's address"), behaviour,
                                 hello_wait=600.0))
+            if notify is not None:
+                notify(f"running on {link.transport} with the rig at {link.peer}")
             try:
                 outcome = run_linked(
                     lambda: controller.run(duration, frame=scn.frame, params=ctl_params,
@@ -127,7 +131,9 @@ def _on_controller_ticks(plant: dict[str, np.ndarray], plant_ticks: np.ndarray, 
 def _merge(ctl: Result, plant: dict[str, np.ndarray], scn: Scenario) -> Result:
     time_column = next(iter(plant))
     rows = min(len(ctl), len(plant[time_column]))
-    if len(ctl) != len(plant[time_column]):
+    # a controller stopped by a signal ends the rig one frame later: it has a row more
+    if len(ctl) != len(plant[time_column]) and not (ctl.stopped_at is not None
+                                                     and rows == len(ctl)):
         raise SimulationError(f"the controller logged {len(ctl)} rows and the rig "
                               f"{len(plant[time_column])}: the run did not complete", None, ctl)
     names, columns = [], [ctl.t[:rows]]

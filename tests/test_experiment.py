@@ -93,3 +93,40 @@ def test_free_running_plant_rows_are_those_current_at_each_controller_tick() -> 
     # controller tick 0 is before the rig's first frame (its first row stands in); ticks 1, 2
     # see rig frames 0, 1; ticks 3, 4, 5 see rig frame 2 (then it skipped); 6 sees 3, 7 sees 4
     np.testing.assert_array_equal(rows["x"], [0, 0, 1, 2, 2, 2, 3, 4])
+
+
+def test_ctrl_c_stops_a_hardware_scenario_with_its_log_written(tmp_path) -> None:
+    """SIGINT during a scenario run on the udp backend: the run stops at a frame boundary, its
+    log up to the stop is written (the sim backend's, row for row), and blockc exits 130."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from .test_system import CONTROLLER, PLANT
+
+    (tmp_path / "plant.blk").write_text(PLANT)
+    (tmp_path / "ctl.blk").write_text(CONTROLLER)
+    (tmp_path / "s.yaml").write_text(
+        "name: long\nplant: plant.blk\ncontroller: ctl.blk\nbackend: udp\nduration: 600 s\n"
+        "log: [ctl.u, ctl.k, plant.x]\noutputs:\n  dir: out\n")
+    run = subprocess.Popen([sys.executable, "-m", "blockc", "run", str(tmp_path / "s.yaml")],
+                           cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        while "running on UDP" not in run.stderr.readline():
+            assert run.poll() is None
+        time.sleep(2.0)
+        run.send_signal(signal.SIGINT)
+        out, err = run.communicate(timeout=120)
+    finally:
+        run.kill()
+    assert run.returncode == 130, err
+    assert "long: stopped by SIGINT after 1 run" in err and "Traceback" not in err
+    log = np.load(tmp_path / "out" / "long_seed0.npz")
+    n = len(log["t"])
+    assert n > 1000 and "rt:report" in log.files
+    from blockc import compile_system
+
+    sim = compile_system(tmp_path / "plant.blk", tmp_path / "ctl.blk").run((n - 1) * 1e-3)
+    for name in ("ctl.u", "ctl.k", "plant.x"):
+        np.testing.assert_array_equal(log[name], sim[name], err_msg=name)
