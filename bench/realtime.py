@@ -27,9 +27,7 @@ Run: python bench/realtime.py [--duration S] [--transports udp,shm] [--spin 20us
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import socket
 import subprocess
 import sys
 import tempfile
@@ -37,27 +35,17 @@ from pathlib import Path
 
 import numpy as np
 
+from blockc.link import local_address
+from blockc.rtreport import read as _report
+
 ROOT = Path(__file__).resolve().parent.parent
 PLANT = ROOT / "models" / "engine" / "engine4.blk"
 CONTROLLER = ROOT / "controllers" / "engine_ctl.blk"
 PLANT_SET = ["--set", "bus=1", "--set", "throttle_deg=5"]  # as scenarios/torque_ramp.yaml
 
 
-def _address(transport: str) -> str:
-    if transport == "shm":
-        return f"shm:bench-{os.getpid()}"
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return f"127.0.0.1:{s.getsockname()[1]}"
-
-
-def _report(path: Path) -> dict:
-    with np.load(path) as data:
-        return json.loads(str(data["rt:report"]))
-
-
 def one(transport: str, duration: float, realtime: bool, spin: str, tmp: Path) -> tuple:
-    address = _address(transport)
+    address = local_address(transport)
     rt = ["--realtime", "--spin", spin] if realtime else []
     blockc = [sys.executable, "-m", "blockc"]
     rig = subprocess.Popen(

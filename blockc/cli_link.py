@@ -68,17 +68,13 @@ def check_options(args: argparse.Namespace, rig: bool):
 
 
 def open_for(args: argparse.Namespace, address: str, rig: bool, transport: str, behaviour):
-    """Open the link: listen (the rig) or connect (a controller) on UDP or shared memory."""
-    from . import shm, udp
+    """Open the link: listen (the rig) or connect (a controller); with `--backend shm` the
+    address may be the bare NAME."""
+    from .link import open_at
 
-    what = "--listen" if rig else "--connect"
-    name = shm.parse_name(address, what)
-    if transport == "shm" and name is None:
-        name = shm.parse_name(f"shm:{address}", what)
-    if name is not None:
-        return shm.create(name, behaviour) if rig else shm.open_link(name, behaviour)
-    host_port = udp.parse_address(address, what)
-    return udp.listen(host_port, behaviour) if rig else udp.connect(host_port, behaviour)
+    if transport == "shm" and not address.startswith("shm:"):
+        address = f"shm:{address}"
+    return open_at(address, behaviour, unit=rig, what="--listen" if rig else "--connect")
 
 
 def run_on_link(args: argparse.Namespace, program, link, priority, setup: list[str]) -> int:

@@ -10,8 +10,6 @@ controller row's tick (the ends' frames differ by the ticks each skipped).
 
 from __future__ import annotations
 
-import os
-import socket
 import subprocess
 import sys
 import tempfile
@@ -30,14 +28,6 @@ def split(names: list[str], part: str) -> list[str]:
     """The names of one part (`plant.` or `ctl.`), without the prefix."""
     prefix = part + "."
     return [n[len(prefix):] for n in names if n.startswith(prefix)]
-
-
-def _address(scn: Scenario) -> str:
-    if scn.backend == "shm":
-        return f"shm:scenario-{os.getpid()}-{scn.name}"
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return f"127.0.0.1:{s.getsockname()[1]}"
 
 
 def _rig_command(scn: Scenario, address: str, duration: float, params: dict, out: Path):
@@ -62,14 +52,14 @@ def run_seed(scn: Scenario, controller, duration: float, params: dict[str, objec
              notify=None) -> Result:
     """One run: the rig emulator for the plant, the controller on its link; the merged log.
     `notify(text)`, if given, hears when the run begins."""
-    from . import rtreport, shm, udp
-    from .link import Behaviour
+    from . import rtreport
+    from .link import Behaviour, local_address, open_at
     from .realtime import Priority, lock_memory, run_linked
 
     plant_params = {k[6:]: v for k, v in params.items() if k.startswith("plant.")}
     ctl_params = {k[4:]: v for k, v in params.items() if k.startswith("ctl.")}
     link_opts = scn.link
-    address = _address(scn)
+    address = local_address(scn.backend)
     with tempfile.TemporaryDirectory(prefix="blockc-rig-") as tmp:
         out = Path(tmp) / "plant.npz"
         # free running, the rig outlives the controller (each end skips its own ticks), and
@@ -82,10 +72,8 @@ def run_seed(scn: Scenario, controller, duration: float, params: dict[str, objec
                                   realtime=link_opts["realtime"])
             priority = Priority() if link_opts["realtime"] else None
             setup = lock_memory(priority)
-            name = shm.parse_name(address, "the rig's address")
-            link = (shm.open_link(name, behaviour, hello_wait=600.0) if name else
-                    udp.connect(udp.parse_address(address, "the rig's address"), behaviour,
-                                hello_wait=600.0))
+            link = open_at(address, behaviour, unit=False, what="the rig's address",
+                           hello_wait=600.0)
             if notify is not None:
                 notify(f"running on {link.transport} with the rig at {link.peer}")
             try:

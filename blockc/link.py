@@ -5,7 +5,9 @@ how the link behaves (docs/io.md). blockc/udp.py and blockc/shm.py open one.
 
 from __future__ import annotations
 
+import itertools
 import mmap
+import os
 import socket
 import struct
 from dataclasses import dataclass
@@ -18,7 +20,8 @@ from .errors import BlockcError
 from .packet import SIZE
 from .runtime.hw import COUNTERS, IO_SIZE, MAP_ROWS, STATS, Io
 
-__all__ = ["DEFAULT", "Behaviour", "Link", "WATCHDOG_POLICIES", "OVERRUN_POLICIES"]
+__all__ = ["DEFAULT", "Behaviour", "Link", "OVERRUN_POLICIES", "WATCHDOG_POLICIES",
+           "local_address", "open_at"]
 
 WATCHDOG_POLICIES = ("stop", "continue")
 OVERRUN_POLICIES = ("skip", "stop")
@@ -82,7 +85,7 @@ class Link:
         io[Io.WATCHDOG] = b.watchdog
         io[Io.ON_TRIP] = WATCHDOG_POLICIES.index(b.on_watchdog)
         io[Io.SAFE_INPUTS] = int(b.safe_inputs)
-        io[Io.FREE] = io[Io.PACED] = int(b.realtime)
+        io[Io.REALTIME] = int(b.realtime)
         io[Io.ON_OVERRUN] = OVERRUN_POLICIES.index(b.on_overrun)
         io[Io.SPIN] = round(b.spin * 1e9)
         io[Io.SHM] = int(shared is not None)
@@ -128,3 +131,30 @@ class Link:
         self.shm = np.zeros(1, dtype=np.uint8)  # let go of the mapping before it is closed
         if self._on_close is not None:
             self._on_close()
+
+
+def open_at(address: str, behaviour: Behaviour, *, unit: bool, what: str,
+            hello_wait: float | None = None) -> Link:
+    """Open a session at `address`, HOST:PORT (UDP) or shm:NAME (shared memory): as the unit
+    (listen, the rig) or as the controller (connect). `what` names the address in messages."""
+    from . import shm, udp
+
+    wait = {} if hello_wait is None else {"hello_wait": hello_wait}
+    name = shm.parse_name(address, what)
+    if name is not None:
+        return (shm.create if unit else shm.open_link)(name, behaviour, **wait)
+    host_port = udp.parse_address(address, what)
+    return (udp.listen if unit else udp.connect)(host_port, behaviour, **wait)
+
+
+_names = itertools.count()
+
+
+def local_address(transport: str) -> str:
+    """An address free on this machine for a rig: a loopback UDP port, or a shared-memory
+    name of this process."""
+    if transport == "shm":
+        return f"shm:local-{os.getpid()}-{next(_names)}"
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return f"127.0.0.1:{s.getsockname()[1]}"

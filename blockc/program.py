@@ -203,14 +203,15 @@ class Program:
         params = dict(params or {})
         if self._structural_change(params):
             return self.with_params(**params).run(duration, frame=frame, decimate=decimate,
-                                                  inputs=inputs)
+                                                  inputs=inputs, link=link)
         h = self.ir.frame if frame is None else _seconds("frame", frame)
         if h != self.ir.frame and any(t.period_time is not None or t.offset_time is not None
                                       for t in self.ir.tasks):
             # task periods written as times are whole numbers of frames of the compiled frame
             return Program(self._source, self.overrides, method=self._method,
-                           log=self._log_request, frame=h, loops=self._loops).run(
-                duration, params=params, decimate=decimate, inputs=inputs)
+                           log=self._log_request, frame=h, loops=self._loops,
+                           hardware=self._hardware).run(
+                duration, params=params, decimate=decimate, inputs=inputs, link=link)
         T = _seconds("duration", duration, allow_zero=True)
         if isinstance(decimate, bool) or not isinstance(decimate, int) or decimate < 1:
             raise BlockcError(f"decimate must be a whole number >= 1, got {decimate!r}")

@@ -13,7 +13,7 @@ import numpy as np
 
 from .runtime.hw import DURATIONS
 
-__all__ = ["PERCENTILES", "build", "histogram", "text"]
+__all__ = ["PERCENTILES", "build", "histogram", "read", "text"]
 
 PERCENTILES = (50.0, 99.0, 99.9)
 
@@ -115,5 +115,7 @@ def histogram(result, report: dict, path: str | Path) -> Path:
     return out
 
 
-def to_json(report: dict) -> str:
-    return json.dumps(report, indent=1)
+def read(path: str | Path) -> dict:
+    """The report inside a run's .npz log."""
+    with np.load(path) as data:
+        return json.loads(str(data["rt:report"]))

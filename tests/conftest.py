@@ -28,6 +28,16 @@ def spring_pi():
     return blockc.compile_file(EXAMPLES / "spring_pi.blk")
 
 
+@pytest.fixture()
+def parts(tmp_path) -> tuple[Path, Path]:
+    """The small plant and controller of tests/test_system.py as files: plant.blk, ctl.blk."""
+    from .test_system import CONTROLLER, PLANT
+
+    (tmp_path / "plant.blk").write_text(PLANT)
+    (tmp_path / "ctl.blk").write_text(CONTROLLER)
+    return tmp_path / "plant.blk", tmp_path / "ctl.blk"
+
+
 def assert_error_at(load, path: Path, where: str, message: str) -> None:
     """`load(path)` fails with one message that starts with `path:line:col: ` and says
     `message`: how each located mistake in a YAML file is checked."""

@@ -95,7 +95,7 @@ def test_free_running_plant_rows_are_those_current_at_each_controller_tick() -> 
     np.testing.assert_array_equal(rows["x"], [0, 0, 1, 2, 2, 2, 3, 4])
 
 
-def test_ctrl_c_stops_a_hardware_scenario_with_its_log_written(tmp_path) -> None:
+def test_ctrl_c_stops_a_hardware_scenario_with_its_log_written(parts, tmp_path) -> None:
     """SIGINT during a scenario run on the udp backend: the run stops at a frame boundary, its
     log up to the stop is written (the sim backend's, row for row), and blockc exits 130."""
     import signal
@@ -103,10 +103,6 @@ def test_ctrl_c_stops_a_hardware_scenario_with_its_log_written(tmp_path) -> None
     import sys
     import time
 
-    from .test_system import CONTROLLER, PLANT
-
-    (tmp_path / "plant.blk").write_text(PLANT)
-    (tmp_path / "ctl.blk").write_text(CONTROLLER)
     (tmp_path / "s.yaml").write_text(
         "name: long\nplant: plant.blk\ncontroller: ctl.blk\nbackend: udp\nduration: 600 s\n"
         "log: [ctl.u, ctl.k, plant.x]\noutputs:\n  dir: out\n")

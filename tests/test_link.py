@@ -5,7 +5,6 @@ processes and real sockets on loopback; every run is bounded in time."""
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import socket
@@ -20,23 +19,12 @@ import pytest
 import blockc
 from blockc import packet, shm, udp
 from blockc.link import Behaviour
+from blockc.rtreport import read as _report
 
 from .conftest import ROOT
 from .faulty_proxy import FaultyProxy
-from .test_system import CONTROLLER, PLANT
-from .test_udp import _free_port, _rig
-
-
-@pytest.fixture()
-def parts(tmp_path):
-    (tmp_path / "plant.blk").write_text(PLANT)
-    (tmp_path / "ctl.blk").write_text(CONTROLLER)
-    return tmp_path / "plant.blk", tmp_path / "ctl.blk"
-
-
-def _report(path) -> dict:
-    with np.load(path) as data:
-        return json.loads(str(data["rt:report"]))
+from .test_system import CONTROLLER
+from .test_udp import _free_port, _rig, answer_hello, silent_unit
 
 
 def _blockc(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
@@ -200,9 +188,7 @@ def test_a_controller_that_continues_holds_its_outputs_safe_until_input_returns(
     sent: list[packet.Packet] = []
 
     def peer() -> None:  # answers frames 0..4, is silent for 6 frames, answers again
-        data, addr = server.recvfrom(2048)
-        session = int.from_bytes(data[8:12], "little")
-        server.sendto(packet.encode(udp.HELLO, session, 1, 0, np.zeros(128)), addr)
+        session, addr = answer_hello(server)
         image = np.zeros(128)
         image[1] = 0.5
         seq = 1
@@ -265,28 +251,13 @@ def test_real_time_runs_are_paced_and_reported(parts, tmp_path) -> None:
         assert data["rt:lateness_ns"].shape == (501,)
 
 
-def _silent_unit() -> tuple[socket.socket, threading.Thread]:
-    """A unit that answers the hello and then only listens."""
-    server = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    server.bind(("127.0.0.1", 0))
-
-    def answer() -> None:
-        data, peer = server.recvfrom(2048)
-        session = int.from_bytes(data[8:12], "little")
-        server.sendto(packet.encode(udp.HELLO, session, 1, 0, np.zeros(128)), peer)
-
-    t = threading.Thread(target=answer)
-    t.start()
-    return server, t
-
-
 FAST = CONTROLLER.replace("frame 1 ms", "frame 1 us")  # no frame can keep to 1 us with I/O
 
 
 def test_an_overrun_skips_ticks_or_stops_the_run_by_policy(tmp_path) -> None:
     (tmp_path / "fast.blk").write_text(FAST)
     program = blockc.Program(tmp_path / "fast.blk", hardware=True)
-    server, t = _silent_unit()
+    server, t = silent_unit()
     link = udp.connect(server.getsockname(), Behaviour(realtime=True))
     r = program.run(0.002, link=link)
     link.close()
@@ -294,7 +265,7 @@ def test_an_overrun_skips_ticks_or_stops_the_run_by_policy(tmp_path) -> None:
     assert len(r) == 2001 and r.io_counts["overruns"] > 0
     assert r.io_counts["skipped"] >= r.io_counts["overruns"]
     server.close()
-    server, t = _silent_unit()
+    server, t = silent_unit()
     link = udp.connect(server.getsockname(), Behaviour(realtime=True, on_overrun="stop"))
     with pytest.raises(blockc.SimulationError, match=r"an overrun stopped the run at t = "
                        r"[0-9.e-]+ s \(frame \d+\): frame \d+ was still running at this "

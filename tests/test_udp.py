@@ -18,7 +18,6 @@ from blockc import packet, udp
 from blockc.link import Behaviour
 
 from .conftest import ROOT
-from .test_system import CONTROLLER, PLANT
 
 
 def _free_port() -> int:
@@ -27,11 +26,22 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture()
-def parts(tmp_path):
-    (tmp_path / "plant.blk").write_text(PLANT)
-    (tmp_path / "ctl.blk").write_text(CONTROLLER)
-    return tmp_path / "plant.blk", tmp_path / "ctl.blk"
+def answer_hello(server: socket.socket) -> tuple[int, tuple[str, int]]:
+    """Be the unit for the controller's hello on `server`: answer it. Its session and address."""
+    data, peer = server.recvfrom(2048)
+    session = int.from_bytes(data[8:12], "little")
+    server.sendto(packet.encode(udp.HELLO, session, 1, 0, np.zeros(128)), peer)
+    return session, peer
+
+
+def silent_unit() -> tuple[socket.socket, threading.Thread]:
+    """A unit on loopback that answers the hello (in a thread, joined by the caller) and then
+    only listens."""
+    server = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    server.bind(("127.0.0.1", 0))
+    t = threading.Thread(target=answer_hello, args=(server,))
+    t.start()
+    return server, t
 
 
 def _rig(plant, where: int | str, out, *extra: str) -> subprocess.Popen:
@@ -71,17 +81,8 @@ def test_a_silent_peer_trips_the_watchdog_and_the_outputs_go_safe(parts) -> None
     """A rig that never answers after the hello: each frame waits its timeout, and after 5
     frames without input the run stops, outputs at their safe values, the log kept."""
     _, ctl = parts
-    server = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    server.bind(("127.0.0.1", 0))
+    server, t = silent_unit()
     port = server.getsockname()[1]
-    def answer_hello_only() -> None:
-        data, peer = server.recvfrom(2048)
-        session = int.from_bytes(data[8:12], "little")
-        # the answer opens the session; nothing follows
-        server.sendto(packet.encode(udp.HELLO, session, 1, 0, np.zeros(128)), peer)
-
-    t = threading.Thread(target=answer_hello_only)
-    t.start()
     controller = blockc.Program(ctl, hardware=True)
     link = udp.connect(("127.0.0.1", port), Behaviour(timeout=0.01, watchdog=5))
     with pytest.raises(blockc.SimulationError, match="I/O watchdog stopped the run at t = "
@@ -117,9 +118,7 @@ def test_bad_packets_are_counted_and_never_stop_the_run(parts) -> None:
     image[1] = 0.25  # AI1: what the controller reads as x
 
     def peer() -> None:
-        data, addr = server.recvfrom(2048)
-        session = int.from_bytes(data[8:12], "little")
-        server.sendto(packet.encode(udp.HELLO, session, 1, 0, np.zeros(128)), addr)
+        session, addr = answer_hello(server)
         previous = None
         for k in range(frames):
             server.recvfrom(2048)  # the controller's command for frame k

@@ -307,9 +307,7 @@ class _Gen:
                 e("# ---- the I/O unit: wait for the frame's tick, the peer's image in (IN)",
                   "hw = frame_start_(LINK, IN, k)", "if hw < 0:")
                 with e.indent():
-                    e("status = hw  # the watchdog, an overrun, a stop, the peer's end")
-                    self.safe_outputs(e)
-                    e("frame_last_(LINK, OUT, k)", "break")
+                    e("status = hw  # the watchdog, an overrun, a stop, the peer's end", "break")
             for tid in self.layout.emitted_tasks():
                 task = self.ir.tasks[tid]
                 if task.kind == "every":
@@ -346,7 +344,8 @@ class _Gen:
             e("k += 1")
             self.emit_checks(e)
         if self.ir.hardware:
-            e("if status >= -1 and k > 0:  # the run is over, or a state faulted: outputs safe")
+            # however the run ended (not the warm-up call of no frames): outputs safe, and sent
+            e("if k > 0 or status != -1:")
             with e.indent():
                 self.safe_outputs(e)
                 e("frame_last_(LINK, OUT, k)")

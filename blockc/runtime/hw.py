@@ -56,25 +56,24 @@ class Io(IntEnum):
     LAST_SEQ = 5  # of the last one accepted
     STALE = 6  # frames in a row without a new input
     WATCHDOG = 7  # STALE that trips the watchdog (0: never)
-    FREE = 8  # 1: free running, 0: lock-step
+    REALTIME = 8  # 1: paced at the frame and free running; 0: lock-step, unpaced
     ON_TRIP = 9  # 0: stop the run; 1: continue, outputs safe while the input is stale
     TRIPPED = 10
     SAFE_INPUTS = 11  # 1 (the rig): a trip also sets the input image to MAP[SAFE_ROW]
-    PACED = 12  # 1: each frame waits for its deadline
-    PERIOD = 13  # ns
-    T0 = 14  # the deadline of frame 0 (ns, CLOCK_MONOTONIC), set at frame 0
-    SHIFT = 15  # deadlines moved on by skipped ticks (ns)
-    ON_OVERRUN = 16  # 0: skip the missed ticks and count them; 1: stop the run
-    STOP = 17  # set from outside: stop at the next frame
-    SPIN = 18  # ns spun before a deadline
-    SHM = 19  # 1: the shared-memory transport
-    TX_RING = 20  # BUF offsets of the rings (shared memory)
-    RX_RING = 21
-    MAPPED = 22  # 1: apply the channel map (MAP) on the link
-    TIMEOUT = 23  # ns, a lock-step wait on shared memory
-    T_IN = 24  # scratch: when this frame's input was in (ns)
-    FINAL = 25  # 1: the datagram being sent is this side's last
-    PEER_ENDED = 26  # the peer's last datagram has arrived
+    PERIOD = 12  # ns
+    T0 = 13  # the deadline of frame 0 (ns, CLOCK_MONOTONIC), set at frame 0
+    SHIFT = 14  # deadlines moved on by skipped ticks (ns)
+    ON_OVERRUN = 15  # 0: skip the missed ticks and count them; 1: stop the run
+    STOP = 16  # set from outside: stop at the next frame
+    SPIN = 17  # ns spun before a deadline
+    SHM = 18  # 1: the shared-memory transport
+    TX_RING = 19  # SHM offsets of the rings (shared memory)
+    RX_RING = 20
+    MAPPED = 21  # 1: apply the channel map (MAP) on the link
+    TIMEOUT = 22  # ns, a lock-step wait on shared memory
+    T_IN = 23  # scratch: when this frame's input was in (ns)
+    FINAL = 24  # 1: the datagram being sent is this side's last
+    PEER_ENDED = 25  # the peer's last datagram has arrived
     PEER_ADDR = 56  # IO[56:58]: the peer's sockaddr_in (UDP), IO[58:60] a datagram's source,
     SOURCE_ADDR = 58  # IO[60] its length
 
@@ -214,9 +213,9 @@ def _decode(IO, BUF, IN, MAP) -> None:
 
 
 @njit(cache=True, nogil=True)
-def _check(IO, BUF, n, COUNTS) -> int:
+def _check(IO, BUF, n, COUNTS, crc_checked: bool) -> int:
     """The seq of the datagram of n bytes in the receive scratch if it is a new one of this
-    run, else -1 with the reason counted."""
+    run, else -1 with the reason counted (`crc_checked`: the caller has checked its CRC)."""
     rx = BUF[_RX:_RX + SIZE]
     if n != SIZE or _get(rx, 24, 2) != N_ANALOG or _get(rx, 26, 2) != N_DIGITAL:
         COUNTS[_SIZE] += 1
@@ -227,7 +226,7 @@ def _check(IO, BUF, n, COUNTS) -> int:
     if _get(rx, 4, 2) != VERSION:
         COUNTS[_VERSION] += 1
         return -1
-    if _get(rx, CRC_AT, 4) != _crc32(rx, 0, CRC_AT):
+    if not crc_checked and _get(rx, CRC_AT, 4) != _crc32(rx, 0, CRC_AT):
         COUNTS[_CHECKSUM] += 1
         return -1
     if _get(rx, 6, 2) != IO[Io.KIND_IN]:
@@ -269,7 +268,7 @@ def _udp_next(IO, BUF, wait: bool, COUNTS) -> int:
         if IO[Io.SOURCE_ADDR] != IO[Io.PEER_ADDR]:
             COUNTS[_SOURCE] += 1
             continue
-        seq = _check(IO, BUF, n, COUNTS)
+        seq = _check(IO, BUF, n, COUNTS, False)
         if seq >= 0:
             return seq
 
@@ -290,7 +289,7 @@ def _shm_next(IO, BUF, SHM, wait: bool, newest: bool, COUNTS) -> int:
             if _get(rx, 12, 4) != seq or _get(rx, CRC_AT, 4) != _crc32(rx, 0, CRC_AT):
                 COUNTS[_TORN] += 1  # being written as we read it: read it again
                 continue
-            got = _check(IO, BUF, SIZE, COUNTS)
+            got = _check(IO, BUF, SIZE, COUNTS, True)
             if got >= 0:
                 return got
         elif not wait or now_ns(IO) > deadline:
@@ -311,7 +310,7 @@ def _send_datagram(IO, BUF, SHM) -> None:
 
 # ---- the frame
 @njit(cache=True, nogil=True)
-def _pace(IO, COUNTS, ST, k) -> int:
+def _pace(IO, COUNTS, k) -> int:
     """Wait for frame k's deadline; the lateness of the wake (ns), or -1: overrun, stop."""
     period = IO[Io.PERIOD]
     t = now_ns(IO)
@@ -338,14 +337,14 @@ def frame_start_(LINK, IN, k) -> int:
     IO, BUF, SHM, MAP, COUNTS, ST = LINK
     if IO[Io.STOP] != 0:
         return -4
+    free = IO[Io.REALTIME] != 0  # paced, and free running
     lateness = 0
-    if IO[Io.PACED] != 0:
-        lateness = _pace(IO, COUNTS, ST, k)
+    if free:
+        lateness = _pace(IO, COUNTS, k)
         if lateness < 0:
             return -3
     t_start = now_ns(IO)
     if k > 0:
-        free = IO[Io.FREE] != 0
         got = False
         while True:
             if IO[Io.SHM] == 0:
