@@ -7,7 +7,7 @@ What is measured:
                median of the repetitions, interleaved with the same number of frames of
                spring_pi's hand-written loop as the machine-speed reference. "x real time" is the
                100 us frame over that.
-  eleven runs  `blockc.experiment.run` of the whole scenario (eleven seeds of 60 s): the wall
+  eleven runs  `blockc.scenario.run.run` of the whole scenario (eleven seeds of 60 s): the wall
                time of the runs (threads, one per core; compile excluded, from a warm cache),
                and the same eleven runs one at a time, for the threads' gain.
 
@@ -40,7 +40,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     import blockc
-    from blockc import experiment, scenario
+    from blockc.scenario import load as scenario
+    from blockc.scenario import run as experiment
 
     scn = scenario.load(SCENARIO)
     t0 = time.perf_counter()

@@ -35,8 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
-from blockc.link import local_address
-from blockc.rtreport import read as _report
+from blockc.backends.hw.link import local_address
+from blockc.backends.hw.report import read as _report
 
 ROOT = Path(__file__).resolve().parent.parent
 PLANT = ROOT / "models" / "engine" / "engine4.blk"
@@ -79,9 +79,9 @@ def bare_pacing(duration: float, spin: str) -> dict:
 
     from numba import njit
 
+    from blockc.backends.hw.pacing import now_ns, sleep_until
+    from blockc.backends.hw.realtime import Priority, _apply, _restore, lock_memory
     from blockc.program import _seconds
-    from blockc.realtime import Priority, _apply, _restore, lock_memory
-    from blockc.runtime.pacing import now_ns, sleep_until
 
     @njit(nogil=True)
     def loop(IO, period, spin_ns, late):

@@ -10,13 +10,13 @@ from pathlib import Path
 import numpy as np
 
 from .blocks.io import IMAGE_SIZE, N_ANALOG, N_DIGITAL, channel_name, image_slot, input_slot
-from .cache import load_generated
+from .build.cache import load_generated
+from .build.front import compile_front
 from .codegen.module import GeneratedModule
-from .consteval import ParamEvaluator
+from .elab.consteval import ParamEvaluator
 from .errors import BlockcError, SimulationError
-from .frontend import compile_front
 from .ir import DiagramIR, Schedule
-from .result import Result
+from .results.result import Result
 from .units import TIME, Quantity, check_dim, parse_quantity_text
 
 __all__ = ["Program", "Result", "compile_file", "compile_string", "compile_system"]
@@ -126,7 +126,7 @@ class Program:
         overrides.update({k: _quantity(k, v) for k, v in params.items()})
         for name in params:
             if name not in self.ir.params:
-                from .scope import suggest
+                from .elab.scope import suggest
 
                 raise BlockcError(f"unknown parameter '{name}'{suggest(name, self.ir.params)}; "
                                   f"parameters: {', '.join(self.ir.params) or '(none)'}")
@@ -292,7 +292,7 @@ def compile_system(plant: str | Path, controller: str | Path, *, method: str | N
     the other reads on the same input channel one frame later. Keyword arguments override
     parameters by those names: `compile_system(p, c, **{"plant.speed": "2000 rpm"})`.
     `disconnected` leaves inputs unwired (`("ctl.AI2",)`: a dead pressure channel)."""
-    from .system import SystemSource
+    from .passes.merge import SystemSource
 
     source = SystemSource((("plant", Path(plant)), ("ctl", Path(controller))),
                           tuple(disconnected))

@@ -17,9 +17,9 @@ from hypothesis import strategies as st
 import blockc
 from blockc import BlockcError, CompileErrors
 from blockc import runtime as rt
-from blockc.elaborate import elaborate
-from blockc.loader import Loader
-from blockc.schedule import schedule
+from blockc.elab.elaborate import elaborate
+from blockc.passes.schedule import schedule
+from blockc.syntax.loader import Loader
 
 EPS = np.finfo(np.float64).eps
 

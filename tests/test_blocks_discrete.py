@@ -22,9 +22,9 @@ from hypothesis import strategies as st
 
 import blockc
 from blockc import BlockcError, CompileErrors
-from blockc.elaborate import elaborate
-from blockc.loader import Loader
-from blockc.schedule import schedule
+from blockc.elab.elaborate import elaborate
+from blockc.passes.schedule import schedule
+from blockc.syntax.loader import Loader
 
 from .conftest import ROOT
 

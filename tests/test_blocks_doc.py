@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from blockc.blocks import REGISTRY
-from blockc.docgen import blocks_markdown, blocks_text
+from blockc.blocks.reference import blocks_markdown, blocks_text
 
 from .conftest import ROOT
 

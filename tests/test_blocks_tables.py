@@ -25,10 +25,10 @@ from scipy.interpolate import RegularGridInterpolator
 
 import blockc
 from blockc import BlockcError, CompileErrors
-from blockc.elaborate import elaborate
-from blockc.loader import Loader
+from blockc.elab.elaborate import elaborate
+from blockc.passes.schedule import schedule
 from blockc.runtime import tables as rt_tables
-from blockc.schedule import schedule
+from blockc.syntax.loader import Loader
 
 from .conftest import ROOT
 

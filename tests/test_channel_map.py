@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from blockc import channel_map
+from blockc.backends.hw import channel_map
 
 from .conftest import assert_error_at
 

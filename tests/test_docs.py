@@ -21,11 +21,11 @@ import numpy as np
 import pytest
 
 import blockc
-from blockc.elaborate import elaborate
+from blockc.elab.elaborate import elaborate
 from blockc.errors import BlockcError
-from blockc.loader import Loader
-from blockc.parser import parse_text
-from blockc.schedule import schedule
+from blockc.passes.schedule import schedule
+from blockc.syntax.loader import Loader
+from blockc.syntax.parser import parse_text
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = [ROOT / "docs" / "language.md", ROOT / "README.md"]
@@ -147,7 +147,7 @@ def test_library_elaborates(example: Example):
 def test_reference_is_complete():
     """The reference names every function, unit and method that blockc knows (the blocks are
     in the generated docs/blocks.md, checked by test_blocks_doc.py)."""
-    from blockc.elaborate import METHODS
+    from blockc.elab.elaborate import METHODS
     from blockc.runtime import FUNCTIONS
     from blockc.units import unit_names
 

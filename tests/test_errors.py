@@ -20,10 +20,10 @@ import pytest
 
 import blockc
 from blockc import BlockcError, CompileErrors
-from blockc.elaborate import elaborate
-from blockc.loader import Loader
+from blockc.elab.elaborate import elaborate
+from blockc.passes.schedule import schedule
 from blockc.program import _quantity
-from blockc.schedule import schedule
+from blockc.syntax.loader import Loader
 
 NAME = "t.blk"
 

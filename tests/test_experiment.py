@@ -6,7 +6,8 @@ from __future__ import annotations
 import matplotlib.image
 import numpy as np
 
-from blockc import experiment, scenario
+from blockc.scenario import load as scenario
+from blockc.scenario import run as experiment
 
 from .conftest import ROOT
 from .test_closed_loop import LOG
@@ -79,8 +80,8 @@ def test_the_scenario_runs_free_running_in_real_time(tmp_path) -> None:
 def test_free_running_plant_rows_are_those_current_at_each_controller_tick() -> None:
     """The alignment, on made-up ticks: the rig skipped two ticks after its third frame, and
     began 30 us after the controller."""
-    from blockc import experiment_hw
-    from blockc.result import Result
+    from blockc.results.result import Result
+    from blockc.scenario import hardware as experiment_hw
 
     h = 100_000
     ctl_ticks = np.arange(8) * h

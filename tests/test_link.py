@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 import blockc
-from blockc import packet, shm, udp
-from blockc.link import Behaviour
-from blockc.rtreport import read as _report
+from blockc.backends.hw import packet, shm, udp
+from blockc.backends.hw.link import Behaviour
+from blockc.backends.hw.report import read as _report
 
 from .conftest import ROOT
 from .faulty_proxy import FaultyProxy
@@ -350,7 +350,7 @@ def test_bad_link_options_are_one_clear_message_before_anything_runs(parts, args
 def test_where_real_time_is_not_permitted_the_run_says_so_and_goes_on(monkeypatch) -> None:
     """The fall-back path of the set-up (as root here everything is granted): SCHED_FIFO and
     mlockall refused, the run at normal priority, with the reason in the report's set-up."""
-    from blockc import realtime
+    from blockc.backends.hw import realtime
 
     def refuse(*_args):
         raise PermissionError(1, "Operation not permitted")

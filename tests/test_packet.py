@@ -11,8 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from blockc import packet
-from blockc.packet import COMMAND, SENSORS, SIZE, Receiver, Rejected, decode, encode
+from blockc.backends.hw import packet
+from blockc.backends.hw.packet import COMMAND, SENSORS, SIZE, Receiver, Rejected, decode, encode
 
 
 def _image(seed: int = 0) -> np.ndarray:
@@ -104,7 +104,7 @@ def test_the_kernels_checksum_is_zlibs() -> None:
     every length up to two datagrams' and at odd offsets."""
     from numba import njit
 
-    from blockc.runtime.hw import _crc32
+    from blockc.backends.hw.exchange import _crc32
 
     crc = njit(lambda buf, start, n: _crc32(buf, start, n))
     rng = np.random.default_rng(3)

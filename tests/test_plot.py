@@ -10,7 +10,7 @@ import pytest
 
 import blockc
 from blockc import BlockcError
-from blockc.plot import broken_at_wraps, plot_log, read_log
+from blockc.results.plot import broken_at_wraps, plot_log, read_log
 
 from .test_cli import blockc_cli
 

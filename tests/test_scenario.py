@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 import blockc
-from blockc import scenario
+from blockc.scenario import load as scenario
 
 from .conftest import ROOT, assert_error_at
 from .test_cli import blockc_cli

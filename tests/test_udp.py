@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import blockc
-from blockc import packet, udp
-from blockc.link import Behaviour
+from blockc.backends.hw import packet, udp
+from blockc.backends.hw.link import Behaviour
 
 from .conftest import ROOT
 

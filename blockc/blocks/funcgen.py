@@ -11,8 +11,8 @@ from pathlib import Path
 
 from ..errors import BlockcError, Span
 from ..ir import Node
-from ..tables import Axis, Grid, check_table1, check_table2, load_table_file, note_file_use
 from .base import Block, EmitContext, StateSpec, array, choice, matrix, port, string
+from .tabledata import Axis, Grid, check_table1, check_table2, load_table_file, note_file_use
 
 __all__ = ["Tab1", "Tab2"]
 

@@ -16,9 +16,9 @@ import numpy as np
 
 from ..errors import BlockcError
 from ..ir import Node
-from ..tables import check_breakpoints, load_csv_columns
 from ..units import ANGLE, FREQUENCY, TIME
 from .base import Block, EmitContext, StateSpec, array, choice, param, port, string
+from .tabledata import check_breakpoints, load_csv_columns
 
 __all__ = ["Time", "Step", "Ramp", "Sine", "Pulse", "Profile", "Noise", "Frame", "Duty"]
 

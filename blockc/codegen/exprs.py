@@ -20,8 +20,8 @@ from ..ir import (
     Un,
     expr_key,
 )
+from ..passes.typecheck import COMPARE, LOGIC, ExprTyper
 from ..runtime import FUNCTIONS
-from ..typecheck import COMPARE, LOGIC, ExprTyper
 
 __all__ = ["literal", "SlotTable", "IntTable", "ExprCompiler", "expr_key"]
 

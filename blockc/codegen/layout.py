@@ -12,9 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..blocks.base import EmitContext
-from ..grouping import Group
 from ..ir import BOOL, DiagramIR, Node, Schedule
-from ..typecheck import ExprTyper
+from ..passes.grouping import Group
+from ..passes.typecheck import ExprTyper
 from .exprs import ExprCompiler, IntTable, SlotTable
 
 __all__ = ["Layout", "Loop", "Symbol", "DTYPES"]

@@ -6,8 +6,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from ..grouping import Group
 from ..ir import Node
+from ..passes.grouping import Group
 from .emitter import Emitter
 from .layout import Layout, Loop
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import __version__
-from ..cache import build_id
+from ..build.cache import build_id
 from ..errors import Span
 from ..ir import DiagramIR, IExpr, Node, Schedule
 from ..runtime import HELPERS
@@ -242,7 +242,7 @@ class _Gen:
              f"from blockc.runtime import {', '.join(HELPERS)}",
              # the I/O unit's exchange (libc bindings) only where it is called: not a start-up
              # cost of every program
-             *(["from blockc.runtime.hw import (frame_end_, frame_last_, frame_start_,",
+             *(["from blockc.backends.hw.exchange import (frame_end_, frame_last_, frame_start_,",
                 "                                 tripped_)"] if self.ir.hardware else []),
              "from blockc.runtime.pipeline import KernelPipeline", "",
              f"N_SLOTS = {len(self.slots.exprs)}", f"N_LOG = {len(self.log_names) + 1}", "", "",

@@ -1,0 +1,7 @@
+"""Elaboration: syntax trees to the flat IR.
+
+In: the loaded files (`syntax.loader.FileScope`) and parameter overrides. Out: a `ir.DiagramIR`
+of leaf blocks wired by hierarchical signal names, with parameters, tasks and replicas. Every
+name is resolved here, subsystems are instantiated, block calls become nodes, constants fold and
+parameters are evaluated with their dimensions. Errors are collected per statement.
+"""

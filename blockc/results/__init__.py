@@ -1,0 +1,2 @@
+"""What a run leaves: the logged signals (`Result`), their files (CSV, NPZ) and pictures of them.
+"""

@@ -1,0 +1,149 @@
+"""`blockc plot`: signals of a run's log (CSV or NPZ, as `blockc run --out` writes them) against
+time or against another signal, such as a crank angle, drawn with matplotlib into a PNG.
+
+The log's first column is the time (`t`, or `time` when a signal is named `t`, as written by
+`Result.save`); every other column is a signal.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..elab.scope import suggest
+from ..errors import BlockcError
+
+__all__ = ["read_log", "plot_log", "broken_at_wraps"]
+
+TIME_COLUMNS = ("t", "time", "time_s", "_t")
+
+
+def read_log(path: str | Path) -> dict[str, np.ndarray]:
+    """The columns of a log file by name, in file order (the time column first)."""
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix not in (".csv", ".npz"):
+        raise BlockcError(f"a log is a .csv or .npz file (as blockc run --out writes), got "
+                          f"'{p.name}'")
+    if not p.is_file():
+        raise BlockcError(f"log file not found: {p}")
+    if suffix == ".npz":
+        try:
+            with np.load(p, allow_pickle=False) as data:
+                # (`rt:` arrays are a link run's report and timing, not signals)
+                columns = {name: np.asarray(data[name], dtype=float) for name in data.files
+                           if not name.startswith("rt:")}
+        except (OSError, ValueError) as exc:
+            raise BlockcError(f"{p}: not a readable .npz log ({exc})") from None
+    else:
+        columns = _read_csv(p)
+    lengths = {len(v) for v in columns.values()}
+    if not columns or len(lengths) != 1 or any(v.ndim != 1 for v in columns.values()):
+        raise BlockcError(f"{p}: not a log of equally long columns")
+    return columns
+
+
+def _read_csv(p: Path) -> dict[str, np.ndarray]:
+    try:
+        with p.open(newline="", encoding="utf-8") as f:
+            rows = list(csv.reader(f))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise BlockcError(f"cannot read {p}: {exc}") from None
+    if not rows:
+        raise BlockcError(f"{p}: empty file")
+    header = rows[0]
+    values = []
+    for line, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise BlockcError(f"{p}:{line}: {len(row)} values, the header has {len(header)}")
+        try:
+            values.append([float(v) for v in row])
+        except ValueError:
+            raise BlockcError(f"{p}:{line}: a value is not a number") from None
+    data = np.array(values, dtype=float).reshape(len(values), len(header))
+    return {name: data[:, i] for i, name in enumerate(header)}
+
+
+def broken_at_wraps(xs: np.ndarray, *ys: np.ndarray) -> list[np.ndarray]:
+    """x and each y with a nan inserted wherever x jumps back by more than half its span (a
+    wrapped angle starting its next cycle), so that a line is not drawn across the plot at the
+    wrap. An x that goes back smoothly (a volume in a p-V loop) is drawn as one line."""
+    xs = np.asarray(xs, dtype=float)
+    span = float(np.nanmax(xs) - np.nanmin(xs)) if xs.size else 0.0
+    breaks = np.flatnonzero(np.diff(xs) < -0.5 * span) + 1
+    return [np.insert(np.asarray(a, dtype=float), breaks, np.nan) for a in (xs, *ys)]
+
+
+def _column(columns: dict[str, np.ndarray], name: str, path: Path) -> np.ndarray:
+    if name in columns:
+        return columns[name]
+    if name in ("t", "time"):  # the time column under whichever name the file gave it
+        first = next(iter(columns))
+        if first in TIME_COLUMNS:
+            return columns[first]
+    raise BlockcError(f"{path}: no signal '{name}'{suggest(name, columns)}; the log has "
+                      f"{', '.join(columns)}")
+
+
+def plot_log(path: str | Path, ys: list[str], x: str = "t", out: str | Path | None = None,
+             degrees: bool = False, start: float | None = None, stop: float | None = None,
+             title: str | None = None) -> Path:
+    """Draw the signals `ys` of the log against `x` into a PNG; returns its path.
+
+    `degrees` shows an x in radians (an angle) in degrees; `start` and `stop` keep the samples
+    whose time lies between them."""
+    p = Path(path)
+    if not ys:
+        raise BlockcError("plot: name at least one signal to draw (--y x,v)")
+    columns = read_log(p)
+    t = _column(columns, "t", p)
+    keep = np.ones(len(t), dtype=bool)
+    if start is not None:
+        keep &= t >= start
+    if stop is not None:
+        keep &= t <= stop
+    if not keep.any():
+        chosen = " ".join(f"--{w} {v:g} s" for w, v in (("from", start), ("to", stop))
+                          if v is not None)
+        raise BlockcError(f"plot: no samples in the chosen time range ({chosen}); the log "
+                          f"covers {t[0]:g} to {t[-1]:g} s")
+    xs = _column(columns, x, p)[keep]
+    if degrees:
+        xs = np.degrees(xs)
+    target = Path(out) if out is not None else p.with_suffix(".png")
+    if target.suffix.lower() != ".png":
+        raise BlockcError(f"plot: the picture is written as PNG: --out must end in .png, got "
+                          f"'{target.name}'")
+    series = [(name, _column(columns, name, p)[keep]) for name in ys]
+
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only: no display needed
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
+    # each cycle of a wrapped angle is drawn over the previous one
+    drawn = broken_at_wraps(xs, *(s for _, s in series))
+    for (name, _), ys_ in zip(series, drawn[1:], strict=True):
+        ax.plot(drawn[0], ys_, label=name, linewidth=1.0)
+    is_time = x in ("t", "time") or x in TIME_COLUMNS
+    ax.set_xlabel("time (s)" if is_time else (f"{x} (deg)" if degrees else x))
+    ax.set_ylabel(series[0][0] if len(series) == 1 else "value (SI units)")
+    ax.set_title(title or p.name)
+    if len(series) > 1:
+        ax.legend(loc="best", fontsize="small")
+    ax.grid(True, linewidth=0.3)
+    if not all(math.isfinite(float(v)) for _, s in series for v in (np.nanmin(s), np.nanmax(s))):
+        ax.text(0.01, 0.01, "non-finite values not drawn", transform=ax.transAxes,
+                fontsize="small")
+    fig.tight_layout()
+    try:
+        fig.savefig(target)
+    except OSError as exc:
+        raise BlockcError(f"cannot write {target}: {exc.strerror}") from None
+    finally:
+        plt.close(fig)
+    return target

@@ -1,0 +1,105 @@
+"""Results of a run: numpy arrays by signal name, written as CSV or NPZ."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import BlockcError
+
+__all__ = ["Result"]
+
+
+class Result:
+    """Logged signals of one run. `result.t` is time (s); `result["x"]` a signal's samples.
+
+    In CSV and NPZ files the time column is `t` (or `time` if a logged signal is named `t`)."""
+
+    def __init__(self, data: np.ndarray, names: list[str], frame: float, frames: int,
+                 wall_time: float, diagram: str):
+        self.data = data
+        self.names = list(names)
+        self.frame = frame
+        self.frames = frames
+        self.wall_time = wall_time
+        self.diagram = diagram
+        self._index = {n: i + 1 for i, n in enumerate(self.names)}
+        self.outputs: dict[str, float] = {}  # the final output image (AO0, DO1, ...)
+        self.io_counts: dict[str, int] = {}  # a run on an I/O link: what it received, rejected
+        self.frame_stats: np.ndarray | None = None  # ... and each frame's timing (ns, hw.STATS)
+        self.stopped_at: int | None = None  # ... stopped on request before this frame
+        self.peer_ended_at: int | None = None  # ... the peer's last datagram came before it
+        self.report = None  # ... the real-time report (blockc/realtime.py)
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.data[:, 0]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """A logged signal's samples; `t` or `time` is the time unless a signal has that name."""
+        if name in self._index:
+            return self.data[:, self._index[name]]
+        if name in ("t", "time"):
+            return self.t
+        raise KeyError(f"signal '{name}' was not logged; logged: {', '.join(self.names)}")
+
+    @property
+    def time_column(self) -> str:
+        """Name of the time column in files: `t`, or `time` (`time_s`) if a signal is named so."""
+        for name in ("t", "time", "time_s"):
+            if name not in self._index:
+                return name
+        return "_t"
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._index
+
+    def __len__(self) -> int:
+        return len(self.data)
+
+    @property
+    def us_per_frame(self) -> float:
+        return 1e6 * self.wall_time / max(1, self.frames)
+
+    @property
+    def realtime_factor(self) -> float:
+        """How many times faster than real time the run went."""
+        return (self.frames * self.frame) / self.wall_time if self.wall_time > 0 else float("inf")
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        return {self.time_column: self.t, **{n: self[n] for n in self.names}}
+
+    def save(self, path: str | Path) -> None:
+        """Write CSV (`.csv`: a header row `t,x,...`) or NPZ (`.npz`: one array per signal)."""
+        p = Path(path)
+        suffix = p.suffix.lower()
+        if suffix not in (".csv", ".npz"):
+            raise BlockcError(f"output file must end in .csv or .npz, got '{p.name}'")
+        try:
+            if suffix == ".npz":
+                np.savez(p, **self.as_dict(), **self._report_arrays())
+            else:
+                with p.open("w", newline="", encoding="utf-8") as f:
+                    w = csv.writer(f)
+                    w.writerow([self.time_column, *self.names])
+                    for row in self.data:
+                        w.writerow([repr(float(v)) for v in row])
+            if suffix == ".csv" and self.report is not None:
+                p.with_suffix(".report.json").write_text(json.dumps(self.report, indent=1))
+        except OSError as exc:
+            raise BlockcError(f"cannot write {p}: {exc.strerror}") from None
+
+    def _report_arrays(self) -> dict[str, np.ndarray]:
+        """A run on a link keeps its report and every frame's timing in its .npz, under names
+        no signal can have (`rt:`): `rt:report` (JSON text), `rt:lateness_ns`, ..."""
+        if self.report is None:
+            return {}
+        from ..backends.hw.exchange import STATS
+
+        out = {"rt:report": np.array(json.dumps(self.report))}
+        if self.frame_stats is not None:
+            out.update({f"rt:{name}_ns": self.frame_stats[:, i] for i, name in enumerate(STATS)})
+        return out

@@ -1,0 +1,202 @@
+"""Scenario files: an experiment as data (docs/scenarios.md).
+
+A scenario names the plant, the controller, the backend, the duration and the frame, parameter
+overrides, the seeds of its runs, the signals to log and where the outputs go. `load` reads and
+checks one (every mistake is one message with the file, line and column of the key); `run`
+compiles the system once and runs it once per seed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ..syntax.yamldoc import AnyKey, YamlDoc
+
+__all__ = ["Scenario", "load"]
+
+BACKENDS = ("sim", "udp", "shm")  # the hardware backends: blockc/experiment_hw.py
+
+# key -> (what it holds, required)
+KEYS: dict[str, tuple[str, bool]] = {
+    "name": ("the experiment's name (used for the output files)", True),
+    "plant": ("the plant diagram, relative to the scenario file", True),
+    "controller": ("the controller diagram, relative to the scenario file", True),
+    "backend": ("sim, or udp or shm: the plant in the rig emulator", False),
+    "link": ("the hardware backend's link: timeout, watchdog, realtime", False),
+    "duration": ("simulated time of each run, as '60 s'", True),
+    "frame": ("the frame time, as '100 us' (default: the diagrams')", False),
+    "params": ("parameter overrides by part: plant.x: 1, ctl.y: '2 deg'", False),
+    "seeds": ("a list of whole numbers: one run each", False),
+    "seed_param": ("the parameter each run's seed is given to, as plant.seed", False),
+    "disconnect": ("inputs left unwired, as [ctl.AI2]: a wiring fault", False),
+    "log": ("the signals to record, as ctl.torque or plant.cyl[*].p", True),
+    "decimate": ("log every n-th frame (default 1)", False),
+    "outputs": ("where the logs, the picture and the summary go", True),
+    "summary": ("what the summary measures (the demand and response signals)", False),
+}
+OUTPUT_KEYS = {"dir": "a directory, relative to the scenario file",
+               "plot": "the composite picture's file name (.png)",
+               "plot_signal": "the signal drawn for every run",
+               "plot_reference": "a signal drawn once, over them (the demand)"}
+LINK_KEYS = {"timeout": "the longest wait for a frame's input, as '100 ms'",
+             "watchdog": "frames without input that stop the run (0: never)",
+             "realtime": "true: paced at the frame, free running; false: lock-step"}
+SUMMARY_KEYS = {"demand": "the demanded signal", "response": "the signal that follows it",
+                "holds": "time windows [from, to] of steady demand, in seconds",
+                "rise": "[from, to] in seconds: the ramp whose rise time is measured",
+                "burn_error": "pairs [measured, set point] per cylinder, as signal names",
+                "ranges": "signals whose range over the run is reported"}
+
+
+@dataclass
+class Scenario:
+    path: Path
+    name: str
+    plant: Path
+    controller: Path
+    backend: str
+    duration: float
+    frame: float | None
+    params: dict[str, Any]
+    seeds: list[int]
+    seed_param: str | None
+    log: list[str]
+    disconnect: list[str]
+    decimate: int
+    out_dir: Path
+    plot: str | None
+    plot_signal: str | None
+    plot_reference: str | None
+    summary: dict[str, Any] = field(default_factory=dict)
+    link: dict[str, Any] = field(default_factory=dict)
+
+
+def _text(doc: YamlDoc, key: str, node: yaml.Node) -> str:
+    v = doc.value(node)
+    if not isinstance(v, str) or not v.strip():
+        raise doc.fail(node, f"'{key}' must be text ({KEYS.get(key, ('',))[0]})")
+    return v
+
+
+def _seconds(doc: YamlDoc, key: str, node: yaml.Node, positive: bool = True) -> float:
+    from ..units import TIME, check_dim, parse_quantity_text
+
+    v = doc.value(node)
+    try:
+        q = parse_quantity_text(str(v)) if isinstance(v, str) else None
+    except ValueError as exc:
+        raise doc.fail(node, f"'{key}': {exc}") from None
+    if q is None:
+        if isinstance(v, int | float) and not isinstance(v, bool):
+            seconds = float(v)
+        else:
+            raise doc.fail(node, f"'{key}' must be a time, as '60 s'")
+    else:
+        if check_dim(q.dim, TIME, key):
+            raise doc.fail(node, f"'{key}' must be a time, as '60 s', got '{v}'")
+        seconds = float(q.value)
+    if positive and not seconds > 0:
+        raise doc.fail(node, f"'{key}' must be a positive time, got '{v}'")
+    return seconds
+
+
+def _file(doc: YamlDoc, key: str, node: yaml.Node) -> Path:
+    p = (doc.path.parent / _text(doc, key, node)).resolve()
+    if not p.is_file():
+        raise doc.fail(node, f"'{key}': no such file {p}")
+    return p
+
+
+def _link(doc: YamlDoc, node: yaml.Node | None, backend: str) -> dict[str, Any]:
+    link: dict[str, Any] = {"timeout": 0.1, "watchdog": 0, "realtime": False}
+    if node is None:
+        return link
+    if backend == "sim":
+        raise doc.fail(node, "'link' is for the hardware backends (backend: udp or shm)")
+    keys = {k: v for k, (_, v) in doc.mapping(node, "link", LINK_KEYS).items()}
+    if "timeout" in keys:
+        link["timeout"] = _seconds(doc, "timeout", keys["timeout"])
+    if "watchdog" in keys:
+        w = doc.value(keys["watchdog"])
+        if isinstance(w, bool) or not isinstance(w, int) or w < 0:
+            raise doc.fail(keys["watchdog"], "'watchdog' must be a whole number of frames >= 0")
+        link["watchdog"] = w
+    if "realtime" in keys:
+        rt = doc.value(keys["realtime"])
+        if not isinstance(rt, bool):
+            raise doc.fail(keys["realtime"], "'realtime' must be true or false")
+        link["realtime"] = rt
+    return link
+
+
+def load(path: str | Path) -> Scenario:
+    """Read and check a scenario file."""
+    doc = YamlDoc(Path(path))
+    top = doc.mapping(doc.root, "the scenario", KEYS)
+    for key, (what, required) in KEYS.items():
+        if required and key not in top:
+            raise doc.fail(doc.root, f"missing key '{key}': {what}")
+    get = {k: v for k, (_, v) in top.items()}
+    backend = doc.value(get["backend"]) if "backend" in get else "sim"
+    if backend not in BACKENDS:
+        raise doc.fail(get["backend"], f"unknown backend '{backend}'; this version has "
+                                       f"{', '.join(BACKENDS)}")
+    link = _link(doc, get.get("link"), backend)
+    if backend != "sim" and "disconnect" in get:
+        raise doc.fail(get["disconnect"], f"'disconnect' is a wiring fault the sim backend "
+                                          f"simulates; on the {backend} backend, unplug it")
+    params: dict[str, Any] = {}
+    if "params" in get:
+        for k, v in doc.mapping(get["params"], "params", AnyKey()).items():
+            value = doc.value(v[1])
+            if isinstance(value, bool) or not isinstance(value, int | float | str):
+                raise doc.fail(v[1], f"parameter '{k}': a number or a quantity as '2 deg'")
+            params[k] = value
+    seeds: list[int] = []
+    if "seeds" in get:
+        raw = doc.value(get["seeds"])
+        if not isinstance(raw, list) or not raw or not all(
+                isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in raw):
+            raise doc.fail(get["seeds"], "'seeds' must be a list of whole numbers >= 0")
+        seeds = raw
+    seed_param = _text(doc, "seed_param", get["seed_param"]) if "seed_param" in get else None
+    if seeds and seed_param is None:
+        raise doc.fail(get["seeds"], "'seeds' needs 'seed_param': the parameter they set")
+    log = doc.value(get["log"])
+    if not isinstance(log, list) or not log or not all(isinstance(s, str) for s in log):
+        raise doc.fail(get["log"], "'log' must be a list of signal names")
+    disconnect = doc.value(get["disconnect"]) if "disconnect" in get else []
+    if not isinstance(disconnect, list) or not all(isinstance(s, str) for s in disconnect):
+        raise doc.fail(get["disconnect"], "'disconnect' must be a list of inputs, as [ctl.AI2]")
+    decimate = doc.value(get["decimate"]) if "decimate" in get else 1
+    if isinstance(decimate, bool) or not isinstance(decimate, int) or decimate < 1:
+        raise doc.fail(get["decimate"], "'decimate' must be a whole number >= 1")
+    outs = {k: v for k, (_, v) in doc.mapping(get["outputs"], "outputs", OUTPUT_KEYS).items()}
+    if "dir" not in outs:
+        raise doc.fail(get["outputs"], "missing key 'dir' in outputs: where the files go")
+    plot = _text(doc, "plot", outs["plot"]) if "plot" in outs else None
+    if plot is not None and not plot.lower().endswith(".png"):
+        raise doc.fail(outs["plot"], f"'plot' is written as PNG: it must end in .png, got "
+                                     f"'{plot}'")
+    summary: dict[str, Any] = {}
+    if "summary" in get:
+        summary = {k: doc.value(v) for k, (_, v) in
+                   doc.mapping(get["summary"], "summary", SUMMARY_KEYS).items()}
+    return Scenario(
+        path=doc.path, name=_text(doc, "name", get["name"]),
+        plant=_file(doc, "plant", get["plant"]),
+        controller=_file(doc, "controller", get["controller"]), backend=backend,
+        duration=_seconds(doc, "duration", get["duration"]),
+        frame=_seconds(doc, "frame", get["frame"]) if "frame" in get else None,
+        params=params, seeds=seeds or [0], seed_param=seed_param, log=log,
+        disconnect=disconnect, decimate=decimate,
+        out_dir=(doc.path.parent / _text(doc, "dir", outs["dir"])).resolve(), plot=plot,
+        plot_signal=_text(doc, "plot_signal", outs["plot_signal"]) if "plot_signal" in outs
+        else None,
+        plot_reference=_text(doc, "plot_reference", outs["plot_reference"])
+        if "plot_reference" in outs else None,
+        summary=summary, link=link)
