@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from blockc.backends.hw.link import local_address
+from blockc.backends.hw.address import local_address
 from blockc.backends.hw.report import read as _report
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -80,8 +80,8 @@ def bare_pacing(duration: float, spin: str) -> dict:
     from numba import njit
 
     from blockc.backends.hw.pacing import now_ns, sleep_until
-    from blockc.backends.hw.realtime import Priority, _apply, _restore, lock_memory
-    from blockc.program import _seconds
+    from blockc.backends.hw.realtime import Priority, apply_priority, lock_memory, unlock_memory
+    from blockc.units import seconds
 
     @njit(nogil=True)
     def loop(IO, period, spin_ns, late):
@@ -89,15 +89,15 @@ def bare_pacing(duration: float, spin: str) -> dict:
         for k in range(late.size):
             late[k] = sleep_until(IO, t0 + k * period, spin_ns) - (t0 + k * period)
 
-    period, spin_ns = 100_000, round(_seconds("--spin", spin) * 1e9)
+    period, spin_ns = 100_000, round(seconds("--spin", spin) * 1e9)
     io, late = np.zeros(64, dtype=np.int64), np.zeros(int(duration * 1e4), dtype=np.int64)
     loop(io, period, spin_ns, late[:10])  # compile
     setup: list[str] = []
 
     def work() -> None:
-        setup.extend(_apply(Priority()) + lock_memory(Priority()))
+        setup.extend(apply_priority(Priority()) + lock_memory(Priority()))
         loop(io, period, spin_ns, late)
-        _restore()
+        unlock_memory()
 
     t = threading.Thread(target=work)
     t.start()

@@ -7,7 +7,7 @@ the same log array, which `program.run` also does on every call). First calls (n
 cache loading) are excluded for both. They run interleaved (A B C A B C ...) in one process, so
 machine noise hits all alike; best and median of each and the ratios blockc / hand are printed.
 
-The hand loop follows blockc's semantics (DESIGN.md section 3): in each frame the outputs are
+The hand loop follows blockc's semantics (docs/semantics.md): in each frame the outputs are
 evaluated at t_k; the discrete integrator i = DINT(ki*e) is updated once with forward Euler from
 its frame-start value and held during the frame; the continuous path e -> u -> w -> v (error,
 LIMIT, 3-point table with clamping, division by m) is re-evaluated at every RK4 stage. The STEP

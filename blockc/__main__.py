@@ -4,4 +4,5 @@ import sys
 
 from .cli.main import main
 
-sys.exit(main())
+if __name__ == "__main__":  # (not when a spawned process imports this module as its main)
+    sys.exit(main())

@@ -11,6 +11,8 @@ Every user error is a `BlockcError` (or a `CompileErrors` holding several) and r
 
 from __future__ import annotations
 
+import difflib
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,6 +23,7 @@ __all__ = [
     "CompileErrors",
     "SimulationError",
     "SourceText",
+    "did_you_mean",
 ]
 
 
@@ -143,3 +146,9 @@ def _render_one(kind: str, message: str, span: Span | None) -> str:
     head = f"{span}: {kind}: {message}"
     excerpt = span.excerpt()
     return f"{head}\n{excerpt}" if excerpt else head
+
+
+def did_you_mean(name: str, candidates: Iterable[str], n: int = 3) -> str:
+    """` (did you mean 'kp', 'ki'?)` for the candidates close to `name`, else ''."""
+    close = difflib.get_close_matches(name, list(candidates), n=n, cutoff=0.6)
+    return f" (did you mean {', '.join(repr(c) for c in close)}?)" if close else ""

@@ -14,7 +14,10 @@ import math
 import re
 from dataclasses import dataclass
 
-__all__ = ["Dim", "Quantity", "parse_unit", "UnitError", "TIME", "FREQUENCY", "DIMENSIONLESS"]
+from .errors import BlockcError, did_you_mean
+
+__all__ = ["Dim", "Quantity", "parse_unit", "parse_quantity", "quantity", "seconds", "UnitError",
+           "TIME", "FREQUENCY", "DIMENSIONLESS"]
 
 _BASES = ("m", "kg", "s", "A", "K", "rad")
 
@@ -113,8 +116,8 @@ _UNITS: dict[str, tuple[float, Dim]] = {
 _FACTOR = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(?:\^(-?[0-9]+))?")
 
 
-class UnitError(ValueError):
-    """An unknown unit; the message names it and suggests close matches."""
+class UnitError(BlockcError, ValueError):
+    """An unknown or malformed unit; the message names it and suggests close matches."""
 
 
 @dataclass(frozen=True)
@@ -164,11 +167,7 @@ def unit_names() -> list[str]:
 
 
 def _unknown_unit_message(name: str) -> str:
-    import difflib
-
-    close = difflib.get_close_matches(name, list(_UNITS), n=3, cutoff=0.6)
-    hint = f" (did you mean {', '.join(repr(c) for c in close)}?)" if close else ""
-    return f"unknown unit '{name}'{hint}"
+    return f"unknown unit '{name}'{did_you_mean(name, _UNITS)}"
 
 
 _QUANTITY = re.compile(
@@ -176,11 +175,12 @@ _QUANTITY = re.compile(
 )
 
 
-def parse_quantity_text(text: str) -> Quantity:
-    """Parse a command-line value such as `10s`, `100 us`, `2.5`, `-3 kg`; raises ValueError."""
+def parse_quantity(text: str) -> Quantity:
+    """A value such as `10s`, `100 us`, `2.5`, `-3 kg` in SI units; raises UnitError (a
+    BlockcError and a ValueError) for anything else."""
     m = _QUANTITY.match(text)
     if m is None:
-        raise ValueError(f"'{text}' is not a number with an optional unit")
+        raise UnitError(f"'{text}' is not a number with an optional unit")
     value = float(m.group(1))
     if m.group(2) is None:
         return Quantity(value, None)
@@ -200,3 +200,42 @@ def check_dim(got: Dim | None, expected: Dim | None, what: str) -> str | None:
     if got is None or expected is None or got == expected:
         return None
     return f"{what} expects {article(str(expected))}, got {article(str(got))}"
+
+
+def quantity(name: str, value: float | int | bool | str | Quantity) -> Quantity:
+    """A parameter value given as a number, a boolean, a text with a unit ("2 kg") or a
+    Quantity; a BlockcError naming the parameter for anything else."""
+    if isinstance(value, Quantity):
+        return value
+    if isinstance(value, bool):
+        return Quantity(value, None)
+    if isinstance(value, int | float):
+        return Quantity(float(value), None)
+    if isinstance(value, str):
+        try:
+            return parse_quantity(value)
+        except UnitError as exc:
+            raise BlockcError(f"parameter {name}: {exc.message}") from None
+    raise BlockcError(f"parameter {name}: expected a number, got {type(value).__name__}")
+
+
+def seconds(what: str, value: float | str, allow_zero: bool = False) -> float:
+    """A positive (or, with `allow_zero`, non-negative) time in seconds from a number of
+    seconds or a text with a time unit ("100 ms"); a BlockcError naming `what` otherwise."""
+    if isinstance(value, str):
+        try:
+            q = parse_quantity(value)
+        except UnitError as exc:
+            raise BlockcError(f"{what}: {exc.message}") from None
+        msg = check_dim(q.dim, TIME, what)
+        if msg:
+            raise BlockcError(msg)
+        value = q.value
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise BlockcError(f"{what} must be a time in seconds, got {value!r}") from None
+    if not (math.isfinite(v) and (v > 0 or (allow_zero and v == 0))):
+        word = "a non-negative" if allow_zero else "a positive"
+        raise BlockcError(f"{what} must be {word} time, got {value}")
+    return v

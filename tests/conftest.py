@@ -1,5 +1,7 @@
 """Shared fixtures. Every test session compiles into its own cache directory, so a test never
-depends on what an earlier run left behind (and the warm-start test can count cache hits)."""
+depends on what an earlier run left behind (and the warm-start test can count cache hits). The
+workers of one session (pytest-xdist) share it: a program one of them compiled, the others load
+(the cache writes by write-then-rename, so a race costs time, never a wrong file)."""
 
 from __future__ import annotations
 
@@ -12,7 +14,10 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "models" / "examples"
 
-_CACHE = tempfile.mkdtemp(prefix="blockc-test-cache-")
+_CACHE = os.environ.get("BLOCKC_TEST_SESSION_CACHE")
+if _CACHE is None:  # the session's first process: the workers it starts inherit the variable
+    _CACHE = tempfile.mkdtemp(prefix="blockc-test-cache-")
+    os.environ["BLOCKC_TEST_SESSION_CACHE"] = _CACHE
 os.environ["BLOCKC_CACHE_DIR"] = _CACHE
 
 
@@ -30,8 +35,8 @@ def spring_pi():
 
 @pytest.fixture()
 def parts(tmp_path) -> tuple[Path, Path]:
-    """The small plant and controller of tests/test_system.py as files: plant.blk, ctl.blk."""
-    from .test_system import CONTROLLER, PLANT
+    """The small plant and controller of tests/passes/test_merge.py as files: plant.blk, ctl.blk."""
+    from tests.passes.test_merge import CONTROLLER, PLANT
 
     (tmp_path / "plant.blk").write_text(PLANT)
     (tmp_path / "ctl.blk").write_text(CONTROLLER)
@@ -48,3 +53,17 @@ def assert_error_at(load, path: Path, where: str, message: str) -> None:
     text = str(info.value)
     assert text.startswith(f"{path}:{where}: "), text
     assert message in text
+
+
+# Test files whose fixtures compile the same program: one worker runs them all, so that the
+# program is compiled once (pytest-xdist's loadgroup; every other file is a group of its own).
+SHARED_PROGRAMS = {
+    "tests/models/test_closed_loop.py": "the torque-ramp system",
+    "tests/scenario/test_run.py": "the torque-ramp system",
+}
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    for item in items:
+        path = Path(item.fspath).relative_to(ROOT).as_posix()
+        item.add_marker(pytest.mark.xdist_group(SHARED_PROGRAMS.get(path, path)))

@@ -131,11 +131,11 @@ def _ports(unit, kind: str) -> list[str]:
 @pytest.mark.parametrize("example", _params(LIBRARIES))
 def test_library_elaborates(example: Example):
     source = parse_text(example.text, example.compile_name)
-    assert source.units and all(u.kind == "subsystem" for u in source.units), \
+    assert source.definitions and all(u.kind == "subsystem" for u in source.definitions), \
         "a blk-lib example holds subsystems only"
     # Instantiate every subsystem once (all inputs 0) and sort the result: no numba needed.
     lines = ["diagram lib_check"]
-    for i, unit in enumerate(source.units):
+    for i, unit in enumerate(source.definitions):
         zeros = ", ".join("0" for _ in _ports(unit, "input"))
         lines.append(f"  inst{i} = {unit.name}({zeros})")
     text = example.text + "\n" + "\n".join(lines) + "\nend\n"
@@ -146,9 +146,9 @@ def test_library_elaborates(example: Example):
 
 def test_reference_is_complete():
     """The reference names every function, unit and method that blockc knows (the blocks are
-    in the generated docs/blocks.md, checked by test_blocks_doc.py)."""
+    in the generated docs/blocks.md, checked by blocks/test_reference.py)."""
     from blockc.elab.elaborate import METHODS
-    from blockc.runtime import FUNCTIONS
+    from blockc.ir.ops import FUNCTIONS
     from blockc.units import unit_names
 
     doc = (ROOT / "docs" / "language.md").read_text(encoding="utf-8")

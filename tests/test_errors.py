@@ -22,8 +22,8 @@ import blockc
 from blockc import BlockcError, CompileErrors
 from blockc.elab.elaborate import elaborate
 from blockc.passes.schedule import schedule
-from blockc.program import _quantity
 from blockc.syntax.loader import Loader
+from blockc.units import quantity
 
 NAME = "t.blk"
 
@@ -41,7 +41,7 @@ def check_text(text: str, name: str = NAME, **params):
     """Parse, elaborate and sort diagram text, like `blockc check` (no code generation)."""
     loader = Loader()
     files = loader.load_text(textwrap.dedent(text), name)
-    ir = elaborate(files, loader, {k: _quantity(k, v) for k, v in params.items()})
+    ir = elaborate(files, loader, {k: quantity(k, v) for k, v in params.items()})
     return ir, schedule(ir)
 
 
@@ -49,7 +49,7 @@ def check_file(path: Path, **params):
     """The same for a file on disk (imports and table files are resolved beside it)."""
     loader = Loader()
     files = loader.load(Path(path))
-    ir = elaborate(files, loader, {k: _quantity(k, v) for k, v in params.items()})
+    ir = elaborate(files, loader, {k: quantity(k, v) for k, v in params.items()})
     return ir, schedule(ir)
 
 
@@ -944,7 +944,8 @@ def test_cli_out_with_unknown_suffix(tmp_path):
 
 INJECTED = ("import os", "os.system")
 EVIL = "x'); import os; os.system('echo pwned') #"
-ALLOWED_IMPORTS = {"math", "numpy", "numba", "blockc.runtime", "blockc.runtime.pipeline"}
+ALLOWED_IMPORTS = {"math", "numpy", "numba", "blockc.runtime.core", "blockc.runtime.tables",
+                   "blockc.runtime.signals", "blockc.runtime.pipeline"}
 
 
 def assert_clean_module(source: str) -> None:

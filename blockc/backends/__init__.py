@@ -5,3 +5,9 @@
 with an I/O unit or the rig emulator every frame, over UDP or shared memory, in real time or in
 lock-step. Backends import the core; the core never imports a backend.
 """
+
+from .hw import TRANSPORTS
+
+BACKENDS = ("sim", *TRANSPORTS)  # as a scenario's `backend:` and `--backend` name them
+
+__all__ = ["BACKENDS"]

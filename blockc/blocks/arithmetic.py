@@ -5,8 +5,7 @@ from __future__ import annotations
 
 import math
 
-from ..ir import Const as _Literal
-from ..ir import Node
+from ..ir import Literal, Node
 from .base import Block, EmitContext, param, port
 
 __all__ = ["Expr", "Limit", "Const", "Deadband", "Quant"]
@@ -15,7 +14,7 @@ __all__ = ["Expr", "Limit", "Const", "Deadband", "Quant"]
 def _literal(node: Node, name: str) -> float | None:
     """The value of a parameter argument written as a number, else None (known at run time)."""
     e = node.params.get(name)
-    return float(e.value) if isinstance(e, _Literal) else None
+    return float(e.value) if isinstance(e, Literal) else None
 
 
 def _known(node: Node, names: tuple[str, ...]) -> dict[str, float] | None:
@@ -55,10 +54,9 @@ class Limit(Block):
     )
 
     def check(self, node: Node) -> None:
-        from ..ir import Const as C
-
         lo, hi = node.inputs["lo"], node.inputs["hi"]
-        if isinstance(lo, C) and isinstance(hi, C) and float(lo.value) > float(hi.value):
+        if isinstance(lo, Literal) and isinstance(hi, Literal) and \
+                float(lo.value) > float(hi.value):
             raise self.fail(node, "lo", f"lower bound {float(lo.value):g} is above upper bound "
                                         f"{float(hi.value):g}")
 

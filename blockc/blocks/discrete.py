@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from ..ir import Const, Node
+from ..ir import Literal, Node
 from ..units import TIME
 from .base import REQUIRED, Block, EmitContext, StateSpec, param, port, static
 
@@ -89,7 +89,7 @@ class Delay(Block):
 def _given(node: Node, name: str) -> bool:
     """True unless the argument is its default infinite limit (then no clamp is emitted)."""
     e = node.params[name]
-    return not (isinstance(e, Const) and math.isinf(float(e.value)))
+    return not (isinstance(e, Literal) and math.isinf(float(e.value)))
 
 
 def _saturate(node: Node, c: EmitContext, expr: str) -> str:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from ..ir import BOOL, Const, Node
+from ..ir import BOOL, Literal, Node
 from ..units import ANGULAR_SPEED, TIME
 from .base import REQUIRED, Block, EmitContext, StateSpec, param, port
 
@@ -15,14 +15,14 @@ __all__ = ["Int", "Dint", "Lag", "LeadLag", "Tf2", "Deriv"]
 def _given(node: Node, name: str) -> bool:
     """True unless the argument is its default infinite limit (then no clamp is emitted)."""
     e = node.params[name]
-    return not (isinstance(e, Const) and math.isinf(float(e.value)))
+    return not (isinstance(e, Literal) and math.isinf(float(e.value)))
 
 
 def _is_literal(node: Node, name: str, value: float | bool, *, port_arg: bool = False) -> bool:
     """True if the argument is the literal `value` (its default when not given): the code for the
     feature it enables is then left out, so a plain INT generates exactly the code it always did."""
     e = node.inputs[name] if port_arg else node.params[name]
-    return isinstance(e, Const) and e.value == value
+    return isinstance(e, Literal) and e.value == value
 
 
 def _check_limits(block: Block, node: Node, values: dict[str, float]) -> None:

@@ -1,7 +1,7 @@
 """The block reference, generated from the registry: `blockc blocks` and docs/blocks.md.
 
-tests/test_blocks_doc.py fails when docs/blocks.md is not what this module generates, so the
-reference can never fall behind the code. Regenerate with:
+tests/blocks/test_reference.py fails when docs/blocks.md is not what this module generates, so
+the reference can never fall behind the code. Regenerate with:
 
     python -m blockc blocks --markdown > docs/blocks.md
 """

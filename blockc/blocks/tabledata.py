@@ -26,6 +26,7 @@ from yaml.constructor import SafeConstructor
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 from ..errors import BlockcError, Note, SourceText, Span
+from ..syntax.yamldoc import node_span, yaml_error
 
 __all__ = ["Axis", "Grid", "load_table_file", "check_table1", "check_table2", "YAML_SUFFIXES",
            "load_csv_columns", "check_breakpoints", "note_file_use"]
@@ -258,34 +259,8 @@ def _load_csv2(text: str, fname: str, span: Span) -> tuple[Axis, Axis, Grid]:
 _CONSTRUCT = SafeConstructor()
 
 
-def _mark_span(fname: str, node: Node) -> Span:
-    a, b = node.start_mark, node.end_mark
-    end_col = b.column + 1 if b.line == a.line else a.column + 2
-    return Span(fname, a.line + 1, a.column + 1, a.line + 1, end_col)
-
-
-def _yaml_error(exc: yaml.YAMLError, text: str, fname: str, span: Span) -> BlockcError:
-    """PyYAML's error as a BlockcError at the line and column its mark gives (marks count from
-    0), with the context ("while parsing a flow sequence") as a note at its own mark."""
-    if isinstance(exc, yaml.MarkedYAMLError) and (exc.problem_mark or exc.context_mark):
-        mark = exc.problem_mark or exc.context_mark
-        msg = exc.problem or exc.context or "invalid YAML"
-        notes = []
-        if exc.problem_mark and exc.context and exc.context_mark:
-            c = exc.context_mark
-            notes.append(Note(exc.context, Span(fname, c.line + 1, c.column + 1)))
-        return BlockcError(f"invalid YAML: {msg}", Span(fname, mark.line + 1, mark.column + 1),
-                           notes)
-    if isinstance(exc, yaml.reader.ReaderError):  # a character YAML does not allow
-        pos = exc.position
-        line = text.count("\n", 0, pos) + 1
-        col = pos - (text.rfind("\n", 0, pos) + 1) + 1
-        return BlockcError(f"invalid YAML: {exc.reason}", Span(fname, line, col))
-    return BlockcError(f"invalid YAML in table file {fname}: {exc}", span)
-
-
 def _yaml_number(node: Node, fname: str, what: str) -> float:
-    sp = _mark_span(fname, node)
+    sp = node_span(fname, node)
     if not isinstance(node, ScalarNode):
         kind = "a list" if isinstance(node, SequenceNode) else "a mapping"
         raise BlockcError(f"{what} must be a number, found {kind}", sp)
@@ -309,14 +284,14 @@ def _yaml_number(node: Node, fname: str, what: str) -> float:
 def _yaml_list(node: Node, fname: str, key: str) -> Axis:
     if not isinstance(node, SequenceNode):
         raise BlockcError(f"'{key}' must be a list of numbers: [1, 2, 3]",
-                          _mark_span(fname, node))
+                          node_span(fname, node))
     items = node.value
     return Axis([_yaml_number(i, fname, f"an element of '{key}'") for i in items],
-                [_mark_span(fname, i) for i in items], _mark_span(fname, node))
+                [node_span(fname, i) for i in items], node_span(fname, node))
 
 
 def _yaml_grid(node: Node, fname: str) -> Grid:
-    where = _mark_span(fname, node)
+    where = node_span(fname, node)
     if not isinstance(node, SequenceNode) or not all(isinstance(r, SequenceNode)
                                                      for r in node.value):
         raise BlockcError("'z' must be a list of rows, one per x breakpoint: "
@@ -336,16 +311,16 @@ def _load_yaml(text: str, fname: str, span: Span, ndim: int, block: str) -> tupl
         # from a tag, and numbers are converted by SafeConstructor's own methods.
         root = yaml.compose(text, Loader=yaml.SafeLoader)
     except yaml.YAMLError as exc:
-        raise _yaml_error(exc, text, fname, span) from None
+        raise yaml_error(exc, text, fname, f"table file {fname}", span) from None
     if root is None:
         raise BlockcError(f"table file {fname} is empty; a {block} file in YAML is {shape}", span)
     if not isinstance(root, MappingNode):
-        raise BlockcError(f"a {block} table file in YAML is {shape}", _mark_span(fname, root))
+        raise BlockcError(f"a {block} table file in YAML is {shape}", node_span(fname, root))
     found: dict[str, Node] = {}
     key_line: dict[str, int] = {}
     for k, v in root.value:
         name = k.value if isinstance(k, ScalarNode) else None
-        ksp = _mark_span(fname, k)
+        ksp = node_span(fname, k)
         if name not in keys:
             shown = f"'{name}'" if name is not None else "this key"
             raise BlockcError(f"unknown key {shown}: a {block} table file in YAML is {shape}",
@@ -358,7 +333,7 @@ def _load_yaml(text: str, fname: str, span: Span, ndim: int, block: str) -> tupl
     for key in keys:
         if key not in found:
             raise BlockcError(f"missing key '{key}': a {block} table file in YAML is {shape}",
-                              _mark_span(fname, root))
+                              node_span(fname, root))
     x = _yaml_list(found["x"], fname, "x")
     y = _yaml_list(found["y"], fname, "y")
     if ndim == 1:

@@ -15,25 +15,7 @@ import tempfile
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["cache_dir", "load_generated"]
-
-
-_BUILD: str | None = None
-
-
-def build_id() -> str:
-    """Hash of blockc's own code (every .py file and the grammar): part of every cache key, so an
-    edited or upgraded blockc never reuses what an older one compiled (numba compiles the
-    runtime helpers into each cached kernel)."""
-    global _BUILD
-    if _BUILD is None:
-        root = Path(__file__).resolve().parent.parent  # the package
-        h = hashlib.sha256()
-        for path in sorted([*root.rglob("*.py"), *root.rglob("*.lark")]):
-            h.update(str(path.relative_to(root)).encode())
-            h.update(path.read_bytes())
-        _BUILD = h.hexdigest()[:16]
-    return _BUILD
+__all__ = ["cache_dir", "load_generated", "module_path"]
 
 
 def cache_dir() -> Path:

@@ -8,29 +8,37 @@ The parser (lark) and the scheduler (networkx) are imported only on a miss.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import pickle
-import re
 import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from .. import __version__
+from ..codegen.hooks import NO_HOOKS, KernelHooks
 from ..codegen.module import GeneratedModule
-from ..errors import BlockcError, SourceText
+from ..errors import BlockcError, SourceText, did_you_mean
 from ..ir import DiagramIR, Schedule
-from ..passes.merge import SystemSource
+from ..ir.names import expand_star
 from ..units import Quantity
-from .cache import build_id, cache_dir
+from ..version import __version__, build_id
+from .cache import cache_dir
+from .sources import Source, SystemSource, digest, file_digest, identity, split_overrides
 
-__all__ = ["Compiled", "compile_front"]
+__all__ = ["Compiled", "Options", "compile_front", "elaborate_source"]
 
-_FORMAT = 2  # bump when the pickled layout changes
+_FORMAT = 3  # bump when the pickled layout changes
 
-# What a program is compiled from: a diagram file, diagram text (text, name), or a system
-Source = Path | tuple[str, str] | SystemSource
+
+@dataclass(frozen=True)
+class Options:
+    """How a source is compiled, beyond its parameters."""
+
+    method: str | None = None  # the integration method, instead of the diagram's
+    log: tuple[str, ...] | None = None  # the signals to record, instead of the log statements
+    frame: float | None = None  # the frame, instead of the diagram's (s)
+    loops: bool = True  # a for loop's instances as one loop of the generated code
+    hooks: KernelHooks = NO_HOOKS  # what the backend the kernel is for adds to its frame
 
 
 @dataclass
@@ -43,37 +51,13 @@ class Compiled:
     deps: list[tuple[str, str]]  # (path, sha256 of its bytes) of every file read
 
 
-def _digest(data: bytes) -> str:
-    return hashlib.sha256(data).hexdigest()
-
-
-def _file_digest(path: str) -> str | None:
-    try:
-        return _digest(Path(path).read_bytes())
-    except OSError:
-        return None
-
-
-def _key(source: Source, overrides: Mapping[str, Quantity], method: str | None,
-         log: list[str] | None, frame: float | None, loops: bool,
-         hardware: bool = False) -> str | None:
-    if isinstance(source, SystemSource):
-        tops = [_file_digest(str(path)) for _, path in source.parts]
-        if None in tops:
-            return None
-        top = repr(tops)
-        where = repr(([(p, str(f.resolve())) for p, f in source.parts], source.disconnected))
-    elif isinstance(source, Path):
-        top = _file_digest(str(source))
-        if top is None:
-            return None  # let the real compile report the missing file
-        where = str(source.resolve())
-    else:
-        top, where = _digest(source[0].encode("utf-8")), source[1]
+def _key(source: Source, overrides: Mapping[str, Quantity], options: Options) -> str | None:
+    ident = identity(source)
+    if ident is None:
+        return None  # let the real compile report the missing file
     opts = sorted((k, repr(q.value), str(q.dim)) for k, q in overrides.items())
-    material = repr((_FORMAT, __version__, build_id(), where, top, opts, method, log, frame,
-                     loops, hardware))
-    return _digest(material.encode("utf-8"))[:32]
+    material = repr((_FORMAT, __version__, build_id(), ident, opts, options))
+    return digest(material.encode("utf-8"))[:32]
 
 
 def _load(path: Path) -> Compiled | None:
@@ -84,8 +68,8 @@ def _load(path: Path) -> Compiled | None:
         return None
     if not isinstance(entry, Compiled):
         return None
-    for dep, digest in entry.deps:
-        if _file_digest(dep) != digest:
+    for dep, dig in entry.deps:
+        if file_digest(dep) != dig:
             return None
     return entry
 
@@ -101,32 +85,19 @@ def _store(path: Path, entry: Compiled) -> None:
         pass  # a read-only cache only costs speed
 
 
-def _expand_all_instances(ir: DiagramIR, request: list[str]) -> list[str]:
-    """`cyl[*].p` in a log request stands for every instance, `cyl[0].p, cyl[1].p, ...` in index
-    order, as in a log statement; a pattern that matches nothing is kept, to be reported."""
-    out: list[str] = []
-    for label in request:
-        if "[*]" not in label:
-            out.append(label)
-            continue
-        pattern = re.compile(re.escape(label).replace(r"\[\*\]", r"\[(-?\d+)\]") + "$")
-        found = sorted((tuple(int(g) for g in m.groups()), name)
-                       for name in ir.signals if (m := pattern.match(name)))
-        out.extend([name for _, name in found] or [label])
-    return out
-
-
-def _resolve_logs(ir: DiagramIR, request: list[str] | None) -> tuple[list[str], list[str]]:
+def _resolve_logs(ir: DiagramIR, request: tuple[str, ...] | None
+                  ) -> tuple[list[str], list[str]]:
     """(labels, signals) to record: the request, else the log statements, else every named
-    top-level signal."""
+    top-level signal. `cyl[*].p` in a request stands for every instance, as in a log
+    statement."""
     if request is not None:
-        from ..elab.scope import suggest
-
         labels, names = [], []
-        for label in dict.fromkeys(_expand_all_instances(ir, request)):
+        expanded = [name for label in request for name in expand_star(label, ir.signals)]
+        for label in dict.fromkeys(expanded):
             name = ir.resolve(label)
             if name is None:
-                raise BlockcError(f"--log: unknown signal '{label}'{suggest(label, ir.signals)}")
+                raise BlockcError(f"--log: unknown signal '{label}'"
+                                  f"{did_you_mean(label, ir.signals)}")
             labels.append(label)
             names.append(name)
         return labels, names
@@ -136,18 +107,15 @@ def _resolve_logs(ir: DiagramIR, request: list[str] | None) -> tuple[list[str], 
     return names, names
 
 
-def _build(source: Source, overrides: Mapping[str, Quantity],
-           method: str | None, log: list[str] | None, frame: float | None,
-           loops: bool, hardware: bool = False) -> Compiled:
-    from ..codegen import generate
-    from ..elab.elaborate import METHODS, elaborate
-    from ..passes.schedule import schedule
+def elaborate_source(source: Source, overrides: Mapping[str, Quantity],
+                     frame: float | None = None):
+    """The IR of a source (a system's parts merged) and the loader that read its files."""
+    from ..elab import elaborate
+    from ..passes.merge import merge_parts
     from ..syntax.loader import Loader
 
     loader = Loader()
     if isinstance(source, SystemSource):
-        from ..passes.merge import merge_parts, split_overrides
-
         by_part = split_overrides(source, overrides)
         ir = merge_parts([(prefix, elaborate(loader.load(path), loader, by_part[prefix], frame))
                           for prefix, path in source.parts], source.disconnected)
@@ -155,28 +123,33 @@ def _build(source: Source, overrides: Mapping[str, Quantity],
         files = (loader.load(source) if isinstance(source, Path)
                  else loader.load_text(source[0], source[1]))
         ir = elaborate(files, loader, overrides, frame)
-    if method is not None:
-        if method not in METHODS:
-            raise BlockcError(f"unknown method '{method}'; choose one of {', '.join(METHODS)}")
-        ir.method = method
-    ir.hardware = hardware
-    sched = schedule(ir, loops)
+    return ir, loader
+
+
+def _build(source: Source, overrides: Mapping[str, Quantity], options: Options) -> Compiled:
+    from ..codegen import generate
+    from ..elab import METHODS
+    from ..passes.schedule import schedule
+
+    ir, loader = elaborate_source(source, overrides, options.frame)
+    if options.method is not None:
+        if options.method not in METHODS:
+            raise BlockcError(f"unknown method '{options.method}'; choose one of "
+                              f"{', '.join(METHODS)}")
+        ir.method = options.method
+    sched = schedule(ir, options.loops)
     sched.graph = None  # not needed after sorting (and not worth pickling)
-    labels, names = _resolve_logs(ir, log)
-    generated = generate(ir, sched, names)
+    labels, names = _resolve_logs(ir, options.log)
+    generated = generate(ir, sched, names, options.hooks)
     read = list(loader.files_read())
     read += [n.statics["table_path"] for n in ir.nodes if n.statics.get("table_path")]
-    deps = [(p, d) for p in dict.fromkeys(read) if (d := _file_digest(p)) is not None]
+    deps = [(p, d) for p in dict.fromkeys(read) if (d := file_digest(p)) is not None]
     return Compiled(ir, sched, labels, names, generated, deps)
 
 
 def compile_front(source: Source, overrides: Mapping[str, Quantity],
-                  method: str | None, log: list[str] | None,
-                  frame: float | None = None, loops: bool = True,
-                  hardware: bool = False) -> Compiled:
-    key = None if os.environ.get("BLOCKC_NO_FRONT_CACHE") else _key(source, overrides, method,
-                                                                       log, frame, loops,
-                                                                       hardware)
+                  options: Options = Options()) -> Compiled:
+    key = None if os.environ.get("BLOCKC_NO_FRONT_CACHE") else _key(source, overrides, options)
     path = cache_dir() / f"front_{key}.pkl" if key else None
     if path is not None and path.exists():
         entry = _load(path)
@@ -184,7 +157,7 @@ def compile_front(source: Source, overrides: Mapping[str, Quantity],
             if isinstance(source, tuple):
                 SourceText.register(source[1], source[0])
             return entry
-    entry = _build(source, overrides, method, log, frame, loops, hardware)
+    entry = _build(source, overrides, options)
     if path is not None:
         _store(path, entry)
     return entry

@@ -6,10 +6,14 @@ report, log and histogram, also when a signal or the watchdog stops them.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
-from ..errors import BlockcError, SimulationError
+from ..backends.hw.behaviour import OVERRUN_POLICIES, WATCHDOG_POLICIES, Behaviour
+from ..backends.hw.channel_map import load as load_channel_map
+from ..errors import BlockcError
+from ..units import seconds
 
 __all__ = ["add_link_options", "check_options", "open_for", "run_on_link"]
 
@@ -22,14 +26,14 @@ def add_link_options(sp: argparse.ArgumentParser, role: str) -> None:
     sp.add_argument("--watchdog", type=int, default=0, metavar="N",
                     help="N frames in a row without new input trip the watchdog: outputs "
                          + ("and plant inputs " if rig else "") + "safe (default 0: never)")
-    sp.add_argument("--on-watchdog", choices=["stop", "continue"],
+    sp.add_argument("--on-watchdog", choices=WATCHDOG_POLICIES,
                     default="continue" if rig else "stop",
                     help="after a trip: stop the run, or continue with safe values until the "
                          f"input returns (default {'continue' if rig else 'stop'})")
     sp.add_argument("--realtime", action="store_true",
                     help="pace each frame at its deadline and take the newest input (free "
                          "running); without it: lock-step, as fast as the peer goes")
-    sp.add_argument("--overrun", choices=["skip", "stop"], default="skip",
+    sp.add_argument("--overrun", choices=OVERRUN_POLICIES, default="skip",
                     help="--realtime: a frame that runs past the next tick skips the ticks "
                          "that passed (counted), or stops the run (default skip)")
     sp.add_argument("--spin", default="20us",
@@ -51,70 +55,55 @@ def add_link_options(sp: argparse.ArgumentParser, role: str) -> None:
 def check_options(args: argparse.Namespace, rig: bool):
     """The link's behaviour and the real-time set-up from the options, every mistake reported
     before anything compiles or connects."""
-    from ..backends.hw import channel_map, realtime
-    from ..backends.hw.link import Behaviour
-    from ..program import _seconds
+    from ..backends.hw.realtime import Priority
 
     if args.histogram and Path(args.histogram).suffix.lower() != ".png":
         raise BlockcError(f"--histogram must name a .png file, got '{args.histogram}'")
-    behaviour = Behaviour(timeout=_seconds("--timeout", args.timeout), watchdog=args.watchdog,
+    behaviour = Behaviour(timeout=seconds("--timeout", args.timeout), watchdog=args.watchdog,
                           on_watchdog=args.on_watchdog, safe_inputs=rig,
                           realtime=args.realtime, on_overrun=args.overrun,
-                          spin=_seconds("--spin", args.spin, True),
-                          channel_map=channel_map.load(args.map) if args.map else None)
-    priority = (realtime.Priority(args.priority, args.cpu, rig=rig) if args.realtime
-                else None)
+                          spin=seconds("--spin", args.spin, True),
+                          channel_map=load_channel_map(args.map) if args.map else None)
+    priority = Priority(args.priority, args.cpu, rig=rig) if args.realtime else None
     return behaviour, priority
 
 
-def open_for(args: argparse.Namespace, address: str, rig: bool, transport: str, behaviour):
+def open_for(address: str, *, listen: bool, transport: str, behaviour: Behaviour):
     """Open the link: listen (the rig) or connect (a controller); with `--backend shm` the
     address may be the bare NAME."""
-    from ..backends.hw.link import open_at
+    from ..backends.hw.address import open_at
 
     if transport == "shm" and not address.startswith("shm:"):
         address = f"shm:{address}"
-    return open_at(address, behaviour, unit=rig, what="--listen" if rig else "--connect")
+    return open_at(address, behaviour, listen=listen, what="--listen" if listen else "--connect")
 
 
 def run_on_link(args: argparse.Namespace, program, link, priority, setup: list[str]) -> int:
     """Run on the link; write the log (also up to a fault or a stop), the report and the
     histogram; exit 128 + the signal's number after a stop by SIGINT or SIGTERM."""
-    import signal
-
-    from ..backends.hw import realtime
-    from ..backends.hw import report as rtreport
+    from ..backends.hw import report as run_report
+    from ..backends.hw.session import run_session
 
     if not args.quiet:
         mode = "real time, free running" if args.realtime else "lock-step"
         print(f"{program.ir.name}: running on {link.transport} with {link.peer}, {mode}",
               flush=True)
-    duration = args.duration or "10s"
-    try:
-        outcome = realtime.run_linked(
-            lambda: program.run(duration, frame=args.frame, decimate=args.decimate,
-                                link=link), link, priority, setup)
-    finally:
-        link.close()
-    error = outcome.error
-    result = error.result if isinstance(error, SimulationError) else outcome.result
-    if result is None:
-        raise error
-    report = rtreport.build(result, link, outcome, realtime=args.realtime)
-    result.report = report
+    session = run_session(program, link, args.duration or "10s", frame=args.frame,
+                          decimate=args.decimate, priority=priority, setup=setup)
+    result, report = session.result, session.report
     if args.out:
         result.save(args.out)
     picture = args.histogram or (str(Path(args.out).with_suffix("")) + "_timing.png"
                                  if args.out else None)
     if picture:
-        rtreport.histogram(result, report, picture)
-    if not args.quiet or outcome.signal:
-        print(rtreport.text(report), end="", file=sys.stdout if not args.quiet else sys.stderr)
+        run_report.histogram(result, report, picture)
+    if not args.quiet or session.signal:
+        print(run_report.text(report), end="", file=sys.stdout if not args.quiet else sys.stderr)
         if args.out:
             print(f"wrote {args.out} ({len(result)} rows, the report inside)"
                   + (f" and {picture}" if picture else ""))
-    if error is not None:
-        raise error
-    if outcome.signal:
-        return 128 + signal.Signals[outcome.signal].value
+    if session.error is not None:
+        raise session.error
+    if session.signal:
+        return 128 + signal.Signals[session.signal].value
     return 0

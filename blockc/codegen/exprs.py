@@ -5,25 +5,11 @@ from __future__ import annotations
 
 import math
 
-from ..errors import BlockcError
-from ..ir import (
-    BOOL,
-    REAL,
-    Bin,
-    Const,
-    Each,
-    Fn,
-    IExpr,
-    PerInstance,
-    Reduce,
-    Sig,
-    Un,
-    expr_key,
-)
-from ..passes.typecheck import COMPARE, LOGIC, ExprTyper
-from ..runtime import FUNCTIONS
+from ..ir import BOOL, REAL, Each, IExpr, Literal, PerInstance, Reduce, Sig, expr_key, walk
+from ..ir.ops import REDUCTIONS, operator_of
+from ..passes.typecheck import ExprTyper
 
-__all__ = ["literal", "SlotTable", "IntTable", "ExprCompiler", "expr_key"]
+__all__ = ["literal", "SlotTable", "IntTable", "ExprCompiler"]
 
 
 def literal(value: float | bool) -> str:
@@ -84,15 +70,7 @@ class SlotTable:
 
 
 def _has_signal(e: IExpr) -> bool:
-    if isinstance(e, Sig):
-        return True
-    if isinstance(e, Bin):
-        return _has_signal(e.left) or _has_signal(e.right)
-    if isinstance(e, Un):
-        return _has_signal(e.operand)
-    if isinstance(e, Fn | Reduce):
-        return any(_has_signal(a) for a in e.args)
-    return False
+    return any(isinstance(x, Sig) for x in walk(e))
 
 
 class ExprCompiler:
@@ -119,7 +97,7 @@ class ExprCompiler:
         return self.code(e)
 
     def code(self, e: IExpr) -> str:
-        if isinstance(e, Const):
+        if isinstance(e, Literal):
             return literal(e.value)
         if isinstance(e, Each):  # inside the loop over a replica's instances
             return self.local_each.get(e.name) or f"{self.array_var[e.name]}[i]"
@@ -132,44 +110,24 @@ class ExprCompiler:
             return f"({slot} != 0.0)" if self.typer.type_of(e) == BOOL else slot
         if isinstance(e, Sig):
             return self.sig_var[e.name]
-        if isinstance(e, Un):
-            if e.op == "not":
-                return f"(not {self.code(e.operand)})"
-            return f"(-{self.real(e.operand)})"
         if isinstance(e, Reduce):
             return self.reduce(e)
-        if isinstance(e, Fn):
-            helper, _ = FUNCTIONS[e.func]
-            return f"{helper}({', '.join(self.real(a) for a in e.args)})"
-        if isinstance(e, Bin):
-            if e.op in LOGIC:
-                return f"({self.code(e.left)} {e.op} {self.code(e.right)})"
-            a, b = self.real(e.left), self.real(e.right)
-            if e.op in COMPARE or e.op in ("+", "-", "*"):
-                return f"({a} {e.op} {b})"
-            if e.op == "/":
-                return f"div_({a}, {b})"
-            if e.op == "^":
-                if isinstance(e.right, Const) and float(e.right.value) == 2.0:
-                    return f"sq_({a})"
-                return f"pow_({a}, {b})"
-        raise BlockcError(f"cannot generate code for {e!r}", getattr(e, "span", None))
+        op = operator_of(e)
+        args = e.children()
+        as_code = self.code if op.operands == BOOL else self.real
+        return op.emit(tuple(as_code(a) for a in args), args)
 
     def reduce(self, e: Reduce) -> str:
         """A reduction over instances, in index order (the sum's rounding is fixed)."""
+        r = REDUCTIONS[e.op]
         vector = self.vector_of(e)
         if vector is not None:
-            return f"v{e.op}_({vector})"
+            return f"{r.vector}({vector})"
         terms = [self.real(a) for a in e.args]
-        if e.op in ("sum", "mean"):
-            total = terms[0]
-            for t in terms[1:]:
-                total = f"({total} + {t})"
-            return total if e.op == "sum" else f"({total} / {float(len(terms))!r})"
         acc = terms[0]
         for t in terms[1:]:
-            acc = f"{e.op}_({acc}, {t})"
-        return acc
+            acc = r.pair(acc, t)
+        return f"({acc} / {float(len(terms))!r})" if r.mean else acc
 
     def vector_of(self, e: Reduce) -> str | None:
         """The array holding every argument in order, if they are one replicated signal."""

@@ -113,7 +113,7 @@ class Layout:
         t = self.template_of[node.id]
         return grp.templates[t] if node.id == t else None
 
-    def units(self, nodes: list[Node]) -> list[Node | Loop]:
+    def items(self, nodes: list[Node]) -> list[Node | Loop]:
         """`nodes` (in schedule order) as emitted: each replica's run of templates one loop."""
         out: list[Node | Loop] = []
         for node in nodes:

@@ -23,20 +23,20 @@ class _State:
 
 
 class ContinuousUpdate:
-    def __init__(self, layout: Layout, units: list[Node | Loop], phase: Callable,
+    def __init__(self, layout: Layout, items: list[Node | Loop], phase: Callable,
                  comment: Callable):
         self.layout = layout
         self.phase = phase
         self.comment = comment
         self.states: list[_State] = []
-        for unit in units:
-            group = unit.group if isinstance(unit, Loop) else None
-            for node in unit.nodes if isinstance(unit, Loop) else [unit]:
+        for item in items:
+            group = item.group if isinstance(item, Loop) else None
+            for node in item.nodes if isinstance(item, Loop) else [item]:
                 for st in node.block.states(node):
                     if st.kind == "cont":
                         self.states.append(_State(len(self.states), node, st.key, group))
         path = layout.sched.path
-        self.path_units = layout.units(path)
+        self.path_items = layout.items(path)
 
     def each(self, e: Emitter, lines_of: Callable[[_State, str], list[str]]) -> None:
         """Lines for every state: scalars directly, a replica's states in one loop (idx [i])."""
@@ -96,7 +96,7 @@ class ContinuousUpdate:
 
     def stage(self, e: Emitter, outputs_ts: Callable, target: str) -> None:
         """Re-evaluate the continuous path at ts and the derivatives into `target`."""
-        self.phase(e, self.path_units, outputs_ts, local=True)
+        self.phase(e, self.path_items, outputs_ts, local=True)
         self.each(e, lambda s, idx: self.derivative(s, target.format(j=s.j), idx))
 
     def method(self, e: Emitter, m: str, outputs_ts: Callable) -> None:

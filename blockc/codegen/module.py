@@ -7,22 +7,26 @@ a loop over its instances (`layout.py`). See docs/semantics.md for the phases em
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import __version__
-from ..build.cache import build_id
 from ..errors import Span
-from ..ir import DiagramIR, IExpr, Node, Schedule
+from ..ir import DiagramIR, IExpr, Node, Schedule, render
 from ..runtime import HELPERS
+from ..version import __version__, build_id
 from .emitter import Emitter, safe_comment
 from .exprs import IntTable, SlotTable
+from .hooks import COMPLETED, NO_HOOKS, KernelHooks
 from .layout import Layout, Loop
 from .methods import ContinuousUpdate
 
-__all__ = ["GeneratedModule", "generate", "StateCheck"]
+__all__ = ["GeneratedModule", "generate", "StateCheck", "KERNEL_ARGS"]
+
+# The kernel's parameters every backend gives it (a backend's own come after: KernelHooks.args).
+KERNEL_ARGS = ("P", "TD", "TI", "h", "n_frames", "decim", "LOG", "IN", "OUT", "CHK")
 
 
 @dataclass(frozen=True)
@@ -49,8 +53,9 @@ LinesOf = Callable[[Node], list[str]]
 
 
 class _Gen:
-    def __init__(self, ir: DiagramIR, sched: Schedule, log_names: list[str]):
+    def __init__(self, ir: DiagramIR, sched: Schedule, log_names: list[str], hooks: KernelHooks):
         self.ir = ir
+        self.hooks = hooks
         self.sched = sched
         self.log_names = log_names
         self.slots = SlotTable()
@@ -59,9 +64,9 @@ class _Gen:
         self.tables: list[np.ndarray] = []
         self.table_len = 0
         self.event_tasks = {t.event: t.id for t in ir.tasks if t.kind == "event"}
-        self.units = self.layout.units(sched.order)
+        self.items = self.layout.items(sched.order)
         self._checks: list[StateCheck] = []
-        self.cont = ContinuousUpdate(self.layout, self.units, self.phase, self.comment)
+        self.cont = ContinuousUpdate(self.layout, self.items, self.phase, self.comment)
 
     def _place_tables(self) -> None:
         for node in self.ir.nodes:
@@ -77,28 +82,28 @@ class _Gen:
     def comment(self, e: Emitter, node: Node) -> None:
         # Line and column, and the (validated) name of the defining diagram or subsystem: never a
         # file name, which is text a user chose.
-        where = f"{node.kind} @ {node.unit}:{node.span.line}:{node.span.col}"
+        where = f"{node.kind} @ {node.defined_in}:{node.span.line}:{node.span.col}"
         e("# " + safe_comment(f"{node.text or node.name}    [{where}]"))
 
-    def phase(self, e: Emitter, units: list[Node | Loop], lines_of: LinesOf,
+    def phase(self, e: Emitter, items: list[Node | Loop], lines_of: LinesOf,
               outputs: bool = False, guard: bool = True, local: bool = False) -> None:
-        """Emit each unit's lines in order (`Layout.units`): a replica's templates inside one
-        loop over its instances, a task's nodes under its firing flag."""
+        """Emit each item's lines in order (`Layout.items`: a node, or a `Loop`): a replica's
+        templates inside one loop over its instances, a task's nodes under its firing flag."""
         run: list[tuple[Node, list[str]]] = []
-        for unit in units:
-            if isinstance(unit, Loop):
+        for item in items:
+            if isinstance(item, Loop):
                 self.guarded(e, run, outputs, guard)
                 run = []
-                body = self.loop_body(unit, lines_of, outputs or local)
+                body = self.loop_body(item, lines_of, outputs or local)
                 if any(lines for _, lines in body):
-                    e(f"for i in range({unit.group.n}):  # the instances of a for loop")
+                    e(f"for i in range({item.group.n}):  # the instances of a for loop")
                     with e.indent():
                         self.guarded(e, body, outputs, guard)
             else:
-                run.append((unit, lines_of(unit)))
+                run.append((item, lines_of(item)))
         self.guarded(e, run, outputs, guard)
 
-    def loop_body(self, unit: Loop, lines_of: LinesOf,
+    def loop_body(self, item: Loop, lines_of: LinesOf,
                   local: bool) -> list[tuple[Node, list[str]]]:
         """The templates' lines for one iteration; with `local` (outputs), each output is
         computed into a local and stored to its array once."""
@@ -106,7 +111,7 @@ class _Gen:
         body = []
         lay.local_outs = local
         try:
-            for node in unit.nodes:
+            for node in item.nodes:
                 lines = lines_of(node)
                 if lay.local_out(node) and lines:
                     lines = [*lines, f"s{node.id}[i] = o{node.id}"]
@@ -161,22 +166,22 @@ class _Gen:
         info: list[StateCheck] = []
         looped: list[tuple[int, list[str]]] = []
         looped_info: list[StateCheck] = []
-        for unit in self.units:
-            nodes = unit.nodes if isinstance(unit, Loop) else [unit]
+        for item in self.items:
+            nodes = item.nodes if isinstance(item, Loop) else [item]
             exprs_of = []
             for node in nodes:
                 states = node.block.states(node)
                 what = states[0].what if states else "state"
                 exprs = node.block.finite_checks(node, lay.ctx(node))
                 exprs_of.append((node, what, exprs))
-            if isinstance(unit, Loop):
+            if isinstance(item, Loop):
                 exprs = [x for _, _, xs in exprs_of for x in xs]
                 if not exprs:
                     continue
-                looped.append((unit.group.n, exprs))
-                for p in range(unit.group.n):
+                looped.append((item.group.n, exprs))
+                for p in range(item.group.n):
                     for node, what, xs in exprs_of:
-                        member = self.ir.nodes[unit.group.members[node.id][p]]
+                        member = self.ir.nodes[item.group.members[node.id][p]]
                         looped_info += [StateCheck(member.name, node.kind, what, node.span)
                                         for _ in xs]
             else:
@@ -222,7 +227,7 @@ class _Gen:
         """Every output to its declared safe value (before a run stops on a fault)."""
         safe = Emitter()
         safe.level = e.level
-        self.phase(safe, self.units,
+        self.phase(safe, self.items,
                    lambda node: node.block.emit_safe(node, self.layout.ctx(node)), guard=False)
         if safe.lines:
             e("# outputs to their safe values before stopping")
@@ -234,32 +239,29 @@ class _Gen:
         body = Emitter()
         with body.indent():
             self.loop(body)
+        hooks = self.hooks
         head = Emitter()
         head(f"# Generated by blockc {__version__} (build {build_id()}) for diagram "
              f"'{self.ir.name}'. Do not edit:",
              "# the file name is the hash of this text, which is the compile cache key.",
              "import math", "", "import numpy as np", "from numba import njit", "",
-             f"from blockc.runtime import {', '.join(HELPERS)}",
-             # the I/O unit's exchange (libc bindings) only where it is called: not a start-up
-             # cost of every program
-             *(["from blockc.backends.hw.exchange import (frame_end_, frame_last_, frame_start_,",
-                "                                 tripped_)"] if self.ir.hardware else []),
+             *_helper_imports(body.text()), *hooks.imports,
              "from blockc.runtime.pipeline import KernelPipeline", "",
              f"N_SLOTS = {len(self.slots.exprs)}", f"N_LOG = {len(self.log_names) + 1}", "", "",
              '@njit(cache=True, nogil=True, error_model="numpy", pipeline_class=KernelPipeline)',
-             "def run(P, TD, TI, h, n_frames, decim, LOG, IN, OUT, CHK, LINK):")
+             f"def run({', '.join((*KERNEL_ARGS, *hooks.args))}):")
         with head.indent():
             head('"""Run n_frames frames; return (frames done, rows logged, status).',
                  "",
                  "IN and OUT are the I/O bus images (analog channels in volts, then digital",
                  "lines as 0/1): IN is read by ADC and DIN blocks, OUT written by DAC and DOUT.",
                  "TD holds table data (float64), TI table offsets and other integers (int64).",
-                 "On a fault, CHK receives the checked states (status 0). LINK is the I/O",
-                 "unit's link in a hardware kernel (blockc/runtime/hw.py); status -2: its",
-                 "watchdog stopped the run, -3: an overrun, -4: a stop request, -5: the peer",
-                 'ended the session."""')
+                 f"Status {COMPLETED}: every frame was run; status i >= 0: the checked state i "
+                 "(in CHK)",
+                 "became non-finite." + (f" {hooks.doc}" if hooks.doc else "") + '"""')
             for i in self.slots.scalar_slots():
-                head(f"p{i} = P[{i}]")
+                what = safe_comment(render(self.slots.exprs[i]))
+                head(f"p{i} = P[{i}]  # {what}")
         data = np.concatenate(self.tables) if self.tables else np.zeros(1)
         ints = np.array(self.ints.values or [0], dtype=np.int64)
         return GeneratedModule(head.text() + body.text(), list(self.slots.exprs), data, ints,
@@ -281,15 +283,15 @@ class _Gen:
             for sym in arrays:
                 e(f"{sym.name} = {sym.zeros()}")
         e("# ---- initial states")
-        self.phase(e, self.units, lambda node: node.block.emit_init(node, lay.ctx(node)),
+        self.phase(e, self.items, lambda node: node.block.emit_init(node, lay.ctx(node)),
                    guard=False)
         self.cont.init(e)
         if self.ir.tasks:
             e("# ---- tasks: outputs hold their value until the task first runs")
-            for unit in self.units:
-                if not isinstance(unit, Loop) and unit.task is not None:
-                    zero = "False" if self.sched.types[unit.name] == "bool" else "0.0"
-                    e(f"s{unit.id} = {zero}")
+            for item in self.items:
+                if not isinstance(item, Loop) and item.task is not None:
+                    zero = "False" if self.sched.types[item.name] == "bool" else "0.0"
+                    e(f"s{item.id} = {zero}")
             for tid in lay.emitted_tasks():
                 task = self.ir.tasks[tid]
                 if not lay.task_is_array(tid):  # (arrays start as zeros)
@@ -299,22 +301,18 @@ class _Gen:
 
     def loop(self, e: Emitter) -> None:
         self.init(e)
-        e("n_log = 0", "countdown = 0", "status = -1", "k = 0")
+        e("n_log = 0", "countdown = 0", f"status = {COMPLETED}", "k = 0")
         e("while k < n_frames:")
         with e.indent():
             e("t = k * h")
-            if self.ir.hardware:
-                e("# ---- the I/O unit: wait for the frame's tick, the peer's image in (IN)",
-                  "hw = frame_start_(LINK, IN, k)", "if hw < 0:")
-                with e.indent():
-                    e("status = hw  # the watchdog, an overrun, a stop, the peer's end", "break")
+            e(*self.hooks.frame_start)
             for tid in self.layout.emitted_tasks():
                 task = self.ir.tasks[tid]
                 if task.kind == "every":
                     e(f"fire{tid} = k >= {task.offset} and "
                       f"(k - {task.offset}) % {task.period} == 0")
             e("# ---- outputs phase")
-            self.phase(e, self.units, self.outputs_of(), outputs=True)
+            self.phase(e, self.items, self.outputs_of(), outputs=True)
             self.cont.derivatives_at_tk(e)
             e("# ---- log (signals at t_k)", "if countdown == 0:")
             with e.indent():
@@ -325,7 +323,7 @@ class _Gen:
             e("countdown -= 1")
             update = Emitter()
             update.level = e.level
-            self.phase(update, self.units,
+            self.phase(update, self.items,
                        lambda node: node.block.emit_update(node, self.layout.ctx(node)))
             if update.lines:
                 e("# ---- discrete update (inputs at t_k)")
@@ -334,23 +332,35 @@ class _Gen:
             if self.ir.links:
                 e("# ---- the system's bus: what each part wrote, the other reads next frame")
                 e(*(f"IN[{a}] = OUT[{b}]" for a, b in self.ir.links))
-            if self.ir.hardware:
-                e("# ---- the I/O unit: this frame's outputs out (safe while the watchdog holds)",
-                  "if tripped_(LINK):")
+            if self.hooks.hold_safe:
+                e(f"if {self.hooks.hold_safe}:  # the outputs held safe")
                 with e.indent():
                     self.safe_outputs(e)
                     e("pass")
-                e("frame_end_(LINK, OUT, k)")
+            e(*self.hooks.frame_end)
             e("k += 1")
             self.emit_checks(e)
-        if self.ir.hardware:
-            # however the run ended (not the warm-up call of no frames): outputs safe, and sent
-            e("if k > 0 or status != -1:")
+        if self.hooks.finish:
+            # however the run ended (not the warm-up call of no frames): outputs safe first
+            e(f"if k > 0 or status != {COMPLETED}:")
             with e.indent():
                 self.safe_outputs(e)
-                e("frame_last_(LINK, OUT, k)")
+                e(*self.hooks.finish)
         e("return k, n_log, status")
 
 
-def generate(ir: DiagramIR, sched: Schedule, log_names: list[str]) -> GeneratedModule:
-    return _Gen(ir, sched, log_names).generate()
+def generate(ir: DiagramIR, sched: Schedule, log_names: list[str],
+             hooks: KernelHooks = NO_HOOKS) -> GeneratedModule:
+    """The module of one kernel: `ir` in the order of `sched`, logging `log_names`, with what
+    the backend it is compiled for adds (`hooks`)."""
+    return _Gen(ir, sched, log_names, hooks).generate()
+
+
+def _helper_imports(body: str) -> list[str]:
+    """The import lines of the runtime helpers `body` calls, one line per runtime module."""
+    called = set(re.findall(r"\b([a-z][a-z0-9_]*_)\(", body))
+    by_module: dict[str, list[str]] = {}
+    for name in sorted(called & set(HELPERS)):
+        by_module.setdefault(HELPERS[name], []).append(name)
+    return [f"from blockc.runtime.{module} import {', '.join(names)}"
+            for module, names in sorted(by_module.items())]

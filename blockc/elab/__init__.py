@@ -4,4 +4,13 @@ In: the loaded files (`syntax.loader.FileScope`) and parameter overrides. Out: a
 of leaf blocks wired by hierarchical signal names, with parameters, tasks and replicas. Every
 name is resolved here, subsystems are instantiated, block calls become nodes, constants fold and
 parameters are evaluated with their dimensions. Errors are collected per statement.
+
+One `ElabContext` (context.py) is the state of an elaboration, passed to every function:
+`elaborate` (the diagram) -> `instantiate` (a definition in a scope) -> `lowering` (expressions)
+and `blockcall` (block calls), with `replication` (for loops) and `tasks` (every, on).
 """
+
+from .elaborate import DEFAULT_FRAME, DEFAULT_METHOD, METHODS, elaborate
+from .scope import BUILTIN_NAMES
+
+__all__ = ["elaborate", "METHODS", "DEFAULT_FRAME", "DEFAULT_METHOD", "BUILTIN_NAMES"]

@@ -1,156 +1,172 @@
 """Block calls in elaboration: matching arguments to a block's declaration and lowering each
-kind of argument (ports, run-time parameters, compile-time values, choices, lists, strings)."""
+kind of argument (ports, run-time parameters, compile-time values, choices, lists, strings)
+into a node.
+
+The expression lowering that block arguments need is passed in (`lower`): lowering.py calls
+this module for the blocks nested in expressions, so this module does not import it.
+"""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
 
 from ..blocks import Block
 from ..blocks.base import ArgSpec
-from ..errors import BlockcError, Span
-from ..ir import Const, IExpr, params_in
+from ..errors import BlockcError, Span, did_you_mean
+from ..ir import IExpr, Literal, Node
 from ..syntax import ast
 from ..units import check_dim
-from .lowering import require_const
-from .scope import Scope, suggest
+from .consteval import require_const
+from .context import ElabContext
+from .scope import Scope
 
-if TYPE_CHECKING:
-    pass
+__all__ = ["block_node", "match_args"]
 
-__all__ = ["BlockArgs", "match_args"]
+Lower = Callable[[ElabContext, ast.Expr, Scope], IExpr]
 
 
-class BlockArgs:
-    """Mixin of the Elaborator: block calls to nodes."""
+@dataclass
+class _Args:
+    """A block call's arguments as a node holds them."""
 
-    # ---------------------------------------------------------------- blocks
-    def _block_node(self, name: str, block: Block, call: ast.Call, scope: Scope, text: str,
-                    anonymous: bool) -> None:
-        matched = match_args(call, [(a.name, a.required) for a in block.args], block.name)
-        inputs: dict[str, IExpr] = {}
-        params: dict[str, IExpr] = {}
-        statics: dict[str, object] = {}
-        spans: dict[str, Span] = {}
-        outer, self._owner = self._owner, name
-        try:
-            for spec in block.args:
-                arg = matched.get(spec.name)
-                if arg is not None:
-                    spans[spec.name] = arg.value.span
-                self._lower_arg(block, spec, arg, scope, call, inputs, params, statics)
-        finally:
-            self._owner = outer
-        node = self._add_node(name, block, inputs, params, statics, call.span, spans, text,
-                              anonymous)
-        if node.task is not None and any(s.kind == "cont" for s in block.states(node)):
-            raise BlockcError(f"{block.name} integrates continuously, every frame, and cannot "
-                              "be inside a task: use a discrete block (DINT, ...) there",
-                              call.span)
-        block.check(node)
+    inputs: dict[str, IExpr] = field(default_factory=dict)
+    params: dict[str, IExpr] = field(default_factory=dict)
+    statics: dict[str, Any] = field(default_factory=dict)
+    spans: dict[str, Span] = field(default_factory=dict)
 
-    def _lower_arg(self, block: Block, spec: ArgSpec, arg: ast.Arg | None, scope: Scope,
-                   call: ast.Call, inputs, params, statics) -> None:
-        where = f"{block.name}: argument '{spec.name}'"
-        if spec.kind == "port":
-            inputs[spec.name] = (self.lower(arg.value, scope) if arg else
-                                 Const(call.span, spec.default))
-        elif spec.kind == "param":
-            if arg is None:
-                params[spec.name] = Const(call.span, float(spec.default))
-                return
-            e = self.lower(arg.value, scope)
-            require_const(e, where)
-            value, dim = self.evaluator.eval(e)
-            msg = check_dim(dim, spec.dim, where)
-            if msg:
-                raise BlockcError(msg, arg.value.span)
-            params[spec.name] = e
-        elif spec.kind == "static":
-            statics[spec.name] = (spec.default if arg is None
-                                  else self._static_number(spec, arg, scope, where))
-        elif spec.kind == "choice":
-            if arg is None:
-                statics[spec.name] = spec.default
-                return
-            v = arg.value
-            word = (v.id if isinstance(v, ast.Name)
-                    else v.value if isinstance(v, ast.String) else None)
-            if word not in spec.choices:
-                raise BlockcError(f"{where} must be one of {', '.join(spec.choices)}", v.span)
-            statics[spec.name] = word
-        elif spec.kind == "array":
-            if arg is None:
-                statics[spec.name] = spec.default
-                return
-            if not isinstance(arg.value, ast.Array):
-                raise BlockcError(f"{where} must be a list of numbers: [1, 2, 3]", arg.value.span)
-            statics[spec.name] = self._constants(arg.value.items, scope, where, spec.dim)
-            statics[f"{spec.name}_spans"] = [i.span for i in arg.value.items]
-        elif spec.kind == "matrix":
-            if arg is None:
-                statics[spec.name] = spec.default
-                return
-            rows = arg.value.items if isinstance(arg.value, ast.Array) else None
-            if not rows or not all(isinstance(r, ast.Array) for r in rows):
-                raise BlockcError(f"{where} must be a list of rows: [[1, 2], [3, 4]]",
-                                  arg.value.span)
-            values = []
-            for row in rows:
-                if len(row.items) != len(rows[0].items):
-                    raise BlockcError(f"{where}: every row needs {len(rows[0].items)} values, "
-                                      f"this one has {len(row.items)}", row.span)
-                values.append(self._constants(row.items, scope, where))
-            statics[spec.name] = values
-            statics[f"{spec.name}_spans"] = [[i.span for i in r.items] for r in rows]
-        elif spec.kind == "string":
-            if arg is None:
-                statics[spec.name] = spec.default
-                return
-            if not isinstance(arg.value, ast.String):
-                raise BlockcError(f"{where} must be a string in double quotes", arg.value.span)
-            statics[spec.name] = arg.value.value
 
-    def _constants(self, items, scope: Scope, where: str, dim=None) -> list[float]:
-        """The values of a list's constant expressions (their parameters become structural),
-        each checked against the dimension the argument expects."""
-        values = []
-        for item in items:
-            e = self.lower(item, scope)
-            require_const(e, where)
-            self._mark_structural(e)
-            value, got = self.evaluator.eval(e)
-            msg = check_dim(got, dim, where)
-            if msg:
-                raise BlockcError(msg, item.span)
-            values.append(float(value))
-        return values
+def block_node(ctx: ElabContext, name: str, block: Block, call: ast.Call, scope: Scope,
+               text: str, lower: Lower, *, anonymous: bool = False) -> Node:
+    """The node of block call `call` defining signal `name`, its arguments lowered and the
+    block's compile-time checks passed."""
+    matched = match_args(call, [(a.name, a.required) for a in block.args], block.name)
+    args = _Args()
+    with ctx.at(owner=name):
+        for spec in block.args:
+            arg = matched.get(spec.name)
+            if arg is not None:
+                args.spans[spec.name] = arg.value.span
+            _LOWER_ARG[spec.kind](ctx, spec, arg, call, scope, lower, args,
+                                  f"{block.name}: argument '{spec.name}'")
+    node = ctx.add_node(name, block, args.inputs, args.params, args.statics, call.span,
+                        args.spans, text, anonymous=anonymous)
+    if node.task is not None and any(s.kind == "cont" for s in block.states(node)):
+        raise BlockcError(f"{block.name} integrates continuously, every frame, and cannot "
+                          "be inside a task: use a discrete block (DINT, ...) there", call.span)
+    block.check(node)
+    return node
 
-    def _static_number(self, spec: ArgSpec, arg: ast.Arg, scope: Scope, where: str):
-        e = self.lower(arg.value, scope)
+
+# ---- one function per kind of argument (blocks/base.py, ArgSpec)
+
+def _port(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str) -> None:
+    args.inputs[spec.name] = (lower(ctx, arg.value, scope) if arg
+                              else Literal(call.span, spec.default))
+
+
+def _param(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str) -> None:
+    if arg is None:
+        args.params[spec.name] = Literal(call.span, float(spec.default))
+        return
+    e = lower(ctx, arg.value, scope)
+    require_const(e, where)
+    _, dim = ctx.evaluator.eval(e)
+    msg = check_dim(dim, spec.dim, where)
+    if msg:
+        raise BlockcError(msg, arg.value.span)
+    args.params[spec.name] = e
+
+
+def _static(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str) -> None:
+    if arg is None:
+        args.statics[spec.name] = spec.default
+        return
+    e = lower(ctx, arg.value, scope)
+    require_const(e, where)
+    ctx.mark_structural(e)
+    value = float(ctx.evaluator.value(e))
+    span = arg.value.span
+    if spec.integer and not value.is_integer():
+        raise BlockcError(f"{where} must be a whole number, got {value:g}", span)
+    if spec.minimum is not None and value < spec.minimum:
+        raise BlockcError(f"{where} must be at least {spec.minimum:g}, got {value:g}", span)
+    if spec.maximum is not None and value > spec.maximum:
+        raise BlockcError(f"{where} must be at most {spec.maximum:g}, got {value:g}", span)
+    args.statics[spec.name] = int(value) if spec.integer else value
+
+
+def _choice(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str) -> None:
+    if arg is None:
+        args.statics[spec.name] = spec.default
+        return
+    v = arg.value
+    word = v.id if isinstance(v, ast.Name) else v.value if isinstance(v, ast.String) else None
+    if word not in spec.choices:
+        raise BlockcError(f"{where} must be one of {', '.join(spec.choices)}", v.span)
+    args.statics[spec.name] = word
+
+
+def _array(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str) -> None:
+    if arg is None:
+        args.statics[spec.name] = spec.default
+        return
+    if not isinstance(arg.value, ast.Array):
+        raise BlockcError(f"{where} must be a list of numbers: [1, 2, 3]", arg.value.span)
+    args.statics[spec.name] = _constants(ctx, arg.value.items, scope, lower, where, spec.dim)
+    args.statics[f"{spec.name}_spans"] = [i.span for i in arg.value.items]
+
+
+def _matrix(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str) -> None:
+    if arg is None:
+        args.statics[spec.name] = spec.default
+        return
+    rows = arg.value.items if isinstance(arg.value, ast.Array) else None
+    if not rows or not all(isinstance(r, ast.Array) for r in rows):
+        raise BlockcError(f"{where} must be a list of rows: [[1, 2], [3, 4]]", arg.value.span)
+    values = []
+    for row in rows:
+        if len(row.items) != len(rows[0].items):
+            raise BlockcError(f"{where}: every row needs {len(rows[0].items)} values, "
+                              f"this one has {len(row.items)}", row.span)
+        values.append(_constants(ctx, row.items, scope, lower, where))
+    args.statics[spec.name] = values
+    args.statics[f"{spec.name}_spans"] = [[i.span for i in r.items] for r in rows]
+
+
+def _string(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str) -> None:
+    if arg is None:
+        args.statics[spec.name] = spec.default
+        return
+    if not isinstance(arg.value, ast.String):
+        raise BlockcError(f"{where} must be a string in double quotes", arg.value.span)
+    args.statics[spec.name] = arg.value.value
+
+
+_LOWER_ARG = {"port": _port, "param": _param, "static": _static, "choice": _choice,
+              "array": _array, "matrix": _matrix, "string": _string}
+
+
+def _constants(ctx: ElabContext, items, scope: Scope, lower: Lower, where: str,
+               dim=None) -> list[float]:
+    """The values of a list's constant expressions (their parameters become structural),
+    each checked against the dimension the argument expects."""
+    values = []
+    for item in items:
+        e = lower(ctx, item, scope)
         require_const(e, where)
-        self._mark_structural(e)
-        value = float(self.evaluator.value(e))
-        span = arg.value.span
-        if spec.integer and not value.is_integer():
-            raise BlockcError(f"{where} must be a whole number, got {value:g}", span)
-        if spec.minimum is not None and value < spec.minimum:
-            raise BlockcError(f"{where} must be at least {spec.minimum:g}, got {value:g}", span)
-        if spec.maximum is not None and value > spec.maximum:
-            raise BlockcError(f"{where} must be at most {spec.maximum:g}, got {value:g}", span)
-        return int(value) if spec.integer else value
-
-    def _mark_structural(self, e: IExpr) -> None:
-        """Parameters reached from `e` shape the generated code: changing them recompiles."""
-        todo = params_in(e)
-        while todo:
-            p = todo.pop()
-            if p in self.structural:
-                continue
-            self.structural.add(p)
-            todo.extend(params_in(self.params[p].expr))
+        ctx.mark_structural(e)
+        value, got = ctx.evaluator.eval(e)
+        msg = check_dim(got, dim, where)
+        if msg:
+            raise BlockcError(msg, item.span)
+        values.append(float(value))
+    return values
 
 
 def match_args(call: ast.Call, specs: list[tuple[str, bool]], what: str) -> dict[str, ast.Arg]:
+    """The call's arguments by the names of `specs` ((name, required) in positional order)."""
     names = [n for n, _ in specs]
     out: dict[str, ast.Arg] = {}
     seen_named = False
@@ -168,7 +184,8 @@ def match_args(call: ast.Call, specs: list[tuple[str, bool]], what: str) -> dict
             continue
         seen_named = True
         if arg.name not in names:
-            raise BlockcError(f"{what} has no argument '{arg.name}'{suggest(arg.name, names)}; "
+            raise BlockcError(f"{what} has no argument '{arg.name}'"
+                              f"{did_you_mean(arg.name, names)}; "
                               f"arguments: {', '.join(names) or '(none)'}",
                               Span(arg.span.file, arg.span.line, arg.span.col, arg.span.line,
                                    arg.span.col + len(arg.name)))
@@ -179,4 +196,3 @@ def match_args(call: ast.Call, specs: list[tuple[str, bool]], what: str) -> dict
         if required and name not in out:
             raise BlockcError(f"{what}: missing argument '{name}'", call.span)
     return out
-

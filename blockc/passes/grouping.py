@@ -20,18 +20,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..ir import (
-    Bin,
-    Const,
     DiagramIR,
     Each,
-    Fn,
     IExpr,
     Node,
-    Par,
     PerInstance,
-    Reduce,
     Sig,
-    Un,
     expr_key,
     signals_in,
 )
@@ -91,25 +85,13 @@ class _Merger:
                 raise _NotCopies("an instance reads a signal of another instance")
             raise _NotCopies("the instances read different signals from outside the loop (to "
                              "be one loop, put those definitions in the same for loop)")
-        if isinstance(e0, Bin):
-            if any(e.op != e0.op for e in es):  # type: ignore[attr-defined]
-                raise _NotCopies("an expression differs between instances")
-            return Bin(e0.span, e0.op, self.merge([e.left for e in es]),  # type: ignore
-                       self.merge([e.right for e in es]))  # type: ignore[attr-defined]
-        if isinstance(e0, Un):
-            if any(e.op != e0.op for e in es):  # type: ignore[attr-defined]
-                raise _NotCopies("an expression differs between instances")
-            return Un(e0.span, e0.op, self.merge([e.operand for e in es]))  # type: ignore
-        if isinstance(e0, Fn | Reduce):
-            attr = "func" if isinstance(e0, Fn) else "op"
-            if any(getattr(e, attr) != getattr(e0, attr) or len(e.args) != len(e0.args)
-                   for e in es):
-                raise _NotCopies("an expression differs between instances")
-            args = tuple(self.merge([e.args[k] for e in es]) for k in range(len(e0.args)))
-            return replace(e0, args=args)
-        if isinstance(e0, Const | Par):  # pragma: no cover - constants are handled above
-            return e0
-        raise _NotCopies(f"cannot merge {type(e0).__name__}")
+        # any other operation: the same operation in every instance, over merged operands
+        children = [e.children() for e in es]
+        if any(e.shape() != e0.shape() or len(c) != len(children[0])
+               for e, c in zip(es, children, strict=True)):
+            raise _NotCopies("an expression differs between instances")
+        return e0.rebuild(tuple(self.merge([c[k] for c in children])
+                                for k in range(len(children[0]))))
 
 
 def _form(ir: DiagramIR, rid: int) -> Group:

@@ -1,4 +1,4 @@
-"""The sim backend's system: a plant and a controller, each its own diagram, in one run loop.
+"""A system: a plant and a controller, each its own diagram, in one run loop.
 
 Each part is elaborated on its own, as it would be alone, then the two IRs are merged into one:
 every name gets its part's prefix (`plant.cyl[0].p`, `ctl.kp`), and the I/O blocks of each part
@@ -14,79 +14,35 @@ part draws the same numbers in a system as alone.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, replace
-from pathlib import Path
+from collections.abc import Callable
+from dataclasses import replace
 
 from ..blocks.io import IMAGE_SIZE, N_ANALOG, image_slot, input_slot
 from ..errors import BlockcError
 from ..ir import (
-    Bin,
-    Const,
     DiagramIR,
-    Fn,
     IExpr,
     LogItem,
     Node,
     Par,
     ParamDecl,
-    PerInstance,
-    Reduce,
     Replica,
     Sig,
     Task,
-    Un,
+    transform,
 )
-from ..units import Quantity
+from ..ir.names import with_part
 
-__all__ = ["SystemSource", "merge_parts", "split_overrides"]
-
-
-@dataclass(frozen=True)
-class SystemSource:
-    """What a system is compiled from: its parts, in bus order, as (prefix, diagram file)."""
-
-    parts: tuple[tuple[str, Path], ...]
-    # inputs left unconnected, as "ctl.AI2": a wiring fault, simulated by the backend alone
-    disconnected: tuple[str, ...] = ()
-
-    def describe(self) -> str:
-        return " + ".join(f"{prefix}={path}" for prefix, path in self.parts)
-
-
-def split_overrides(source: SystemSource, overrides: Mapping[str, Quantity]
-                    ) -> dict[str, dict[str, Quantity]]:
-    """`plant.throttle_deg` -> the plant's `throttle_deg`; a name without a part is an error."""
-    out: dict[str, dict[str, Quantity]] = {prefix: {} for prefix, _ in source.parts}
-    for name, q in overrides.items():
-        prefix, _, rest = name.partition(".")
-        if prefix not in out or not rest:
-            parts = ", ".join(f"'{p}.'" for p in out)
-            raise BlockcError(f"parameter '{name}': a system's parameters are named by their "
-                              f"part ({parts}), as in '{next(iter(out))}.{name}'")
-        out[prefix][rest] = q
-    return out
+__all__ = ["merge_parts"]
 
 
 def _renamer(prefix: str) -> Callable[[str], str]:
-    return lambda name: f"{prefix}.{name}"
+    return lambda name: with_part(prefix, name)
 
 
 def rename_expr(e: IExpr, rn: Callable[[str], str]) -> IExpr:
     """`e` with every signal and parameter name passed through `rn`."""
-    if isinstance(e, Const):
-        return e
-    if isinstance(e, Sig | Par):  # (Each is a Sig)
-        return replace(e, name=rn(e.name))
-    if isinstance(e, Bin):
-        return replace(e, left=rename_expr(e.left, rn), right=rename_expr(e.right, rn))
-    if isinstance(e, Un):
-        return replace(e, operand=rename_expr(e.operand, rn))
-    if isinstance(e, Fn | Reduce):
-        return replace(e, args=tuple(rename_expr(a, rn) for a in e.args))
-    if isinstance(e, PerInstance):
-        return replace(e, values=tuple(rename_expr(a, rn) for a in e.values))
-    raise TypeError(e)
+    return transform(e, lambda x: replace(x, name=rn(x.name)) if isinstance(x, Sig | Par) else x)
 
 
 def _has_continuous_states(ir: DiagramIR) -> bool:
@@ -135,7 +91,7 @@ def merge_parts(parts: list[tuple[str, DiagramIR]], disconnected: tuple[str, ...
                 n, id=n.id + ids, name=rn(n.name),
                 inputs={k: rename_expr(v, rn) for k, v in n.inputs.items()},
                 params={k: rename_expr(v, rn) for k, v in n.params.items()},
-                statics=statics, unit=rn(n.unit) if n.unit else prefix,
+                statics=statics, defined_in=rn(n.defined_in) if n.defined_in else prefix,
                 task=None if n.task is None else n.task + task0,
                 after=[rn(a) for a in n.after], rep=rep(n.rep),
                 home=f"{prefix}.{n.home}" if n.home else f"{prefix}."))

@@ -1,18 +1,16 @@
 """Types of expressions: every signal is real or bool; bool converts to real (1.0/0.0) where a
-number is expected, never the other way round (a condition is written as a comparison)."""
+number is expected, never the other way round (a condition is written as a comparison). What
+each operation takes and gives is the operator table's (`blockc.ir.ops`)."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 
 from ..errors import BlockcError
-from ..ir import BOOL, REAL, Bin, Const, Fn, IExpr, Par, PerInstance, Reduce, Sig, Un
+from ..ir import BOOL, REAL, IExpr, Literal, Par, PerInstance, Reduce, Sig
+from ..ir.ops import operator_of
 
-__all__ = ["ExprTyper", "ARITH", "COMPARE", "LOGIC"]
-
-ARITH = {"+", "-", "*", "/", "^"}
-COMPARE = {"==", "!=", "<", "<=", ">", ">="}
-LOGIC = {"and", "or"}
+__all__ = ["ExprTyper"]
 
 
 class ExprTyper:
@@ -21,7 +19,7 @@ class ExprTyper:
         self.param_values = param_values
 
     def type_of(self, e: IExpr) -> str:
-        if isinstance(e, Const):
+        if isinstance(e, Literal):
             return BOOL if isinstance(e.value, bool) else REAL
         if isinstance(e, Sig):
             return self.types.get(e.name, REAL)
@@ -29,29 +27,14 @@ class ExprTyper:
             return self.type_of(e.values[0])
         if isinstance(e, Par):
             return BOOL if isinstance(self.param_values.get(e.name), bool) else REAL
-        if isinstance(e, Un):
-            t = self.type_of(e.operand)
-            if e.op == "not":
-                self._need_bool(t, e.operand, "not")
-                return BOOL
-            return REAL
-        if isinstance(e, Fn | Reduce):
+        if isinstance(e, Reduce):
             for a in e.args:
                 self.type_of(a)
             return REAL
-        if isinstance(e, Bin):
-            lt, rt = self.type_of(e.left), self.type_of(e.right)
-            if e.op in LOGIC:
-                self._need_bool(lt, e.left, e.op)
-                self._need_bool(rt, e.right, e.op)
-                return BOOL
-            if e.op in COMPARE:
-                return BOOL
-            return REAL
-        raise TypeError(e)
-
-    @staticmethod
-    def _need_bool(t: str, e: IExpr, op: str) -> None:
-        if t != BOOL:
-            raise BlockcError(f"'{op}' needs conditions (booleans), but this operand is a real "
-                              "number; compare it, as x > 0", e.span)
+        op = operator_of(e)
+        operands = e.children()
+        for operand, t in zip(operands, [self.type_of(x) for x in operands], strict=True):
+            if op.operands == BOOL and t != BOOL:
+                raise BlockcError(f"'{op.name}' needs conditions (booleans), but this operand "
+                                  "is a real number; compare it, as x > 0", operand.span)
+        return op.result

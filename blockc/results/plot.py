@@ -13,8 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..elab.scope import suggest
-from ..errors import BlockcError
+from ..errors import BlockcError, did_you_mean
 
 __all__ = ["read_log", "plot_log", "broken_at_wraps"]
 
@@ -84,7 +83,7 @@ def _column(columns: dict[str, np.ndarray], name: str, path: Path) -> np.ndarray
         first = next(iter(columns))
         if first in TIME_COLUMNS:
             return columns[first]
-    raise BlockcError(f"{path}: no signal '{name}'{suggest(name, columns)}; the log has "
+    raise BlockcError(f"{path}: no signal '{name}'{did_you_mean(name, columns)}; the log has "
                       f"{', '.join(columns)}")
 
 

@@ -1,16 +1,33 @@
-"""Results of a run: numpy arrays by signal name, written as CSV or NPZ."""
+"""Results of a run: numpy arrays by signal name, written as CSV or NPZ.
+
+What a backend knows of a run beyond the log (a hardware link's counters and timing, its
+report) is one object, `Result.run_info`, which says itself what it adds to the files.
+"""
 
 from __future__ import annotations
 
 import csv
 import json
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
 from ..errors import BlockcError
 
-__all__ = ["Result"]
+__all__ = ["Result", "RunInfo"]
+
+
+class RunInfo(Protocol):
+    """What a backend hands back about a run, beside the log."""
+
+    def to_json(self) -> dict | None:
+        """A report for people and tools (written beside a CSV log, inside an NPZ), or None."""
+        ...
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Arrays kept in an NPZ log, under names no signal can have (`rt:...`)."""
+        ...
 
 
 class Result:
@@ -28,11 +45,7 @@ class Result:
         self.diagram = diagram
         self._index = {n: i + 1 for i, n in enumerate(self.names)}
         self.outputs: dict[str, float] = {}  # the final output image (AO0, DO1, ...)
-        self.io_counts: dict[str, int] = {}  # a run on an I/O link: what it received, rejected
-        self.frame_stats: np.ndarray | None = None  # ... and each frame's timing (ns, hw.STATS)
-        self.stopped_at: int | None = None  # ... stopped on request before this frame
-        self.peer_ended_at: int | None = None  # ... the peer's last datagram came before it
-        self.report = None  # ... the real-time report (blockc/realtime.py)
+        self.run_info: RunInfo | None = None  # what the backend knows of the run
 
     @property
     def t(self) -> np.ndarray:
@@ -79,27 +92,17 @@ class Result:
         if suffix not in (".csv", ".npz"):
             raise BlockcError(f"output file must end in .csv or .npz, got '{p.name}'")
         try:
+            info = self.run_info
             if suffix == ".npz":
-                np.savez(p, **self.as_dict(), **self._report_arrays())
+                np.savez(p, **self.as_dict(), **(info.to_arrays() if info else {}))
             else:
                 with p.open("w", newline="", encoding="utf-8") as f:
                     w = csv.writer(f)
                     w.writerow([self.time_column, *self.names])
                     for row in self.data:
                         w.writerow([repr(float(v)) for v in row])
-            if suffix == ".csv" and self.report is not None:
-                p.with_suffix(".report.json").write_text(json.dumps(self.report, indent=1))
+                report = info.to_json() if info else None
+                if report is not None:
+                    p.with_suffix(".report.json").write_text(json.dumps(report, indent=1))
         except OSError as exc:
             raise BlockcError(f"cannot write {p}: {exc.strerror}") from None
-
-    def _report_arrays(self) -> dict[str, np.ndarray]:
-        """A run on a link keeps its report and every frame's timing in its .npz, under names
-        no signal can have (`rt:`): `rt:report` (JSON text), `rt:lateness_ns`, ..."""
-        if self.report is None:
-            return {}
-        from ..backends.hw.exchange import STATS
-
-        out = {"rt:report": np.array(json.dumps(self.report))}
-        if self.frame_stats is not None:
-            out.update({f"rt:{name}_ns": self.frame_stats[:, i] for i, name in enumerate(STATS)})
-        return out

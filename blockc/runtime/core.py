@@ -1,9 +1,11 @@
-"""Arithmetic helpers: IEEE-exact in both modes.
+"""Arithmetic helpers of the kernels: the language's arithmetic (`blockc.ir.ieee`) compiled,
+and the reductions over the instances of a replicated signal.
 
-Each helper gives IEEE results (inf, nan) instead of raising, so that a diagram computes the same
-numbers compiled by numba and run as plain Python (NUMBA_DISABLE_JIT=1): in Python, 1.0/0.0 raises
-ZeroDivisionError and math.sqrt(-1.0) raises ValueError, while compiled code returns inf and nan.
-A non-finite state is then caught by the run loop and reported with the block that produced it.
+The scalar functions are ieee's own, compiled by numba; division and power have compiled forms
+of their own here (IEEE under numba's numpy error model needs no branch for a division by zero,
+and compiled code cannot catch Python's exceptions where ieee's power does), with the same
+results (tests compare them on random inputs). Under NUMBA_DISABLE_JIT=1 every name is ieee's
+plain function.
 """
 
 from __future__ import annotations
@@ -13,37 +15,18 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["HELPERS", "FUNCTIONS", "PYTHON_IMPLS"]
-
+from ..ir import ieee
 from ._jit import jit as _jit
 
-
-def _div_python(a: float, b: float) -> float:
-    """a / b as compiled code computes it (IEEE): Python raises ZeroDivisionError instead."""
-    if b == 0.0:
-        if a == 0.0 or a != a:
-            return math.nan
-        return math.copysign(math.inf, a) * math.copysign(1.0, b)
-    return a / b
+__all__ = ["PYTHON_IMPLS", "div_", "pow_", "sq_", "mod_", "sqrt_", "exp_", "log_", "log10_",
+           "asin_", "acos_", "sin_", "cos_", "tan_", "sinh_", "cosh_", "floor_", "ceil_", "sign_",
+           "clamp_", "min_", "max_", "wrap_", "deadband_", "quant_", "vsum_", "vmean_", "vmin_",
+           "vmax_"]
 
 
 @_jit
 def _div_compiled(a: float, b: float) -> float:
     return a / b  # IEEE under the numpy error model: no branch, no exception
-
-
-div_ = _div_python if numba.config.DISABLE_JIT else _div_compiled
-
-
-def _pow_python(a: float, b: float) -> float:
-    """a**b as compiled code computes it: Python raises where IEEE gives inf or nan."""
-    try:
-        return a**b if not (a < 0.0 and b != float(np.floor(b))) else math.nan
-    except ZeroDivisionError:  # 0.0 ** negative
-        return math.inf
-    except OverflowError:
-        odd = a < 0.0 and 0.5 * b != float(np.floor(0.5 * b))
-        return -math.inf if odd else math.inf
 
 
 @_jit
@@ -53,190 +36,33 @@ def _pow_compiled(a: float, b: float) -> float:
     return a**b
 
 
-# Compiled code cannot catch Python's exceptions and Python cannot skip them: one implementation
-# each, with the same results (tests/test_helpers.py compares them on random inputs).
-pow_ = _pow_python if numba.config.DISABLE_JIT else _pow_compiled
+div_ = ieee.div_ if numba.config.DISABLE_JIT else _div_compiled
+pow_ = ieee.pow_ if numba.config.DISABLE_JIT else _pow_compiled
+
+sq_ = _jit(ieee.sq_)
+mod_ = _jit(ieee.mod_)
+sqrt_ = _jit(ieee.sqrt_)
+exp_ = _jit(ieee.exp_)
+log_ = _jit(ieee.log_)
+log10_ = _jit(ieee.log10_)
+asin_ = _jit(ieee.asin_)
+acos_ = _jit(ieee.acos_)
+sin_ = _jit(ieee.sin_)
+cos_ = _jit(ieee.cos_)
+tan_ = _jit(ieee.tan_)
+sinh_ = _jit(ieee.sinh_)
+cosh_ = _jit(ieee.cosh_)
+floor_ = _jit(ieee.floor_)
+ceil_ = _jit(ieee.ceil_)
+sign_ = _jit(ieee.sign_)
+clamp_ = _jit(ieee.clamp_)
+min_ = _jit(ieee.min_)
+max_ = _jit(ieee.max_)
+wrap_ = _jit(ieee.wrap_)
+deadband_ = _jit(ieee.deadband_)
+quant_ = _jit(ieee.quant_)
 
 
-@_jit
-def sq_(a: float) -> float:
-    """a^2, the commonest power: a product, not a call to pow (the same correctly rounded
-    result, several times faster; an overflow is inf in both modes)."""
-    return a * a
-
-
-@_jit
-def mod_(a: float, b: float) -> float:
-    """Remainder with the sign of the divisor (a - b*floor(a/b)); nan for b = 0."""
-    if b == 0.0:
-        return math.nan
-    return a - b * float(np.floor(a / b))
-
-
-@_jit
-def sqrt_(x: float) -> float:
-    return math.sqrt(x) if x >= 0.0 else math.nan
-
-
-@_jit
-def exp_(x: float) -> float:
-    return math.exp(x) if x < 709.78 else math.inf
-
-
-@_jit
-def log_(x: float) -> float:
-    if x > 0.0:
-        return math.log(x)
-    return -math.inf if x == 0.0 else math.nan
-
-
-@_jit
-def log10_(x: float) -> float:
-    if x > 0.0:
-        return math.log10(x)
-    return -math.inf if x == 0.0 else math.nan
-
-
-@_jit
-def asin_(x: float) -> float:
-    return math.asin(x) if -1.0 <= x <= 1.0 else math.nan
-
-
-@_jit
-def acos_(x: float) -> float:
-    return math.acos(x) if -1.0 <= x <= 1.0 else math.nan
-
-
-@_jit
-def sin_(x: float) -> float:
-    return math.sin(x) if math.isfinite(x) else math.nan
-
-
-@_jit
-def cos_(x: float) -> float:
-    return math.cos(x) if math.isfinite(x) else math.nan
-
-
-@_jit
-def tan_(x: float) -> float:
-    return math.tan(x) if math.isfinite(x) else math.nan
-
-
-@_jit
-def sinh_(x: float) -> float:
-    if abs(x) > 710.0:
-        return math.copysign(math.inf, x)
-    return math.sinh(x)
-
-
-@_jit
-def cosh_(x: float) -> float:
-    return math.cosh(x) if abs(x) <= 710.0 else math.inf
-
-
-@_jit
-def floor_(x: float) -> float:
-    # np.floor keeps a float (math.floor returns an integer, which overflows when compiled);
-    # float() makes it a Python float in plain-Python mode, free of numpy's warnings.
-    return float(np.floor(x))
-
-
-@_jit
-def ceil_(x: float) -> float:
-    return float(np.ceil(x))
-
-
-@_jit
-def sign_(x: float) -> float:
-    if x > 0.0:
-        return 1.0
-    if x < 0.0:
-        return -1.0
-    return x  # 0.0, -0.0 or nan
-
-
-@_jit
-def clamp_(x: float, lo: float, hi: float) -> float:
-    """Saturate; nan passes through (so a fault is not hidden by a limit)."""
-    if x < lo:
-        return lo
-    if x > hi:
-        return hi
-    return x
-
-
-@_jit
-def min_(a: float, b: float) -> float:
-    return a if a <= b or b != b else b
-
-
-@_jit
-def max_(a: float, b: float) -> float:
-    return a if a >= b or b != b else b
-
-
-@_jit
-def wrap_(x: float, lo: float, hi: float) -> float:
-    """x moved by a whole number of periods (hi - lo) into [lo, hi); an x already there is
-    returned unchanged. nan when the interval is empty (hi <= lo, or a bound is nan), when x is
-    not finite, or when x is outside an interval of infinite width (no period to wrap by)."""
-    if lo <= x < hi:
-        return x
-    w = hi - lo
-    if not (w > 0.0 and math.isfinite(w) and math.isfinite(x)):
-        return math.nan
-    # np.fmod is exact (the IEEE remainder of the rounded operands, no rounding of its own), so
-    # the only rounding is in x - lo: floor-based a - w*floor(a/w) can be off by a whole period
-    # when a/w rounds to an integer. math.fmod is not available compiled, and its Python
-    # version raises where np.fmod gives nan; every argument here is finite and w > 0.
-    a = x - lo
-    if math.isfinite(a):
-        r = float(np.fmod(a, w))
-    else:  # x - lo overflowed: reduce both ends first (each remainder is exact, |r| < 2w)
-        r = float(np.fmod(x, w)) - float(np.fmod(lo, w))
-        if not math.isfinite(r):
-            return math.nan
-        r = float(np.fmod(r, w))
-    if r < 0.0:
-        r += w
-    y = lo + r
-    # r + w and lo + r can round up to the period's end; hi is the same point as lo modulo
-    # the period, and lo keeps the result inside [lo, hi).
-    return y if y < hi else lo
-
-
-@_jit
-def deadband_(u: float, lo: float, hi: float) -> float:
-    """0 inside [lo, hi], u - hi above it, u - lo below it (continuous); nan passes through."""
-    if u > hi:
-        return u - hi
-    if u < lo:
-        return u - lo
-    return 0.0 if u == u else u
-
-
-# Beyond |u/step| >= 2**50 the floats around u are more than step/8 apart: u is returned as is.
-# Below it, q = step*n for a whole n with |n| <= 2**50, and q/step rounds back to within 0.25 of
-# n (two roundings of relative size 2**-53 each), so QUANT(QUANT(u)) == QUANT(u) in both cases.
-_QUANT_LIMIT = 2.0**50
-
-
-@_jit
-def quant_(u: float, step: float) -> float:
-    """The multiple of step nearest to u, ties to the even multiple (IEEE round half to even,
-    decided on the computed u/step). u is returned unchanged when it is not finite or when
-    |u/step| >= 2**50; nan for a step that is not positive and finite (the block checks it)."""
-    if not (step > 0.0 and step < math.inf):
-        return math.nan
-    r = u / step
-    if not abs(r) < _QUANT_LIMIT:  # also nan and inf
-        return u
-    # np.rint rounds half to even and keeps a float (round() returns an int, which overflows
-    # when compiled); float() makes it a Python float in plain-Python mode.
-    return step * float(np.rint(r))
-
-
-# Names the code generator may emit, and the user-visible math functions: name -> (helper, arity).
 # ---- reductions over the instances of a replicated signal, in index order: the same
 # operations, in the same order, as the unrolled expression ((a + b) + c) + d.
 
@@ -269,21 +95,5 @@ def vmax_(a) -> float:
     return acc
 
 
-HELPERS = ("div_", "pow_", "sq_", "mod_", "sqrt_", "exp_", "log_", "log10_", "asin_", "acos_",
-           "sin_", "cos_", "tan_", "sinh_", "cosh_", "floor_", "ceil_", "sign_", "clamp_", "min_",
-           "max_", "wrap_", "deadband_", "quant_", "vsum_", "vmean_", "vmin_", "vmax_")
-
-FUNCTIONS: dict[str, tuple[str, int]] = {
-    "sin": ("sin_", 1), "cos": ("cos_", 1), "tan": ("tan_", 1),
-    "asin": ("asin_", 1), "acos": ("acos_", 1), "atan": ("math.atan", 1),
-    "atan2": ("math.atan2", 2), "sinh": ("sinh_", 1), "cosh": ("cosh_", 1),
-    "tanh": ("math.tanh", 1), "exp": ("exp_", 1), "log": ("log_", 1), "ln": ("log_", 1),
-    "log10": ("log10_", 1), "sqrt": ("sqrt_", 1), "abs": ("abs", 1), "sign": ("sign_", 1),
-    "floor": ("floor_", 1), "ceil": ("ceil_", 1), "min": ("min_", 2),
-    "max": ("max_", 2), "hypot": ("math.hypot", 2), "pow": ("pow_", 2), "mod": ("mod_", 2),
-    "wrap": ("wrap_", 3),
-}
-
-
 # Helpers whose plain-Python implementation is not the compiled function's own source.
-PYTHON_IMPLS = {"pow_": _pow_python, "div_": _div_python}
+PYTHON_IMPLS = {"pow_": ieee.pow_, "div_": ieee.div_}

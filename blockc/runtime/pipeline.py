@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from numba.core.compiler import CompilerBase, DefaultPassBuilder
 
+from . import _jit  # noqa: F401  (numba's start-up without its BLAS probe: see _jit.py)
+
 try:
     from numba.core.untyped_passes import ReconstructSSA
 except ImportError:  # pragma: no cover - a numba without the pass

@@ -25,7 +25,7 @@ import numpy as np
 
 from ._jit import jit as _jit
 
-__all__ = ["HELPERS", "PYTHON_IMPLS", "mix64"]
+__all__ = ["PYTHON_IMPLS", "mix64", "noise_seed_", "noise_next_", "noise_uniform_", "noise_gauss_"]
 
 _MASK = (1 << 64) - 1
 _GAMMA_INT = 0x9E3779B97F4A7C15  # 2^64 / golden ratio, odd: the counter's increment
@@ -118,7 +118,6 @@ noise_uniform_ = _noise_uniform_py if _PY else _noise_uniform_c
 noise_gauss_ = _noise_gauss_py if _PY else _noise_gauss_c
 mix64 = _mix64_py if _PY else _mix64_c
 
-HELPERS: tuple[str, ...] = ("noise_seed_", "noise_next_", "noise_uniform_", "noise_gauss_")
 PYTHON_IMPLS: dict = {
     "noise_seed_": _noise_seed_py,
     "noise_next_": _noise_next_py,

@@ -4,10 +4,11 @@ A table lives in the kernel's one float64 array TD from offset `off`: a 1-D tabl
 breakpoints then its n values; a 2-D table as its nx breakpoints x, its ny breakpoints y, then z
 row by row (z[i, j], the value at (x[i], y[j]), at off + nx + ny + i*ny + j).
 
-The interval of an input on an axis is a pure function of the input (`_bsearch`): 0 below the
+The interval of an input on an axis is a pure function of the input (`interval`): 0 below the
 first breakpoint, n-2 at or above the last, otherwise the last i with x[i] <= u. The blocks keep
-the interval of the previous frame as an integer state and search from it (`_find`), which gives
-the same interval, so the same value, in O(1) for the slowly varying inputs of a 10 kHz frame.
+the interval of the previous frame as an integer state and search from it (`interval_from`),
+which gives the same interval, so the same value, in O(1) for the slowly varying inputs of a
+10 kHz frame.
 
 extrap: 0 holds the end values beyond the ends; 1 extends the end segments linearly, from the end
 point (so that the extension is monotone where the table is).
@@ -20,7 +21,7 @@ from numba import njit
 
 from ._jit import jit as _jit
 
-__all__ = ["HELPERS", "PYTHON_IMPLS"]
+__all__ = ["PYTHON_IMPLS", "interval", "interval_from", "tab1_", "tab1c_", "tab2_", "tab2c_"]
 
 # The pieces the look-ups are made of are inlined into them by numba: calls between compiled
 # functions are not inlined by LLVM here, and a TAB1 look-up made of five calls took about 30 ns
@@ -42,14 +43,14 @@ def _bisect(td: np.ndarray, off: int, lo: int, hi: int, u: float) -> int:
 
 
 @_piece
-def _bsearch(td: np.ndarray, off: int, n: int, u: float) -> int:
+def interval(td: np.ndarray, off: int, n: int, u: float) -> int:
     """Interval of u in breakpoints td[off:off+n] by binary search (0 for a nan)."""
     return _bisect(td, off, 0, n - 1, u)
 
 
 @_piece
-def _find(td: np.ndarray, off: int, n: int, u: float, i: int) -> int:
-    """The interval `_bsearch` gives, searched from the previous interval i.
+def interval_from(td: np.ndarray, off: int, n: int, u: float, i: int) -> int:
+    """The interval `interval` gives, searched from the previous interval i.
 
     The same interval and its neighbours cost one or two comparisons; a bigger jump falls back to
     a binary search of the side the input moved to. A nan input keeps i (its value is nan).
@@ -89,16 +90,22 @@ def _axis(td: np.ndarray, off: int, n: int, u: float, i: int,
     """
     # float(): in plain Python an element of TD is a numpy scalar, whose overflow to inf (a
     # huge u) warns; a Python float does not. Compiled, it is a no-op.
-    x0 = float(td[off])
-    xn = float(td[off + n - 1])
-    if u <= x0:
-        if extrap == 0 or u == x0:
-            return 0, 0, 0.0
-        return 0, 1, (u - x0) / (float(td[off + 1]) - x0)
-    if u >= xn:
-        if extrap == 0 or u == xn:
-            return n - 1, n - 1, 0.0
-        return n - 1, n - 2, (u - xn) / (float(td[off + n - 2]) - xn)
+    # i is u's interval (any interval for a nan u): above the first, x[0] < x[i] <= u; below
+    # the last, u < x[i+1] < x[n-1]. So only the end intervals compare u with the ends: the
+    # comparisons (and the end breakpoints held in registers across every look-up of a frame)
+    # cost the kernel a register spill on its critical path (spring_pi 7% slower).
+    if i == 0:
+        x0 = float(td[off])
+        if u <= x0:
+            if extrap == 0 or u == x0:
+                return 0, 0, 0.0
+            return 0, 1, (u - x0) / (float(td[off + 1]) - x0)
+    if i == n - 2:
+        xn = float(td[off + n - 1])
+        if u >= xn:
+            if extrap == 0 or u == xn:
+                return n - 1, n - 1, 0.0
+            return n - 1, n - 2, (u - xn) / (float(td[off + n - 2]) - xn)
     xa = float(td[off + i])
     # Breakpoints strictly increase, so the divisor is never 0 (no ZeroDivisionError in Python).
     return i, i + 1, (u - xa) / (float(td[off + i + 1]) - xa)
@@ -152,14 +159,14 @@ def _at2(td: np.ndarray, off: int, nx: int, ny: int, u1: float, u2: float, i: in
 @_jit
 def tab1_(td: np.ndarray, off: int, n: int, u: float, extrap: int) -> float:
     """1-D look-up with a binary search (no state): breakpoints td[off:off+n], values after."""
-    return _at1(td, off, n, u, _bsearch(td, off, n, u), extrap)
+    return _at1(td, off, n, u, interval(td, off, n, u), extrap)
 
 
 @_jit
 def tab1c_(td: np.ndarray, off: int, n: int, u: float, i: int,
            extrap: int) -> tuple[float, int]:
     """1-D look-up searched from the previous interval i: (value, interval)."""
-    i = _find(td, off, n, u, i)
+    i = interval_from(td, off, n, u, i)
     return _at1(td, off, n, u, i, extrap), i
 
 
@@ -167,8 +174,8 @@ def tab1c_(td: np.ndarray, off: int, n: int, u: float, i: int,
 def tab2_(td: np.ndarray, off: int, nx: int, ny: int, u1: float, u2: float,
           extrap: int) -> float:
     """2-D bilinear look-up with binary searches (no state)."""
-    i = _bsearch(td, off, nx, u1)
-    j = _bsearch(td, off + nx, ny, u2)
+    i = interval(td, off, nx, u1)
+    j = interval(td, off + nx, ny, u2)
     return _at2(td, off, nx, ny, u1, u2, i, j, extrap)
 
 
@@ -177,10 +184,9 @@ def tab2c_(td: np.ndarray, off: int, nx: int, ny: int, u1: float, u2: float, i: 
            extrap: int) -> tuple[float, int, int]:
     """2-D bilinear look-up searched from the previous intervals (i on x, j on y):
     (value, i, j)."""
-    i = _find(td, off, nx, u1, i)
-    j = _find(td, off + nx, ny, u2, j)
+    i = interval_from(td, off, nx, u1, i)
+    j = interval_from(td, off + nx, ny, u2, j)
     return _at2(td, off, nx, ny, u1, u2, i, j, extrap), i, j
 
 
-HELPERS = ("tab1_", "tab1c_", "tab2_", "tab2c_")
 PYTHON_IMPLS: dict = {}

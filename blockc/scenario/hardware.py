@@ -1,117 +1,165 @@
 """A scenario on the hardware backend (`backend: udp` or `backend: shm`, docs/scenarios.md): the
-controller runs here on a hardware kernel, the plant in the rig emulator (`blockc rig`, its own
-process) on loopback or in shared memory, one run per seed, one after the other.
+controller runs here on a hardware kernel, the plant in the rig emulator (its own process) on
+loopback or in shared memory, one run per seed, one after the other. Both ends go through the
+hardware backend's API (backends/hw/session.py), as `blockc run --backend` and `blockc rig` do.
 
 Each run's logs are merged under the sim backend's names (`ctl.x`, `plant.y`), so the summary,
 the picture and the files are those of a sim run, and a lock-step run can be compared with one
-bit for bit (tests/test_experiment.py). Free running, the plant's rows are those current at each
-controller row's tick (the ends' frames differ by the ticks each skipped).
+bit for bit (tests). Free running, the plant's rows are those current at each controller row's
+tick (the ends' frames differ by the ticks each skipped).
 """
 
 from __future__ import annotations
 
-import subprocess
-import sys
+import multiprocessing
 import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import BlockcError, SimulationError
-from ..results.result import Result
+from ..ir.names import matches_star, of_part, split_part
+from ..results import Result
 from .load import Scenario
 
-__all__ = ["run_seed", "split"]
+__all__ = ["HardwareRuns", "RigJob", "on_controller_ticks", "serve_rig"]
+
+HELLO_WAIT = 600.0  # s: a rig or a controller may still be compiling (a cold engine: minutes)
 
 
-def split(names: list[str], part: str) -> list[str]:
-    """The names of one part (`plant.` or `ctl.`), without the prefix."""
-    prefix = part + "."
-    return [n[len(prefix):] for n in names if n.startswith(prefix)]
+@dataclass(frozen=True)
+class RigJob:
+    """What the rig emulator of one run does (it crosses to the rig's process)."""
+
+    plant: Path
+    address: str
+    duration: float
+    frame: float | None
+    params: dict[str, object]
+    log: tuple[str, ...]
+    decimate: int
+    timeout: float
+    watchdog: int
+    realtime: bool
+    out: Path  # where the plant's log goes (.npz)
 
 
-def _rig_command(scn: Scenario, address: str, duration: float, params: dict, out: Path):
-    link = scn.link
-    cmd = [sys.executable, "-m", "blockc", "rig", str(scn.plant), "--listen", address,
-           "--duration", f"{duration!r} s", "--out", str(out), "--quiet",
-           "--decimate", str(scn.decimate), "--timeout", f"{link['timeout']!r} s",
-           "--watchdog", str(link["watchdog"])]
-    plant_log = split(scn.log, "plant")
-    if plant_log:
-        cmd += ["--log", ",".join(plant_log)]
-    if scn.frame is not None:
-        cmd += ["--frame", f"{scn.frame!r} s"]
-    if link["realtime"]:
-        cmd += ["--realtime"]
-    for name, value in params.items():
-        cmd += ["--set", f"{name}={value}"]
-    return cmd
+def serve_rig(job: RigJob, report) -> None:
+    """The rig's process: compile the plant for the hardware backend, serve it at the job's
+    address until the controller ends the session, write its log. `report` (a pipe) receives
+    None, or the message of what went wrong."""
+    try:
+        from ..backends.hw.address import open_at
+        from ..backends.hw.behaviour import Behaviour
+        from ..backends.hw.realtime import Priority, lock_memory
+        from ..backends.hw.session import run_session
+        from ..program import Program
+
+        behaviour = Behaviour(timeout=job.timeout, watchdog=job.watchdog,
+                              on_watchdog="continue", safe_inputs=True, realtime=job.realtime)
+        priority = Priority(rig=True) if job.realtime else None
+        program = Program(job.plant, log=list(job.log) or None, hardware=True)
+        setup = lock_memory(priority)
+        link = open_at(job.address, behaviour, listen=True, what="the rig's address",
+                       hello_wait=HELLO_WAIT)
+        session = run_session(program, link, job.duration, frame=job.frame,
+                              params=job.params, decimate=job.decimate, priority=priority,
+                              setup=setup)
+        session.result.save(job.out)
+        if session.error is not None:
+            raise session.error
+        report.send(None)
+    except BlockcError as exc:
+        report.send(exc.render())
+    except Exception as exc:  # a bug: said as the command line says it
+        report.send(f"blockc: internal error: {type(exc).__name__}: {exc}")
 
 
-def run_seed(scn: Scenario, controller, duration: float, params: dict[str, object],
-             notify=None) -> Result:
-    """One run: the rig emulator for the plant, the controller on its link; the merged log.
-    `notify(text)`, if given, hears when the run begins."""
-    from ..backends.hw import report as rtreport
-    from ..backends.hw.link import Behaviour, local_address, open_at
-    from ..backends.hw.realtime import Priority, lock_memory, run_linked
+class HardwareRuns:
+    """The hardware backend: per run, a rig for the plant and the controller on its link."""
 
-    plant_params = {k[6:]: v for k, v in params.items() if k.startswith("plant.")}
-    ctl_params = {k[4:]: v for k, v in params.items() if k.startswith("ctl.")}
-    link_opts = scn.link
-    address = local_address(scn.backend)
-    with tempfile.TemporaryDirectory(prefix="blockc-rig-") as tmp:
-        out = Path(tmp) / "plant.npz"
-        # free running, the rig outlives the controller (each end skips its own ticks), and
-        # the controller's last datagram ends it; in lock-step both run the same frames
-        rig_duration = duration * 1.1 + 1.0 if link_opts["realtime"] else duration
-        rig = subprocess.Popen(_rig_command(scn, address, rig_duration, plant_params, out),
-                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        try:
-            behaviour = Behaviour(timeout=link_opts["timeout"], watchdog=link_opts["watchdog"],
-                                  realtime=link_opts["realtime"])
-            priority = Priority() if link_opts["realtime"] else None
-            setup = lock_memory(priority)
-            link = open_at(address, behaviour, unit=False, what="the rig's address",
-                           hello_wait=600.0)
-            if notify is not None:
-                notify(f"running on {link.transport} with the rig at {link.peer}")
+    parallel = False  # a hardware run has the machine to itself
+
+    def __init__(self, scn: Scenario, notify: Callable[[str], None] | None = None) -> None:
+        from ..program import Program
+
+        self.scn = scn
+        self.notify = notify or (lambda text: None)
+        self.program = Program(scn.controller, log=of_part(scn.log, "ctl"), hardware=True)
+        self.program.check_params(_of_part(scn.params, "ctl"))
+
+    def stopped(self, result: Result) -> str | None:
+        return result.run_info.report.get("stopped")
+
+    def run(self, duration: float, params: dict[str, object]) -> Result:
+        """One run: the rig emulator for the plant, the controller on its link; the merged
+        log."""
+        from ..backends.hw.address import local_address, open_at
+        from ..backends.hw.behaviour import Behaviour
+        from ..backends.hw.realtime import Priority, lock_memory
+        from ..backends.hw.session import run_session
+
+        scn, opts = self.scn, self.scn.link
+        with tempfile.TemporaryDirectory(prefix="blockc-rig-") as tmp:
+            job = RigJob(scn.plant, local_address(scn.backend),
+                         # free running, the rig outlives the controller (each end skips its
+                         # own ticks), and the controller's last datagram ends it; in lock-step
+                         # both run the same frames
+                         duration * 1.1 + 1.0 if opts["realtime"] else duration,
+                         scn.frame, _of_part(params, "plant"),
+                         tuple(of_part(scn.log, "plant")), scn.decimate, opts["timeout"],
+                         opts["watchdog"], opts["realtime"], Path(tmp) / "plant.npz")
+            spawn = multiprocessing.get_context("spawn")  # a fresh process: no inherited threads
+            answer, report = spawn.Pipe(duplex=False)
+            rig = spawn.Process(target=serve_rig, args=(job, report), name="blockc-rig")
+            rig.start()
             try:
-                outcome = run_linked(
-                    lambda: controller.run(duration, frame=scn.frame, params=ctl_params,
-                                           decimate=scn.decimate, link=link),
-                    link, priority, setup)
+                behaviour = Behaviour(timeout=opts["timeout"], watchdog=opts["watchdog"],
+                                      realtime=opts["realtime"])
+                priority = Priority() if opts["realtime"] else None
+                setup = lock_memory(priority)
+                link = open_at(job.address, behaviour, listen=False, what="the rig's address",
+                               hello_wait=HELLO_WAIT)
+                self.notify(f"running on {link.transport} with the rig at {link.peer}")
+                session = run_session(self.program, link, duration, frame=scn.frame,
+                                      params=_of_part(params, "ctl"), decimate=scn.decimate,
+                                      priority=priority, setup=setup)
+                failure = answer.recv() if answer.poll(HELLO_WAIT) else "no answer"
+                rig.join(HELLO_WAIT)
             finally:
-                link.close()
-            _, err = rig.communicate(timeout=600)
-        finally:
-            rig.kill()
-        if outcome.error is not None:
-            raise outcome.error
-        if rig.returncode != 0:
-            raise BlockcError(f"the rig emulator for {scn.plant.name} failed: "
-                              f"{err.strip() or f'exit {rig.returncode}'}")
-        with np.load(out) as plant_log:
-            plant = {n: np.asarray(plant_log[n]) for n in plant_log.files
-                     if not n.startswith("rt:")}
-            plant_ticks = np.asarray(plant_log["rt:tick_ns"])
-    ctl = outcome.result
-    if link_opts["realtime"]:
-        plant = _on_controller_ticks(plant, plant_ticks, ctl, scn.decimate)
-    merged = _merge(ctl, plant, scn)
-    # the controller's report and frame timing go into the run's log
-    merged.report = rtreport.build(ctl, link, outcome, realtime=link_opts["realtime"])
-    merged.frame_stats = ctl.frame_stats
-    return merged
+                if rig.is_alive():
+                    rig.kill()
+            if session.error is not None:
+                raise session.error
+            if failure is not None:
+                raise BlockcError(f"the rig emulator for {scn.plant.name} failed: {failure}")
+            with np.load(job.out) as plant_log:
+                plant = {n: np.asarray(plant_log[n]) for n in plant_log.files
+                         if not n.startswith("rt:")}
+                plant_ticks = np.asarray(plant_log["rt:tick_ns"])
+        ctl = session.result
+        if opts["realtime"]:
+            plant = on_controller_ticks(plant, plant_ticks, ctl, scn.decimate)
+        merged = _merge(ctl, plant, scn)
+        merged.run_info = ctl.run_info  # the controller's report and frame timing
+        return merged
 
 
-def _on_controller_ticks(plant: dict[str, np.ndarray], plant_ticks: np.ndarray, ctl: Result,
+def _of_part(params: dict[str, object], part: str) -> dict[str, object]:
+    """The parameters of one part (`plant.x` -> `x`)."""
+    return {rest: v for (p, rest), v in ((split_part(k), v) for k, v in params.items())
+            if p == part}
+
+
+def on_controller_ticks(plant: dict[str, np.ndarray], plant_ticks: np.ndarray, ctl: Result,
                          decimate: int) -> dict[str, np.ndarray]:
     """Free running, each end has its own frames (ticks either skipped are not the other's):
     the plant's rows as they stood at each controller row's tick, by the one clock of the
     machine (the newest plant row that had begun by then)."""
     rig_at = plant_ticks[::decimate][:len(next(iter(plant.values())))]
-    ctl_at = ctl.frame_stats[::decimate, 3][:len(ctl)]
+    ctl_at = ctl.run_info.frame_stats[::decimate, 3][:len(ctl)]
     row = np.clip(np.searchsorted(rig_at, ctl_at, side="right") - 1, 0, len(rig_at) - 1)
     return {n: v[row] for n, v in plant.items()}
 
@@ -120,33 +168,20 @@ def _merge(ctl: Result, plant: dict[str, np.ndarray], scn: Scenario) -> Result:
     time_column = next(iter(plant))
     rows = min(len(ctl), len(plant[time_column]))
     # a controller stopped by a signal ends the rig one frame later: it has a row more
-    if len(ctl) != len(plant[time_column]) and not (ctl.stopped_at is not None
+    if len(ctl) != len(plant[time_column]) and not (ctl.run_info.stopped_at is not None
                                                      and rows == len(ctl)):
         raise SimulationError(f"the controller logged {len(ctl)} rows and the rig "
                               f"{len(plant[time_column])}: the run did not complete", None, ctl)
     names, columns = [], [ctl.t[:rows]]
     for n in scn.log:
-        part, _, own = n.partition(".")
+        part, own = split_part(n)
         if part == "ctl":
-            matched = [m for m in ctl.names if _matches(own, m)]
+            matched = [m for m in ctl.names if matches_star(own, m)]
             columns += [ctl[m][:rows] for m in matched]
             names += [f"ctl.{m}" for m in matched]
         else:
-            matched = [m for m in plant if m != time_column and _matches(own, m)]
+            matched = [m for m in plant if m != time_column and matches_star(own, m)]
             columns += [plant[m][:rows] for m in matched]
             names += [f"plant.{m}" for m in matched]
-    merged = Result(np.column_stack(columns), names, ctl.frame, ctl.frames, ctl.wall_time,
-                    f"{scn.plant.stem}+{scn.controller.stem}")
-    merged.io_counts = ctl.io_counts
-    return merged
-
-
-def _matches(pattern: str, name: str) -> bool:
-    """`cyl[*].phi` matches `cyl[2].phi`; any other name matches itself."""
-    if "[*]" not in pattern:
-        return pattern == name
-    head, _, tail = pattern.partition("[*]")
-    if not (name.startswith(head + "[") and name.endswith(tail)):
-        return False
-    index = name[len(head) + 1:len(name) - len(tail) - 1]
-    return index.isdigit() and name[len(head) + 1 + len(index)] == "]"
+    return Result(np.column_stack(columns), names, ctl.frame, ctl.frames, ctl.wall_time,
+                  f"{scn.plant.stem}+{scn.controller.stem}")

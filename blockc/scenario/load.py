@@ -14,11 +14,12 @@ from typing import Any
 
 import yaml
 
+from ..backends import BACKENDS
 from ..syntax.yamldoc import AnyKey, YamlDoc
+from ..units import TIME, UnitError, check_dim, parse_quantity
 
 __all__ = ["Scenario", "load"]
 
-BACKENDS = ("sim", "udp", "shm")  # the hardware backends: blockc/experiment_hw.py
 
 # key -> (what it holds, required)
 KEYS: dict[str, tuple[str, bool]] = {
@@ -83,13 +84,11 @@ def _text(doc: YamlDoc, key: str, node: yaml.Node) -> str:
 
 
 def _seconds(doc: YamlDoc, key: str, node: yaml.Node, positive: bool = True) -> float:
-    from ..units import TIME, check_dim, parse_quantity_text
-
     v = doc.value(node)
     try:
-        q = parse_quantity_text(str(v)) if isinstance(v, str) else None
-    except ValueError as exc:
-        raise doc.fail(node, f"'{key}': {exc}") from None
+        q = parse_quantity(str(v)) if isinstance(v, str) else None
+    except UnitError as exc:
+        raise doc.fail(node, f"'{key}': {exc.message}") from None
     if q is None:
         if isinstance(v, int | float) and not isinstance(v, bool):
             seconds = float(v)
@@ -135,7 +134,7 @@ def _link(doc: YamlDoc, node: yaml.Node | None, backend: str) -> dict[str, Any]:
 
 def load(path: str | Path) -> Scenario:
     """Read and check a scenario file."""
-    doc = YamlDoc(Path(path))
+    doc = YamlDoc(Path(path), "scenario")
     top = doc.mapping(doc.root, "the scenario", KEYS)
     for key, (what, required) in KEYS.items():
         if required and key not in top:

@@ -10,7 +10,7 @@ __all__ = [
     "Expr", "Number", "Name", "String", "Bool", "Array", "Member", "Call", "Arg",
     "BinOp", "UnaryOp", "Index", "ForStmt", "Stmt", "FrameStmt", "MethodStmt", "ParamDef",
     "ParamStmt",
-    "PortStmt", "LogStmt", "Assign", "TaskStmt", "Unit", "Import", "SourceFile", "render",
+    "PortStmt", "LogStmt", "Assign", "TaskStmt", "Definition", "Import", "SourceFile", "render",
 ]
 
 
@@ -155,7 +155,7 @@ class Assign(Stmt):
 
 
 @dataclass(frozen=True)
-class Unit:
+class Definition:
     """A `diagram` or a `subsystem` definition."""
 
     kind: str
@@ -176,7 +176,7 @@ class Import:
 class SourceFile:
     path: str
     imports: list[Import] = field(default_factory=list)
-    units: list[Unit] = field(default_factory=list)
+    definitions: list[Definition] = field(default_factory=list)
 
 
 _PREC = {"or": 1, "and": 2, "==": 4, "!=": 4, "<": 4, "<=": 4, ">": 4, ">=": 4,

@@ -5,30 +5,27 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..blocks import EXPR, REGISTRY
 from ..errors import BlockcError, CompileErrors, Note
-from ..runtime import FUNCTIONS
 from . import ast
 from .parser import parse_file, parse_text
-
-# Names a subsystem cannot take: a call by that name would be the built-in one.
-BUILTIN_NAMES = set(FUNCTIONS) | set(REGISTRY) | {EXPR.name}
 
 __all__ = ["FileScope", "Loader"]
 
 
 @dataclass
 class FileScope:
-    """The units a file defines and the subsystems it imports (imports are not transitive)."""
+    """The definitions of a file and the subsystems it imports (imports are not transitive)."""
 
     path: str
     source: ast.SourceFile
-    subsystems: dict[str, ast.Unit] = field(default_factory=dict)  # own and imported
-    own: dict[str, ast.Unit] = field(default_factory=dict)  # defined in this file
-    diagrams: list[ast.Unit] = field(default_factory=list)
+    subsystems: dict[str, ast.Definition] = field(default_factory=dict)  # own and imported
+    own: dict[str, ast.Definition] = field(default_factory=dict)  # defined in this file
+    diagrams: list[ast.Definition] = field(default_factory=list)
 
 
 class Loader:
+    """Reads files once each, and their imports."""
+
     def __init__(self) -> None:
         self._files: dict[str, FileScope] = {}
         self._loading: set[str] = set()
@@ -38,8 +35,12 @@ class Loader:
         """Every file parsed so far (the top file and its imports), as resolved paths."""
         return list(self._files)
 
-    def scope_of(self, unit: ast.Unit) -> FileScope:
-        return self._by_file[unit.file]
+    def scopes(self) -> list[FileScope]:
+        """Every file loaded so far (a text loaded as a file too)."""
+        return list(self._by_file.values())
+
+    def scope_of(self, definition: ast.Definition) -> FileScope:
+        return self._by_file[definition.file]
 
     def load_text(self, text: str, name: str) -> FileScope:
         return self._build(parse_text(text, name), name)
@@ -48,7 +49,7 @@ class Loader:
         key = str(Path(path).resolve())
         if key in self._files:
             return self._files[key]
-        if key in self._loading:  # an import cycle: the units seen so far are enough
+        if key in self._loading:  # an import cycle: the definitions seen so far are enough
             raise BlockcError(f"import cycle: {path} imports itself (directly or indirectly)", span)
         self._loading.add(key)
         try:
@@ -62,24 +63,19 @@ class Loader:
         scope = FileScope(file, sf)
         self._by_file[file] = scope
         errors: list[BlockcError] = []
-        seen: dict[str, ast.Unit] = {}
-        for u in sf.units:
-            if u.name in seen:
+        seen: dict[str, ast.Definition] = {}
+        for d in sf.definitions:
+            if d.name in seen:
                 errors.append(BlockcError(
-                    f"'{u.name}' is defined twice in this file", u.name_span,
-                    [Note("first defined here", seen[u.name].name_span)]))
+                    f"'{d.name}' is defined twice in this file", d.name_span,
+                    [Note("first defined here", seen[d.name].name_span)]))
                 continue
-            seen[u.name] = u
-            if u.kind == "subsystem":
-                if u.name in BUILTIN_NAMES:
-                    errors.append(BlockcError(
-                        f"'{u.name}' is a built-in block or function: name the subsystem "
-                        "otherwise", u.name_span))
-                    continue
-                scope.subsystems[u.name] = u
-                scope.own[u.name] = u
+            seen[d.name] = d
+            if d.kind == "subsystem":
+                scope.subsystems[d.name] = d
+                scope.own[d.name] = d
             else:
-                scope.diagrams.append(u)
+                scope.diagrams.append(d)
         for imp in sf.imports:
             target = Path(imp.path)
             if not target.is_absolute():
@@ -89,13 +85,13 @@ class Loader:
             except BlockcError as exc:
                 errors.append(exc)
                 continue
-            for name, unit in other.own.items():  # imports are not transitive
-                if name in scope.subsystems and scope.subsystems[name] is not unit:
+            for name, d in other.own.items():  # imports are not transitive
+                if name in scope.subsystems and scope.subsystems[name] is not d:
                     errors.append(BlockcError(
                         f"subsystem '{name}' imported from {imp.path} is already defined",
                         imp.span, [Note("the other definition", scope.subsystems[name].name_span)]))
                     continue
-                scope.subsystems[name] = unit
+                scope.subsystems[name] = d
         if errors:
             raise CompileErrors(errors)
         return scope

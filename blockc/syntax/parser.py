@@ -195,23 +195,23 @@ class _ToAst(Transformer):
     def start(self, meta, items):
         sf = ast.SourceFile(self.file)
         for it in items:
-            (sf.imports if isinstance(it, ast.Import) else sf.units).append(it)
+            (sf.imports if isinstance(it, ast.Import) else sf.definitions).append(it)
         return sf
 
     def import_stmt(self, meta, children):
         (tok,) = children
         return ast.Import(tok.value[1:-1], _tspan(self.file, tok))
 
-    def _unit(self, kind, meta, children):
+    def _definition(self, kind, meta, children):
         name, body = children
-        return ast.Unit(kind, name.value, _tspan(self.file, name), tuple(body), self._s(meta),
+        return ast.Definition(kind, name.value, _tspan(self.file, name), tuple(body), self._s(meta),
                         self.file)
 
     def diagram(self, meta, children):
-        return self._unit("diagram", meta, children)
+        return self._definition("diagram", meta, children)
 
     def subsystem(self, meta, children):
-        return self._unit("subsystem", meta, children)
+        return self._definition("subsystem", meta, children)
 
     def body(self, meta, children):
         return list(children)

@@ -1,4 +1,5 @@
-"""YAML files whose every mistake is reported at its place: file:line:col of the key or value.
+"""YAML files whose every mistake is reported at its place, as .blk errors are: a `Span` at the
+key or value, rendered as `file:line:col: error: message` with the line and a caret.
 
 Scenario files and channel maps are read through `YamlDoc`: the document is composed (not only
 loaded), so each node keeps its position for the messages.
@@ -6,39 +7,66 @@ loaded), so each node keeps its position for the messages.
 
 from __future__ import annotations
 
-import difflib
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from ..errors import BlockcError
+from ..errors import BlockcError, Note, SourceText, Span, did_you_mean
 
-__all__ = ["AnyKey", "YamlDoc"]
+__all__ = ["AnyKey", "YamlDoc", "node_span", "yaml_error"]
+
+
+def node_span(file: str, node: yaml.Node) -> Span:
+    """Where a YAML node is written (to the end of its first line)."""
+    start, end = node.start_mark, node.end_mark
+    end_col = end.column + 1 if end.line == start.line else start.column + 2
+    return Span(file, start.line + 1, start.column + 1, start.line + 1, end_col)
+
+
+def yaml_error(exc: yaml.YAMLError, text: str, fname: str, what: str,
+               span: Span | None = None) -> BlockcError:
+    """PyYAML's error as a BlockcError at the line and column its mark gives (marks count from
+    0), with the context ("while parsing a flow sequence") as a note at its own mark."""
+    if isinstance(exc, yaml.MarkedYAMLError) and (exc.problem_mark or exc.context_mark):
+        mark = exc.problem_mark or exc.context_mark
+        msg = exc.problem or exc.context or "invalid YAML"
+        notes = []
+        if exc.problem_mark and exc.context and exc.context_mark:
+            c = exc.context_mark
+            notes.append(Note(exc.context, Span(fname, c.line + 1, c.column + 1)))
+        return BlockcError(f"invalid YAML: {msg}", Span(fname, mark.line + 1, mark.column + 1),
+                           notes)
+    if isinstance(exc, yaml.reader.ReaderError):  # a character YAML does not allow
+        pos = exc.position
+        line = text.count("\n", 0, pos) + 1
+        col = pos - (text.rfind("\n", 0, pos) + 1) + 1
+        return BlockcError(f"invalid YAML: {exc.reason}", Span(fname, line, col))
+    return BlockcError(f"invalid YAML in {what}: {exc}", span)
 
 
 class YamlDoc:
     """The parsed YAML with the position of every node, for located messages."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, what: str = "file") -> None:
         self.path = path
         try:
             text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError as exc:
+            raise BlockcError(f"cannot read {what} {path}: not UTF-8 text ({exc.reason})") \
+                from None
         except OSError as exc:
-            raise BlockcError(f"cannot read scenario {path}: {exc.strerror}") from None
+            raise BlockcError(f"cannot read {what} {path}: {exc.strerror}") from None
+        SourceText.register(str(path), text)
         try:
             self.root = yaml.compose(text, Loader=yaml.SafeLoader)
         except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark else str(path)
-            problem = getattr(exc, "problem", None) or str(exc)
-            raise BlockcError(f"{where}: not valid YAML: {problem}") from None
+            raise yaml_error(exc, text, str(path), f"{what} {path}") from None
 
     def fail(self, node: yaml.Node | None, message: str) -> BlockcError:
         if node is None:
             return BlockcError(f"{self.path}: {message}")
-        m = node.start_mark
-        return BlockcError(f"{self.path}:{m.line + 1}:{m.column + 1}: {message}")
+        return BlockcError(message, node_span(str(self.path), node))
 
     def value(self, node: yaml.Node) -> Any:
         return yaml.safe_load(yaml.serialize(node))
@@ -51,9 +79,8 @@ class YamlDoc:
         for k, v in node.value:
             key = str(k.value)
             if key not in allowed:
-                close = difflib.get_close_matches(key, list(allowed), n=1)
-                hint = f" (did you mean '{close[0]}'?)" if close else ""
-                raise self.fail(k, f"unknown key '{key}' in {what}{hint}; the keys are "
+                raise self.fail(k, f"unknown key '{key}' in {what}"
+                                   f"{did_you_mean(key, allowed, n=1)}; the keys are "
                                    f"{', '.join(allowed)}")
             if key in out:
                 raise self.fail(k, f"key '{key}' is given twice")

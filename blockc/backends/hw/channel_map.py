@@ -85,7 +85,7 @@ def _slot(doc: YamlDoc, node: yaml.Node, kinds: tuple[str, ...], what: str) -> i
 
 def load(path: str | Path) -> ChannelMap:
     """Read and check a channel map; every mistake is reported at its line and column."""
-    doc = YamlDoc(Path(path))
+    doc = YamlDoc(Path(path), "channel map")
     top = doc.mapping(doc.root, "the channel map", {"unit": "", "inputs": "", "outputs": ""})
     cmap = identity(str(doc.value(top["unit"][1])) if "unit" in top else "")
     for section, own, entry_keys, target in (

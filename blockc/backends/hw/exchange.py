@@ -31,10 +31,12 @@ import numpy as np
 from numba import njit, types
 
 from ...blocks.io import IMAGE_SIZE, N_ANALOG, N_DIGITAL
+from ...codegen.hooks import KernelHooks
 from .pacing import now_ns, sleep_until
 from .packet import ANALOG_AT, CRC_AT, FINAL, LINES_AT, MAGIC, REJECTIONS, SIZE, VERSION
 
-__all__ = ["COUNTERS", "DURATIONS", "IO_SIZE", "MAP_ROWS", "RING_BYTES", "SLOTS", "STATS", "Io",
+__all__ = ["COUNTERS", "DURATIONS", "HOOKS", "IO_SIZE", "MAP_ROWS", "RING_BYTES", "SLOTS", "STATS",
+           "Io", "Stop", "crc32",
            "frame_end_", "frame_last_", "frame_start_", "tripped_"]
 
 llvm.load_library_permanently(ctypes.util.find_library("c"))
@@ -43,6 +45,20 @@ _sendto = types.ExternalFunction("sendto", types.intp(
 _recvfrom = types.ExternalFunction("recvfrom", types.intp(
     types.int32, types.voidptr, types.uintp, types.int32, types.voidptr, types.voidptr))
 _DONTWAIT = 0x40
+
+
+class Stop(IntEnum):
+    """Why a hardware kernel stopped before its last frame: the status its run returns (below
+    the core's COMPLETED, -1; a status >= 0 is a non-finite state)."""
+
+    WATCHDOG = -2  # no input from the peer for the watchdog's frames (policy: stop)
+    OVERRUN = -3  # a frame still ran at the next tick (policy: stop)
+    REQUESTED = -4  # a stop request: a signal (Ctrl-C, SIGTERM) set IO[STOP]
+    PEER_ENDED = -5  # the peer's last datagram came: it ended the session
+
+
+# the statuses as plain integers, for compiled code
+_WATCHDOG, _OVERRUN, _REQUESTED, _PEER_ENDED = (int(s) for s in Stop)
 
 
 class Io(IntEnum):
@@ -123,7 +139,7 @@ _U8, _U16, _U24 = np.uint32(8), np.uint32(16), np.uint32(24)
 
 
 @_piece
-def _crc32(buf, start: int, n: int) -> int:
+def crc32(buf, start: int, n: int) -> int:
     """zlib.crc32 of buf[start:start + n], eight bytes a step (0.3 us for a datagram, against
     1.2 us a byte at a time)."""
     c = np.uint32(0xFFFFFFFF)
@@ -187,7 +203,7 @@ def _encode(IO, BUF, OUT, MAP, k) -> None:
         tx[ANALOG_AT:_END] = unit[:N_ANALOG].view(np.uint8)
     _put(tx, LINES_AT, bits, 8)
     _put(tx, LINES_AT + 8, FINAL if IO[Io.FINAL] != 0 else 0, 4)
-    _put(tx, CRC_AT, _crc32(tx, 0, CRC_AT), 4)
+    _put(tx, CRC_AT, crc32(tx, 0, CRC_AT), 4)
 
 
 @njit(cache=True, nogil=True)
@@ -226,7 +242,7 @@ def _check(IO, BUF, n, COUNTS, crc_checked: bool) -> int:
     if _get(rx, 4, 2) != VERSION:
         COUNTS[_VERSION] += 1
         return -1
-    if not crc_checked and _get(rx, CRC_AT, 4) != _crc32(rx, 0, CRC_AT):
+    if not crc_checked and _get(rx, CRC_AT, 4) != crc32(rx, 0, CRC_AT):
         COUNTS[_CHECKSUM] += 1
         return -1
     if _get(rx, 6, 2) != IO[Io.KIND_IN]:
@@ -286,7 +302,7 @@ def _shm_next(IO, BUF, SHM, wait: bool, newest: bool, COUNTS) -> int:
             at = ring + 64 + (seq % SLOTS) * _SLOT
             BUF[_RX:_RX + SIZE] = SHM[at:at + SIZE]
             rx = BUF[_RX:_RX + SIZE]
-            if _get(rx, 12, 4) != seq or _get(rx, CRC_AT, 4) != _crc32(rx, 0, CRC_AT):
+            if _get(rx, 12, 4) != seq or _get(rx, CRC_AT, 4) != crc32(rx, 0, CRC_AT):
                 COUNTS[_TORN] += 1  # being written as we read it: read it again
                 continue
             got = _check(IO, BUF, SIZE, COUNTS, True)
@@ -333,16 +349,16 @@ def _pace(IO, COUNTS, k) -> int:
 @njit(cache=True, nogil=True)
 def frame_start_(LINK, IN, k) -> int:
     """Before frame k: pace it (real time), then take the peer's image into IN. 0, or why the
-    run stops: -2 the watchdog, -3 an overrun, -4 a stop request, -5 the peer has ended."""
+    run stops (a `Stop`)."""
     IO, BUF, SHM, MAP, COUNTS, ST = LINK
     if IO[Io.STOP] != 0:
-        return -4
+        return _REQUESTED
     free = IO[Io.REALTIME] != 0  # paced, and free running
     lateness = 0
     if free:
         lateness = _pace(IO, COUNTS, k)
         if lateness < 0:
-            return -3
+            return _OVERRUN
     t_start = now_ns(IO)
     if k > 0:
         got = False
@@ -372,14 +388,14 @@ def frame_start_(LINK, IN, k) -> int:
             IO[Io.STALE] += 1
             if IO[Io.WATCHDOG] > 0 and IO[Io.STALE] >= IO[Io.WATCHDOG]:
                 if IO[Io.ON_TRIP] == 0:
-                    return -2
+                    return _WATCHDOG
                 if IO[Io.TRIPPED] == 0:
                     COUNTS[_TRIPS] += 1
                 IO[Io.TRIPPED] = 1
                 if IO[Io.SAFE_INPUTS] != 0:
                     IN[:IMAGE_SIZE] = MAP[_SAFE_ROW]
     if IO[Io.PEER_ENDED] != 0:
-        return -5
+        return _PEER_ENDED
     t_in = now_ns(IO)
     IO[Io.T_IN] = t_in
     if k < ST.shape[0]:
@@ -413,3 +429,31 @@ def frame_last_(LINK, OUT, k) -> None:
 def tripped_(LINK) -> bool:
     """The watchdog has tripped and the run continues: the outputs are held safe."""
     return LINK[0][Io.TRIPPED] != 0
+
+
+def _idle_link() -> tuple:
+    """LINK of the right types for a call of no frames (the kernel's warm-up)."""
+    return (np.zeros(IO_SIZE, dtype=np.int64), np.zeros(1, dtype=np.uint8),
+            np.zeros(1, dtype=np.uint8), np.zeros((1, 1)), np.zeros(len(COUNTERS), np.int64),
+            np.zeros((1, len(STATS)), dtype=np.int64))
+
+
+# What a hardware kernel adds to the frame (blockc/codegen/hooks.py): its link's arrays as the
+# last argument, the peer's image in before the frame, the outputs out after it.
+HOOKS = KernelHooks(
+    backend="hardware",
+    args=("LINK",),
+    imports=("from blockc.backends.hw.exchange import frame_end_, frame_last_, frame_start_, "
+             "tripped_",),
+    frame_start=("# ---- the I/O unit: wait for the frame's tick, the peer's image in (IN)",
+                 "hw = frame_start_(LINK, IN, k)",
+                 "if hw < 0:",
+                 "    status = hw  # the watchdog, an overrun, a stop, the peer's end",
+                 "    break"),
+    hold_safe="tripped_(LINK)",
+    frame_end=("# ---- the I/O unit: this frame's outputs out", "frame_end_(LINK, OUT, k)"),
+    finish=("frame_last_(LINK, OUT, k)",),
+    doc=("LINK is the I/O unit's link (blockc/backends/hw/exchange.py); a status below -1 is "
+         "why it stopped the run (exchange.Stop)."),
+    idle_args=lambda: (_idle_link(),),
+)

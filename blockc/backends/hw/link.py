@@ -1,66 +1,62 @@
 """An open link between a hardware kernel and its peer (an I/O unit, the rig emulator or a
-controller), whatever carries it: the arrays the kernel is given (blockc/runtime/hw.py) and
-how the link behaves (docs/io.md). blockc/udp.py and blockc/shm.py open one.
+controller), whatever carries it: the arrays the kernel is given (exchange.py), how the link
+behaves (docs/io.md) and what it hands back about a run (`LinkStats`). udp.py and shm.py open
+one; address.py opens one by its address.
+
+A `Link` is the hardware backend of blockc/backends/base.py: `Program.run(..., link=link)`.
 """
 
 from __future__ import annotations
 
-import itertools
+import json
 import mmap
-import os
 import socket
 import struct
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ...blocks.io import IMAGE_SIZE
-from ...errors import BlockcError
-from .channel_map import ChannelMap
-from .exchange import COUNTERS, IO_SIZE, MAP_ROWS, STATS, Io
+from ...codegen.hooks import KernelHooks
+from ...errors import SimulationError
+from ...results import Result
+from .behaviour import DEFAULT, OVERRUN_POLICIES, WATCHDOG_POLICIES, Behaviour
+from .exchange import COUNTERS, HOOKS, IO_SIZE, MAP_ROWS, STATS, Io, Stop
 from .packet import SIZE
 
-__all__ = ["DEFAULT", "Behaviour", "Link", "OVERRUN_POLICIES", "WATCHDOG_POLICIES",
-           "local_address", "open_at"]
+__all__ = ["DEFAULT", "Behaviour", "Link", "LinkStats"]
 
-WATCHDOG_POLICIES = ("stop", "continue")
-OVERRUN_POLICIES = ("skip", "stop")
 BUF_BYTES = 2 * SIZE + 512  # send scratch, then room to receive an oversized datagram
 
 
-@dataclass(frozen=True)
-class Behaviour:
-    """What a link does, beyond carrying datagrams."""
 
-    timeout: float = 0.1  # s: the longest wait for one frame's input in lock-step
-    watchdog: int = 0  # frames in a row without new input that trip the watchdog (0: never)
-    on_watchdog: str = "stop"  # or "continue": outputs held safe until the input returns
-    safe_inputs: bool = False  # a trip also sets the inputs to their safe values (the rig)
-    realtime: bool = False  # paced at the frame and free running; else lock-step, unpaced
-    on_overrun: str = "skip"  # or "stop"
-    spin: float = 20e-6  # s spun before each deadline
-    channel_map: ChannelMap | None = None
+@dataclass
+class LinkStats:
+    """What a run on a link hands back beside its log (`Result.run_info`)."""
 
-    def __post_init__(self) -> None:
-        if self.on_watchdog not in WATCHDOG_POLICIES:
-            raise BlockcError(f"the watchdog policy is one of {', '.join(WATCHDOG_POLICIES)}, "
-                              f"got '{self.on_watchdog}'")
-        if self.on_overrun not in OVERRUN_POLICIES:
-            raise BlockcError(f"the overrun policy is one of {', '.join(OVERRUN_POLICIES)}, "
-                              f"got '{self.on_overrun}'")
-        if isinstance(self.watchdog, bool) or not isinstance(self.watchdog, int) \
-                or self.watchdog < 0:
-            raise BlockcError(f"the watchdog counts frames: a whole number >= 0, got "
-                              f"{self.watchdog!r}")
-        if not self.timeout > 0:
-            raise BlockcError(f"the link's timeout must be more than 0 s, got {self.timeout}")
+    counts: dict[str, int]  # what the link received, rejected, missed (exchange.COUNTERS)
+    frame_stats: np.ndarray  # each frame's timing, ns (a row per frame: exchange.STATS)
+    stopped_at: int | None = None  # stopped on request before this frame
+    peer_ended_at: int | None = None  # the peer's last datagram came before this frame
+    report: dict | None = field(default=None)  # the run's report (report.build), once made
 
+    def to_json(self) -> dict | None:
+        return self.report
 
-DEFAULT = Behaviour()
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The report (JSON text) and every frame's timing, as `rt:report`, `rt:lateness_ns`,
+        ...: names no signal can have."""
+        if self.report is None:
+            return {}
+        out = {"rt:report": np.array(json.dumps(self.report))}
+        out.update({f"rt:{name}_ns": self.frame_stats[:, i] for i, name in enumerate(STATS)})
+        return out
 
 
 class Link:
     """The kernel's view of one session with the peer. `peer` says where it is, for messages."""
+
+    hooks: KernelHooks = HOOKS
 
     def __init__(self, peer: str, kind_out: int, kind_in: int, session: int,
                  behaviour: Behaviour, *, sock: socket.socket | None = None,
@@ -111,12 +107,30 @@ class Link:
     def transport(self) -> str:
         return "shared memory" if self._shared is not None else "UDP"
 
-    def arrays(self, n_frames: int, frame: float) -> tuple:
+    def kernel_args(self, n_frames: int, frame: float) -> tuple:
         """The kernel's LINK for a run of n_frames frames of `frame` seconds."""
         self.io[Io.PERIOD] = round(frame * 1e9)
         self.io[Io.STOP] = self.io[Io.FINAL] = self.io[Io.PEER_ENDED] = 0
         self.stats = np.zeros((n_frames, len(STATS)), dtype=np.int64)
-        return self.io, self.buf, self.shm, self.map, self.counts, self.stats
+        return ((self.io, self.buf, self.shm, self.map, self.counts, self.stats),)
+
+    def finish(self, result: Result, status: int) -> None:
+        """The run's `LinkStats`; the watchdog and an overrun that stopped it are errors."""
+        done = result.frames
+        result.run_info = LinkStats(
+            self.report(), self.stats[:done],
+            stopped_at=done if status == Stop.REQUESTED else None,
+            peer_ended_at=done if status == Stop.PEER_ENDED else None)
+        where = f"at t = {done * result.frame:.9g} s (frame {done})"
+        kept = f"the outputs were set to their safe values, the log up to frame {done - 1} is kept"
+        if status == Stop.WATCHDOG:
+            raise SimulationError(
+                f"the I/O watchdog stopped the run {where}: no input from the peer for "
+                f"{self.behaviour.watchdog} frames; {kept}", None, result)
+        if status == Stop.OVERRUN:
+            raise SimulationError(
+                f"an overrun stopped the run {where}: frame {done - 1} was still running at "
+                f"this frame's tick (overrun policy: stop); {kept}", None, result)
 
     def stop(self) -> None:
         """Ask the running kernel to stop at its next frame (safe to call from a signal)."""
@@ -131,30 +145,3 @@ class Link:
         self.shm = np.zeros(1, dtype=np.uint8)  # let go of the mapping before it is closed
         if self._on_close is not None:
             self._on_close()
-
-
-def open_at(address: str, behaviour: Behaviour, *, unit: bool, what: str,
-            hello_wait: float | None = None) -> Link:
-    """Open a session at `address`, HOST:PORT (UDP) or shm:NAME (shared memory): as the unit
-    (listen, the rig) or as the controller (connect). `what` names the address in messages."""
-    from . import shm, udp
-
-    wait = {} if hello_wait is None else {"hello_wait": hello_wait}
-    name = shm.parse_name(address, what)
-    if name is not None:
-        return (shm.create if unit else shm.open_link)(name, behaviour, **wait)
-    host_port = udp.parse_address(address, what)
-    return (udp.listen if unit else udp.connect)(host_port, behaviour, **wait)
-
-
-_names = itertools.count()
-
-
-def local_address(transport: str) -> str:
-    """An address free on this machine for a rig: a loopback UDP port, or a shared-memory
-    name of this process."""
-    if transport == "shm":
-        return f"shm:local-{os.getpid()}-{next(_names)}"
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return f"127.0.0.1:{s.getsockname()[1]}"

@@ -3,7 +3,7 @@
 Each frame waits for its absolute deadline on CLOCK_MONOTONIC: `clock_nanosleep(TIMER_ABSTIME)`
 until SPIN ns before it (the sleep's own wake-up jitter is tens of microseconds), then a spin on
 `clock_gettime` to the deadline. Spinning the whole period instead would, at SCHED_FIFO, run
-into the kernel's real-time throttling (DESIGN.md section 5).
+into the kernel's real-time throttling (docs/io.md, "Real time").
 
 numba calls libc directly (ExternalFunction); the timespec lives in two words of the link's IO
 array, so nothing is allocated per frame.

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 from ...errors import BlockcError
 
-__all__ = ["Priority", "RunOutcome", "lock_memory", "run_linked"]
+__all__ = ["Priority", "RunOutcome", "apply_priority", "lock_memory", "run_linked", "unlock_memory"]
 
 _PR_SET_TIMERSLACK = 29
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
@@ -49,7 +49,7 @@ class Priority:
                               f"({', '.join(map(str, sorted(allowed)))})")
 
 
-def _apply(priority: Priority) -> list[str]:
+def apply_priority(priority: Priority) -> list[str]:
     """Set up the calling thread; what was and was not granted, one line each."""
     notes = []
     if _libc.prctl(_PR_SET_TIMERSLACK, 1, 0, 0, 0) != 0:
@@ -85,7 +85,7 @@ def lock_memory(priority: Priority | None) -> list[str]:
             "memlock limit)"]
 
 
-def _restore() -> None:
+def unlock_memory() -> None:
     """Undo what outlives the worker thread: the process-wide memory lock."""
     _libc.munlockall()
 
@@ -111,7 +111,7 @@ def run_linked(run, link, priority: Priority | None, setup: list[str] = ()) -> R
 
     def work() -> None:
         if priority is not None:
-            outcome.setup = _apply(priority) + list(setup)
+            outcome.setup = apply_priority(priority) + list(setup)
         t0, c0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_THREAD)
         try:
             outcome.result = run()
@@ -122,7 +122,7 @@ def run_linked(run, link, priority: Priority | None, setup: list[str] = ()) -> R
             outcome.wall = time.perf_counter() - t0
             outcome.cpu_seconds = (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime)
             if priority is not None:
-                _restore()
+                unlock_memory()
 
     def on_signal(signum, _frame) -> None:
         outcome.signal = signal.Signals(signum).name

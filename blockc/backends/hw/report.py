@@ -30,15 +30,15 @@ def _summary(ns: np.ndarray) -> dict[str, float]:
 
 def build(result, link, outcome, *, realtime: bool) -> dict:
     """The report of `result` (a Result of a run on `link`, RunOutcome `outcome`)."""
-    stats = (result.frame_stats if result.frame_stats is not None
-             else np.zeros((0, len(DURATIONS))))
-    counts = dict(result.io_counts)
+    info = result.run_info
+    stats = info.frame_stats
+    counts = dict(info.counts)
     frames = int(result.frames)
     report: dict = {
         "diagram": result.diagram, "transport": link.transport, "peer": link.peer,
         "mode": "real time, free running" if realtime else "lock-step",
         "frame_us": result.frame * 1e6, "frames": frames,
-        "stopped": outcome.signal, "peer_ended_at": result.peer_ended_at,
+        "stopped": outcome.signal, "peer_ended_at": info.peer_ended_at,
         "setup": outcome.setup,
         "wall_s": outcome.wall, "cpu_s": outcome.cpu_seconds,
         "cpu_use": outcome.cpu_seconds / outcome.wall if outcome.wall > 0 else 0.0,
@@ -92,7 +92,7 @@ def histogram(result, report: dict, path: str | Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    stats = result.frame_stats[1:result.frames] / 1e3
+    stats = result.run_info.frame_stats[1:result.frames] / 1e3
     shown = [(i, n) for i, n in enumerate(DURATIONS) if f"{n}_us" in report]
     fig, axes = plt.subplots(len(shown), 1, figsize=(8, 2.4 * len(shown)), squeeze=False)
     for ax, (i, name) in zip(axes[:, 0], shown, strict=True):

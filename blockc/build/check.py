@@ -1,0 +1,105 @@
+"""`blockc.check`: parse, elaborate and sort a diagram (or a library of subsystems) without
+generating or compiling code, and say what it holds.
+
+This is the whole front end and nothing after it: it never loads numba or LLVM, so a check
+costs the parse and the sort only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import Span
+from ..syntax import ast
+from ..units import Quantity, quantity
+
+__all__ = ["CheckReport", "LoopReport", "check"]
+
+
+@dataclass(frozen=True)
+class LoopReport:
+    """A for loop of the diagram: its instances, and how the generated code emits them."""
+
+    span: Span
+    var: str
+    first: int
+    last: int
+    instances: int
+    emitted: str  # "one loop in the generated code", or why its instances are emitted one by one
+
+
+@dataclass
+class CheckReport:
+    """What a checked file holds. A library (subsystems only) is checked by instantiating each
+    subsystem once, its inputs tied to 0."""
+
+    path: str
+    name: str  # the diagram's name ("library_check" for a library)
+    blocks: int
+    states: int
+    params: int
+    continuous_path: int  # blocks re-evaluated at each Runge-Kutta stage
+    loops: list[LoopReport] = field(default_factory=list)
+    subsystems: list[str] = field(default_factory=list)  # of a library
+
+    @property
+    def is_library(self) -> bool:
+        return bool(self.subsystems)
+
+    def summary(self) -> str:
+        """The lines `blockc check` prints."""
+        if self.is_library:
+            return (f"{self.path}: ok: library of {len(self.subsystems)} subsystems "
+                    f"({', '.join(self.subsystems)}), {self.blocks} blocks when each is "
+                    "instantiated once\n")
+        lines = [f"{self.path}: ok: diagram '{self.name}', {self.blocks} blocks, {self.states} "
+                 f"states, {self.params} parameters, {self.continuous_path} on the continuous "
+                 "path"]
+        lines += [f"  {r.span}: for {r.var} in {r.first}..{r.last}: {r.instances} instances, "
+                  f"{r.emitted}" for r in self.loops]
+        return "\n".join(lines) + "\n"
+
+
+def _library_harness(files) -> ast.Definition:
+    """A diagram instantiating every subsystem of a library once, inputs tied to 0, so that
+    each one is elaborated and sorted (errors point into the library)."""
+    body = []
+    for name, unit in files.own.items():
+        span = unit.name_span
+        n_inputs = sum(len(s.names) for s in unit.body
+                       if isinstance(s, ast.PortStmt) and s.kind == "input")
+        zeros = tuple(ast.Arg(None, ast.Number(span, 0.0), span) for _ in range(n_inputs))
+        body.append(ast.Assign(span, f"check_{name}", span, ast.Call(span, name, zeros, span)))
+    first = next(iter(files.own.values()))
+    return ast.Definition("diagram", "library_check", first.name_span, tuple(body), first.span,
+                          files.path)
+
+
+def check(path: str | Path, params: Mapping[str, float | str | Quantity] | None = None, *,
+          unroll: bool = False) -> CheckReport:
+    """Check a .blk file: every mistake raises a BlockcError (a CompileErrors for several);
+    `params` override parameters as `--set` does; `unroll` reports the for loops as
+    `--unroll` emits them."""
+    from ..elab import elaborate
+    from ..passes.schedule import schedule
+    from ..syntax.loader import Loader
+
+    overrides = {k: quantity(k, v) for k, v in (params or {}).items()}
+    loader = Loader()
+    files = loader.load(Path(path))
+    library = not files.diagrams and bool(files.own)
+    if library:
+        files.diagrams = [_library_harness(files)]
+    ir = elaborate(files, loader, overrides)
+    sched = schedule(ir, loops=not unroll)
+    states = sum(1 for n in ir.nodes for s in n.block.states(n) if s.kind != "temp")
+    loops = []
+    for rep in ir.replicas:
+        how = ("unrolled (--unroll)" if unroll else f"unrolled: {rep.unrolled}"
+               if rep.unrolled else "one loop in the generated code")
+        loops.append(LoopReport(rep.span, rep.var, rep.indices[0], rep.indices[-1],
+                                len(rep.indices), how))
+    return CheckReport(str(path), ir.name, len(ir.nodes), states, len(ir.params),
+                       len(sched.path), loops, list(files.own) if library else [])

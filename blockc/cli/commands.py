@@ -1,0 +1,132 @@
+"""The commands of `blockc`: each takes the parsed command line and returns the exit status.
+
+Heavy parts (the compiler's back end, numba, matplotlib) are imported inside the commands that
+need them, so `blockc check` and `blockc blocks` start quickly.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..errors import BlockcError, SimulationError
+from .options import log_list, pairs, set_pairs
+
+__all__ = ["check", "run", "rig", "codegen", "dump", "plot", "blocks"]
+
+SCENARIO_SUFFIXES = (".yaml", ".yml")
+
+
+def _program(args: argparse.Namespace, hardware: bool = False):
+    from ..program import Program
+
+    return Program(Path(args.file), set_pairs(args.set), method=args.method,
+                   log=log_list(args.log), loops=not args.unroll, hardware=hardware)
+
+
+def _check_out(args: argparse.Namespace) -> None:
+    """A bad --out is refused before the run, not after it."""
+    if args.out and Path(args.out).suffix.lower() not in (".csv", ".npz"):
+        raise BlockcError(f"--out must name a .csv or .npz file, got '{args.out}'")
+
+
+def check(args: argparse.Namespace) -> int:
+    from ..build.check import check as check_file
+
+    report = check_file(args.file, set_pairs(args.set), unroll=args.unroll)
+    sys.stdout.write(report.summary())
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    if Path(args.file).suffix.lower() in SCENARIO_SUFFIXES:
+        from .scenario import run_scenario
+
+        return run_scenario(args)
+    _check_out(args)
+    if args.backend not in (None, "sim"):
+        return _run_on_link(args)
+    program = _program(args)
+    try:
+        inputs = pairs(args.input, "--input", "AI3=2.5")
+        result = program.run(args.duration or "10s", frame=args.frame, decimate=args.decimate,
+                             inputs=inputs)
+    except SimulationError as exc:
+        if args.out:
+            exc.result.save(args.out)
+            print(f"wrote {args.out} ({len(exc.result)} rows up to the fault)", file=sys.stderr)
+        raise
+    if args.out:
+        result.save(args.out)
+    if not args.quiet:
+        h_us = result.frame * 1e6
+        print(f"{program.ir.name}: {result.frames} frames of {h_us:g} us "
+              f"({(result.frames - 1) * result.frame:g} s simulated) in {result.wall_time:.3f} s: "
+              f"{result.us_per_frame:.3f} us/frame, {result.realtime_factor:.0f}x real time "
+              f"(compile and load {program.compile_time:.2f} s)")
+        if result.names and len(result):
+            finals = ", ".join(f"{n} = {result[n][-1]:.6g}" for n in result.names[:8])
+            print(f"at t = {result.t[-1]:g} s: {finals}")
+        if args.out:
+            print(f"wrote {args.out} ({len(result)} rows, {len(result.names) + 1} columns)")
+    return 0
+
+
+def _run_on_link(args: argparse.Namespace) -> int:
+    """`blockc run --backend udp|shm`: the diagram as the controller of an I/O unit."""
+    from .link_options import check_options, open_for, run_on_link
+
+    if not args.connect:
+        where = "HOST:PORT" if args.backend == "udp" else "NAME"
+        raise BlockcError(f"--backend {args.backend} needs --connect {where} (the I/O unit)")
+    behaviour, priority = check_options(args, rig=False)
+    program = _program(args, hardware=True)
+    from ..backends.hw.realtime import lock_memory
+
+    setup = lock_memory(priority)
+    link = open_for(args.connect, listen=False, transport=args.backend, behaviour=behaviour)
+    return run_on_link(args, program, link, priority, setup)
+
+
+def rig(args: argparse.Namespace) -> int:
+    """`blockc rig`: the plant behind the I/O protocol, waiting for its controller."""
+    from .link_options import check_options, open_for, run_on_link
+
+    _check_out(args)
+    behaviour, priority = check_options(args, rig=True)
+    program = _program(args, hardware=True)
+    from ..backends.hw.realtime import lock_memory
+
+    setup = lock_memory(priority)
+    if not args.quiet:
+        print(f"rig: {program.ir.name} waiting on {args.listen}", flush=True)
+    link = open_for(args.listen, listen=True, transport="udp", behaviour=behaviour)
+    return run_on_link(args, program, link, priority, setup)
+
+
+def codegen(args: argparse.Namespace) -> int:
+    sys.stdout.write(_program(args).source)
+    return 0
+
+
+def dump(args: argparse.Namespace) -> int:
+    sys.stdout.write(_program(args).dump())
+    return 0
+
+
+def plot(args: argparse.Namespace) -> int:
+    from ..results.plot import plot_log
+
+    names = [n.strip() for n in args.y.split(",") if n.strip()]
+    out = plot_log(args.log, names, x=args.x, out=args.out, degrees=args.deg, start=args.start,
+                   stop=args.stop, title=args.title)
+    print(f"wrote {out}")
+    return 0
+
+
+def blocks(args: argparse.Namespace) -> int:
+    from ..blocks.reference import blocks_markdown, blocks_text
+
+    sys.stdout.write(blocks_markdown() if args.markdown else blocks_text())
+    return 0

@@ -1,0 +1,62 @@
+"""`blockc run SCENARIO.yaml`: a scenario's runs, with the command line's changes to it, and
+what they measured printed."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+
+from ..errors import BlockcError
+from ..units import seconds
+from .options import pairs
+
+__all__ = ["run_scenario"]
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" + ("" if n == 1 else "s")
+
+
+def run_scenario(args: argparse.Namespace) -> int:
+    from ..scenario import load as scenario
+    from ..scenario import run as experiment
+
+    scn = scenario.load(args.file)
+    scn.params.update(pairs(args.set, "--set", "plant.speed=2000rpm"))
+    if args.backend is not None:
+        if args.backend != "sim" and scn.disconnect:
+            raise BlockcError(f"{args.file}: 'disconnect' is a wiring fault the sim backend "
+                              f"simulates; it cannot run on the {args.backend} backend")
+        scn.backend = args.backend
+    if args.realtime:
+        if scn.backend == "sim":
+            raise BlockcError("--realtime is for the hardware backends (--backend udp or shm)")
+        scn.link["realtime"] = True
+    if args.runs is not None and args.runs < 1:
+        raise BlockcError(f"--runs must be a whole number >= 1, got {args.runs}")
+    duration = None if args.duration is None else seconds("--duration", args.duration)
+    if not args.quiet:
+        n = len(scn.seeds[:args.runs] if args.runs else scn.seeds)
+        print(f"{scn.name}: {scn.plant.name} + {scn.controller.name} on the {scn.backend} "
+              f"backend, {_count(n, 'run')}")
+    exp = experiment.run(scn, duration=duration, runs=args.runs, progress=not args.quiet)
+    if not args.quiet:
+        frames = sum(r.frames for r in exp.results.values())
+        per_frame = sum(r.wall_time for r in exp.results.values()) / max(frames, 1) * 1e6
+        first = next(iter(exp.results.values()))
+        print(f"compile and load {exp.compile_time:.2f} s; {_count(len(exp.results), 'run')} of "
+              f"{first.frames} frames in {exp.wall:.2f} s ({per_frame:.3f} us/frame, "
+              f"{first.frame * 1e6 / per_frame:.0f}x real time per run)")
+        if scn.backend != "sim":
+            from ..backends.hw import report as run_report
+
+            for r in exp.results.values():
+                print(run_report.text(r.run_info.report), end="")
+        print(experiment.table(exp.rows), end="")
+        print(f"wrote {len(exp.files)} files to {scn.out_dir}")
+    if exp.stopped:
+        print(f"{scn.name}: stopped by {exp.stopped} after {_count(len(exp.results), 'run')} "
+              f"(the last one up to the stop); the logs are written", file=sys.stderr)
+        return 128 + signal.Signals[exp.stopped].value
+    return 0

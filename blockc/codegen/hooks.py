@@ -1,0 +1,45 @@
+"""What a backend adds to the generated frame (docs/design.md, "Backends").
+
+A kernel is compiled for one backend. The sim backend adds nothing: its kernel takes no argument
+and makes no call that a run without hardware does not need. The hardware backend adds an
+argument (its link's arrays) and calls at the start and the end of each frame. `KernelHooks` is
+that contract as data: the code generator emits the lines where they belong and knows nothing
+of what they do.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+__all__ = ["COMPLETED", "KernelHooks", "NO_HOOKS"]
+
+# The status of a run that did all its frames. A status >= 0 is the index of the first
+# non-finite state check (a fault); a status below COMPLETED is a backend's own reason to stop,
+# set by its `frame_start` lines.
+COMPLETED = -1
+
+
+@dataclass(frozen=True)
+class KernelHooks:
+    """Lines a backend adds to the kernel. They may use the kernel's own names: `k` (the frame),
+    `IN` and `OUT` (the images), `status`, and the arguments in `args`."""
+
+    backend: str  # the backend's name, for messages ("sim", "hardware")
+    args: tuple[str, ...] = ()  # the kernel's parameters after CHK
+    imports: tuple[str, ...] = ()  # import lines of the generated module
+    # before the frame's inputs are read: may end the run (`status = <code>` then `break`)
+    frame_start: tuple[str, ...] = ()
+    # a condition under which the outputs are written safe before they go out (a watchdog)
+    hold_safe: str = ""
+    # after the frame's outputs are written and the system's bus is copied
+    frame_end: tuple[str, ...] = ()
+    # after the loop, however the run ended (not the warm-up call of no frames): the outputs
+    # are written safe first
+    finish: tuple[str, ...] = ()
+    doc: str = ""  # what the arguments are and the statuses mean, for the kernel's docstring
+    # the arguments of `args` for a call of no frames (the kernel's warm-up), of their types
+    idle_args: Callable[[], tuple] = field(default=tuple, compare=False, repr=False)
+
+
+NO_HOOKS = KernelHooks("sim")

@@ -1,0 +1,130 @@
+"""The scenario runner (blockc/experiment.py): the torque-ramp scenario, shortened, writes a log
+per seed, the composite picture and the summary table."""
+
+from __future__ import annotations
+
+import matplotlib.image
+import numpy as np
+
+from blockc.scenario import load as scenario
+from blockc.scenario import run as experiment
+from tests.conftest import ROOT
+from tests.models.test_closed_loop import LOG
+
+
+def test_the_torque_ramp_scenario_runs_end_to_end(tmp_path) -> None:
+    scn = scenario.load(ROOT / "scenarios" / "torque_ramp.yaml")
+    # the closed-loop tests' log (the same compiled system), outputs into a temporary directory,
+    # the ramp moved into a 6 s run
+    scn.log = LOG
+    scn.out_dir = tmp_path
+    scn.params.update({"ctl.up_start": "1 s", "ctl.up_end": "3 s", "ctl.down_start": "4 s",
+                       "ctl.down_end": "5 s"})
+    scn.summary.update({"rise": [1, 3], "holds": [[3.5, 4.0], [5.5, 6.0]]})
+    exp = experiment.run(scn, duration=6.0, runs=2, progress=False)
+    assert sorted(exp.results) == [1, 2]
+    names = sorted(p.name for p in exp.files)
+    assert names == ["torque_ramp.png", "torque_ramp_seed1.npz", "torque_ramp_seed2.npz",
+                     "torque_ramp_summary.csv", "torque_ramp_summary.md"]
+    log = np.load(tmp_path / "torque_ramp_seed1.npz")
+    assert log["t"][-1] == 6.0 and len(log["t"]) == 6001  # every 10th frame: 1 ms
+    assert not np.array_equal(log["ctl.torque"], np.load(tmp_path / "torque_ramp_seed2.npz")[
+        "ctl.torque"])  # two seeds, two runs
+    assert matplotlib.image.imread(tmp_path / "torque_ramp.png").shape[:2] == (500, 900)
+    assert [row["seed"] for row in exp.rows] == ["1", "2"]
+    row = exp.rows[0]
+    assert 1.0 < float(row["rise 10-90% (s)"]) < 2.5  # a 2 s ramp
+    assert abs(float(row["torque error mean (N m)"])) < 3.0
+    for j in range(1, 5):
+        assert 0 <= float(row[f"burn error {j} (%)"]) < 10
+    lo, hi = map(float, row["ctl.spark (deg)"].split(".."))
+    assert 5 <= lo <= hi <= 45
+    text = (tmp_path / "torque_ramp_summary.md").read_text()
+    assert text.startswith("# torque_ramp: 2 runs") and "| seed |" in text
+    assert experiment.table(exp.rows) in text
+
+
+def test_the_scenario_on_the_udp_backend_is_the_sim_backend_bit_for_bit(tmp_path) -> None:
+    """`backend: udp`: the controller here on a hardware kernel, the engine in the rig emulator
+    in its own process, lock-step over loopback; every logged signal of both parts is the sim
+    backend's, bit for bit."""
+    runs = {}
+    for backend in ("sim", "udp"):
+        scn = scenario.load(ROOT / "scenarios" / "torque_ramp.yaml")
+        scn.log, scn.out_dir, scn.backend = LOG, tmp_path / backend, backend
+        scn.link["timeout"] = 10.0  # (a loaded CI machine)
+        runs[backend] = experiment.run(scn, duration=0.3, runs=1, progress=False)
+    sim, hw = runs["sim"].results[1], runs["udp"].results[1]
+    assert len(hw) == len(sim) == 301 and hw.names and set(hw.names) <= set(sim.names)
+    assert any(n.startswith("plant.") for n in hw.names)
+    for name in hw.names:
+        np.testing.assert_array_equal(hw[name], sim[name], err_msg=name)
+    assert hw.run_info.counts["lost"] == 0 and hw.run_info.counts["timeout"] == 0
+
+
+def test_the_scenario_runs_free_running_in_real_time(tmp_path) -> None:
+    """`link: {realtime: true}`: both ends paced at the 100 us frame, each on its own clock; the
+    plant's rows are lined up with the controller's by the machine's clock."""
+    scn = scenario.load(ROOT / "scenarios" / "torque_ramp.yaml")
+    scn.log, scn.out_dir, scn.backend = LOG, tmp_path, "udp"
+    scn.link["realtime"] = True
+    exp = experiment.run(scn, duration=0.5, runs=1, progress=False)
+    r = exp.results[1]
+    assert len(r) == 501 and r.t[-1] == 0.5  # every 10th frame of 5001
+    plant = [n for n in r.names if n.startswith("plant.")]
+    assert plant and all(np.all(np.isfinite(r[n])) for n in plant)
+    assert r.run_info.counts["accepted"] > 1000  # one datagram a frame from the rig, most frames
+
+
+def test_free_running_plant_rows_are_those_current_at_each_controller_tick() -> None:
+    """The alignment, on made-up ticks: the rig skipped two ticks after its third frame, and
+    began 30 us after the controller."""
+    from blockc.results.result import Result
+    from blockc.scenario import hardware as experiment_hw
+
+    h = 100_000
+    ctl_ticks = np.arange(8) * h
+    rig_ticks = 30_000 + np.array([0, 1, 2, 5, 6, 7, 8, 9]) * h
+    from blockc.backends.hw.link import LinkStats
+
+    ctl = Result(np.zeros((8, 1)), [], 1e-4, 8, 0.0, "ctl")
+    ctl.run_info = LinkStats({}, np.zeros((8, 4), dtype=np.int64))
+    ctl.run_info.frame_stats[:, 3] = ctl_ticks
+    plant = {"t": np.arange(8) * 1e-4, "x": np.arange(8.0)}
+    rows = experiment_hw.on_controller_ticks(plant, rig_ticks, ctl, 1)
+    # controller tick 0 is before the rig's first frame (its first row stands in); ticks 1, 2
+    # see rig frames 0, 1; ticks 3, 4, 5 see rig frame 2 (then it skipped); 6 sees 3, 7 sees 4
+    np.testing.assert_array_equal(rows["x"], [0, 0, 1, 2, 2, 2, 3, 4])
+
+
+def test_ctrl_c_stops_a_hardware_scenario_with_its_log_written(parts, tmp_path) -> None:
+    """SIGINT during a scenario run on the udp backend: the run stops at a frame boundary, its
+    log up to the stop is written (the sim backend's, row for row), and blockc exits 130."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    (tmp_path / "s.yaml").write_text(
+        "name: long\nplant: plant.blk\ncontroller: ctl.blk\nbackend: udp\nduration: 600 s\n"
+        "log: [ctl.u, ctl.k, plant.x]\noutputs:\n  dir: out\n")
+    run = subprocess.Popen([sys.executable, "-m", "blockc", "run", str(tmp_path / "s.yaml")],
+                           cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        while "running on UDP" not in run.stderr.readline():
+            assert run.poll() is None
+        time.sleep(2.0)
+        run.send_signal(signal.SIGINT)
+        out, err = run.communicate(timeout=120)
+    finally:
+        run.kill()
+    assert run.returncode == 130, err
+    assert "long: stopped by SIGINT after 1 run" in err and "Traceback" not in err
+    log = np.load(tmp_path / "out" / "long_seed0.npz")
+    n = len(log["t"])
+    assert n > 1000 and "rt:report" in log.files
+    from blockc import compile_system
+
+    sim = compile_system(tmp_path / "plant.blk", tmp_path / "ctl.blk").run((n - 1) * 1e-3)
+    for name in ("ctl.u", "ctl.k", "plant.x"):
+        np.testing.assert_array_equal(log[name], sim[name], err_msg=name)

@@ -1,0 +1,57 @@
+"""The public API around the pipeline: the backend a program is compiled for, the hardware
+backend reached lazily from the package, and the errors a user gets for mixing them."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+import blockc
+from tests.conftest import EXAMPLES, ROOT
+
+
+def test_a_sim_program_refuses_a_link_and_a_hardware_program_needs_one(spring_pi) -> None:
+    class NotALink:
+        from blockc.backends.hw.exchange import HOOKS as hooks
+
+    with pytest.raises(blockc.BlockcError, match="an I/O link needs a hardware kernel: this "
+                                                 "program is compiled for the sim backend"):
+        spring_pi.run(0.01, link=NotALink())
+    hardware = blockc.compile_file(EXAMPLES / "spring_pi.blk", hardware=True)
+    assert "LINK" in hardware.source and "frame_start_(LINK, IN, k)" in hardware.source
+    with pytest.raises(blockc.BlockcError, match="compiled for the hardware backend: a "
+                                                 "hardware kernel runs on an I/O link"):
+        hardware.run(0.01)
+    with pytest.raises(blockc.BlockcError, match="link= takes an open I/O link of the "
+                                                 "hardware backend, got object"):
+        hardware.run(0.01, link=object())
+
+
+def test_the_package_loads_the_hardware_backend_only_when_asked() -> None:
+    code = ("import sys, blockc\n"
+            "assert 'blockc.backends.hw.exchange' not in sys.modules\n"
+            "from blockc import udp, shm, Behaviour\n"
+            "assert udp.connect and shm.open_link and Behaviour(watchdog=3).watchdog == 3\n"
+            "print('ok')\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert out.stdout.strip() == "ok", out.stderr
+
+
+def test_parse_quantity_is_public_and_says_what_is_wrong() -> None:
+    assert blockc.parse_quantity("100 us").value == pytest.approx(1e-4)
+    assert blockc.parse_quantity("2.5").dim is None
+    with pytest.raises(blockc.BlockcError, match="unknown unit 'kgg'"):
+        blockc.parse_quantity("3 kgg")
+    with pytest.raises(blockc.BlockcError, match="is not a number"):
+        blockc.parse_quantity("three")
+
+
+def test_a_subsystem_named_like_a_built_in_is_a_located_error(tmp_path) -> None:
+    path = tmp_path / "lib.blk"
+    path.write_text("subsystem LIMIT\n  input u\n  output y\n  y = u\nend\n\n"
+                    "diagram d\n  x = LIMIT(1, 0, 2)\n  log x\nend\n")
+    with pytest.raises(blockc.BlockcError) as info:
+        blockc.check(path)
+    assert str(info.value).startswith(f"{path}:1:11: 'LIMIT' is a built-in block or function")
