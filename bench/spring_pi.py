@@ -230,16 +230,20 @@ def bench(reps: int) -> None:
     t_kernel: list[float] = []
     t_hand: list[float] = []
     t_default: list[float] = []
+    # Each keeps its last log until its next run replaces it, as a caller holding results
+    # does: the new log is then fresh memory whose pages fault in as the run writes them, the
+    # same for both (a log dropped at once would let the hand loop reuse warm pages).
+    kept: dict[str, object] = {}
     for _ in range(reps):
         t0 = time.perf_counter()
-        r = program.run(DURATION)
+        kept["blockc"] = r = program.run(DURATION)
         t_blockc.append(time.perf_counter() - t0)
         t_kernel.append(r.wall_time)
         t0 = time.perf_counter()
-        run_hand(loops.hand, n_frames)
+        kept["hand"] = run_hand(loops.hand, n_frames)
         t_hand.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        run_hand(loops.default, n_frames)
+        kept["default"] = run_hand(loops.default, n_frames)
         t_default.append(time.perf_counter() - t0)
 
     # Plain Python, 1 s simulated (10001 frames), Python lists for the table; checked too.

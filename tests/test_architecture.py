@@ -70,6 +70,17 @@ def test_checking_a_diagram_loads_neither_numba_nor_llvm() -> None:
     assert out.stdout.strip() == "", out.stdout
 
 
+def test_the_check_command_loads_neither_numba_nor_llvm() -> None:
+    code = ("import sys\n"
+            "from blockc.cli.main import main\n"
+            f"assert main(['check', {str(EXAMPLES / 'spring_pi.blk')!r}]) == 0\n"
+            "print(','.join(sorted(m for m in sys.modules if m.split('.')[0] in "
+            "('numba', 'llvmlite'))))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, check=True)
+    assert out.stdout.strip().endswith("on the continuous path"), out.stdout
+
+
 def test_the_check_api_reports_what_the_command_prints() -> None:
     import blockc
 

@@ -147,7 +147,7 @@ def test_library_elaborates(example: Example):
 def test_reference_is_complete():
     """The reference names every function, unit and method that blockc knows (the blocks are
     in the generated docs/blocks.md, checked by blocks/test_reference.py)."""
-    from blockc.elab.elaborate import METHODS
+    from blockc.ir import METHODS
     from blockc.ir.ops import FUNCTIONS
     from blockc.units import unit_names
 

@@ -25,7 +25,8 @@ import yaml
 from yaml.constructor import SafeConstructor
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-from ..errors import BlockcError, Note, SourceText, Span
+from ..errors import BlockcError, Note, Span
+from ..syntax.source import read_text
 from ..syntax.yamldoc import node_span, yaml_error
 
 __all__ = ["Axis", "Grid", "load_table_file", "check_table1", "check_table2", "YAML_SUFFIXES",
@@ -122,7 +123,7 @@ def load_table_file(path: Path, span: Span, ndim: int, block: str) -> tuple:
     checked yet (check_table1/check_table2 do that, for files and inline data alike). An error in
     the file is located in it (see `note_file_use` for the note that points back at `span`).
     """
-    text, fname = _read(path, span)
+    text, fname = read_text(path, "table file", span), str(path)
     if path.suffix.lower() in YAML_SUFFIXES:
         return _load_yaml(text, fname, span, ndim, block)
     return _load_csv1(text, fname, span) if ndim == 1 else _load_csv2(text, fname, span)
@@ -134,24 +135,6 @@ def note_file_use(exc: BlockcError, path: Path, span: Span, block: str) -> Block
     if exc.span is not None and exc.span.file == str(path):
         exc.notes.append(Note(f"in the table file of this {block}", span))
     return exc
-
-
-def _read(path: Path, span: Span) -> tuple[str, str]:
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise BlockcError(f"table file not found: {path}", span) from None
-    except IsADirectoryError:
-        raise BlockcError(f"table file {path} is a directory", span) from None
-    except OSError as exc:
-        raise BlockcError(f"cannot read table file {path}: {exc.strerror}", span) from None
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        raise BlockcError(f"table file {path} is not UTF-8 text", span) from None
-    fname = str(path)
-    SourceText.register(fname, text)  # so that errors can show the line
-    return text, fname
 
 
 # ---- CSV
@@ -349,7 +332,7 @@ def load_csv_columns(path: Path, span: Span, ncols: int = 2) -> tuple[list[np.nd
 
     Returns the columns and, for each data row, its span in the CSV file (for error messages).
     """
-    text, fname = _read(path, span)
+    text, fname = read_text(path, "table file", span), str(path)
     cols: list[list[float]] = [[] for _ in range(ncols)]
     rows: list[Span] = []
     saw_data = False

@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import Span
-from ..syntax import ast
 from ..units import Quantity, quantity
 
 __all__ = ["CheckReport", "LoopReport", "check"]
@@ -62,13 +61,14 @@ class CheckReport:
         return "\n".join(lines) + "\n"
 
 
-def _library_harness(files) -> ast.Definition:
+def _library_harness(files):
     """A diagram instantiating every subsystem of a library once, inputs tied to 0, so that
     each one is elaborated and sorted (errors point into the library)."""
+    from ..syntax import ast
     body = []
-    for name, unit in files.own.items():
-        span = unit.name_span
-        n_inputs = sum(len(s.names) for s in unit.body
+    for name, definition in files.own.items():
+        span = definition.name_span
+        n_inputs = sum(len(s.names) for s in definition.body
                        if isinstance(s, ast.PortStmt) and s.kind == "input")
         zeros = tuple(ast.Arg(None, ast.Number(span, 0.0), span) for _ in range(n_inputs))
         body.append(ast.Assign(span, f"check_{name}", span, ast.Call(span, name, zeros, span)))
@@ -82,7 +82,7 @@ def check(path: str | Path, params: Mapping[str, float | str | Quantity] | None 
     """Check a .blk file: every mistake raises a BlockcError (a CompileErrors for several);
     `params` override parameters as `--set` does; `unroll` reports the for loops as
     `--unroll` emits them."""
-    from ..elab import elaborate
+    from ..elab.elaborate import elaborate
     from ..passes.schedule import schedule
     from ..syntax.loader import Loader
 

@@ -110,7 +110,7 @@ def _resolve_logs(ir: DiagramIR, request: tuple[str, ...] | None
 def elaborate_source(source: Source, overrides: Mapping[str, Quantity],
                      frame: float | None = None):
     """The IR of a source (a system's parts merged) and the loader that read its files."""
-    from ..elab import elaborate
+    from ..elab.elaborate import elaborate
     from ..passes.merge import merge_parts
     from ..syntax.loader import Loader
 
@@ -128,7 +128,7 @@ def elaborate_source(source: Source, overrides: Mapping[str, Quantity],
 
 def _build(source: Source, overrides: Mapping[str, Quantity], options: Options) -> Compiled:
     from ..codegen import generate
-    from ..elab import METHODS
+    from ..ir import METHODS
     from ..passes.schedule import schedule
 
     ir, loader = elaborate_source(source, overrides, options.frame)

@@ -13,8 +13,8 @@ import os
 import sys
 
 from ..backends import BACKENDS
-from ..elab import METHODS
 from ..errors import BlockcError
+from ..ir import METHODS
 from ..version import __version__
 from . import commands
 from .link_options import add_link_options

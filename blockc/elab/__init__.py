@@ -8,9 +8,6 @@ parameters are evaluated with their dimensions. Errors are collected per stateme
 One `ElabContext` (context.py) is the state of an elaboration, passed to every function:
 `elaborate` (the diagram) -> `instantiate` (a definition in a scope) -> `lowering` (expressions)
 and `blockcall` (block calls), with `replication` (for loops) and `tasks` (every, on).
+
+The package imports nothing itself: a warm start needs only `consteval` (a run's parameters).
 """
-
-from .elaborate import DEFAULT_FRAME, DEFAULT_METHOD, METHODS, elaborate
-from .scope import BUILTIN_NAMES
-
-__all__ = ["elaborate", "METHODS", "DEFAULT_FRAME", "DEFAULT_METHOD", "BUILTIN_NAMES"]

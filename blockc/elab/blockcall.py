@@ -46,9 +46,11 @@ def block_node(ctx: ElabContext, name: str, block: Block, call: ast.Call, scope:
     with ctx.at(owner=name):
         for spec in block.args:
             arg = matched.get(spec.name)
-            if arg is not None:
-                args.spans[spec.name] = arg.value.span
-            _LOWER_ARG[spec.kind](ctx, spec, arg, call, scope, lower, args,
+            if arg is None:
+                _default(spec, call, args)
+                continue
+            args.spans[spec.name] = arg.value.span
+            _LOWER_ARG[spec.kind](ctx, spec, arg, scope, lower, args,
                                   f"{block.name}: argument '{spec.name}'")
     node = ctx.add_node(name, block, args.inputs, args.params, args.statics, call.span,
                         args.spans, text, anonymous=anonymous)
@@ -59,17 +61,23 @@ def block_node(ctx: ElabContext, name: str, block: Block, call: ast.Call, scope:
     return node
 
 
-# ---- one function per kind of argument (blocks/base.py, ArgSpec)
+# ---- one function per kind of argument given (blocks/base.py, ArgSpec)
 
-def _port(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str) -> None:
-    args.inputs[spec.name] = (lower(ctx, arg.value, scope) if arg
-                              else Literal(call.span, spec.default))
-
-
-def _param(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str) -> None:
-    if arg is None:
+def _default(spec: ArgSpec, call: ast.Call, args: _Args) -> None:
+    """An argument not given: its default (match_args has checked the required ones)."""
+    if spec.kind == "port":
+        args.inputs[spec.name] = Literal(call.span, spec.default)
+    elif spec.kind == "param":
         args.params[spec.name] = Literal(call.span, float(spec.default))
-        return
+    else:
+        args.statics[spec.name] = spec.default
+
+
+def _port(ctx, spec: ArgSpec, arg, scope, lower, args: _Args, where: str) -> None:
+    args.inputs[spec.name] = lower(ctx, arg.value, scope)
+
+
+def _param(ctx, spec: ArgSpec, arg, scope, lower, args: _Args, where: str) -> None:
     e = lower(ctx, arg.value, scope)
     require_const(e, where)
     _, dim = ctx.evaluator.eval(e)
@@ -79,10 +87,7 @@ def _param(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str)
     args.params[spec.name] = e
 
 
-def _static(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str) -> None:
-    if arg is None:
-        args.statics[spec.name] = spec.default
-        return
+def _static(ctx, spec: ArgSpec, arg, scope, lower, args: _Args, where: str) -> None:
     e = lower(ctx, arg.value, scope)
     require_const(e, where)
     ctx.mark_structural(e)
@@ -97,10 +102,7 @@ def _static(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str
     args.statics[spec.name] = int(value) if spec.integer else value
 
 
-def _choice(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str) -> None:
-    if arg is None:
-        args.statics[spec.name] = spec.default
-        return
+def _choice(ctx, spec: ArgSpec, arg, scope, lower, args: _Args, where: str) -> None:
     v = arg.value
     word = v.id if isinstance(v, ast.Name) else v.value if isinstance(v, ast.String) else None
     if word not in spec.choices:
@@ -108,20 +110,14 @@ def _choice(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str
     args.statics[spec.name] = word
 
 
-def _array(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str) -> None:
-    if arg is None:
-        args.statics[spec.name] = spec.default
-        return
+def _array(ctx, spec: ArgSpec, arg, scope, lower, args: _Args, where: str) -> None:
     if not isinstance(arg.value, ast.Array):
         raise BlockcError(f"{where} must be a list of numbers: [1, 2, 3]", arg.value.span)
     args.statics[spec.name] = _constants(ctx, arg.value.items, scope, lower, where, spec.dim)
     args.statics[f"{spec.name}_spans"] = [i.span for i in arg.value.items]
 
 
-def _matrix(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str) -> None:
-    if arg is None:
-        args.statics[spec.name] = spec.default
-        return
+def _matrix(ctx, spec: ArgSpec, arg, scope, lower, args: _Args, where: str) -> None:
     rows = arg.value.items if isinstance(arg.value, ast.Array) else None
     if not rows or not all(isinstance(r, ast.Array) for r in rows):
         raise BlockcError(f"{where} must be a list of rows: [[1, 2], [3, 4]]", arg.value.span)
@@ -135,10 +131,7 @@ def _matrix(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str
     args.statics[f"{spec.name}_spans"] = [[i.span for i in r.items] for r in rows]
 
 
-def _string(ctx, spec: ArgSpec, arg, call, scope, lower, args: _Args, where: str) -> None:
-    if arg is None:
-        args.statics[spec.name] = spec.default
-        return
+def _string(ctx, spec: ArgSpec, arg, scope, lower, args: _Args, where: str) -> None:
     if not isinstance(arg.value, ast.String):
         raise BlockcError(f"{where} must be a string in double quotes", arg.value.span)
     args.statics[spec.name] = arg.value.value

@@ -80,7 +80,16 @@ class ParamEvaluator:
         return value, dim
 
     def value(self, e: IExpr) -> float | bool:
-        return self.eval(e)[0]
+        """The value of a constant expression (its dimension was checked when it was
+        elaborated): what a run's parameter vector is made of, for every slot at every change
+        of a parameter, so it skips the dimensions."""
+        if isinstance(e, Literal):
+            return e.value
+        if isinstance(e, Par):
+            return self.param(e.name, e.span)[0]
+        if isinstance(e, Sig):
+            return self.eval(e)[0]  # raises: a signal is not a constant
+        return operator_of(e).fold(*[self.value(a) for a in e.children()])
 
     def eval(self, e: IExpr) -> tuple[float | bool, Dim | None]:
         if isinstance(e, Literal):

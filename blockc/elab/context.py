@@ -11,14 +11,17 @@ from __future__ import annotations
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..blocks import Block
 from ..errors import BlockcError, Span
 from ..ir import IExpr, Node, ParamDecl, Replica, Task, params_in
-from ..syntax.loader import Loader
 from ..units import Quantity
 from .consteval import ParamEvaluator
+
+if TYPE_CHECKING:  # (a type only: the loader brings the parser, and lark, which a
+    # warm start never needs)
+    from ..syntax.loader import Loader
 
 __all__ = ["ElabContext"]
 

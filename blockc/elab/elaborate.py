@@ -6,12 +6,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 from ..blocks.io import check_channels
 from ..errors import BlockcError, CompileErrors, Note, did_you_mean
-from ..ir import DiagramIR, LogItem, resolve_path
+from ..ir import METHODS, DiagramIR, LogItem, resolve_path
 from ..syntax import ast
-from ..syntax.loader import FileScope, Loader
 from ..units import TIME, Quantity, check_dim
 from .context import ElabContext
 from .instantiate import instantiate
@@ -19,9 +19,12 @@ from .lowering import lower
 from .scope import BUILTIN_NAMES, Scope
 from .tasks import resolve_periods
 
+if TYPE_CHECKING:  # (a type only: the loader brings the parser, and lark, which a
+    # warm start never needs)
+    from ..syntax.loader import FileScope, Loader
+
 __all__ = ["elaborate", "METHODS", "DEFAULT_FRAME", "DEFAULT_METHOD"]
 
-METHODS = ("euler", "ab2", "rk2", "rk4")
 DEFAULT_FRAME = 100e-6
 DEFAULT_METHOD = "rk4"
 

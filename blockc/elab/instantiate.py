@@ -6,11 +6,12 @@ Errors are collected per statement, so one run reports every independent mistake
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from ..blocks import EXPR, REGISTRY
 from ..errors import BlockcError, Note, Span
 from ..ir import IExpr, Literal, ParamDecl, Sig
 from ..syntax import ast
-from ..syntax.loader import FileScope
 from .blockcall import block_node, match_args
 from .consteval import require_const
 from .context import ElabContext
@@ -18,6 +19,10 @@ from .lowering import log_paths, lower
 from .replication import declare_loop, elaborate_loop, expand_loops
 from .scope import Instance, Scope, params_of, ports_of, statements, subsystem_called
 from .tasks import elaborate_task
+
+if TYPE_CHECKING:  # (a type only: the loader brings the parser, and lark, which a
+    # warm start never needs)
+    from ..syntax.loader import FileScope
 
 __all__ = ["instantiate", "RESERVED"]
 

@@ -5,12 +5,16 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from ..blocks import EXPR, REGISTRY
 from ..errors import Span
 from ..ir.ops import FUNCTIONS
 from ..syntax import ast
-from ..syntax.loader import FileScope
+
+if TYPE_CHECKING:  # (a type only: the loader brings the parser, and lark, which a
+    # warm start never needs)
+    from ..syntax.loader import FileScope
 
 __all__ = ["BUILTIN_NAMES", "Instance", "Replicated", "Scope", "ports_of", "params_of",
            "statements", "subsystem_called"]

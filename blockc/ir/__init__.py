@@ -6,7 +6,17 @@ means (types, dimensions, value, code), `ieee` the language's arithmetic in plai
 signals (`ctl.pi.kp`, `cyl[2].p`, `cyl[*].p`).
 """
 
-from .diagram import DiagramIR, LogItem, Node, ParamDecl, Replica, Schedule, Task, resolve_path
+from .diagram import (
+    METHODS,
+    DiagramIR,
+    LogItem,
+    Node,
+    ParamDecl,
+    Replica,
+    Schedule,
+    Task,
+    resolve_path,
+)
 from .exprs import (
     BOOL,
     REAL,
@@ -31,5 +41,6 @@ from .exprs import (
 __all__ = [
     "BOOL", "REAL", "IExpr", "Literal", "Sig", "Each", "Par", "Bin", "Un", "Fn", "Reduce",
     "PerInstance", "walk", "transform", "signals_in", "params_in", "expr_key", "render",
-    "ParamDecl", "Node", "Task", "Replica", "LogItem", "DiagramIR", "Schedule", "resolve_path",
+    "METHODS", "ParamDecl", "Node", "Task", "Replica", "LogItem", "DiagramIR", "Schedule",
+    "resolve_path",
 ]

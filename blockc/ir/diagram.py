@@ -13,8 +13,11 @@ from .exprs import REAL, IExpr
 if TYPE_CHECKING:
     from ..blocks.base import Block
 
-__all__ = ["ParamDecl", "Node", "Task", "Replica", "LogItem", "DiagramIR", "Schedule",
+__all__ = ["METHODS", "ParamDecl", "Node", "Task", "Replica", "LogItem", "DiagramIR", "Schedule",
            "resolve_path"]
+
+# The integration methods of continuous states (DiagramIR.method; codegen/methods.py emits them).
+METHODS = ("euler", "ab2", "rk2", "rk4")
 
 
 def resolve_path(path: str, instance_outputs: dict[str, list[str]],

@@ -93,6 +93,9 @@ class Literal(IExpr):
     value: float | bool
     dim: Dim | None = None
 
+    def children(self) -> tuple[IExpr, ...]:
+        return ()
+
     def key(self) -> tuple:
         # the type tells true from 1.0; the dimension does not change the number
         return ("Literal", type(self.value).__name__, self.value)
@@ -120,17 +123,26 @@ class Bin(IExpr):
     left: IExpr
     right: IExpr
 
+    def children(self) -> tuple[IExpr, ...]:  # (the generic one, spelled out: the commonest)
+        return (self.left, self.right)
+
 
 @dataclass(frozen=True)
 class Un(IExpr):
     op: str  # a unary operator of blockc.ir.ops.UNARY
     operand: IExpr
 
+    def children(self) -> tuple[IExpr, ...]:
+        return (self.operand,)
+
 
 @dataclass(frozen=True)
 class Fn(IExpr):
     func: str  # a function of blockc.ir.ops.FUNCTIONS
     args: tuple[IExpr, ...]
+
+    def children(self) -> tuple[IExpr, ...]:
+        return self.args
 
 
 @dataclass(frozen=True)

@@ -9,8 +9,9 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 
 from ..errors import BlockcError, Note, SourceText, Span
 from . import ast
+from .source import read_text
 
-__all__ = ["parse_text", "parse_file", "read_source"]
+__all__ = ["parse_text", "parse_file"]
 
 _KEYWORDS = {"diagram", "subsystem", "end", "import", "frame", "method", "param", "input",
              "output", "log", "and", "or", "not", "true", "false"}
@@ -98,33 +99,8 @@ def _describe_token(tok: Token) -> str:
     return f"'{tok.value}'"
 
 
-def read_source(path: str | Path, span: Span | None = None) -> str:
-    """Read a .blk file as UTF-8; a missing or undecodable file is a located user error."""
-    p = Path(path)
-    try:
-        data = p.read_bytes()
-    except FileNotFoundError:
-        raise BlockcError(f"file not found: {p}", span) from None
-    except IsADirectoryError:
-        raise BlockcError(f"'{p}' is a directory, not a diagram file", span) from None
-    except OSError as exc:
-        raise BlockcError(f"cannot read {p}: {exc.strerror}", span) from None
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        before = data[: exc.start]
-        line = before.count(b"\n") + 1
-        line_start = before.rfind(b"\n") + 1
-        col = len(data[line_start: exc.start].decode("utf-8", errors="replace")) + 1
-        SourceText.register(str(p), data.decode("utf-8", errors="replace"))
-        raise BlockcError(
-            f"file is not valid UTF-8 text (byte 0x{data[exc.start]:02x})",
-            Span(str(p), line, col, line, col + 1),
-        ) from None
-
-
 def parse_file(path: str | Path, span: Span | None = None) -> ast.SourceFile:
-    return parse_text(read_source(path, span), str(path))
+    return parse_text(read_text(path, "diagram file", span), str(path))
 
 
 def parse_text(text: str, file: str = "<string>") -> ast.SourceFile:

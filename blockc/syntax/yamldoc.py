@@ -12,7 +12,8 @@ from typing import Any
 
 import yaml
 
-from ..errors import BlockcError, Note, SourceText, Span, did_you_mean
+from ..errors import BlockcError, Note, Span, did_you_mean
+from .source import read_text
 
 __all__ = ["AnyKey", "YamlDoc", "node_span", "yaml_error"]
 
@@ -50,14 +51,7 @@ class YamlDoc:
 
     def __init__(self, path: Path, what: str = "file") -> None:
         self.path = path
-        try:
-            text = path.read_text(encoding="utf-8")
-        except UnicodeDecodeError as exc:
-            raise BlockcError(f"cannot read {what} {path}: not UTF-8 text ({exc.reason})") \
-                from None
-        except OSError as exc:
-            raise BlockcError(f"cannot read {what} {path}: {exc.strerror}") from None
-        SourceText.register(str(path), text)
+        text = read_text(path, what)
         try:
             self.root = yaml.compose(text, Loader=yaml.SafeLoader)
         except yaml.YAMLError as exc:
