@@ -8,7 +8,8 @@ import os
 import socket
 
 from . import shm, udp
-from .link import Behaviour, Link
+from .behaviour import Behaviour
+from .link import Link
 
 __all__ = ["open_at", "local_address"]
 

@@ -20,11 +20,11 @@ from ...blocks.io import IMAGE_SIZE
 from ...codegen.hooks import KernelHooks
 from ...errors import SimulationError
 from ...results import Result
-from .behaviour import DEFAULT, OVERRUN_POLICIES, WATCHDOG_POLICIES, Behaviour
+from .behaviour import OVERRUN_POLICIES, WATCHDOG_POLICIES, Behaviour
 from .exchange import COUNTERS, HOOKS, IO_SIZE, MAP_ROWS, STATS, Io, Stop
 from .packet import SIZE
 
-__all__ = ["DEFAULT", "Behaviour", "Link", "LinkStats"]
+__all__ = ["Link", "LinkStats"]
 
 BUF_BYTES = 2 * SIZE + 512  # send scratch, then room to receive an oversized datagram
 

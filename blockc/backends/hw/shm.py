@@ -19,8 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import BlockcError
+from .behaviour import DEFAULT, Behaviour
 from .exchange import RING_BYTES
-from .link import DEFAULT, Behaviour, Link
+from .link import Link
 from .packet import COMMAND, SENSORS, SIZE, Rejected, decode, encode
 
 __all__ = ["DIRECTORY", "create", "open_link", "parse_name", "segment_path"]

@@ -17,7 +17,8 @@ import time
 import numpy as np
 
 from ...errors import BlockcError
-from .link import DEFAULT, Behaviour, Link
+from .behaviour import DEFAULT, Behaviour
+from .link import Link
 from .packet import COMMAND, SENSORS, Receiver, Rejected, decode, encode
 
 __all__ = ["HELLO", "connect", "listen", "parse_address"]

@@ -18,7 +18,7 @@ import pytest
 
 import blockc
 from blockc.backends.hw import packet, shm, udp
-from blockc.backends.hw.link import Behaviour
+from blockc.backends.hw.behaviour import Behaviour
 from blockc.backends.hw.report import read as _report
 from tests.backends.hw.faulty_proxy import FaultyProxy
 from tests.backends.hw.test_udp import _free_port, _rig, answer_hello, silent_unit

@@ -15,7 +15,7 @@ import pytest
 
 import blockc
 from blockc.backends.hw import packet, udp
-from blockc.backends.hw.link import Behaviour
+from blockc.backends.hw.behaviour import Behaviour
 from tests.conftest import ROOT
 
 
