@@ -223,14 +223,23 @@ class Program:
 
     def _output_channels(self, OUT: np.ndarray) -> dict[str, float]:
         """The final output image, by channel name, for the channels the diagram drives."""
-        out = {}
-        for node in self.ir.nodes:
-            kind = getattr(node.block, "io_kind", None)
-            if kind in ("AO", "DO"):
-                ch, bus = node.statics["ch"], node.statics.get("bus", 0)
-                part = f"{self.ir.bus_names[bus]}." if self.ir.bus_names else ""
-                out[part + channel_name(kind, ch)] = float(OUT[image_slot(kind, ch, bus)])
-        return out
+        return {name: float(OUT[slot]) for name, slot in self._driven}
+
+    @property
+    def _driven(self) -> list[tuple[str, int]]:
+        """(channel name, image slot) of every output channel the diagram drives (once: a run
+        must not pay for a walk over every block)."""
+        driven = self.__dict__.get("_driven_channels")
+        if driven is None:
+            driven = []
+            for node in self.ir.nodes:
+                kind = getattr(node.block, "io_kind", None)
+                if kind in ("AO", "DO"):
+                    ch, bus = node.statics["ch"], node.statics.get("bus", 0)
+                    part = f"{self.ir.bus_names[bus]}." if self.ir.bus_names else ""
+                    driven.append((part + channel_name(kind, ch), image_slot(kind, ch, bus)))
+            self.__dict__["_driven_channels"] = driven
+        return driven
 
     # ---- listings
     def dump(self) -> str:
