@@ -24,7 +24,11 @@ __all__ = [
     "SimulationError",
     "SourceText",
     "did_you_mean",
+    "clip",
 ]
+
+EXCERPT_WIDTH = 100  # of a source line shown under a message: a longer line is shown around
+# the caret
 
 
 class SourceText:
@@ -69,7 +73,8 @@ class Span:
         return f"{Path(self.file).name}:{self.line}:{self.col}"
 
     def excerpt(self) -> str:
-        """The source line and a caret under the span, or '' if the text is unknown."""
+        """The source line and a caret under the span, or '' if the text is unknown. A line
+        longer than EXCERPT_WIDTH is shown around the caret, cut ends marked with '...'."""
         text = SourceText.line(self.file, self.line)
         if text is None:
             return ""
@@ -78,9 +83,17 @@ class Span:
         if self.end_line == self.line and self.end_col > self.col:
             width = self.end_col - self.col
         width = max(1, min(width, len(text) - self.col + 1))
+        start = self.col - 1
+        if len(text) > EXCERPT_WIDTH:
+            left = max(0, min(start - 20, len(text) - EXCERPT_WIDTH))
+            shown = text[left:left + EXCERPT_WIDTH]
+            head = "..." if left > 0 else ""
+            tail = "..." if left + EXCERPT_WIDTH < len(text) else ""
+            text, start = head + shown + tail, start - left + len(head)
+            width = max(1, min(width, len(head) + len(shown) - start))
         gutter = f"{self.line:5d} | "
         pad = " " * (len(gutter) - 2) + "| "
-        return f"{gutter}{text}\n{pad}{' ' * (self.col - 1)}{'^' * width}"
+        return f"{gutter}{text}\n{pad}{' ' * start}{'^' * width}"
 
 
 @dataclass(frozen=True)
@@ -146,6 +159,13 @@ def _render_one(kind: str, message: str, span: Span | None) -> str:
     head = f"{span}: {kind}: {message}"
     excerpt = span.excerpt()
     return f"{head}\n{excerpt}" if excerpt else head
+
+
+def clip(text: str, limit: int = 60) -> str:
+    """A user's text for a message: itself, or its ends and its length when it is long."""
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit // 2]}...{text[-limit // 4:]} ({len(text)} characters)"
 
 
 def did_you_mean(name: str, candidates: Iterable[str], n: int = 3) -> str:

@@ -7,6 +7,7 @@ backend of the run (`link=`: an open I/O link, else the sim backend).
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -22,8 +23,8 @@ from .build.sources import Source, SystemSource
 from .codegen.hooks import NO_HOOKS, KernelHooks
 from .codegen.module import GeneratedModule
 from .elab.consteval import ParamEvaluator
-from .errors import BlockcError, SimulationError, did_you_mean
-from .ir import DiagramIR, Schedule
+from .errors import BlockcError, SimulationError, clip, did_you_mean
+from .ir import MAX_FRAMES, DiagramIR, Schedule
 from .results import Result
 from .units import Quantity, quantity, seconds
 
@@ -184,11 +185,17 @@ class Program:
             return program.run(duration, frame=frame, params=params, decimate=decimate,
                                inputs=inputs, link=link)
         T = seconds("duration", duration, allow_zero=True)
-        if isinstance(decimate, bool) or not isinstance(decimate, int) or decimate < 1:
-            raise BlockcError(f"decimate must be a whole number >= 1, got {decimate!r}")
+        if isinstance(decimate, bool) or not isinstance(decimate, int) or \
+                not 1 <= decimate <= MAX_FRAMES:
+            raise BlockcError(f"decimate must be a whole number from 1 to {MAX_FRAMES} (2^53), "
+                              f"got {clip(repr(decimate))}")
+        if not T / h < MAX_FRAMES:
+            raise BlockcError(f"a run of {T:g} s in frames of {h:g} s is {T / h:.3g} frames; a "
+                              f"run has at most {MAX_FRAMES} (2^53)")
         n_frames = int(round(T / h)) + 1
         P = self._bind(params) if params else self._P
         rows = (n_frames + decimate - 1) // decimate
+        _check_log_size(rows, len(self.log_names) + 1)
         LOG = np.empty((rows, len(self.log_names) + 1), dtype=np.float64)
         IN, OUT = self.input_image(inputs), np.zeros(self.image_size)
         CHK = np.zeros(max(1, len(self.generated.checks)))
@@ -255,6 +262,28 @@ class Program:
             lines.append(f"  {n.name}: {n.kind} -> {sched.types[n.name]}{flags}    # {n.text}")
         lines.append(f"log: {', '.join(self.log_labels)}")
         return "\n".join(lines) + "\n"
+
+
+def _check_log_size(rows: int, columns: int) -> None:
+    """Refuse, before allocating it, a log larger than the machine's memory."""
+    need = rows * columns * 8
+    try:
+        memory = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError):  # pragma: no cover - a platform without these
+        return
+    if need > memory:
+        raise BlockcError(
+            f"the log of this run would need {_bytes(need)} ({rows} rows of {columns} "
+            f"columns), more than this machine's {_bytes(memory)}: log fewer signals (--log), "
+            "every n-th frame (--decimate), or a shorter run")
+
+
+def _bytes(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if n < 1024 or unit == "PiB":
+            return f"{n:.3g} {unit}"
+        n /= 1024
+    return f"{n:.3g} PiB"  # pragma: no cover
 
 
 def compile_file(path: str | Path, *, method: str | None = None, log: list[str] | None = None,

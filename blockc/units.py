@@ -14,7 +14,7 @@ import math
 import re
 from dataclasses import dataclass
 
-from .errors import BlockcError, did_you_mean
+from .errors import BlockcError, clip, did_you_mean
 
 __all__ = ["Dim", "Quantity", "parse_unit", "parse_quantity", "quantity", "seconds", "UnitError",
            "TIME", "FREQUENCY", "DIMENSIONLESS"]
@@ -126,6 +126,9 @@ class Quantity:
     dim: Dim | None  # None: a plain number, dimension unspecified
 
 
+MAX_EXPONENT = 24  # of a unit: m^24 is far beyond any physics, and SI factors stay finite
+
+
 def parse_unit(text: str) -> tuple[float, Dim]:
     """`'kg*m^2'` -> (1.0, dim); raises UnitError naming the first unknown unit."""
     factor, dim = 1.0, DIMENSIONLESS
@@ -133,8 +136,12 @@ def parse_unit(text: str) -> tuple[float, Dim]:
     while pos < len(text):
         m = _FACTOR.match(text, pos)
         if m is None:
-            raise UnitError(f"malformed unit '{text}'")
-        name, exp = m.group(1), int(m.group(2) or 1)
+            raise UnitError(f"malformed unit '{clip(text)}'")
+        name, digits = m.group(1), m.group(2) or "1"
+        if len(digits.lstrip("-")) > 2 or abs(int(digits)) > MAX_EXPONENT:
+            raise UnitError(f"the exponent of '{name}' in '{clip(text)}' is out of range: a "
+                            f"unit's exponent is at most {MAX_EXPONENT}")
+        exp = int(digits)
         if name not in _UNITS:
             raise UnitError(_unknown_unit_message(name))
         f, d = _UNITS[name]
@@ -143,11 +150,11 @@ def parse_unit(text: str) -> tuple[float, Dim]:
         pos = m.end()
         if pos < len(text):
             if text[pos] not in "*/":
-                raise UnitError(f"malformed unit '{text}'")
+                raise UnitError(f"malformed unit '{clip(text)}'")
             sign = 1 if text[pos] == "*" else -1
             pos += 1
             if pos == len(text):
-                raise UnitError(f"malformed unit '{text}'")
+                raise UnitError(f"malformed unit '{clip(text)}'")
     return factor, dim
 
 
@@ -175,17 +182,27 @@ _QUANTITY = re.compile(
 )
 
 
+def scaled(value: float, factor: float, written: str) -> float:
+    """`scale`, and a UnitError when the value in SI is not a finite number (`1e300 km^24`)."""
+    v = scale(value, factor)
+    if not math.isfinite(v):
+        raise UnitError(f"{written} is out of range: in SI units it is not a finite number")
+    return v
+
+
 def parse_quantity(text: str) -> Quantity:
     """A value such as `10s`, `100 us`, `2.5`, `-3 kg` in SI units; raises UnitError (a
     BlockcError and a ValueError) for anything else."""
     m = _QUANTITY.match(text)
     if m is None:
-        raise UnitError(f"'{text}' is not a number with an optional unit")
+        raise UnitError(f"'{clip(text)}' is not a number with an optional unit")
     value = float(m.group(1))
+    if not math.isfinite(value):
+        raise UnitError(f"'{clip(m.group(1))}' is out of range: not a finite number")
     if m.group(2) is None:
         return Quantity(value, None)
     factor, dim = parse_unit(m.group(2))
-    return Quantity(scale(value, factor), dim)
+    return Quantity(scaled(value, factor, f"'{clip(text.strip())}'"), dim)
 
 
 def article(noun: str) -> str:

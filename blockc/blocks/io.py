@@ -32,7 +32,7 @@ def channel_name(kind: str, ch: int) -> str:
 
 def parse_channel(name: str) -> tuple[str, int] | None:
     """("AI", 3) for "AI3"; None for a name that is not a channel or is out of range."""
-    m = re.fullmatch(r"(AI|AO|DI|DO)(\d+)", name)
+    m = re.fullmatch(r"(AI|AO|DI|DO)(\d{1,3})", name)  # (a 5000-digit number is not one)
     if m is None or int(m.group(2)) >= (N_ANALOG if m.group(1)[0] == "A" else N_DIGITAL):
         return None
     return m.group(1), int(m.group(2))

@@ -10,7 +10,7 @@ from ..errors import BlockcError, Note, Span, did_you_mean
 from ..ir import Bin, Fn, IExpr, Literal, Par, Reduce, Sig, Un, signals_in
 from ..ir.ops import FUNCTIONS, REDUCTIONS
 from ..syntax import ast
-from ..units import UnitError, parse_unit, scale
+from ..units import UnitError, parse_unit, scaled
 from .blockcall import block_node
 from .consteval import fold
 from .context import ElabContext
@@ -23,13 +23,19 @@ def lower(ctx: ElabContext, e: ast.Expr, scope: Scope, owner: str | None = None)
     """AST expression -> IR expression in `scope`; nested block calls become nodes named after
     `owner` (the signal being defined)."""
     if isinstance(e, ast.Number):
+        if not math.isfinite(e.value):
+            raise BlockcError("this number is out of range: it is not finite in double "
+                              "precision (at most about 1.8e308)", e.span)
         if e.unit is None:
             return Literal(e.span, e.value)
         try:
             factor, dim = parse_unit(e.unit)
         except UnitError as exc:
             raise BlockcError(exc.message, _unit_span(e)) from None
-        return Literal(e.span, scale(e.value, factor), dim)
+        try:
+            return Literal(e.span, scaled(e.value, factor, ast.render(e)), dim)
+        except UnitError as exc:
+            raise BlockcError(exc.message, e.span) from None
     if isinstance(e, ast.Bool):
         return Literal(e.span, e.value)
     if isinstance(e, ast.Name):

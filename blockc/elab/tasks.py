@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 from ..blocks.events import EVENT_BLOCKS
 from ..errors import BlockcError, Note
-from ..ir import Task
+from ..ir import MAX_FRAMES, Task
 from ..syntax import ast
 from ..units import TIME, check_dim
 from .blockcall import block_node
@@ -33,6 +33,9 @@ def _frames_or_time(ctx: ElabContext, e: ast.Expr, scope: Scope, what: str,
     if isinstance(e, ast.Number) and e.unit == "frames":
         if not e.value.is_integer():
             raise BlockcError(f"{what} must be a whole number of frames, got {e.value:g}", e.span)
+        if e.value > MAX_FRAMES:
+            raise BlockcError(f"{what} is at most {MAX_FRAMES} frames (2^53), got {e.value:g}",
+                              e.span)
         return int(e.value), None
     expr = lower(ctx, e, scope)
     value, dim = ctx.evaluator.eval(expr)
@@ -109,8 +112,14 @@ def resolve_periods(ctx: ElabContext, frame: float) -> None:
             if secs is None:
                 continue
             n = secs / frame
+            where = task.period_span if attr == "period" else task.offset_span
+            if math.isfinite(n) and abs(n) > MAX_FRAMES:
+                ctx.errors.append(BlockcError(
+                    f"{what} {secs:g} s is {n:.3g} frames of {frame:g} s; it is at most "
+                    f"{MAX_FRAMES} frames (2^53)", where or task.span))
+                setattr(task, attr, 1 if attr == "period" else 0)
+                continue
             if not math.isfinite(n) or abs(n - round(n)) > 1e-9 * max(1.0, abs(n)):
-                where = task.period_span if attr == "period" else task.offset_span
                 ctx.errors.append(BlockcError(
                     f"{what} {secs:g} s is not a whole number of frames of {frame:g} s "
                     f"({n:.6g} frames)", where or task.span))

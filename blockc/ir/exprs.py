@@ -200,7 +200,8 @@ def render(e: IExpr) -> str:
         v = e.value
         if isinstance(v, bool):
             return "true" if v else "false"
-        return str(int(v)) if math.isfinite(v) and float(v).is_integer() else repr(float(v))
+        whole = math.isfinite(v) and float(v).is_integer() and abs(v) < 1e16
+        return str(int(v)) if whole else repr(float(v))
     if isinstance(e, Sig | Par):
         return e.name
     if isinstance(e, Bin):

@@ -8,6 +8,7 @@ compiles the system once and runs it once per seed.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,6 +16,8 @@ from typing import Any
 import yaml
 
 from ..backends import BACKENDS
+from ..errors import clip
+from ..ir import MAX_FRAMES
 from ..syntax.yamldoc import AnyKey, YamlDoc
 from ..units import TIME, UnitError, check_dim, parse_quantity
 
@@ -121,8 +124,9 @@ def _link(doc: YamlDoc, node: yaml.Node | None, backend: str) -> dict[str, Any]:
         link["timeout"] = _seconds(doc, "timeout", keys["timeout"])
     if "watchdog" in keys:
         w = doc.value(keys["watchdog"])
-        if isinstance(w, bool) or not isinstance(w, int) or w < 0:
-            raise doc.fail(keys["watchdog"], "'watchdog' must be a whole number of frames >= 0")
+        if isinstance(w, bool) or not isinstance(w, int) or not 0 <= w <= MAX_FRAMES:
+            raise doc.fail(keys["watchdog"], "'watchdog' must be a whole number of frames >= 0 "
+                                             "(and at most 2^53)")
         link["watchdog"] = w
     if "realtime" in keys:
         rt = doc.value(keys["realtime"])
@@ -130,6 +134,13 @@ def _link(doc: YamlDoc, node: yaml.Node | None, backend: str) -> dict[str, Any]:
             raise doc.fail(keys["realtime"], "'realtime' must be true or false")
         link["realtime"] = rt
     return link
+
+
+def _finite(value: int | float) -> bool:
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:  # an integer too large for a float
+        return False
 
 
 def load(path: str | Path) -> Scenario:
@@ -153,14 +164,19 @@ def load(path: str | Path) -> Scenario:
         for k, v in doc.mapping(get["params"], "params", AnyKey()).items():
             value = doc.value(v[1])
             if isinstance(value, bool) or not isinstance(value, int | float | str):
-                raise doc.fail(v[1], f"parameter '{k}': a number or a quantity as '2 deg'")
+                raise doc.fail(v[1], f"parameter '{clip(k)}': a number or a quantity as '2 deg'")
+            if not isinstance(value, str) and not _finite(value):
+                raise doc.fail(v[1], f"parameter '{clip(k)}': {clip(repr(value))} is not a "
+                                     "finite number")
             params[k] = value
     seeds: list[int] = []
     if "seeds" in get:
         raw = doc.value(get["seeds"])
         if not isinstance(raw, list) or not raw or not all(
-                isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in raw):
-            raise doc.fail(get["seeds"], "'seeds' must be a list of whole numbers >= 0")
+                isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= MAX_FRAMES
+                for s in raw):
+            raise doc.fail(get["seeds"], "'seeds' must be a list of whole numbers >= 0 (and at "
+                                         "most 2^53: a seed is given to a parameter exactly)")
         seeds = raw
     seed_param = _text(doc, "seed_param", get["seed_param"]) if "seed_param" in get else None
     if seeds and seed_param is None:
@@ -172,8 +188,10 @@ def load(path: str | Path) -> Scenario:
     if not isinstance(disconnect, list) or not all(isinstance(s, str) for s in disconnect):
         raise doc.fail(get["disconnect"], "'disconnect' must be a list of inputs, as [ctl.AI2]")
     decimate = doc.value(get["decimate"]) if "decimate" in get else 1
-    if isinstance(decimate, bool) or not isinstance(decimate, int) or decimate < 1:
-        raise doc.fail(get["decimate"], "'decimate' must be a whole number >= 1")
+    if isinstance(decimate, bool) or not isinstance(decimate, int) or \
+            not 1 <= decimate <= MAX_FRAMES:
+        raise doc.fail(get["decimate"], "'decimate' must be a whole number >= 1 (and at most "
+                                        "2^53)")
     outs = {k: v for k, (_, v) in doc.mapping(get["outputs"], "outputs", OUTPUT_KEYS).items()}
     if "dir" not in outs:
         raise doc.fail(get["outputs"], "missing key 'dir' in outputs: where the files go")

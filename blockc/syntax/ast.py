@@ -195,7 +195,8 @@ def render(e: Expr) -> str:
 def _render(e: Expr, outer: int) -> str:
     match e:
         case Number(value=v, unit=u):
-            text = repr(float(v)) if not float(v).is_integer() else str(int(v))
+            whole = float(v).is_integer() and abs(v) < 1e16  # (1e300 as 1e+300, not 301 digits)
+            text = str(int(v)) if whole else repr(float(v))
             return f"{text} {u}" if u else text
         case Name(id=i):
             return i

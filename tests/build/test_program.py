@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -65,6 +66,25 @@ def test_cache_key_is_the_content(tmp_path: Path) -> None:
     assert c.module_path != a.module_path
     digest = hashlib.sha256(a.source.encode()).hexdigest()[:24]
     assert a.module_path.name == f"blockc_{digest}.py"
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"decimate": 10**20}, "decimate must be a whole number from 1 to 9007199254740992 (2^53), "
+                           "got 100000000000000000000"),
+    ({"duration": "1e30 s"}, "a run of 1e+30 s in frames of 0.0001 s is 1e+34 frames; a run "
+                             "has at most 9007199254740992 (2^53)"),
+])
+def test_a_run_too_long_to_count_is_refused(spring_pi, kwargs, message) -> None:
+    with pytest.raises(blockc.BlockcError, match=re.escape(message)):
+        spring_pi.run(**{"duration": 1.0, **kwargs})
+
+
+def test_a_log_larger_than_the_machine_is_refused_before_it_is_allocated(spring_pi) -> None:
+    """1e9 s of 100 us frames, 4 columns: 291 TiB, said before anything is allocated."""
+    with pytest.raises(blockc.BlockcError, match=r"the log of this run would need 291 TiB "
+                                                 r"\(10000000000001 rows of 4 columns\), more "
+                                                 r"than this machine's .*: log fewer signals"):
+        spring_pi.run("1e9 s")
 
 
 def test_parameters_change_without_recompiling(spring_pi) -> None:

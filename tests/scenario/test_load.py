@@ -76,6 +76,11 @@ def test_a_good_file(tmp_path) -> None:
     ("  plant.bus: 1", "  plant.bus: [1]", "8:14", "parameter 'plant.bus': a number or a "
                                                    "quantity"),
     ("decimate: 10", "decimate: 0", "13:11", "'decimate' must be a whole number >= 1"),
+    ("decimate: 10", "decimate: 99999999999999999999", "13:11", "(and at most 2^53)"),
+    ("seeds: [1, 2]", "seeds: [1, 99999999999999999999]", "10:8", "at most 2^53"),
+    ("  plant.bus: 1", "  plant.bus: " + "9" * 400, "8:14", "is not a finite number"),
+    ("backend: sim", "backend: udp\nlink: {{watchdog: 99999999999999999999}}", "5:18",
+     "(and at most 2^53)"),
     ("log: [ctl.torque, \"plant.cyl[*].p\"]", "log: ctl.torque", "12:6",
      "'log' must be a list of signal names"),
     ("frame: 100 us", "frame: 100 us\nframe: 1 ms", "7:1", "key 'frame' is given twice"),

@@ -15,6 +15,7 @@ A channel the map does not name is wired to the unit's channel of the same name,
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +23,7 @@ import numpy as np
 import yaml
 
 from ...blocks.io import IMAGE_SIZE, N_ANALOG, N_DIGITAL, image_slot, parse_channel
+from ...errors import clip
 from ...syntax.yamldoc import AnyKey, YamlDoc
 
 __all__ = ["ChannelMap", "identity", "load"]
@@ -76,11 +78,25 @@ def _slot(doc: YamlDoc, node: yaml.Node, kinds: tuple[str, ...], what: str) -> i
     name = str(doc.value(node))
     parsed = parse_channel(name)
     if parsed is None:
-        raise doc.fail(node, f"{what} '{name}' is not a channel: AI0..AI{N_ANALOG - 1}, "
+        raise doc.fail(node, f"{what} '{clip(name)}' is not a channel: AI0..AI{N_ANALOG - 1}, "
                              f"AO.., DI0..DI{N_DIGITAL - 1}, DO..")
     if parsed[0] not in kinds:
         raise doc.fail(node, f"{what} '{name}' must be {' or '.join(k + 'n' for k in kinds)}")
     return image_slot(*parsed)
+
+
+def _number(doc: YamlDoc, node: yaml.Node, what: str) -> float:
+    """A finite number (an integer too large for a float, or nan, is refused)."""
+    value = doc.value(node)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise doc.fail(node, f"{what} must be a number, got {clip(repr(value))}")
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        raise doc.fail(node, f"{what} must be a finite number, got {clip(repr(value))}")
+    return number
 
 
 def load(path: str | Path) -> ChannelMap:
@@ -112,15 +128,12 @@ def load(path: str | Path) -> ChannelMap:
                 taken[unit_slot] = entry[target][1]
             gain, offset, invert = 1.0, 0.0, False
             if "gain" in entry:
-                gain = doc.value(entry["gain"][1])
-                if isinstance(gain, bool) or not isinstance(gain, int | float) or gain == 0:
+                gain = _number(doc, entry["gain"][1], f"{section}.{name}: gain")
+                if gain == 0:
                     raise doc.fail(entry["gain"][1], f"{section}.{name}: gain must be a "
-                                                     f"number other than 0, got {gain!r}")
+                                                     "number other than 0, got 0")
             if "offset" in entry:
-                offset = doc.value(entry["offset"][1])
-                if isinstance(offset, bool) or not isinstance(offset, int | float):
-                    raise doc.fail(entry["offset"][1], f"{section}.{name}: offset must be a "
-                                                       f"number, got {offset!r}")
+                offset = _number(doc, entry["offset"][1], f"{section}.{name}: offset")
             if "invert" in entry:
                 invert = doc.value(entry["invert"][1])
                 if not isinstance(invert, bool):

@@ -72,6 +72,11 @@ def test_the_identity_map_changes_nothing() -> None:
     ("  DO1: {to: DO7}", "  DO1: {to: DO7, gain: 1}", "7:18", "a digital line has no gain"),
     ("  DO1: {to: DO7}", "  DO1: {invert: true}", "7:8", "outputs.DO1: missing 'to'"),
     ("  DO1: {to: DO7}", "  DO1: {to: DO7, speed: 3}", "7:18", "unknown key 'speed'"),
+    # numbers no float holds, and a channel number too long for Python's int from text
+    ("gain: 2.0,", "gain: .nan,", "3:26", "gain must be a finite number, got nan"),
+    ("gain: 2.0,", "gain: " + "9" * 400 + ",", "3:26", "gain must be a finite number, got 999"),
+    ("offset: -1}", "offset: -.inf}", "3:39", "offset must be a finite number, got -inf"),
+    ("{from: AI3", "{from: AI" + "9" * 5000, "3:15", "(5002 characters)' is not a channel"),
 ])
 def test_each_mistake_is_located(tmp_path, old, new, where, message) -> None:
     assert old in GOOD
