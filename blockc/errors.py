@@ -78,7 +78,9 @@ class Span:
         text = SourceText.line(self.file, self.line)
         if text is None:
             return ""
-        text = text.expandtabs(1)
+        # one character shown for each: a control character (a NUL) would not show, or would
+        # move the caret
+        text = "".join(ch if ch.isprintable() else "?" for ch in text.expandtabs(1))
         width = 1
         if self.end_line == self.line and self.end_col > self.col:
             width = self.end_col - self.col

@@ -12,7 +12,15 @@ from pathlib import Path
 from ..errors import BlockcError, Span
 from ..ir import Node
 from .base import Block, EmitContext, StateSpec, array, choice, matrix, port, string
-from .tabledata import Axis, Grid, check_table1, check_table2, load_table_file, note_file_use
+from .tabledata import (
+    Axis,
+    Grid,
+    check_table1,
+    check_table2,
+    file_argument,
+    load_table_file,
+    note_file_use,
+)
 
 __all__ = ["Tab1", "Tab2"]
 
@@ -23,10 +31,7 @@ _EXTRAP_DOC = "beyond the ends: clamp holds the end value, linear extends the en
 
 def _table_path(node: Node) -> Path:
     """A table file's path; a relative path is relative to the diagram that names it."""
-    path = Path(node.statics["file"])
-    if not path.is_absolute():
-        path = Path(node.span.file).parent / path
-    return path
+    return file_argument(node)
 
 
 def _inline(node: Node, name: str) -> Axis:

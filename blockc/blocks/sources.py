@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-from pathlib import Path
 
 import numpy as np
 
@@ -18,7 +17,7 @@ from ..errors import BlockcError
 from ..ir import Node
 from ..units import ANGLE, FREQUENCY, TIME
 from .base import Block, EmitContext, StateSpec, array, choice, param, port, string
-from .tabledata import check_breakpoints, load_csv_columns
+from .tabledata import check_breakpoints, file_argument, load_csv_columns
 
 __all__ = ["Time", "Step", "Ramp", "Sine", "Pulse", "Profile", "Noise", "Frame", "Duty"]
 
@@ -163,9 +162,7 @@ class Profile(Block):
             raise self.fail(node, "file", "give either file = ... or t = [...], y = [...], "
                                           "not both")
         if s["file"] is not None:
-            path = Path(s["file"])
-            if not path.is_absolute():
-                path = Path(node.span.file).parent / path
+            path = file_argument(node)
             (t, y), spans = load_csv_columns(path, node.arg_spans["file"], 2)
             s["table_path"] = str(path.resolve())  # a dependency of the compiled program
         else:

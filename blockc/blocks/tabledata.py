@@ -26,11 +26,11 @@ from yaml.constructor import SafeConstructor
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 from ..errors import BlockcError, Note, Span
-from ..syntax.source import read_text
+from ..syntax.source import check_path, read_text
 from ..syntax.yamldoc import node_span, yaml_error
 
-__all__ = ["Axis", "Grid", "load_table_file", "check_table1", "check_table2", "YAML_SUFFIXES",
-           "load_csv_columns", "check_breakpoints", "note_file_use"]
+__all__ = ["Axis", "Grid", "file_argument", "load_table_file", "check_table1", "check_table2",
+           "YAML_SUFFIXES", "load_csv_columns", "check_breakpoints", "note_file_use"]
 
 YAML_SUFFIXES = (".yaml", ".yml")
 
@@ -127,6 +127,13 @@ def load_table_file(path: Path, span: Span, ndim: int, block: str) -> tuple:
     if path.suffix.lower() in YAML_SUFFIXES:
         return _load_yaml(text, fname, span, ndim, block)
     return _load_csv1(text, fname, span) if ndim == 1 else _load_csv2(text, fname, span)
+
+
+def file_argument(node) -> Path:
+    """The file a block's `file = "..."` argument names; a relative path is relative to the
+    diagram that names it."""
+    path = check_path(node.statics["file"], "table file", node.arg_spans.get("file", node.span))
+    return path if path.is_absolute() else Path(node.span.file).parent / path
 
 
 def note_file_use(exc: BlockcError, path: Path, span: Span, block: str) -> BlockcError:

@@ -18,7 +18,8 @@ import yaml
 from ..backends import BACKENDS
 from ..errors import clip
 from ..ir import MAX_FRAMES
-from ..syntax.yamldoc import AnyKey, YamlDoc
+from ..syntax.source import check_path
+from ..syntax.yamldoc import AnyKey, YamlDoc, node_span
 from ..units import TIME, UnitError, check_dim, parse_quantity
 
 __all__ = ["Scenario", "load"]
@@ -106,8 +107,14 @@ def _seconds(doc: YamlDoc, key: str, node: yaml.Node, positive: bool = True) -> 
     return seconds
 
 
+def _path(doc: YamlDoc, key: str, node: yaml.Node) -> Path:
+    """A path the scenario names, relative to the scenario file."""
+    return (doc.path.parent / check_path(_text(doc, key, node), key, node_span(str(doc.path),
+                                                                              node))).resolve()
+
+
 def _file(doc: YamlDoc, key: str, node: yaml.Node) -> Path:
-    p = (doc.path.parent / _text(doc, key, node)).resolve()
+    p = _path(doc, key, node)
     if not p.is_file():
         raise doc.fail(node, f"'{key}': no such file {p}")
     return p
@@ -211,7 +218,7 @@ def load(path: str | Path) -> Scenario:
         frame=_seconds(doc, "frame", get["frame"]) if "frame" in get else None,
         params=params, seeds=seeds or [0], seed_param=seed_param, log=log,
         disconnect=disconnect, decimate=decimate,
-        out_dir=(doc.path.parent / _text(doc, "dir", outs["dir"])).resolve(), plot=plot,
+        out_dir=_path(doc, "dir", outs["dir"]), plot=plot,
         plot_signal=_text(doc, "plot_signal", outs["plot_signal"]) if "plot_signal" in outs
         else None,
         plot_reference=_text(doc, "plot_reference", outs["plot_reference"])

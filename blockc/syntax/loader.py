@@ -8,6 +8,7 @@ from pathlib import Path
 from ..errors import BlockcError, CompileErrors, Note
 from . import ast
 from .parser import parse_file, parse_text
+from .source import check_path
 
 __all__ = ["FileScope", "Loader"]
 
@@ -46,7 +47,7 @@ class Loader:
         return self._build(parse_text(text, name), name)
 
     def load(self, path: str | Path, span=None) -> FileScope:
-        key = str(Path(path).resolve())
+        key = str(check_path(path, "diagram file", span).resolve())
         if key in self._files:
             return self._files[key]
         if key in self._loading:  # an import cycle: the definitions seen so far are enough
@@ -77,10 +78,10 @@ class Loader:
             else:
                 scope.diagrams.append(d)
         for imp in sf.imports:
-            target = Path(imp.path)
-            if not target.is_absolute():
-                target = Path(file).parent / target
             try:
+                target = check_path(imp.path, "diagram file", imp.span)
+                if not target.is_absolute():
+                    target = Path(file).parent / target
                 other = self.load(target, imp.span)
             except BlockcError as exc:
                 errors.append(exc)

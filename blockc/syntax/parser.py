@@ -5,9 +5,15 @@ from __future__ import annotations
 from pathlib import Path
 
 from lark import Lark, Token, Transformer, v_args
-from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+from lark.exceptions import (
+    UnexpectedCharacters,
+    UnexpectedEOF,
+    UnexpectedInput,
+    UnexpectedToken,
+    VisitError,
+)
 
-from ..errors import BlockcError, Note, SourceText, Span
+from ..errors import BlockcError, Note, SourceText, Span, clip
 from . import ast
 from .source import read_text
 
@@ -15,12 +21,15 @@ __all__ = ["parse_text", "parse_file"]
 
 _KEYWORDS = {"diagram", "subsystem", "end", "import", "frame", "method", "param", "input",
              "output", "log", "and", "or", "not", "true", "false"}
+# Words that begin a statement or a task only where one begins (grammar.lark)
+_CONTEXT_KEYWORDS = {"every", "offset", "on", "for", "in"}
 _BRACKETS_OPEN = {"LPAR", "LSQB"}
 _BRACKETS_CLOSE = {"RPAR", "RSQB"}
 
 
 class _DropNewlinesInBrackets:
-    """Postlexer: a newline inside ( ) or [ ] continues the statement."""
+    """Postlexer: a newline inside ( ) or [ ] continues the statement; a keyword glued to the
+    word after it (`diagramd`, `endx`) is an error, not the keyword and a name."""
 
     always_accept = ("_NL",)
 
@@ -30,7 +39,12 @@ class _DropNewlinesInBrackets:
     def process(self, stream):
         self.open = []
         dropped_newline = False
+        prev: Token | None = None
         for tok in stream:
+            if prev is not None and _is_keyword(prev) and tok.start_pos == prev.end_pos and \
+                    (tok.value[:1].isalnum() or tok.value[:1] == "_"):
+                raise _GluedWord(prev, tok)
+            prev = tok
             if tok.type in _BRACKETS_OPEN:
                 self.open.append(tok)
             elif tok.type in _BRACKETS_CLOSE:
@@ -44,6 +58,16 @@ class _DropNewlinesInBrackets:
                 raise _NameAfterNewline(tok)
             dropped_newline = False
             yield tok
+
+
+def _is_keyword(tok: Token) -> bool:
+    return tok.type != "NAME" and tok.value in _KEYWORDS | _CONTEXT_KEYWORDS
+
+
+class _GluedWord(Exception):
+    def __init__(self, keyword: Token, rest: Token):
+        super().__init__(keyword.value + rest.value)
+        self.keyword, self.rest = keyword, rest
 
 
 class _NameAfterNewline(Exception):
@@ -109,8 +133,15 @@ def parse_text(text: str, file: str = "<string>") -> ast.SourceFile:
         text += "\n"
     try:
         tree = _parser().parse(text)
-    except (UnexpectedInput, _NameAfterNewline) as exc:
+    except (UnexpectedInput, _NameAfterNewline, _GluedWord) as exc:
         inside = _POSTLEX.open[-1].type if _POSTLEX.open else None
+        if isinstance(exc, _GluedWord):
+            word = exc.keyword.value + exc.rest.value
+            raise BlockcError(
+                f"unexpected '{clip(word)}': '{exc.keyword.value}' is a keyword; put a space "
+                "after it, or choose another name", Span(file, exc.keyword.line,
+                                                         exc.keyword.column, exc.rest.end_line,
+                                                         exc.rest.end_column)) from None
         err = (_syntax_error(exc, file, inside) if isinstance(exc, UnexpectedInput)
                else BlockcError(f"unexpected '{exc.token.value}'", _tspan(file, exc.token)))
         if _POSTLEX.open:
@@ -118,7 +149,12 @@ def parse_text(text: str, file: str = "<string>") -> ast.SourceFile:
             err.notes.append(Note(f"inside the '{tok.value}' opened here (is a closing bracket "
                                   "missing?)", _tspan(file, tok)))
         raise err from None
-    return _ToAst(file).transform(tree)
+    try:
+        return _ToAst(file).transform(tree)
+    except VisitError as exc:  # lark wraps what a rule raised: ours is the user's error
+        if isinstance(exc.orig_exc, BlockcError):
+            raise exc.orig_exc from None
+        raise
 
 
 def _syntax_error(exc: UnexpectedInput, file: str, inside: str | None = None) -> BlockcError:

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from yaml.constructor import SafeConstructor
 
 from ..errors import BlockcError, Note, Span, did_you_mean
 from .source import read_text
@@ -63,7 +64,8 @@ class YamlDoc:
         return BlockcError(message, node_span(str(self.path), node))
 
     def value(self, node: yaml.Node) -> Any:
-        return yaml.safe_load(yaml.serialize(node))
+        """The node's value, as yaml.safe_load gives it (an empty value is None)."""
+        return SafeConstructor().construct_document(node)
 
     def mapping(self, node: yaml.Node | None, what: str, allowed: dict[str, Any]
                 ) -> dict[str, tuple[yaml.Node, yaml.Node]]:

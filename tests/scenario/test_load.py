@@ -85,6 +85,8 @@ def test_a_good_file(tmp_path) -> None:
      "'log' must be a list of signal names"),
     ("frame: 100 us", "frame: 100 us\nframe: 1 ms", "7:1", "key 'frame' is given twice"),
     ("duration: 2 s", "duration: [2 s", "6:6", "invalid YAML"),
+    ("plant: {plant}", "plant:", "2:7", "'plant' must be text"),
+    ("  dir: out", '  dir: "o\\0x"', "15:8", "the dir name 'o\\0x' holds a NUL character"),
 ])
 def test_each_mistake_is_located(tmp_path, old, new, where, message) -> None:
     assert old in GOOD
@@ -122,3 +124,10 @@ def test_the_command_line_can_move_a_scenario_to_a_hardware_backend(tmp_path) ->
     assert out.returncode == 1
     assert out.stderr.strip() == (f"blockc: error: {unplugged}: 'disconnect' is a wiring fault "
                                   "the sim backend simulates; it cannot run on the udp backend")
+
+
+def test_a_scenario_saved_as_utf16_is_named_as_such(tmp_path) -> None:
+    path = tmp_path / "s.yaml"
+    path.write_bytes("name: x\n".encode("utf-16"))
+    with pytest.raises(blockc.BlockcError, match="is UTF-16 text: save it as UTF-8"):
+        scenario.load(path)
