@@ -24,7 +24,8 @@ from .codegen.hooks import NO_HOOKS, KernelHooks
 from .codegen.module import GeneratedModule
 from .elab.consteval import ParamEvaluator
 from .errors import BlockcError, SimulationError, clip, did_you_mean
-from .ir import MAX_FRAMES, DiagramIR, Schedule
+from .ir import DiagramIR, Schedule
+from .limits import MAX_FRAMES, deep
 from .results import Result
 from .units import Quantity, quantity, seconds
 
@@ -104,6 +105,9 @@ class Program:
     # ---- parameters
     def _bind(self, params: Mapping[str, ParamValue]) -> np.ndarray:
         """Evaluate every slot of the parameter vector with the given overrides."""
+        return deep(lambda: self._bind_values(params))
+
+    def _bind_values(self, params: Mapping[str, ParamValue]) -> np.ndarray:
         overrides = dict(self.overrides)
         overrides.update({k: quantity(k, v) for k, v in params.items()})
         for name in params:

@@ -156,3 +156,23 @@ def test_reference_is_complete():
     missing += [f"unit {u}" for u in unit_names() if f"| `{u}` |" not in doc]
     missing += [f"method {m}" for m in METHODS if f"`{m}`" not in doc]
     assert not missing, f"docs/language.md does not mention: {', '.join(missing)}"
+
+
+def test_limits_table_states_the_limits_blockc_checks():
+    from blockc import limits
+
+    text = (ROOT / "docs" / "language.md").read_text()
+    section = text.split("## 15a. Limits", 1)[1].split("\n## ", 1)[0]
+    values = dict(re.findall(r"^\| ([^|]+?) \| ([^|]+?) \|", section, re.M))
+    assert values["size of a diagram, table, scenario or channel-map file"] == \
+        f"{limits.MAX_TEXT_BYTES // 2**20} MiB"
+    stated = {"brackets inside brackets in one statement (calls, lists, parentheses)":
+              limits.MAX_NESTING,
+              "operators in one statement (a sum of 10,001 terms has 10,000)": limits.MAX_OPERATORS,
+              "subsystems inside subsystems": limits.MAX_SUBSYSTEM_DEPTH,
+              "blocks of the elaborated diagram": limits.MAX_BLOCKS,
+              "instances of one `for` loop": limits.MAX_INSTANCES}
+    for row, value in stated.items():
+        assert values[row] == str(value), row
+    assert 2 ** int(values["frames of a run, of a task's period or offset, of a decimation"]
+                    .removeprefix("2^")) == limits.MAX_FRAMES

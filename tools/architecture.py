@@ -24,7 +24,7 @@ DOT = ROOT / "docs" / "img" / "architecture.dot"
 # The core (up to results) never imports a backend; a backend never imports the API, the
 # scenarios or the command line.
 LAYERS: list[tuple[str, ...]] = [
-    ("errors", "units", "version"),
+    ("errors", "limits", "units", "version"),
     ("syntax",),
     ("ir",),
     ("blocks", "runtime"),

@@ -117,7 +117,8 @@ class StateSpec:
 class EmitContext:
     """Names of one node's variables in the generated code (filled in by the code generator)."""
 
-    def __init__(self, node: Node, out: str, inputs: dict[str, str], params: dict[str, str],
+    def __init__(self, node: Node, out: str, inputs: dict[str, str | Callable[[], str]],
+                 params: dict[str, str],
                  state_name: Callable[[str], str], t: str, h: str, k: str, table_base: str,
                  const: Callable[[str], str] | None = None):
         self.node = node
@@ -133,9 +134,15 @@ class EmitContext:
         self.stage = False  # True while re-evaluating the continuous path at a Runge-Kutta stage
         self.image_in = "IN"  # the input image (I/O blocks read it)
         self.image_out = "OUT"  # the output image (I/O blocks write it)
+        # lines that compute temporaries of deep inputs, to be emitted before the block's own
+        # (the code generator places them: Layout.lines)
+        self.prelude: list[str] = []
 
     def inp(self, port_name: str) -> str:
-        return self._inputs[port_name]
+        code = self._inputs[port_name]
+        if callable(code):  # a deep input, compiled into temporaries when first read
+            code = self._inputs[port_name] = code()
+        return code
 
     def par(self, name: str) -> str:
         return self._params[name]

@@ -27,7 +27,7 @@ from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 from ..errors import BlockcError, Note, Span
 from ..syntax.source import check_path, read_text
-from ..syntax.yamldoc import node_span, yaml_error
+from ..syntax.yamldoc import compose, node_span, yaml_error
 
 __all__ = ["Axis", "Grid", "file_argument", "load_table_file", "check_table1", "check_table2",
            "YAML_SUFFIXES", "load_csv_columns", "check_breakpoints", "note_file_use"]
@@ -299,7 +299,7 @@ def _load_yaml(text: str, fname: str, span: Span, ndim: int, block: str) -> tupl
         # compose, not safe_load: the same safe parser, stopping at the node tree, which keeps
         # the line and column of every number for the checks. No Python object is constructed
         # from a tag, and numbers are converted by SafeConstructor's own methods.
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        root = compose(text, fname, "table file", span)
     except yaml.YAMLError as exc:
         raise yaml_error(exc, text, fname, f"table file {fname}", span) from None
     if root is None:

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import Span
+from ..limits import deep
 from ..units import Quantity, quantity
 
 __all__ = ["CheckReport", "LoopReport", "check"]
@@ -82,13 +83,18 @@ def check(path: str | Path, params: Mapping[str, float | str | Quantity] | None 
     """Check a .blk file: every mistake raises a BlockcError (a CompileErrors for several);
     `params` override parameters as `--set` does; `unroll` reports the for loops as
     `--unroll` emits them."""
+    return deep(lambda: _check(Path(path), params, unroll))
+
+
+def _check(path: Path, params: Mapping[str, float | str | Quantity] | None,
+           unroll: bool) -> CheckReport:
     from ..elab.elaborate import elaborate
     from ..passes.schedule import schedule
     from ..syntax.loader import Loader
 
     overrides = {k: quantity(k, v) for k, v in (params or {}).items()}
     loader = Loader()
-    files = loader.load(Path(path))
+    files = loader.load(path)
     library = not files.diagrams and bool(files.own)
     if library:
         files.diagrams = [_library_harness(files)]

@@ -20,6 +20,7 @@ from ..codegen.module import GeneratedModule
 from ..errors import BlockcError, SourceText, did_you_mean
 from ..ir import DiagramIR, Schedule
 from ..ir.names import expand_star
+from ..limits import deep
 from ..units import Quantity
 from ..version import __version__, build_id
 from .cache import cache_dir
@@ -152,12 +153,12 @@ def compile_front(source: Source, overrides: Mapping[str, Quantity],
     key = None if os.environ.get("BLOCKC_NO_FRONT_CACHE") else _key(source, overrides, options)
     path = cache_dir() / f"front_{key}.pkl" if key else None
     if path is not None and path.exists():
-        entry = _load(path)
+        entry = deep(lambda: _load(path))
         if entry is not None:
             if isinstance(source, tuple):
                 SourceText.register(source[1], source[0])
             return entry
-    entry = _build(source, overrides, options)
+    entry = deep(lambda: _build(source, overrides, options))
     if path is not None:
-        _store(path, entry)
+        deep(lambda: _store(path, entry))  # pickling walks the IR's trees recursively too
     return entry

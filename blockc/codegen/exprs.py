@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from ..ir import BOOL, REAL, Each, IExpr, Literal, PerInstance, Reduce, Sig, expr_key, walk
+from ..ir import BOOL, REAL, Each, IExpr, Literal, PerInstance, Reduce, Sig, expr_key
 from ..ir.ops import REDUCTIONS, operator_of
 from ..passes.typecheck import ExprTyper
 
@@ -69,8 +69,26 @@ class SlotTable:
         return self._index[key]
 
 
-def _has_signal(e: IExpr) -> bool:
-    return any(isinstance(x, Sig) for x in walk(e))
+# An emitted expression nests at most this many operations: deeper ones are computed into
+# temporaries first (`h<node>_<k> = ...`), because Python's parser and compiler take only about
+# 200 nested brackets and a few thousand nested operations (a sum of 600 terms would not
+# import). An expression of a real diagram is far shallower, and emitted as one expression.
+HOIST_HEIGHT = 24
+
+
+def _signal_map(root: IExpr) -> dict[int, bool]:
+    """id(node) -> whether its subtree reads a signal, for every node of `root`: one pass, so
+    that a deep expression does not cost a walk per level."""
+    out: dict[int, bool] = {}
+    todo: list[tuple[IExpr, bool]] = [(root, False)]
+    while todo:
+        e, done = todo.pop()
+        if done:
+            out[id(e)] = isinstance(e, Sig) or any(out[id(c)] for c in e.children())
+        elif id(e) not in out:
+            todo.append((e, True))
+            todo.extend((c, False) for c in e.children())
+    return out
 
 
 class ExprCompiler:
@@ -85,49 +103,93 @@ class ExprCompiler:
         # Inside a loop over instances: template signals already computed in this iteration,
         # read from the local that holds them rather than from their array.
         self.local_each: dict[str, str] = {}
+        self.prelude: list[str] | None = None  # where deep parts go (`hoisting`), if anywhere
+        self.prefix = ""
+        self._signals: dict[int, bool] = {}
 
     def real(self, e: IExpr) -> str:
         """Code of `e` as a number (a condition becomes 1.0 or 0.0)."""
-        code = self.code(e)
-        return f"(1.0 if {code} else 0.0)" if self.typer.type_of(e) == BOOL else code
+        return self.measured(e, REAL)[0]
 
     def typed(self, e: IExpr, want: str) -> str:
-        if want == REAL:
-            return self.real(e)
-        return self.code(e)
+        return self.measured(e, want)[0]
 
     def code(self, e: IExpr) -> str:
+        return self.measured(e, BOOL)[0]
+
+    def measured(self, e: IExpr, want: str) -> tuple[str, int]:
+        """(code, how many operations it nests) of `e`, as a number (`want` REAL: a condition
+        becomes 1.0 or 0.0) or as it is. With `prelude` set (`hoisting`), deeper parts are
+        computed into temporaries appended to it."""
+        outer, self._signals = self._signals, _signal_map(e)
+        try:
+            return self._as(e, want)
+        finally:
+            self._signals = outer
+
+    def hoisting(self, prelude: list[str], prefix: str):
+        """While in the `with` block, parts nested deeper than HOIST_HEIGHT go into temporaries
+        named `prefix<k>`, whose lines are appended to `prelude`."""
+        compiler = self
+
+        class _Hoisting:
+            def __enter__(self) -> None:
+                self.saved = compiler.prelude, compiler.prefix
+                compiler.prelude, compiler.prefix = prelude, prefix
+
+            def __exit__(self, *exc) -> None:
+                compiler.prelude, compiler.prefix = self.saved
+
+        return _Hoisting()
+
+    def _as(self, e: IExpr, want: str) -> tuple[str, int]:
+        text, height = self._code(e)
+        if want == REAL and self.typer.type_of(e) == BOOL:
+            return f"(1.0 if {text} else 0.0)", height + 1
+        return text, height
+
+    def _hoist(self, text: str, height: int) -> tuple[str, int]:
+        if height < HOIST_HEIGHT or self.prelude is None:
+            return text, height
+        name = f"{self.prefix}{len(self.prelude)}"
+        self.prelude.append(f"{name} = {text}")
+        return name, 0
+
+    def _code(self, e: IExpr) -> tuple[str, int]:
         if isinstance(e, Literal):
-            return literal(e.value)
+            return literal(e.value), 0
         if isinstance(e, Each):  # inside the loop over a replica's instances
-            return self.local_each.get(e.name) or f"{self.array_var[e.name]}[i]"
+            return self.local_each.get(e.name) or f"{self.array_var[e.name]}[i]", 0
         if isinstance(e, PerInstance):
             base = self.slots.vector(e.values)
             code = f"P[{base} + i]"
-            return f"({code} != 0.0)" if self.typer.type_of(e) == BOOL else code
-        if not _has_signal(e):
+            return (f"({code} != 0.0)" if self.typer.type_of(e) == BOOL else code), 0
+        if not self._signals[id(e)]:
             slot = self.slots.slot(e)  # P holds numbers: a constant condition is stored as 1/0
-            return f"({slot} != 0.0)" if self.typer.type_of(e) == BOOL else slot
+            return (f"({slot} != 0.0)" if self.typer.type_of(e) == BOOL else slot), 0
         if isinstance(e, Sig):
-            return self.sig_var[e.name]
+            return self.sig_var[e.name], 0
         if isinstance(e, Reduce):
             return self.reduce(e)
         op = operator_of(e)
         args = e.children()
-        as_code = self.code if op.operands == BOOL else self.real
-        return op.emit(tuple(as_code(a) for a in args), args)
+        parts = [self._as(a, op.operands) for a in args]
+        text = op.emit(tuple(code for code, _ in parts), args)
+        return self._hoist(text, 1 + max(height for _, height in parts))
 
-    def reduce(self, e: Reduce) -> str:
+    def reduce(self, e: Reduce) -> tuple[str, int]:
         """A reduction over instances, in index order (the sum's rounding is fixed)."""
         r = REDUCTIONS[e.op]
         vector = self.vector_of(e)
         if vector is not None:
-            return f"{r.vector}({vector})"
-        terms = [self.real(a) for a in e.args]
-        acc = terms[0]
-        for t in terms[1:]:
-            acc = r.pair(acc, t)
-        return f"({acc} / {float(len(terms))!r})" if r.mean else acc
+            return f"{r.vector}({vector})", 0
+        terms = [self._as(a, REAL) for a in e.args]
+        acc, height = terms[0]
+        for t, h in terms[1:]:
+            acc, height = self._hoist(r.pair(acc, t), 1 + max(height, h))
+        if r.mean:
+            return self._hoist(f"({acc} / {float(len(terms))!r})", height + 1)
+        return acc, height
 
     def vector_of(self, e: Reduce) -> str | None:
         """The array holding every argument in order, if they are one replicated signal."""

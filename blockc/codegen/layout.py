@@ -9,13 +9,14 @@ before the run loop.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from ..blocks.base import EmitContext
 from ..ir import BOOL, DiagramIR, Node, Schedule
 from ..passes.grouping import Group
 from ..passes.typecheck import ExprTyper
-from .exprs import ExprCompiler, IntTable, SlotTable
+from .exprs import HOIST_HEIGHT, ExprCompiler, IntTable, SlotTable
 
 __all__ = ["Layout", "Loop", "Symbol", "DTYPES"]
 
@@ -79,8 +80,8 @@ class Layout:
                 self.task_group[t0] = grp
                 for t in ts:
                     self.task_template[t] = t0
-        self.exprs = ExprCompiler(ExprTyper(sched.types, ir.param_values), self.sig_var, slots,
-                                  array_var, vectors)
+        self.exprs = ExprCompiler(ExprTyper(sched.types, ir.param_values, memo=True),
+                                  self.sig_var, slots, array_var, vectors)
         self.local_outs = False  # emitting outputs inside a loop: outputs go to locals first
         self.symbols: dict[str, Symbol] = {}
         for node in ir.nodes:
@@ -151,8 +152,14 @@ class Layout:
     def ctx(self, node: Node, t: str = "t") -> EmitContext:
         looped = self.looped(node)
         idx = "[i]" if looped else ""
-        inputs = {p.name: self.exprs.typed(node.inputs[p.name], p.type)
-                  for p in node.block.ports()}
+        # Every input is compiled now (its parameter slots are numbered in port order); one
+        # nested too deep to be one expression is compiled again, into temporaries computed
+        # just before the block's lines, when the block reads it (`EmitContext.prelude`).
+        inputs: dict[str, str | Callable[[], str]] = {}
+        prelude: list[str] = []
+        for p in node.block.ports():
+            code, height = self.exprs.measured(node.inputs[p.name], p.type)
+            inputs[p.name] = code if height < HOIST_HEIGHT else self._hoisted(node, p, prelude)
         params = {name: self.exprs.real(e) for name, e in node.params.items()}
         declared = {st.key for st in node.block.states(node)}
 
@@ -178,7 +185,22 @@ class Layout:
         out = f"o{node.id}" if self.local_out(node) else f"s{node.id}{idx}"
         c = EmitContext(node, out, inputs, params, state, t, self.step(node), "k", "TD", const)
         c.stage = t != "t"
+        c.prelude = prelude
         return c
+
+    def _hoisted(self, node: Node, port, prelude: list[str]) -> Callable[[], str]:
+        def compile_port() -> str:
+            with self.exprs.hoisting(prelude, f"h{node.id}_"):
+                return self.exprs.typed(node.inputs[port.name], port.type)
+        return compile_port
+
+    def lines(self, node: Node, emit: Callable[[EmitContext], list[str]], t: str = "t"
+              ) -> list[str]:
+        """What `emit` writes for `node` (one of its block's emitters), after the temporaries of
+        the inputs it read."""
+        c = self.ctx(node, t)
+        body = emit(c)
+        return [*c.prelude, *body]
 
     def local_out(self, node: Node) -> bool:
         return self.local_outs and self.looped(node) and node.task is None

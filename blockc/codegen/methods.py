@@ -68,8 +68,8 @@ class ContinuousUpdate:
         self.each(e, lambda s, idx: [] if idx else [f"dp_{s.j} = 0.0"])  # arrays: zeros
 
     def derivative(self, s: _State, target: str, idx: str) -> list[str]:
-        expr = s.node.block.derivatives(s.node, self.layout.ctx(s.node))[s.key]
-        return [f"{target}{idx} = {expr}"]
+        return self.layout.lines(
+            s.node, lambda c: [f"{target}{idx} = {s.node.block.derivatives(s.node, c)[s.key]}"])
 
     def derivatives_at_tk(self, e: Emitter) -> None:
         if self.states:
@@ -84,7 +84,8 @@ class ContinuousUpdate:
             x = self.var(s, idx)
             line = f"{x} = " + fmt.format(x=x, x0=f"x0_{j}{idx}", dp=f"dp_{j}{idx}",
                                           dd=f"dd_{j}{idx}", acc=f"acc_{j}{idx}", **names)
-            return [line, *s.node.block.clamp(s.node, self.layout.ctx(s.node), s.key)]
+            clamp = s.node.block.clamp
+            return [line, *self.layout.lines(s.node, lambda c: clamp(s.node, c, s.key))]
         self.each(e, lines)
 
     def copy(self, e: Emitter, target: str, source: str) -> None:

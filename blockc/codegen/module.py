@@ -154,7 +154,7 @@ class _Gen:
             e.level -= 1
 
     def outputs_of(self, t: str = "t") -> LinesOf:
-        return lambda node: node.block.emit_output(node, self.layout.ctx(node, t))
+        return lambda node: self.layout.lines(node, lambda c: node.block.emit_output(node, c), t)
 
     # ---- finiteness checks
     def checks(self) -> tuple[list[str], list[tuple[int, list[str]]], list[StateCheck]]:
@@ -172,7 +172,9 @@ class _Gen:
             for node in nodes:
                 states = node.block.states(node)
                 what = states[0].what if states else "state"
-                exprs = node.block.finite_checks(node, lay.ctx(node))
+                c = lay.ctx(node)
+                exprs = node.block.finite_checks(node, c)
+                assert not c.prelude, f"{node.kind}: a finiteness check reads a deep input"
                 exprs_of.append((node, what, exprs))
             if isinstance(item, Loop):
                 exprs = [x for _, _, xs in exprs_of for x in xs]
@@ -228,7 +230,8 @@ class _Gen:
         safe = Emitter()
         safe.level = e.level
         self.phase(safe, self.items,
-                   lambda node: node.block.emit_safe(node, self.layout.ctx(node)), guard=False)
+                   lambda node: self.layout.lines(node, lambda c: node.block.emit_safe(node, c)),
+                   guard=False)
         if safe.lines:
             e("# outputs to their safe values before stopping")
             e.lines += safe.lines
@@ -283,7 +286,8 @@ class _Gen:
             for sym in arrays:
                 e(f"{sym.name} = {sym.zeros()}")
         e("# ---- initial states")
-        self.phase(e, self.items, lambda node: node.block.emit_init(node, lay.ctx(node)),
+        self.phase(e, self.items,
+                   lambda node: lay.lines(node, lambda c: node.block.emit_init(node, c)),
                    guard=False)
         self.cont.init(e)
         if self.ir.tasks:
@@ -324,7 +328,8 @@ class _Gen:
             update = Emitter()
             update.level = e.level
             self.phase(update, self.items,
-                       lambda node: node.block.emit_update(node, self.layout.ctx(node)))
+                       lambda node: self.layout.lines(
+                           node, lambda c: node.block.emit_update(node, c)))
             if update.lines:
                 e("# ---- discrete update (inputs at t_k)")
                 e.lines += update.lines

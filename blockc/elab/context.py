@@ -14,8 +14,9 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from ..blocks import Block
-from ..errors import BlockcError, Span
+from ..errors import BlockcError, Note, Span
 from ..ir import IExpr, Node, ParamDecl, Replica, Task, params_in
+from ..limits import MAX_BLOCKS, LimitError
 from ..units import Quantity
 from .consteval import ParamEvaluator
 
@@ -24,6 +25,13 @@ if TYPE_CHECKING:  # (a type only: the loader brings the parser, and lark, which
     from ..syntax.loader import Loader
 
 __all__ = ["ElabContext"]
+
+
+def chain_text(names: list[str] | tuple[str, ...], ends: int = 4) -> str:
+    """`top -> a -> b`, its middle left out when it is long (a chain can be thousands long)."""
+    if len(names) > 2 * ends + 1:
+        names = [*names[:ends], f"... ({len(names) - 2 * ends} more)", *names[-ends:]]
+    return " -> ".join(names)
 
 
 @dataclass
@@ -50,6 +58,9 @@ class ElabContext:
     task: int | None = None  # the task whose statements are being elaborated
     rep: tuple[int, int] | None = None  # (replica, instance position) being elaborated
     owner: str | None = None  # the node whose arguments are being lowered
+    # the diagram, then the subsystem instances being elaborated in it: (name, where it is
+    # called, or the diagram's name)
+    chain: tuple[tuple[str, Span], ...] = ()
 
     def __post_init__(self) -> None:
         self.evaluator = ParamEvaluator(self.params, self.overrides)
@@ -67,6 +78,12 @@ class ElabContext:
             for name, value in saved.items():
                 setattr(self, name, value)
 
+    def report(self, exc: BlockcError) -> None:
+        """Keep a mistake and go on elaborating; a limit passed stops elaboration at once."""
+        if isinstance(exc, LimitError):
+            raise exc
+        self.errors.append(exc)
+
     def next_anonymous(self) -> int:
         self.anonymous += 1
         return self.anonymous
@@ -76,6 +93,13 @@ class ElabContext:
                  arg_spans: dict[str, Span], text: str, *, anonymous: bool = False,
                  defined_in: str | None = None) -> Node:
         """A node for signal `name`, in the current task and replica instance."""
+        if len(self.nodes) >= MAX_BLOCKS:
+            chain = chain_text([name for name, _ in self.chain])
+            raise LimitError(
+                f"the diagram elaborates to more than {MAX_BLOCKS} blocks (docs/language.md, "
+                f"\"Limits\"), here in {chain}", span,
+                [Note(f"{name} is instantiated here", where)
+                 for name, where in self.chain[1:][-3:]])
         node = Node(len(self.nodes), name, block, inputs, params, statics, span, arg_spans,
                     text, anonymous=anonymous,
                     defined_in=self.defined_in if defined_in is None else defined_in,

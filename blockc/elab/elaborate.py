@@ -42,6 +42,7 @@ def elaborate(files: FileScope, loader: Loader, overrides: Mapping[str, Quantity
     ctx = ElabContext(loader, dict(overrides), frame)
     ctx.errors += _reserved_names(loader)
     diagram = files.diagrams[0]
+    ctx.chain = ((diagram.name, diagram.name_span),)
     scope = instantiate(ctx, diagram, "", {}, {}, (diagram.name,), files)
     frame_value, frame_span, method = DEFAULT_FRAME, None, DEFAULT_METHOD
     first: dict[type, ast.Stmt] = {}
@@ -75,7 +76,7 @@ def elaborate(files: FileScope, loader: Loader, overrides: Mapping[str, Quantity
         try:
             ctx.evaluator.param(name)
         except BlockcError as exc:
-            ctx.errors.append(exc)
+            ctx.report(exc)
     logs = _resolve_logs(ctx)
     if ctx.errors:
         raise CompileErrors(ctx.errors)
@@ -99,7 +100,7 @@ def _frame(ctx: ElabContext, stmt: ast.FrameStmt, scope: Scope) -> float:
         value, dim = ctx.evaluator.eval(e)
         ctx.mark_structural(e)
     except BlockcError as exc:
-        ctx.errors.append(exc)
+        ctx.report(exc)
         return DEFAULT_FRAME
     msg = check_dim(dim, TIME, "frame")
     if msg:

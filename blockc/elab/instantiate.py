@@ -11,10 +11,11 @@ from typing import TYPE_CHECKING
 from ..blocks import EXPR, REGISTRY
 from ..errors import BlockcError, Note, Span
 from ..ir import IExpr, Literal, ParamDecl, Sig
+from ..limits import MAX_SUBSYSTEM_DEPTH, LimitError
 from ..syntax import ast
 from .blockcall import block_node, match_args
 from .consteval import require_const
-from .context import ElabContext
+from .context import ElabContext, chain_text
 from .lowering import log_paths, lower
 from .replication import declare_loop, elaborate_loop, expand_loops
 from .scope import Instance, Scope, params_of, ports_of, statements, subsystem_called
@@ -46,7 +47,7 @@ def instantiate(ctx: ElabContext, definition: ast.Definition, prefix: str,
                 try:
                     expr = lower(ctx, d.value, scope)
                 except BlockcError as exc:
-                    ctx.errors.append(exc)
+                    ctx.report(exc)
                     expr = Literal(d.span, 0.0)
             ctx.params[full] = ParamDecl(full, expr, d.span)
         expand_loops(ctx, scope)
@@ -66,7 +67,7 @@ def instantiate(ctx: ElabContext, definition: ast.Definition, prefix: str,
             try:
                 statement(stmt, scope)
             except BlockcError as exc:
-                ctx.errors.append(exc)
+                ctx.report(exc)
                 if isinstance(stmt, ast.Assign):  # reported once: not again where it is used
                     ctx.failed.add(prefix + stmt.target)
         for name, span in ports_of(definition, "output"):
@@ -146,7 +147,7 @@ def _statement(ctx: ElabContext, stmt: ast.Stmt, scope: Scope, stack: tuple[str,
             try:
                 paths = log_paths(ctx, item, scope)
             except BlockcError as exc:
-                ctx.errors.append(exc)
+                ctx.report(exc)
                 continue
             if paths is None:
                 ctx.errors.append(BlockcError("log takes signal names (such as x, "
@@ -182,6 +183,10 @@ def _instance(ctx: ElabContext, stmt: ast.Assign, scope: Scope, stack: tuple[str
     call = stmt.value
     assert isinstance(call, ast.Call)
     sub = inst.definition
+    if len(stack) > MAX_SUBSYSTEM_DEPTH:
+        raise LimitError(f"subsystems nest at most {MAX_SUBSYSTEM_DEPTH} deep (docs/language.md, "
+                         f"\"Limits\"): {chain_text((*stack, sub.name))}",
+                         call.func_span)
     if sub.name in stack:
         chain = " -> ".join((*stack[stack.index(sub.name):], sub.name))
         raise BlockcError(f"subsystem '{sub.name}' instantiates itself ({chain})",
@@ -200,5 +205,6 @@ def _instance(ctx: ElabContext, stmt: ast.Assign, scope: Scope, stack: tuple[str
         else:
             input_args[name] = (e, ast.render(arg.value))
     ctx.instance_outputs[inst.prefix[:-1]] = inst.outputs
-    instantiate(ctx, sub, inst.prefix, param_args, input_args, (*stack, sub.name),
-                ctx.loader.scope_of(sub))
+    with ctx.at(chain=(*ctx.chain, (sub.name, call.func_span))):
+        instantiate(ctx, sub, inst.prefix, param_args, input_args, (*stack, sub.name),
+                    ctx.loader.scope_of(sub))

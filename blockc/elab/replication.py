@@ -14,14 +14,13 @@ from dataclasses import replace
 
 from ..errors import BlockcError, Note, Span
 from ..ir import Replica
+from ..limits import MAX_INSTANCES
 from ..syntax import ast
 from .context import ElabContext
 from .lowering import lower
 from .scope import Instance, Replicated, Scope, ports_of, subsystem_called
 
-__all__ = ["declare_loop", "expand_loops", "elaborate_loop", "MAX_INSTANCES"]
-
-MAX_INSTANCES = 4096
+__all__ = ["declare_loop", "expand_loops", "elaborate_loop"]
 
 Statement = Callable[[ast.Stmt, Scope], None]
 
@@ -82,7 +81,7 @@ def expand_loops(ctx: ElabContext, scope: Scope) -> None:
                 raise BlockcError(f"a for loop has at most {MAX_INSTANCES} instances, this one "
                                   f"{n}", loop.hi.span)
         except BlockcError as exc:
-            ctx.errors.append(exc)
+            ctx.report(exc)
             continue
         for rep in reps:
             rep.indices = list(range(lo, hi + 1))
@@ -122,7 +121,7 @@ def elaborate_loop(ctx: ElabContext, stmt: ast.ForStmt, scope: Scope,
                     try:
                         statement(replace(inner, target=key, index=None), scope)
                     except BlockcError as exc:
-                        ctx.errors.append(exc)
+                        ctx.report(exc)
                         ctx.failed.add(scope.prefix + key)
     finally:
         scope.consts.pop(stmt.var, None)

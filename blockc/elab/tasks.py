@@ -12,7 +12,8 @@ from collections.abc import Callable
 
 from ..blocks.events import EVENT_BLOCKS
 from ..errors import BlockcError, Note
-from ..ir import MAX_FRAMES, Task
+from ..ir import Task
+from ..limits import MAX_FRAMES
 from ..syntax import ast
 from ..units import TIME, check_dim
 from .blockcall import block_node
@@ -76,7 +77,7 @@ def elaborate_task(ctx: ElabContext, stmt: ast.TaskStmt, scope: Scope,
                 try:
                     statement(inner, scope)
                 except BlockcError as exc:
-                    ctx.errors.append(exc)
+                    ctx.report(exc)
                     if isinstance(inner, ast.Assign):
                         ctx.failed.add(scope.prefix + inner.target)
     finally:

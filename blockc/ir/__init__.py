@@ -7,7 +7,6 @@ signals (`ctl.pi.kp`, `cyl[2].p`, `cyl[*].p`).
 """
 
 from .diagram import (
-    MAX_FRAMES,
     METHODS,
     DiagramIR,
     LogItem,
@@ -42,6 +41,6 @@ from .exprs import (
 __all__ = [
     "BOOL", "REAL", "IExpr", "Literal", "Sig", "Each", "Par", "Bin", "Un", "Fn", "Reduce",
     "PerInstance", "walk", "transform", "signals_in", "params_in", "expr_key", "render",
-    "MAX_FRAMES", "METHODS", "ParamDecl", "Node", "Task", "Replica", "LogItem", "DiagramIR",
+    "METHODS", "ParamDecl", "Node", "Task", "Replica", "LogItem", "DiagramIR",
     "Schedule", "resolve_path",
 ]

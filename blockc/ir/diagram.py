@@ -13,15 +13,12 @@ from .exprs import REAL, IExpr
 if TYPE_CHECKING:
     from ..blocks.base import Block
 
-__all__ = ["MAX_FRAMES", "METHODS", "ParamDecl", "Node", "Task", "Replica", "LogItem",
-           "DiagramIR", "Schedule", "resolve_path"]
+__all__ = ["METHODS", "ParamDecl", "Node", "Task", "Replica", "LogItem", "DiagramIR",
+           "Schedule", "resolve_path"]
 
 # The integration methods of continuous states (DiagramIR.method; codegen/methods.py emits them).
 METHODS = ("euler", "ab2", "rk2", "rk4")
 
-# The most frames a run, a task's period or its offset may count: frame numbers stay exact
-# integers as floats (t = k h) and far inside the kernel's 64-bit arithmetic.
-MAX_FRAMES = 2**53
 
 
 def resolve_path(path: str, instance_outputs: dict[str, list[str]],

@@ -14,11 +14,24 @@ __all__ = ["ExprTyper"]
 
 
 class ExprTyper:
-    def __init__(self, types: dict[str, str], param_values: Mapping[str, float | bool]):
+    """`memo`: remember each expression's type (the code generator asks for every level of
+    every expression, once all signals are typed)."""
+
+    def __init__(self, types: dict[str, str], param_values: Mapping[str, float | bool],
+                 memo: bool = False):
         self.types = types
         self.param_values = param_values
+        self._memo: dict[int, str] | None = {} if memo else None
 
     def type_of(self, e: IExpr) -> str:
+        if self._memo is None:
+            return self._type_of(e)
+        t = self._memo.get(id(e))
+        if t is None:
+            t = self._memo[id(e)] = self._type_of(e)
+        return t
+
+    def _type_of(self, e: IExpr) -> str:
         if isinstance(e, Literal):
             return BOOL if isinstance(e.value, bool) else REAL
         if isinstance(e, Sig):

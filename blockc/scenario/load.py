@@ -17,7 +17,7 @@ import yaml
 
 from ..backends import BACKENDS
 from ..errors import clip
-from ..ir import MAX_FRAMES
+from ..limits import MAX_FRAMES
 from ..syntax.source import check_path
 from ..syntax.yamldoc import AnyKey, YamlDoc, node_span
 from ..units import TIME, UnitError, check_dim, parse_quantity

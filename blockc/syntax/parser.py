@@ -14,6 +14,7 @@ from lark.exceptions import (
 )
 
 from ..errors import BlockcError, Note, SourceText, Span, clip
+from ..limits import MAX_NESTING, MAX_OPERATORS, LimitError
 from . import ast
 from .source import read_text
 
@@ -24,6 +25,8 @@ _KEYWORDS = {"diagram", "subsystem", "end", "import", "frame", "method", "param"
 # Words that begin a statement or a task only where one begins (grammar.lark)
 _CONTEXT_KEYWORDS = {"every", "offset", "on", "for", "in"}
 _BRACKETS_OPEN = {"LPAR", "LSQB"}
+# what makes a statement's tree deeper: each operator (a list or a call's arguments are flat)
+_COUNTED = {"ADD_OP", "MUL_OP", "POW_OP", "CMP_OP", "AND", "OR", "NOT"}
 _BRACKETS_CLOSE = {"RPAR", "RSQB"}
 
 
@@ -40,13 +43,24 @@ class _DropNewlinesInBrackets:
         self.open = []
         dropped_newline = False
         prev: Token | None = None
+        operators = 0  # in the statement so far
         for tok in stream:
+            if tok.type in _COUNTED:
+                operators += 1
+                if operators > MAX_OPERATORS:
+                    raise _TooLong(tok, f"a statement has at most {MAX_OPERATORS} operators "
+                                        "(docs/language.md, \"Limits\"): split it")
+            elif tok.type == "_NL" and not self.open:
+                operators = 0
             if prev is not None and _is_keyword(prev) and tok.start_pos == prev.end_pos and \
                     (tok.value[:1].isalnum() or tok.value[:1] == "_"):
                 raise _GluedWord(prev, tok)
             prev = tok
             if tok.type in _BRACKETS_OPEN:
                 self.open.append(tok)
+                if len(self.open) > MAX_NESTING:
+                    raise _TooLong(tok, f"brackets nest at most {MAX_NESTING} deep "
+                                        "(docs/language.md, \"Limits\")")
             elif tok.type in _BRACKETS_CLOSE:
                 if self.open:
                     self.open.pop()
@@ -62,6 +76,12 @@ class _DropNewlinesInBrackets:
 
 def _is_keyword(tok: Token) -> bool:
     return tok.type != "NAME" and tok.value in _KEYWORDS | _CONTEXT_KEYWORDS
+
+
+class _TooLong(Exception):
+    def __init__(self, tok: Token, message: str):
+        super().__init__(message)
+        self.token, self.message = tok, message
 
 
 class _GluedWord(Exception):
@@ -133,8 +153,10 @@ def parse_text(text: str, file: str = "<string>") -> ast.SourceFile:
         text += "\n"
     try:
         tree = _parser().parse(text)
-    except (UnexpectedInput, _NameAfterNewline, _GluedWord) as exc:
+    except (UnexpectedInput, _NameAfterNewline, _GluedWord, _TooLong) as exc:
         inside = _POSTLEX.open[-1].type if _POSTLEX.open else None
+        if isinstance(exc, _TooLong):
+            raise LimitError(exc.message, _tspan(file, exc.token)) from None
         if isinstance(exc, _GluedWord):
             word = exc.keyword.value + exc.rest.value
             raise BlockcError(
@@ -152,8 +174,8 @@ def parse_text(text: str, file: str = "<string>") -> ast.SourceFile:
     try:
         return _ToAst(file).transform(tree)
     except VisitError as exc:  # lark wraps what a rule raised: ours is the user's error
-        if isinstance(exc.orig_exc, BlockcError):
-            raise exc.orig_exc from None
+        if isinstance(exc.orig_exc, (BlockcError, RecursionError)):
+            raise exc.orig_exc from None  # a RecursionError is retried on a deep stack (limits)
         raise
 
 

@@ -8,10 +8,9 @@ import stat
 from pathlib import Path
 
 from ..errors import BlockcError, SourceText, Span, clip
+from ..limits import MAX_TEXT_BYTES
 
-__all__ = ["MAX_TEXT_BYTES", "check_path", "read_text"]
-
-MAX_TEXT_BYTES = 64 * 2**20  # a diagram, a table, a scenario: far more than any real one
+__all__ = ["check_path", "read_text"]
 
 
 def check_path(path: str | Path, what: str, span: Span | None = None) -> Path:

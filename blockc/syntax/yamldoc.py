@@ -47,6 +47,17 @@ def yaml_error(exc: yaml.YAMLError, text: str, fname: str, what: str,
     return BlockcError(f"invalid YAML in {what}: {exc}", span)
 
 
+def compose(text: str, fname: str, what: str, span: Span | None = None) -> yaml.Node | None:
+    """yaml.compose with the safe loader; a document nested deeper than PyYAML's recursive
+    composer can follow (about a thousand levels, far beyond any real file) is a located error,
+    not a RecursionError."""
+    try:
+        return yaml.compose(text, Loader=yaml.SafeLoader)
+    except RecursionError:
+        raise BlockcError(f"{what} {fname} nests too deeply (YAML nested more than about "
+                          f"a thousand levels)", span or Span(fname, 1, 1)) from None
+
+
 class YamlDoc:
     """The parsed YAML with the position of every node, for located messages."""
 
@@ -54,7 +65,7 @@ class YamlDoc:
         self.path = path
         text = read_text(path, what)
         try:
-            self.root = yaml.compose(text, Loader=yaml.SafeLoader)
+            self.root = compose(text, str(path), what)
         except yaml.YAMLError as exc:
             raise yaml_error(exc, text, str(path), f"{what} {path}") from None
 
