@@ -11,16 +11,17 @@ import os
 import time
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
 from .backends.base import Backend
 from .backends.sim import SIM
 from .blocks.io import IMAGE_SIZE, N_ANALOG, N_DIGITAL, channel_name, image_slot, input_slot
-from .build.cache import load_generated
-from .build.front import Options, compile_front
+from .build.cache import is_compiled, last_compile_time, load_generated, record_compile_time
+from .build.front import Compiled, Options, compile_front
 from .build.sources import Source, SystemSource
-from .codegen.hooks import NO_HOOKS, KernelHooks
+from .codegen.hooks import SIM_HOOKS, KernelHooks
 from .codegen.module import GeneratedModule
 from .elab.consteval import ParamEvaluator
 from .errors import BlockcError, SimulationError, clip, did_you_mean
@@ -34,6 +35,31 @@ __all__ = ["Program", "Result", "compile_file", "compile_string", "compile_syste
 ParamValue = float | int | bool | str | Quantity
 
 
+class CompileWatcher(Protocol):
+    """Told when a program's machine code is compiled rather than loaded from the cache (the
+    command line shows it: a cold compile of the paper's system takes a minute or more)."""
+
+    def started(self, what: str, size: str, last: float | None) -> None:
+        """`what` (the diagram's name) of `size` starts compiling; it took `last` s before."""
+        ...
+
+    def finished(self, seconds: float) -> None:
+        ...
+
+
+def _JIT_DISABLED() -> bool:  # plain-Python mode (NUMBA_DISABLE_JIT=1): nothing to compile
+    return os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
+
+
+def _source_key(source: Source) -> str:
+    """What a compile time is remembered by: the file(s), or the text's name."""
+    if isinstance(source, SystemSource):
+        return source.describe()
+    if isinstance(source, tuple):
+        return f"text:{source[1]}"
+    return str(Path(source).resolve())
+
+
 def _hardware_hooks() -> KernelHooks:
     from .backends.hw.exchange import HOOKS  # loads libc's bindings: only for such a program
 
@@ -45,11 +71,12 @@ class Program:
 
     def __init__(self, source: Source, params: Mapping[str, ParamValue] | None = None, *,
                  method: str | None = None, log: list[str] | None = None,
-                 frame: float | None = None, loops: bool = True, hardware: bool = False):
+                 frame: float | None = None, loops: bool = True, hardware: bool = False,
+                 progress: CompileWatcher | None = None):
         self._source = source
         self._hardware = hardware
         self.options = Options(method=method, log=tuple(log) if log else None, frame=frame,
-                               loops=loops, hooks=_hardware_hooks() if hardware else NO_HOOKS)
+                               loops=loops, hooks=_hardware_hooks() if hardware else SIM_HOOKS)
         self.overrides = {k: quantity(k, v) for k, v in (params or {}).items()}
         t0 = time.perf_counter()
         front = compile_front(source, self.overrides, self.options)
@@ -60,7 +87,23 @@ class Program:
         self.module, self.module_path = load_generated(self.generated.source)
         self.kernel = self.module.run
         self._P = self._bind({})
-        self._warm_up()
+        cold = not _JIT_DISABLED() and not is_compiled(self.module_path)
+        key = _source_key(source)
+        shown = progress if cold else None
+        if shown is not None:
+            states = sum(1 for n in self.ir.nodes for st in n.block.states(n)
+                         if st.kind != "temp")
+            lines = self.generated.source.count("\n")
+            shown.started(self.ir.name, f"{len(self.ir.nodes)} blocks, {states} states, "
+                                        f"{lines} lines of Python", last_compile_time(key))
+        t1 = time.perf_counter()
+        try:
+            self._warm_up()
+        finally:
+            if shown is not None:
+                shown.finished(time.perf_counter() - t1)
+        if cold and is_compiled(self.module_path):
+            record_compile_time(key, time.perf_counter() - t1)
         self.compile_time = time.perf_counter() - t0
 
     def _warm_up(self) -> None:
@@ -85,6 +128,12 @@ class Program:
     def source(self) -> str:
         """The generated Python module (what `blockc codegen` prints)."""
         return self.generated.source
+
+    @property
+    def content_hash(self) -> str:
+        """The hash of the generated module (its cache name): it changes with the diagram, its
+        compile options and blockc's own code, not with the values of tunable parameters."""
+        return self.module_path.stem.removeprefix("blockc_")
 
     @property
     def frame(self) -> float:
@@ -168,14 +217,17 @@ class Program:
     def run(self, duration: float | str, *, frame: float | str | None = None,
             params: Mapping[str, ParamValue] | None = None, decimate: int = 1,
             inputs: Mapping[str, float | bool] | None = None,
-            link: Backend | None = None) -> Result:
+            link: Backend | None = None, backend: Backend | None = None) -> Result:
         """Run from t = 0 to t = duration (inclusive) at the fixed frame; log every `decimate`
         frames. `inputs` holds the input image for the run (`{"AI3": 2.5}`). `link` (an open
         I/O link of the hardware backend, for a program compiled with `hardware=True`)
         exchanges the images with an I/O unit at every frame; without it the run is on the
-        sim backend. Raises SimulationError (with `.result` holding the log so far) on a
-        fault."""
-        backend = SIM if link is None else link
+        sim backend; `backend` is any backend, such as a `SimBackend()` whose `stop()` another
+        thread may call to end the run at a frame boundary (`result.run_info.stopped_at`).
+        Raises SimulationError (with `.result` holding the log so far) on a fault."""
+        if link is not None and backend is not None:
+            raise BlockcError("give run() a link= or a backend=, not both")
+        backend = backend or link or SIM
         if getattr(backend, "hooks", None) != self.hooks:
             raise BlockcError(self._wrong_backend(link))
         params = dict(params or {})
@@ -187,7 +239,7 @@ class Program:
             program = self._recompiled({**self.overrides, **params},
                                        h if h != self.ir.frame else self.options.frame)
             return program.run(duration, frame=frame, params=params, decimate=decimate,
-                               inputs=inputs, link=link)
+                               inputs=inputs, backend=backend)
         T = seconds("duration", duration, allow_zero=True)
         if isinstance(decimate, bool) or not isinstance(decimate, int) or \
                 not 1 <= decimate <= MAX_FRAMES:
@@ -203,6 +255,9 @@ class Program:
         LOG = np.empty((rows, len(self.log_names) + 1), dtype=np.float64)
         IN, OUT = self.input_image(inputs), np.zeros(self.image_size)
         CHK = np.zeros(max(1, len(self.generated.checks)))
+        watch = getattr(backend, "watch", None)  # a backend that shows a run's progress
+        if watch is not None:
+            watch(LOG)
         extra = backend.kernel_args(n_frames, h)
         t0 = time.perf_counter()
         done, n_log, status = self.kernel(P, self.generated.table_data, self.generated.int_data,
@@ -222,7 +277,7 @@ class Program:
 
     def _wrong_backend(self, link) -> str:
         """Why `link` (or no link) is not the backend this program is compiled for."""
-        if self.hooks is NO_HOOKS:
+        if self.hooks is SIM_HOOKS:
             return ("an I/O link needs a hardware kernel: this program is compiled for the sim "
                     "backend; compile it with hardware=True")
         if link is None:
@@ -255,17 +310,32 @@ class Program:
     # ---- listings
     def dump(self) -> str:
         """A deterministic text dump of the elaborated IR and the schedule (golden tests)."""
-        ir, sched = self.ir, self.schedule
-        lines = [f"diagram {ir.name}", f"frame {ir.frame!r} s", f"method {ir.method}", "params:"]
-        lines += [f"  {n} = {ir.param_values[n]!r}" + ("  (structural)" if n in ir.structural
-                                                       else "") for n in ir.params]
-        lines.append("order:")
-        path = {n.id for n in sched.path}
-        for n in sched.order:
-            flags = " [path]" if n.id in path else ""
-            lines.append(f"  {n.name}: {n.kind} -> {sched.types[n.name]}{flags}    # {n.text}")
-        lines.append(f"log: {', '.join(self.log_labels)}")
-        return "\n".join(lines) + "\n"
+        return dump_text(self.ir, self.schedule, self.log_labels)
+
+
+def dump_text(ir: DiagramIR, sched: Schedule, log_labels: list[str]) -> str:
+    """The dump of `blockc dump` and `Program.dump`."""
+    lines = [f"diagram {ir.name}", f"frame {ir.frame!r} s", f"method {ir.method}", "params:"]
+    lines += [f"  {n} = {ir.param_values[n]!r}" + ("  (structural)" if n in ir.structural
+                                                   else "") for n in ir.params]
+    lines.append("order:")
+    path = {n.id for n in sched.path}
+    for n in sched.order:
+        flags = " [path]" if n.id in path else ""
+        lines.append(f"  {n.name}: {n.kind} -> {sched.types[n.name]}{flags}    # {n.text}")
+    lines.append(f"log: {', '.join(log_labels)}")
+    return "\n".join(lines) + "\n"
+
+
+def listing(path: str | Path, params: Mapping[str, ParamValue] | None = None, *,
+            method: str | None = None, log: list[str] | None = None, loops: bool = True,
+            hardware: bool = False) -> Compiled:
+    """The front half of a compile, without machine code: the IR, the schedule and the
+    generated module (what `blockc codegen` and `blockc dump` print, in a second)."""
+    options = Options(method=method, log=tuple(log) if log else None, loops=loops,
+                      hooks=_hardware_hooks() if hardware else SIM_HOOKS)
+    return compile_front(Path(path), {k: quantity(k, v) for k, v in (params or {}).items()},
+                         options)
 
 
 def _check_log_size(rows: int, columns: int) -> None:
@@ -291,16 +361,19 @@ def _bytes(n: float) -> str:
 
 
 def compile_file(path: str | Path, *, method: str | None = None, log: list[str] | None = None,
-                 loops: bool = True, hardware: bool = False, **params: ParamValue) -> Program:
+                 loops: bool = True, hardware: bool = False,
+                 progress: CompileWatcher | None = None, **params: ParamValue) -> Program:
     """Compile a .blk file; keyword arguments override parameters (`kp=2.0`, `m="2 kg"`).
     `loops=False` emits each instance of a for loop as its own code (same numbers);
     `hardware=True` compiles it for the hardware backend (run it with `link=`)."""
-    return Program(Path(path), params, method=method, log=log, loops=loops, hardware=hardware)
+    return Program(Path(path), params, method=method, log=log, loops=loops, hardware=hardware,
+                   progress=progress)
 
 
 def compile_system(plant: str | Path, controller: str | Path, *, method: str | None = None,
                    log: list[str] | None = None, loops: bool = True,
-                   disconnected: tuple[str, ...] = (), **params: ParamValue) -> Program:
+                   disconnected: tuple[str, ...] = (), progress: CompileWatcher | None = None,
+                   **params: ParamValue) -> Program:
     """A plant and a controller in one run loop (the sim backend, blockc/passes/merge.py):
     names and parameters get the prefixes `plant.` and `ctl.`, and each channel one drives on
     its outputs the other reads on the same input channel one frame later. Keyword arguments
@@ -308,7 +381,7 @@ def compile_system(plant: str | Path, controller: str | Path, *, method: str | N
     `disconnected` leaves inputs unwired (`("ctl.AI2",)`: a dead pressure channel)."""
     source = SystemSource((("plant", Path(plant)), ("ctl", Path(controller))),
                           tuple(disconnected))
-    return Program(source, params, method=method, log=log, loops=loops)
+    return Program(source, params, method=method, log=log, loops=loops, progress=progress)
 
 
 def compile_string(text: str, name: str = "<string>", *, method: str | None = None,

@@ -31,8 +31,8 @@ outputs:
 summary:
   demand: ctl.demand
   response: ctl.torque
-  rise: [10, 20]
-  holds: [[5, 10], [25, 35], [55, 60]]
+  rise: [ctl.up_start, ctl.up_end]                 # windows follow the ramp's parameters
+  holds: [[5, ctl.up_start], [ctl.up_end + 5 s, ctl.down_start], [ctl.down_end + 5 s, 60]]
   burn_error: [["ctl.an[0].d90", ctl.d90_set], ["ctl.an[1].d90", ctl.d90_set],
                ["ctl.an[2].d90", ctl.d90_set], ["ctl.an[3].d90", ctl.d90_set]]
   ranges: {ctl.spark: deg, "plant.cyl[0].phi": afr}

@@ -9,13 +9,15 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+import json
 import os
 import sys
 import tempfile
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["cache_dir", "load_generated", "module_path"]
+__all__ = ["cache_dir", "content_hash", "is_compiled", "last_compile_time", "load_generated",
+           "module_path", "record_compile_time"]
 
 
 def cache_dir() -> Path:
@@ -27,9 +29,13 @@ def cache_dir() -> Path:
     return Path(base) / "blockc"
 
 
+def content_hash(source: str) -> str:
+    """What names a generated module: the same diagram, options and blockc give the same."""
+    return hashlib.sha256(source.encode("utf-8")).hexdigest()[:24]
+
+
 def module_path(source: str) -> Path:
-    digest = hashlib.sha256(source.encode("utf-8")).hexdigest()[:24]
-    return cache_dir() / f"blockc_{digest}.py"
+    return cache_dir() / f"blockc_{content_hash(source)}.py"
 
 
 def load_generated(source: str) -> tuple[ModuleType, Path]:
@@ -49,3 +55,39 @@ def load_generated(source: str) -> tuple[ModuleType, Path]:
     sys.modules[name] = module
     spec.loader.exec_module(module)
     return module, path
+
+
+def is_compiled(path: Path) -> bool:
+    """Whether numba's cache beside the generated module holds its machine code (a start from
+    it takes a second, a compile can take a minute)."""
+    return any((path.parent / "__pycache__").glob(f"{path.stem}.*.nbi"))
+
+
+_TIMES = "compile_times.json"  # the last compile time of each source, for progress messages
+
+
+def last_compile_time(source_key: str) -> float | None:
+    try:
+        value = json.loads((cache_dir() / _TIMES).read_text(encoding="utf-8")).get(source_key)
+    except (OSError, ValueError, AttributeError):
+        return None
+    return float(value) if isinstance(value, int | float) else None
+
+
+def record_compile_time(source_key: str, seconds: float) -> None:
+    """Best effort: a cache directory that cannot be written only loses the figure."""
+    path = cache_dir() / _TIMES
+    try:
+        times = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(times, dict):
+            times = {}
+    except (OSError, ValueError):
+        times = {}
+    times[source_key] = round(seconds, 1)
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp_", suffix=".json")
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            json.dump(times, f)
+        os.replace(tmp, path)
+    except OSError:
+        pass

@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..codegen.hooks import NO_HOOKS, KernelHooks
+from ..codegen.hooks import SIM_HOOKS, KernelHooks
 from ..codegen.module import GeneratedModule
 from ..errors import BlockcError, SourceText, did_you_mean
 from ..ir import DiagramIR, Schedule
@@ -39,7 +39,7 @@ class Options:
     log: tuple[str, ...] | None = None  # the signals to record, instead of the log statements
     frame: float | None = None  # the frame, instead of the diagram's (s)
     loops: bool = True  # a for loop's instances as one loop of the generated code
-    hooks: KernelHooks = NO_HOOKS  # what the backend the kernel is for adds to its frame
+    hooks: KernelHooks = SIM_HOOKS  # what the backend the kernel is for adds to its frame
 
 
 @dataclass

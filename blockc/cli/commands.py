@@ -20,9 +20,11 @@ SCENARIO_SUFFIXES = (".yaml", ".yml")
 
 def _program(args: argparse.Namespace, hardware: bool = False):
     from ..program import Program
+    from .progress import CompileProgress
 
     return Program(Path(args.file), set_pairs(args.set), method=args.method,
-                   log=log_list(args.log), loops=not args.unroll, hardware=hardware)
+                   log=log_list(args.log), loops=not args.unroll, hardware=hardware,
+                   progress=None if getattr(args, "quiet", False) else CompileProgress())
 
 
 def _check_out(args: argparse.Namespace) -> None:
@@ -47,11 +49,25 @@ def run(args: argparse.Namespace) -> int:
     _check_out(args)
     if args.backend not in (None, "sim"):
         return _run_on_link(args)
+    from ..backends.sim import SimBackend
+    from ..backends.stopping import run_stoppable
+    from ..units import seconds
+    from .progress import RunProgress
+
     program = _program(args)
+    inputs = pairs(args.input, "--input", "AI3=2.5")
+    duration = seconds("duration", args.duration or "10s", allow_zero=True)
+    sim = SimBackend(watched=not args.quiet)
+    shown = RunProgress(program.ir.name, duration, sim.simulated) if not args.quiet else None
     try:
-        inputs = pairs(args.input, "--input", "AI3=2.5")
-        result = program.run(args.duration or "10s", frame=args.frame, decimate=args.decimate,
-                             inputs=inputs)
+        outcome = run_stoppable(
+            lambda: program.run(duration, frame=args.frame, decimate=args.decimate,
+                                inputs=inputs, backend=sim), sim.stop, shown)
+    finally:
+        if shown is not None:
+            shown.end()
+    try:
+        result = outcome.get()
     except SimulationError as exc:
         if args.out:
             exc.result.save(args.out)
@@ -59,6 +75,8 @@ def run(args: argparse.Namespace) -> int:
         raise
     if args.out:
         result.save(args.out)
+    if outcome.signal:
+        return _stopped(args, result, outcome.signal)
     if not args.quiet:
         h_us = result.frame * 1e6
         print(f"{program.ir.name}: {result.frames} frames of {h_us:g} us "
@@ -71,6 +89,17 @@ def run(args: argparse.Namespace) -> int:
         if args.out:
             print(f"wrote {args.out} ({len(result)} rows, {len(result.names) + 1} columns)")
     return 0
+
+
+def _stopped(args: argparse.Namespace, result, name: str) -> int:
+    """A run that a signal ended at a frame boundary: what it kept, and 128 + the signal."""
+    import signal
+
+    kept = f"; wrote {args.out} ({len(result)} rows)" if args.out else ""
+    print(f"{result.diagram}: stopped by {name} at t = {result.frames * result.frame:.9g} s "
+          f"(frame {result.frames}); the log up to t = "
+          f"{(result.frames - 1) * result.frame:.9g} s is kept{kept}", file=sys.stderr)
+    return 128 + signal.Signals[name].value
 
 
 def _run_on_link(args: argparse.Namespace) -> int:
@@ -105,13 +134,23 @@ def rig(args: argparse.Namespace) -> int:
     return run_on_link(args, program, link, priority, setup)
 
 
+def _listing(args: argparse.Namespace):
+    from ..program import listing
+
+    return listing(args.file, set_pairs(args.set), method=args.method, log=log_list(args.log),
+                   loops=not args.unroll)
+
+
 def codegen(args: argparse.Namespace) -> int:
-    sys.stdout.write(_program(args).source)
+    sys.stdout.write(_listing(args).generated.source)
     return 0
 
 
 def dump(args: argparse.Namespace) -> int:
-    sys.stdout.write(_program(args).dump())
+    from ..program import dump_text
+
+    front = _listing(args)
+    sys.stdout.write(dump_text(front.ir, front.schedule, front.log_labels))
     return 0
 
 

@@ -40,8 +40,11 @@ def run_scenario(args: argparse.Namespace) -> int:
         n = len(scn.seeds[:args.runs] if args.runs else scn.seeds)
         print(f"{scn.name}: {scn.plant.name} + {scn.controller.name} on the {scn.backend} "
               f"backend, {_count(n, 'run')}")
-    exp = experiment.run(scn, duration=duration, runs=args.runs, progress=not args.quiet)
-    if not args.quiet:
+    from .progress import CompileProgress
+
+    exp = experiment.run(scn, duration=duration, runs=args.runs, progress=not args.quiet,
+                         compiling=None if args.quiet else CompileProgress())
+    if not args.quiet and exp.results:
         frames = sum(r.frames for r in exp.results.values())
         per_frame = sum(r.wall_time for r in exp.results.values()) / max(frames, 1) * 1e6
         first = next(iter(exp.results.values()))
@@ -54,9 +57,16 @@ def run_scenario(args: argparse.Namespace) -> int:
             for r in exp.results.values():
                 print(run_report.text(r.run_info.report), end="")
         print(experiment.table(exp.rows), end="")
-        print(f"wrote {len(exp.files)} files to {scn.out_dir}")
+    if not args.quiet or exp.stopped:
+        print(f"wrote {len(exp.files)} files to {scn.out_dir} (listed in "
+              f"{experiment.manifest_path(scn).name})")
     if exp.stopped:
-        print(f"{scn.name}: stopped by {exp.stopped} after {_count(len(exp.results), 'run')} "
-              f"(the last one up to the stop); the logs are written", file=sys.stderr)
+        cut = sum(experiment.was_stopped(r) for r in exp.results.values())
+        complete = len(exp.results) - cut
+        asked = len(exp.seeds)
+        print(f"{scn.name}: stopped by {exp.stopped}: {complete} of {asked} runs complete, "
+              f"{cut} stopped part-way (its log up to the stop), "
+              f"{asked - len(exp.results)} not run; the logs, the summary of the complete runs "
+              f"and the manifest are written", file=sys.stderr)
         return 128 + signal.Signals[exp.stopped].value
     return 0

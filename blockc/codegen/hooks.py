@@ -1,7 +1,9 @@
 """What a backend adds to the generated frame (docs/design.md, "Backends").
 
-A kernel is compiled for one backend. The sim backend adds nothing: its kernel takes no argument
-and makes no call that a run without hardware does not need. The hardware backend adds an
+A kernel is compiled for one backend. The sim backend adds one test per frame: a stop flag
+(`STOP`, set by Ctrl-C from the caller's thread) that ends the run at a frame boundary with the
+log up to there; it makes no call. It costs under a percent of spring_pi's frame
+(bench/RESULTS.md, "Issue 13"). The hardware backend adds an
 argument (its link's arrays) and calls at the start and the end of each frame. `KernelHooks` is
 that contract as data: the code generator emits the lines where they belong and knows nothing
 of what they do.
@@ -12,12 +14,15 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-__all__ = ["COMPLETED", "KernelHooks", "NO_HOOKS"]
+__all__ = ["COMPLETED", "STOPPED", "KernelHooks", "SIM_HOOKS"]
 
 # The status of a run that did all its frames. A status >= 0 is the index of the first
 # non-finite state check (a fault); a status below COMPLETED is a backend's own reason to stop,
 # set by its `frame_start` lines.
 COMPLETED = -1
+# The status of a run that a stop request (Ctrl-C, SIGTERM) ended at a frame boundary, on every
+# backend: the frames before it are done and logged.
+STOPPED = -4
 
 
 @dataclass(frozen=True)
@@ -42,4 +47,18 @@ class KernelHooks:
     idle_args: Callable[[], tuple] = field(default=tuple, compare=False, repr=False)
 
 
-NO_HOOKS = KernelHooks("sim")
+def _no_stop() -> tuple:
+    import numpy as np
+
+    return (np.zeros(1, dtype=np.int64),)
+
+
+SIM_HOOKS = KernelHooks(
+    backend="sim",
+    args=("STOP",),
+    frame_start=("if STOP[0] != 0:  # a stop request (Ctrl-C): end at this frame boundary",
+                 f"    status = {STOPPED}",
+                 "    break"),
+    doc=f"STOP[0] != 0 ends the run before the next frame, with status {STOPPED}.",
+    idle_args=_no_stop,
+)

@@ -19,7 +19,7 @@ from ..runtime import HELPERS
 from ..version import __version__, build_id
 from .emitter import Emitter, safe_comment
 from .exprs import IntTable, SlotTable
-from .hooks import COMPLETED, NO_HOOKS, KernelHooks
+from .hooks import COMPLETED, SIM_HOOKS, KernelHooks
 from .layout import Layout, Loop
 from .methods import ContinuousUpdate
 
@@ -355,7 +355,7 @@ class _Gen:
 
 
 def generate(ir: DiagramIR, sched: Schedule, log_names: list[str],
-             hooks: KernelHooks = NO_HOOKS) -> GeneratedModule:
+             hooks: KernelHooks = SIM_HOOKS) -> GeneratedModule:
     """The module of one kernel: `ir` in the order of `sched`, logging `log_names`, with what
     the backend it is compiled for adds (`hooks`)."""
     return _Gen(ir, sched, log_names, hooks).generate()

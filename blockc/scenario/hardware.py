@@ -82,16 +82,22 @@ class HardwareRuns:
 
     parallel = False  # a hardware run has the machine to itself
 
-    def __init__(self, scn: Scenario, notify: Callable[[str], None] | None = None) -> None:
+    def __init__(self, scn: Scenario, notify: Callable[[str], None] | None = None,
+                 progress=None) -> None:
         from ..program import Program
 
         self.scn = scn
         self.notify = notify or (lambda text: None)
-        self.program = Program(scn.controller, log=of_part(scn.log, "ctl"), hardware=True)
+        self.program = Program(scn.controller, log=of_part(scn.log, "ctl"), hardware=True,
+                               progress=progress)
         self.program.check_params(_of_part(scn.params, "ctl"))
 
     def stopped(self, result: Result) -> str | None:
         return result.run_info.report.get("stopped")
+
+    def param_values(self) -> dict[str, float]:
+        """The controller's (the plant is compiled by its rig, run by run)."""
+        return {f"ctl.{name}": value for name, value in self.program.params.items()}
 
     def run(self, duration: float, params: dict[str, object]) -> Result:
         """One run: the rig emulator for the plant, the controller on its link; the merged

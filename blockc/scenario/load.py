@@ -21,6 +21,7 @@ from ..limits import MAX_FRAMES
 from ..syntax.source import check_path
 from ..syntax.yamldoc import AnyKey, YamlDoc, node_span
 from ..units import TIME, UnitError, check_dim, parse_quantity
+from .windows import window_bounds
 
 __all__ = ["Scenario", "load"]
 
@@ -208,8 +209,15 @@ def load(path: str | Path) -> Scenario:
                                      f"'{plot}'")
     summary: dict[str, Any] = {}
     if "summary" in get:
-        summary = {k: doc.value(v) for k, (_, v) in
-                   doc.mapping(get["summary"], "summary", SUMMARY_KEYS).items()}
+        for k, (_, v) in doc.mapping(get["summary"], "summary", SUMMARY_KEYS).items():
+            if k == "rise":
+                summary[k] = window_bounds(doc, v, "rise")
+            elif k == "holds":
+                if not isinstance(v, yaml.SequenceNode):
+                    raise doc.fail(v, "'holds' is a list of windows [from, to]")
+                summary[k] = [window_bounds(doc, item, "holds") for item in v.value]
+            else:
+                summary[k] = doc.value(v)
     return Scenario(
         path=doc.path, name=_text(doc, "name", get["name"]),
         plant=_file(doc, "plant", get["plant"]),

@@ -13,16 +13,22 @@ import os
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
+from ..backends.stopping import run_stoppable
 from ..errors import BlockcError
 from ..results import Result
 from .load import Scenario
+from .outputs import manifest_path, remove_earlier, was_stopped, write_manifest
 from .summary import composite, summarize, table, write_summary
+from .windows import bounds_of, check_bounds, resolved
 
-__all__ = ["Experiment", "Runs", "SimRuns", "run", "table"]
+if TYPE_CHECKING:
+    from ..program import CompileWatcher
+
+__all__ = ["Experiment", "Runs", "SimRuns", "manifest_path", "run", "table", "was_stopped"]
 
 
 @dataclass
@@ -33,7 +39,8 @@ class Experiment:
     files: list[Path]
     wall: float  # seconds for all the runs (compile excluded)
     compile_time: float
-    stopped: str | None = None  # the signal that stopped a hardware run (the rest not run)
+    stopped: str | None = None  # the signal that stopped the runs (the rest not run)
+    seeds: list[int] = field(default_factory=list)  # the runs asked for
 
 
 class Runs(Protocol):
@@ -49,28 +56,48 @@ class Runs(Protocol):
         """The signal that stopped a run before its end (then no further run is made)."""
         ...
 
+    @property
+    def program(self):
+        """The compiled program the runs share (for its content hash)."""
+        ...
+
+    def param_values(self) -> dict[str, float]:
+        """The system's parameters by their scenario names (`ctl.up_start`), SI values."""
+        ...
+
 
 class SimRuns:
-    """The sim backend: plant and controller in one compiled system, runs in threads."""
+    """The sim backend: plant and controller in one compiled system, runs in threads. A stop
+    (Ctrl-C) ends the runs in progress at their next frame and starts no other."""
 
     parallel = True
 
-    def __init__(self, scn: Scenario) -> None:
+    def __init__(self, scn: Scenario, progress: CompileWatcher | None = None) -> None:
+        from ..backends.sim import SimBackend
         from ..program import compile_system
 
         self.scn = scn
+        self.backend = SimBackend()
         # the parameters are given to each run, not to the compile: the compiled system (and
         # its cache entry) is the same for every scenario of this plant, controller and log
         self.program = compile_system(scn.plant, scn.controller, log=scn.log,
-                                      disconnected=tuple(scn.disconnect))
+                                      disconnected=tuple(scn.disconnect), progress=progress)
         self.program.check_params(scn.params)  # a wrong name fails once, before any run
 
-    def run(self, duration: float, params: dict[str, object]) -> Result:
+    def run(self, duration: float, params: dict[str, object]) -> Result | None:
+        if self.backend.stopping:
+            return None  # not started: the scenario is stopping
         return self.program.run(duration, frame=self.scn.frame, params=params,
-                                decimate=self.scn.decimate)
+                                decimate=self.scn.decimate, backend=self.backend)
 
     def stopped(self, result: Result) -> str | None:
-        return None  # Ctrl-C interrupts the whole scenario (issue 13 keeps its logs)
+        return None  # the signal is taken for all the runs at once (run_stoppable)
+
+    def stop(self) -> None:
+        self.backend.stop()
+
+    def param_values(self) -> dict[str, float]:
+        return self.program.params
 
 
 def _progress(done: int, total: int, started: float, stream) -> None:
@@ -86,9 +113,11 @@ def _progress(done: int, total: int, started: float, stream) -> None:
 
 
 def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None,
-        progress: bool = True, workers: int | None = None) -> Experiment:
+        progress: bool = True, workers: int | None = None,
+        compiling: CompileWatcher | None = None) -> Experiment:
     """Compile the scenario's program and run it once per seed; write the logs, the picture
-    and the summary into the scenario's output directory."""
+    and the summary into the scenario's output directory. `compiling` is told when a compile
+    starts and ends (the command line shows it)."""
     stream = sys.stderr if progress else None
 
     def say(text: str) -> None:
@@ -98,12 +127,15 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
 
     t0 = time.perf_counter()
     if scn.backend == "sim":
-        backend_runs: Runs = SimRuns(scn)
+        backend_runs: Runs = SimRuns(scn, compiling)
     else:
         from .hardware import HardwareRuns
 
-        backend_runs = HardwareRuns(scn, notify=say)
+        backend_runs = HardwareRuns(scn, notify=say, progress=compiling)
     compile_time = time.perf_counter() - t0
+    # a window's parameter is checked before any run, located where the scenario names it
+    defaults = backend_runs.param_values()
+    check_bounds(bounds_of(scn.summary), defaults)
     seeds = scn.seeds[:runs] if runs else scn.seeds
     T = duration if duration is not None else scn.duration
 
@@ -114,14 +146,25 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
     started = time.perf_counter()
     results: dict[int, Result] = {}
     stopped = None
-    if backend_runs.parallel:
+    if isinstance(backend_runs, SimRuns):
+        sim = backend_runs.backend
         n_workers = workers or min(len(seeds), os.cpu_count() or 1)
-        with ThreadPoolExecutor(max_workers=n_workers) as pool:
-            futures = {seed: pool.submit(one, seed) for seed in seeds}
-            for i, seed in enumerate(seeds, start=1):
-                results[seed] = futures[seed].result()
-                if stream is not None:
-                    _progress(i, len(seeds), started, stream)
+
+        def all_runs() -> None:
+            with ThreadPoolExecutor(max_workers=n_workers) as pool:
+                futures = {seed: pool.submit(one, seed) for seed in seeds}
+                for i, seed in enumerate(seeds, start=1):
+                    result = futures[seed].result()
+                    if result is not None:
+                        results[seed] = result
+                    if stream is not None and not sim.stopping:
+                        _progress(i, len(seeds), started, stream)
+
+        stopped_by = run_stoppable(all_runs, sim.stop)
+        stopped_by.get()
+        stopped = stopped_by.signal
+        if stopped and stream is not None:
+            stream.write("\n")
     else:
         # one run at a time, from this thread: Ctrl-C stops the run in progress at a frame
         # boundary, and the runs so far are kept
@@ -138,13 +181,20 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
     except OSError as exc:
         raise BlockcError(f"cannot create the output directory {scn.out_dir}: "
                           f"{exc.strerror}") from None
+    remove_earlier(scn)
     files = []
     for seed, r in results.items():
         path = scn.out_dir / f"{scn.name}_seed{seed}.npz"
         r.save(path)
         files.append(path)
-    rows = summarize(scn, results)
+    # a run that a stop cut short keeps its log, but is not measured beside complete ones
+    complete = {seed: r for seed, r in results.items() if not was_stopped(r)}
+    program = backend_runs.program
+    rows = summarize(scn, complete, resolved(scn.summary, defaults, scn.params))
     files += write_summary(scn, rows)
-    if scn.plot:
+    if scn.plot and results:
         files.append(composite(scn, results))
-    return Experiment(scn, results, rows, files, wall, compile_time, stopped)
+    files.append(write_manifest(scn, seeds=seeds, results=results, files=files,
+                                content_hash=program.content_hash,
+                                stopped=stopped, duration=T))
+    return Experiment(scn, results, rows, files, wall, compile_time, stopped, list(seeds))

@@ -25,10 +25,13 @@ def _fmt(x: float, digits: int = 2) -> str:
     return "-" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
 
 
-def summarize(scn: Scenario, results: dict[int, Result]) -> list[dict[str, str]]:
+def summarize(scn: Scenario, results: dict[int, Result],
+              summary: dict | None = None) -> list[dict[str, str]]:
     """One row per run: rise time and lag of the ramp, overshoot, the steady error in the holds,
-    each cylinder's burn-duration error, and the ranges of the listed signals."""
-    s = scn.summary
+    each cylinder's burn-duration error, and the ranges of the listed signals. `summary` is the
+    scenario's with its windows in seconds (scenario/windows.py); by default the scenario's
+    own, whose windows must then be numbers."""
+    s = summary if summary is not None else scn.summary
     if not s:
         return []
     rows = []

@@ -70,8 +70,9 @@ class YamlDoc:
             raise yaml_error(exc, text, str(path), f"{what} {path}") from None
 
     def fail(self, node: yaml.Node | None, message: str) -> BlockcError:
-        if node is None:
-            return BlockcError(f"{self.path}: {message}")
+        if node is None:  # no node to point at (an empty document): the file's first line
+            empty = " (the file is empty)" if getattr(self, "root", None) is None else ""
+            return BlockcError(message + empty, Span(str(self.path), 1, 1))
         return BlockcError(message, node_span(str(self.path), node))
 
     def value(self, node: yaml.Node) -> Any:

@@ -54,7 +54,7 @@ def test_a_closed_pipe_ends_the_output_quietly_and_the_file_is_written(tmp_path:
     proc.stdout.close()  # nobody reads the output
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=300) == 0, err
-    assert err == ""
+    assert "Traceback" not in err and "error" not in err, err  # (a cold start says it compiles)
     assert np.load(out_file)["x"].shape == (1001,)  # the log was written before any output
 
 
@@ -79,7 +79,7 @@ def test_codegen_prints_the_module_with_source_comments() -> None:
     out = blockc_cli("codegen", str(EXAMPLES / "spring_pi.blk"))
     assert out.returncode == 0, out.stderr
     # the sim backend's kernel: no argument or call of the hardware backend's
-    signature = "def run(P, TD, TI, h, n_frames, decim, LOG, IN, OUT, CHK):"
+    signature = "def run(P, TD, TI, h, n_frames, decim, LOG, IN, OUT, CHK, STOP):"
     assert signature in out.stdout
     assert "# i = DINT(ki * e)    [DINT @ spring_pi:12:7]" in out.stdout
     assert "    p3 = P[3]  # m\n" in out.stdout  # a parameter slot's name beside it
@@ -143,3 +143,53 @@ def test_run_unrolled_gives_the_same_log(tmp_path: Path) -> None:
     assert logs[0].files == logs[1].files and len(logs[0].files) > 5
     for name in logs[0].files:
         np.testing.assert_array_equal(logs[0][name], logs[1][name])
+
+
+def test_ctrl_c_stops_a_sim_run_at_a_frame_boundary_with_its_log_written(tmp_path: Path,
+                                                                          spring_pi) -> None:
+    """A run of a day simulated, SIGINT once it runs: exit 130, the log up to the stop is
+    written, and it is the same run's rows as an uninterrupted one."""
+    import signal
+
+    out_file = tmp_path / "run.npz"
+    proc = subprocess.Popen([sys.executable, "-m", "blockc", "run", str(EXAMPLES / "spring_pi.blk"),
+                             "--duration", "100000s", "--decimate", "10000", "--out",
+                             str(out_file)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            cwd=ROOT, text=True)
+    try:
+        assert proc.stderr is not None
+        line = proc.stderr.readline()
+        while line and "spring_pi: running 100000 s" not in line:  # said after a second
+            line = proc.stderr.readline()
+        assert "Ctrl-C stops it at a frame boundary and keeps the log" in line, line
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "stopped by SIGINT at t = " in err, err
+    log = np.load(out_file)
+    n, stopped_at = len(log["t"]), int(log["rt:stopped_at"])
+    assert n > 1 and (n - 1) * 10000 < stopped_at <= n * 10000  # every row up to the stop
+    assert f"; wrote {out_file} ({n} rows)" in err
+    whole = spring_pi.run((n - 1) * 1.0, decimate=10000)
+    np.testing.assert_array_equal(log["x"], whole["x"])
+
+
+def test_a_cold_compile_says_what_it_compiles_and_how_long_it_took(tmp_path: Path) -> None:
+    """An empty cache: the compile is announced with the diagram's size, its time is printed,
+    and the next cold compile of the same file names the last one's time."""
+    env = {**os.environ, "BLOCKC_CACHE_DIR": str(tmp_path / "cache")}
+    run = [sys.executable, "-m", "blockc", "run", str(EXAMPLES / "spring_pi.blk"), "--duration",
+           "0.01s"]
+    first = subprocess.run(run, capture_output=True, text=True, timeout=300, env=env)
+    assert first.returncode == 0, first.stderr
+    assert first.stderr.startswith("compiling spring_pi (7 blocks, 4 states, "), first.stderr
+    assert "lines of Python) to machine code\n" in first.stderr
+    assert "compiled in " in first.stderr and "last compile" not in first.stderr
+    warm = subprocess.run(run, capture_output=True, text=True, timeout=300, env=env)
+    assert warm.returncode == 0 and warm.stderr == ""  # loaded from the cache: nothing said
+    for stale in (tmp_path / "cache" / "__pycache__").iterdir():
+        stale.unlink()  # numba's machine code gone: a cold compile again
+    again = subprocess.run(run, capture_output=True, text=True, timeout=300, env=env)
+    assert "to machine code; the last compile took " in again.stderr, again.stderr

@@ -3,6 +3,8 @@ per seed, the composite picture and the summary table."""
 
 from __future__ import annotations
 
+import json
+
 import matplotlib.image
 import numpy as np
 
@@ -24,8 +26,8 @@ def test_the_torque_ramp_scenario_runs_end_to_end(tmp_path) -> None:
     exp = experiment.run(scn, duration=6.0, runs=2, progress=False)
     assert sorted(exp.results) == [1, 2]
     names = sorted(p.name for p in exp.files)
-    assert names == ["torque_ramp.png", "torque_ramp_seed1.npz", "torque_ramp_seed2.npz",
-                     "torque_ramp_summary.csv", "torque_ramp_summary.md"]
+    assert names == ["torque_ramp.png", "torque_ramp_manifest.json", "torque_ramp_seed1.npz",
+                     "torque_ramp_seed2.npz", "torque_ramp_summary.csv", "torque_ramp_summary.md"]
     log = np.load(tmp_path / "torque_ramp_seed1.npz")
     assert log["t"][-1] == 6.0 and len(log["t"]) == 6001  # every 10th frame: 1 ms
     assert not np.array_equal(log["ctl.torque"], np.load(tmp_path / "torque_ramp_seed2.npz")[
@@ -119,7 +121,8 @@ def test_ctrl_c_stops_a_hardware_scenario_with_its_log_written(parts, tmp_path) 
     finally:
         run.kill()
     assert run.returncode == 130, err
-    assert "long: stopped by SIGINT after 1 run" in err and "Traceback" not in err
+    assert "long: stopped by SIGINT: 0 of 1 runs complete, 1 stopped part-way" in err, err
+    assert "Traceback" not in err
     log = np.load(tmp_path / "out" / "long_seed0.npz")
     n = len(log["t"])
     assert n > 1000 and "rt:report" in log.files
@@ -128,3 +131,69 @@ def test_ctrl_c_stops_a_hardware_scenario_with_its_log_written(parts, tmp_path) 
     sim = compile_system(tmp_path / "plant.blk", tmp_path / "ctl.blk").run((n - 1) * 1e-3)
     for name in ("ctl.u", "ctl.k", "plant.x"):
         np.testing.assert_array_equal(log[name], sim[name], err_msg=name)
+
+
+def _short_scenario(tmp_path, seeds: str = "[1, 2, 3]"):
+    (tmp_path / "s.yaml").write_text(
+        "name: long\nplant: plant.blk\ncontroller: ctl.blk\nduration: 1 s\n"
+        f"seeds: {seeds}\nseed_param: ctl.seed\nlog: [ctl.u, ctl.k, plant.x]\n"
+        "decimate: 1000\noutputs:\n  dir: out\n")
+    return scenario.load(tmp_path / "s.yaml")
+
+
+def test_ctrl_c_keeps_the_finished_runs_and_the_stopped_one(parts, tmp_path, monkeypatch) -> None:
+    """Three runs one at a time; SIGINT half a second into the second: the first is complete,
+    the second kept up to its stop, the third not run, and the manifest says so."""
+    import os
+    import signal
+    import threading
+
+    (tmp_path / "ctl.blk").write_text((tmp_path / "ctl.blk").read_text().replace(
+        "diagram ctl\n", "diagram ctl\n    param seed = 0\n"))
+    scn = _short_scenario(tmp_path)
+    original = experiment.SimRuns.run
+    calls: list[float] = []
+
+    def run(self, duration, params):
+        calls.append(duration)
+        if len(calls) == 2:  # the second run would take hours: SIGINT stops it
+            threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT)).start()
+            duration = 1e7
+        return original(self, duration, params)
+
+    monkeypatch.setattr(experiment.SimRuns, "run", run)
+    exp = experiment.run(scn, progress=False, workers=1)
+    assert exp.stopped == "SIGINT"
+    assert sorted(exp.results) == [1, 2]
+    assert [row["seed"] for row in exp.rows] == []  # (this scenario has no summary)
+    out = tmp_path / "out"
+    first, second = np.load(out / "long_seed1.npz"), np.load(out / "long_seed2.npz")
+    assert first["t"][-1] == 1.0 and "rt:stopped_at" not in first.files
+    stopped_at = int(second["rt:stopped_at"])
+    assert 0 < stopped_at < 1e10 and second["t"][-1] == (len(second["t"]) - 1) * 1.0
+    manifest = json.loads((out / "long_manifest.json").read_text())
+    assert [(r["seed"], r["status"]) for r in manifest["runs"]] == [
+        (1, "complete"), (2, "stopped"), (3, "not run")]
+    assert manifest["runs"][1]["stopped_at_time"] == stopped_at * 1e-3
+    assert manifest["stopped_by"] == "SIGINT" and manifest["blockc_version"]
+    assert sorted(p.name for p in out.iterdir()) == sorted(manifest["files"])
+
+
+def test_a_second_invocation_leaves_no_file_of_the_first(parts, tmp_path) -> None:
+    """Eleven seeds, then two: seeds 3-11 of the first go, and what stays is what the manifest
+    lists; a file the scenario did not write is left alone."""
+    scn = _short_scenario(tmp_path, "[1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]")
+    (tmp_path / "ctl.blk").write_text((tmp_path / "ctl.blk").read_text().replace(
+        "diagram ctl\n", "diagram ctl\n    param seed = 0\n"))
+    experiment.run(scn, progress=False)
+    out = tmp_path / "out"
+    (out / "notes.txt").write_text("mine")
+    assert len(list(out.glob("long_seed*.npz"))) == 11
+    first = json.loads((out / "long_manifest.json").read_text())
+    exp = experiment.run(scn, runs=2, progress=False)
+    manifest = json.loads((out / "long_manifest.json").read_text())
+    assert sorted(p.name for p in out.iterdir()) == sorted([*manifest["files"], "notes.txt"])
+    assert sorted(p.name for p in exp.files) == sorted(manifest["files"])
+    assert [r["seed"] for r in manifest["runs"]] == [1, 2]
+    assert manifest["content_hash"] == first["content_hash"] != ""
+    assert manifest["params"] == {} and manifest["seed_param"] == "ctl.seed"

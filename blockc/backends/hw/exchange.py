@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit, types
 
 from ...blocks.io import IMAGE_SIZE, N_ANALOG, N_DIGITAL
-from ...codegen.hooks import KernelHooks
+from ...codegen.hooks import STOPPED, KernelHooks
 from .pacing import now_ns, sleep_until
 from .packet import ANALOG_AT, CRC_AT, FINAL, LINES_AT, MAGIC, REJECTIONS, SIZE, VERSION
 
@@ -53,7 +53,7 @@ class Stop(IntEnum):
 
     WATCHDOG = -2  # no input from the peer for the watchdog's frames (policy: stop)
     OVERRUN = -3  # a frame still ran at the next tick (policy: stop)
-    REQUESTED = -4  # a stop request: a signal (Ctrl-C, SIGTERM) set IO[STOP]
+    REQUESTED = STOPPED  # a stop request: a signal (Ctrl-C, SIGTERM) set IO[STOP]
     PEER_ENDED = -5  # the peer's last datagram came: it ended the session
 
 

@@ -13,12 +13,11 @@ import ctypes
 import ctypes.util
 import os
 import resource
-import signal
-import threading
 import time
 from dataclasses import dataclass, field
 
 from ...errors import BlockcError
+from ..stopping import run_stoppable
 
 __all__ = ["Priority", "RunOutcome", "apply_priority", "lock_memory", "run_linked", "unlock_memory"]
 
@@ -124,19 +123,6 @@ def run_linked(run, link, priority: Priority | None, setup: list[str] = ()) -> R
             if priority is not None:
                 unlock_memory()
 
-    def on_signal(signum, _frame) -> None:
-        outcome.signal = signal.Signals(signum).name
-        link.stop()
-
-    main = threading.current_thread() is threading.main_thread()
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)} \
-        if main else {}
-    worker = threading.Thread(target=work, name="blockc-realtime")
-    try:
-        worker.start()
-        while worker.is_alive():
-            worker.join(0.05)  # wakes for signals
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+    stopped = run_stoppable(work, link.stop)
+    outcome.signal = stopped.signal
     return outcome

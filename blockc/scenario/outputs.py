@@ -1,0 +1,98 @@
+"""A scenario's files and their manifest: what one invocation wrote, never mixed with an earlier
+one's.
+
+The files go where the scenario says (`outputs.dir`), under the scenario's name: a log per run
+(`<name>_seed<N>.npz`), the summary (`_summary.md`, `_summary.csv`), the picture, and the manifest
+(`<name>_manifest.json`): the scenario, the parameters with the command line's changes, the seeds
+asked for and each run's status (complete, or stopped at a time), blockc's version, the compiled
+program's content hash and the time. Before writing, the files of the directory's previous
+manifest and any earlier `<name>_seed<N>` logs are removed: what lies beside a manifest is
+exactly what it lists. Other files in the directory are left alone.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import re
+import time
+from pathlib import Path
+from typing import Any
+
+from ..errors import BlockcError
+from ..results import Result
+from ..version import __version__
+from .load import Scenario
+
+__all__ = ["manifest_path", "remove_earlier", "was_stopped", "write_manifest"]
+
+
+def manifest_path(scn: Scenario) -> Path:
+    return scn.out_dir / f"{scn.name}_manifest.json"
+
+
+def was_stopped(result: Result) -> bool:
+    """A run that a stop request ended before its last frame (any backend)."""
+    return getattr(result.run_info, "stopped_at", None) is not None
+
+
+def remove_earlier(scn: Scenario) -> list[str]:
+    """Remove what an earlier invocation of this scenario wrote here; the names removed."""
+    earlier: set[Path] = set()
+    manifest = manifest_path(scn)
+    try:
+        listed = json.loads(manifest.read_text(encoding="utf-8")).get("files", [])
+        earlier |= {scn.out_dir / Path(name).name for name in listed if isinstance(name, str)}
+        earlier.add(manifest)
+    except (OSError, ValueError, AttributeError):
+        pass  # no manifest, or not one of ours: only our own names below
+    ours = re.compile(rf"{re.escape(scn.name)}_(seed\d+\.npz|seed\d+\.report\.json|"
+                      r"summary\.md|summary\.csv)")
+    with contextlib.suppress(OSError):  # (no directory yet: nothing of ours in it)
+        earlier |= {p for p in scn.out_dir.iterdir() if ours.fullmatch(p.name)}
+    if scn.plot:
+        earlier.add(scn.out_dir / scn.plot)
+    removed = []
+    for path in sorted(earlier):
+        try:
+            path.unlink()
+            removed.append(path.name)
+        except FileNotFoundError:
+            pass
+        except OSError as exc:
+            raise BlockcError(f"cannot remove {path}, written by an earlier run of "
+                              f"{scn.name}: {exc.strerror}") from None
+    return removed
+
+
+def write_manifest(scn: Scenario, *, seeds: list[int], results: dict[int, Result],
+                   files: list[Path], content_hash: str, stopped: str | None,
+                   duration: float) -> Path:
+    runs: list[dict[str, Any]] = []
+    for seed in seeds:
+        r = results.get(seed)
+        if r is None:
+            runs.append({"seed": seed, "status": "not run"})
+            continue
+        entry: dict[str, Any] = {"seed": seed, "file": f"{scn.name}_seed{seed}.npz",
+                                 "frames": r.frames, "status": "complete"}
+        if was_stopped(r):
+            entry["status"] = "stopped"
+            entry["stopped_at_time"] = r.frames * r.frame
+        runs.append(entry)
+    path = manifest_path(scn)
+    manifest = {
+        "scenario": str(scn.path.resolve()), "name": scn.name,
+        "plant": str(scn.plant.resolve()), "controller": str(scn.controller.resolve()),
+        "backend": scn.backend, "duration_s": duration, "frame_s": scn.frame,
+        "params": {k: v for k, v in scn.params.items()}, "seed_param": scn.seed_param,
+        "seeds": list(seeds), "runs": runs, "stopped_by": stopped,
+        "blockc_version": __version__, "content_hash": content_hash,
+        "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "files": [p.name for p in files] + [path.name],
+    }
+    try:
+        path.write_text(json.dumps(manifest, indent=1) + "\n", encoding="utf-8")
+    except OSError as exc:
+        raise BlockcError(f"cannot write {path}: {exc.strerror}") from None
+    return path
