@@ -72,10 +72,17 @@ def open_for(address: str, *, listen: bool, transport: str, behaviour: Behaviour
     """Open the link: listen (the rig) or connect (a controller); with `--backend shm` the
     address may be the bare NAME."""
     from ..backends.hw.address import open_at
+    from .progress import PeerWait
 
     if transport == "shm" and not address.startswith("shm:"):
         address = f"shm:{address}"
-    return open_at(address, behaviour, listen=listen, what="--listen" if listen else "--connect")
+    waiting = None if listen else PeerWait(f"the I/O unit at {address}")
+    try:
+        return open_at(address, behaviour, listen=listen,
+                       what="--listen" if listen else "--connect", waiting=waiting)
+    finally:
+        if waiting is not None:
+            waiting.end()
 
 
 def run_on_link(args: argparse.Namespace, program, link, priority, setup: list[str]) -> int:

@@ -11,7 +11,7 @@ import threading
 import time
 from typing import TextIO
 
-__all__ = ["CompileProgress", "RunProgress"]
+__all__ = ["CompileProgress", "PeerWait", "RunProgress"]
 
 QUIET_FOR = 1.0  # s: work shorter than this shows nothing
 PIPE_EVERY = 15.0  # s between lines when the stream is not a terminal
@@ -114,6 +114,32 @@ class RunProgress:
         eta = elapsed * (1 - share) / share if share > 0 else float("nan")
         self.line.show(f"[{'#' * fill}{'.' * (width - fill)}] {done:.6g} of {self.duration:g} s "
                        f"simulated, {elapsed:.0f} s, about {eta:.0f} s to go", elapsed)
+
+    def end(self) -> None:
+        self.line.end()
+
+
+class PeerWait:
+    """`waiting(seconds left)` of a link's open: says at once what it waits for, then counts
+    down (redrawn on a terminal, every PIPE_EVERY s elsewhere)."""
+
+    def __init__(self, what: str, stream: TextIO | None = None) -> None:
+        self.what = what
+        self.stream = stream or sys.stderr
+        self.line = _Line(self.stream)
+        self.said = False
+        self.started = time.perf_counter()
+
+    def __call__(self, left: float) -> None:
+        if not self.said:
+            self.stream.write(f"waiting for {self.what} (up to {left:.0f} s); start it, or "
+                              "Ctrl-C\n")
+            self.said = True
+            self.line.last_print = 0.0
+            self.stream.flush()
+            return
+        self.line.show(f"waiting for {self.what}: {left:.0f} s left",
+                       time.perf_counter() - self.started)
 
     def end(self) -> None:
         self.line.end()

@@ -6,6 +6,7 @@ from __future__ import annotations
 import itertools
 import os
 import socket
+from collections.abc import Callable
 
 from . import shm, udp
 from .behaviour import Behaviour
@@ -15,10 +16,14 @@ __all__ = ["open_at", "local_address"]
 
 
 def open_at(address: str, behaviour: Behaviour, *, listen: bool, what: str,
-            hello_wait: float | None = None) -> Link:
+            hello_wait: float | None = None,
+            waiting: Callable[[float], None] | None = None) -> Link:
     """Open a session at `address`: listen for a controller (`listen`, the unit's side) or
-    connect to a unit. `what` names the address in messages (`--listen`)."""
-    wait = {} if hello_wait is None else {"hello_wait": hello_wait}
+    connect to a unit, telling `waiting(seconds left)` while no unit answers. `what` names
+    the address in messages (`--listen`)."""
+    wait: dict = {} if hello_wait is None else {"hello_wait": hello_wait}
+    if waiting is not None and not listen:
+        wait["waiting"] = waiting
     name = shm.parse_name(address, what)
     if name is not None:
         return (shm.create if listen else shm.open_link)(name, behaviour, **wait)

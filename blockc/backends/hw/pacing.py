@@ -12,12 +12,14 @@ array, so nothing is allocated per frame.
 from __future__ import annotations
 
 import ctypes.util
+import time
+from collections.abc import Callable
 
 import llvmlite.binding as llvm
 import numpy as np
 from numba import njit, types
 
-__all__ = ["CLOCK_AT", "now_ns", "sleep_until"]
+__all__ = ["CLOCK_AT", "Countdown", "now_ns", "sleep_until"]
 
 llvm.load_library_permanently(ctypes.util.find_library("c"))
 _clock_gettime = types.ExternalFunction("clock_gettime", types.int32(types.int32, types.voidptr))
@@ -52,3 +54,18 @@ def sleep_until(IO, deadline: int, spin: int) -> int:
     while t < deadline:
         t = now_ns(IO)
     return t
+
+
+class Countdown:
+    """Calls `waiting(seconds left)` at once, then when a whole second more has passed."""
+
+    def __init__(self, deadline: float, waiting: Callable[[float], None] | None) -> None:
+        self.deadline, self.waiting, self.last = deadline, waiting, None
+
+    def __call__(self) -> None:
+        if self.waiting is None:
+            return
+        left = max(0.0, self.deadline - time.monotonic())
+        if self.last is None or self.last - left >= 1.0:
+            self.waiting(left)
+            self.last = left

@@ -14,6 +14,7 @@ import os
 import re
 import secrets
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,7 @@ from ...errors import BlockcError
 from .behaviour import DEFAULT, Behaviour
 from .exchange import RING_BYTES
 from .link import Link
+from .pacing import Countdown
 from .packet import COMMAND, SENSORS, SIZE, Rejected, decode, encode
 
 __all__ = ["DIRECTORY", "create", "open_link", "parse_name", "segment_path"]
@@ -95,13 +97,15 @@ def create(name: str, behaviour: Behaviour = DEFAULT, *, hello_wait: float = 600
 
 
 def open_link(name: str, behaviour: Behaviour = DEFAULT, *,
-              hello_wait: float = 60.0) -> Link:
+              hello_wait: float = 60.0, waiting: Callable[[float], None] | None = None) -> Link:
     """The controller's side: open the unit's segment and a session in it."""
     path = segment_path(name)
     deadline = time.monotonic() + hello_wait
     session = secrets.randbits(32) or 1
     shared = None
+    told = Countdown(deadline, waiting)
     while True:
+        told()
         if shared is None and path.exists():
             fd = os.open(path, os.O_RDWR)
             try:

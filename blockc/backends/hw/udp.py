@@ -13,12 +13,14 @@ import secrets
 import socket
 import struct
 import time
+from collections.abc import Callable
 
 import numpy as np
 
 from ...errors import BlockcError
 from .behaviour import DEFAULT, Behaviour
 from .link import Link
+from .pacing import Countdown
 from .packet import COMMAND, SENSORS, Receiver, Rejected, decode, encode
 
 __all__ = ["HELLO", "connect", "listen", "parse_address"]
@@ -51,8 +53,9 @@ def _bound(host: str, port: int, what: str) -> socket.socket:
 
 
 def connect(address: tuple[str, int], behaviour: Behaviour = DEFAULT, *,
-            hello_wait: float = 60.0) -> Link:
-    """The controller's side: open a session with the unit at `address`."""
+            hello_wait: float = 60.0, waiting: Callable[[float], None] | None = None) -> Link:
+    """The controller's side: open a session with the unit at `address`. `waiting(seconds
+    left)` is called at once and about once a second until the unit answers."""
     peer = _resolve(address, "--connect")
     session = secrets.randbits(32) or 1
     # bound to the interface that reaches the peer (loopback for a local rig), not connected:
@@ -66,7 +69,9 @@ def connect(address: tuple[str, int], behaviour: Behaviour = DEFAULT, *,
         hello = encode(HELLO, session, 0, 0, np.zeros(128))
         rx = Receiver(HELLO, session)
         deadline = time.monotonic() + hello_wait
+        told = Countdown(deadline, waiting)
         while True:
+            told()
             if time.monotonic() > deadline:
                 raise BlockcError(f"no I/O unit answers at {address[0]}:{address[1]} "
                                   f"(waited {hello_wait:g} s)")

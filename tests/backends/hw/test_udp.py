@@ -177,3 +177,27 @@ def test_the_command_line_retargets_the_controller(parts, tmp_path) -> None:
                          cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert bad.returncode == 1
     assert "--backend udp needs --connect HOST:PORT" in bad.stderr
+
+
+@pytest.mark.parametrize("transport", ["udp", "shm"])
+def test_waiting_for_a_unit_is_said_at_once_and_counted_down(transport) -> None:
+    """No unit at the address: `waiting` hears the seconds left at once and about once a second
+    after, then the wait ends in the located refusal, not in silence."""
+    import io
+
+    from blockc.backends.hw.address import open_at
+    from blockc.cli.progress import PeerWait
+
+    address = f"127.0.0.1:{_free_port()}" if transport == "udp" else "shm:nobody-here"
+    told: list[float] = []
+    with pytest.raises(blockc.BlockcError, match="no I/O unit answers .*waited 2.5 s"):
+        open_at(address, Behaviour(), listen=False, what="--connect", hello_wait=2.5,
+                waiting=told.append)
+    assert 2.4 < told[0] <= 2.5 and len(told) == 3, told  # 2.5, 1.5, 0.5 s left
+    assert all(0.9 < a - b < 1.2 for a, b in zip(told, told[1:])), told
+    stream = io.StringIO()
+    shown = PeerWait(f"the I/O unit at {address}", stream)
+    for left in told:
+        shown(left)
+    assert stream.getvalue() == (f"waiting for the I/O unit at {address} (up to 2 s); start it, "
+                                 "or Ctrl-C\n")  # not a terminal: the next line in 15 s
