@@ -56,7 +56,11 @@ class ParamEvaluator:
             return self.values[name]
         if name in self._failed:  # one cycle, one message, whichever member is asked first
             raise self._failed[name]
-        decl = self.params[name]
+        decl = self.params.get(name)
+        if decl is None:  # in scope, but its definition comes later in the same statement:
+            # only a block call in a parameter's value gets here (an error of its own, later)
+            raise BlockcError(f"parameter '{name}' has no value yet here: a block call is not "
+                              "a parameter's value", use)
         if name in self._active:
             cycle = self._active[self._active.index(name):] + [name]
             exc = BlockcError(f"parameter cycle: {' -> '.join(cycle)}", decl.span,

@@ -9,7 +9,7 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
 from ..blocks.io import check_channels
-from ..errors import BlockcError, CompileErrors, Note, did_you_mean
+from ..errors import BlockcError, CompileErrors, Note, Span, did_you_mean
 from ..ir import METHODS, DiagramIR, LogItem, resolve_path
 from ..syntax import ast
 from ..units import TIME, Quantity, check_dim
@@ -33,8 +33,10 @@ def elaborate(files: FileScope, loader: Loader, overrides: Mapping[str, Quantity
               frame: float | None = None) -> DiagramIR:
     """Elaborate the file's diagram; `frame` replaces the diagram's own frame."""
     if not files.diagrams:
-        raise BlockcError(f"{files.path} defines no diagram (only subsystems); "
-                          "a file to run needs 'diagram NAME ... end'")
+        holds = "only subsystems" if files.own else "it is empty" if not files.subsystems \
+            else "only imports"
+        raise BlockcError(f"this file defines no diagram ({holds}); a file to run needs "
+                          "'diagram NAME ... end'", Span(str(files.path), 1, 1))
     if len(files.diagrams) > 1:
         d = files.diagrams[1]
         raise BlockcError("a file may define only one diagram", d.name_span,

@@ -45,7 +45,8 @@ def instantiate(ctx: ElabContext, definition: ast.Definition, prefix: str,
                 expr = param_args[d.name]
             else:
                 try:
-                    expr = lower(ctx, d.value, scope)
+                    with ctx.at(in_param=d.name):
+                        expr = lower(ctx, d.value, scope)
                 except BlockcError as exc:
                     ctx.report(exc)
                     expr = Literal(d.span, 0.0)
@@ -161,8 +162,8 @@ def _statement(ctx: ElabContext, stmt: ast.Stmt, scope: Scope, stack: tuple[str,
     if isinstance(stmt, ast.ForStmt):
         elaborate_loop(ctx, stmt, scope, statement)
         return
-    if not isinstance(stmt, ast.Assign) or stmt.target not in scope.declared:
-        return
+    if not isinstance(stmt, ast.Assign) or scope.declared.get(stmt.target) != stmt.target_span:
+        return  # (not declared, or a second definition: reported by _declare)
     if stmt.target in scope.instances:
         _instance(ctx, stmt, scope, stack)
         return

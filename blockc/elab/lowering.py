@@ -206,6 +206,9 @@ def _call(ctx: ElabContext, e: ast.Call, scope: Scope, owner: str | None) -> IEx
         return fold(Fn(e.span, e.func, tuple(lower(ctx, a.value, scope, owner)
                                              for a in e.args)))
     if e.func in REGISTRY:
+        if ctx.in_param is not None:
+            raise BlockcError(f"parameter '{ctx.in_param}' must be a constant expression; "
+                              f"{e.func}(...) is a block, whose output is a signal", e.span)
         base = owner or ctx.owner or f"{scope.prefix}_"
         name = f"{base}.{e.func}{ctx.next_anonymous()}"
         block_node(ctx, name, REGISTRY[e.func], e, scope, ast.render(e), lower, anonymous=True)

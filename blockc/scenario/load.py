@@ -116,8 +116,12 @@ def _path(doc: YamlDoc, key: str, node: yaml.Node) -> Path:
 
 def _file(doc: YamlDoc, key: str, node: yaml.Node) -> Path:
     p = _path(doc, key, node)
-    if not p.is_file():
-        raise doc.fail(node, f"'{key}': no such file {p}")
+    try:
+        found = p.is_file()
+    except OSError as exc:  # a name longer than the system allows
+        raise doc.fail(node, f"'{key}': {exc.strerror}: {clip(str(p))}") from None
+    if not found:
+        raise doc.fail(node, f"'{key}': no such file {clip(str(p))}")
     return p
 
 

@@ -45,6 +45,8 @@ def read_text(path: str | Path, what: str, span: Span | None = None) -> str:
     except OSError as exc:
         raise BlockcError(f"cannot read {what} {clip(str(p))}: {exc.strerror}", span) from None
     if data[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        if span is None:  # located at the file itself: no need to name it again
+            raise BlockcError(f"this {what} is UTF-16 text: save it as UTF-8", Span(str(p), 1, 1))
         raise BlockcError(f"{what} {clip(str(p))} is UTF-16 text: save it as UTF-8", span)
     try:
         text = data.decode("utf-8-sig")

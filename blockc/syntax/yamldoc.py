@@ -13,7 +13,7 @@ from typing import Any
 import yaml
 from yaml.constructor import SafeConstructor
 
-from ..errors import BlockcError, Note, Span, did_you_mean
+from ..errors import BlockcError, Note, Span, clip, did_you_mean
 from .source import read_text
 
 __all__ = ["AnyKey", "YamlDoc", "node_span", "yaml_error"]
@@ -77,7 +77,17 @@ class YamlDoc:
 
     def value(self, node: yaml.Node) -> Any:
         """The node's value, as yaml.safe_load gives it (an empty value is None)."""
-        return SafeConstructor().construct_document(node)
+        try:
+            return SafeConstructor().construct_document(node)
+        except yaml.YAMLError as exc:  # an unknown tag (!m, !!python/...), a bad merge key
+            problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+            raise self.fail(node, f"this value is not plain YAML data: {clip(problem)}"
+                            ) from None
+        except (ValueError, TypeError, AttributeError, OverflowError):
+            # a tagged value that is not one (!!int x, !!timestamp x), an integer of more
+            # digits than Python converts, a broken !!binary
+            raise self.fail(node, f"this value cannot be read: '{clip(_text_of(node))}' "
+                                  f"({_tag_name(node)})") from None
 
     def mapping(self, node: yaml.Node | None, what: str, allowed: dict[str, Any]
                 ) -> dict[str, tuple[yaml.Node, yaml.Node]]:
@@ -101,3 +111,13 @@ class AnyKey(dict):
 
     def __contains__(self, key: object) -> bool:
         return True
+
+
+def _text_of(node: yaml.Node) -> str:
+    return node.value if isinstance(node, yaml.ScalarNode) else f"a {node.id}"
+
+
+def _tag_name(node: yaml.Node) -> str:
+    tag = node.tag.removeprefix("tag:yaml.org,2002:")
+    return {"int": "not a whole number within range", "float": "not a number",
+            "timestamp": "not a date", "binary": "not base64 data"}.get(tag, f"as {tag}")

@@ -194,7 +194,7 @@ def test_waiting_for_a_unit_is_said_at_once_and_counted_down(transport) -> None:
         open_at(address, Behaviour(), listen=False, what="--connect", hello_wait=2.5,
                 waiting=told.append)
     assert 2.4 < told[0] <= 2.5 and len(told) == 3, told  # 2.5, 1.5, 0.5 s left
-    assert all(0.9 < a - b < 1.2 for a, b in zip(told, told[1:])), told
+    assert all(0.9 < a - b < 1.2 for a, b in zip(told, told[1:], strict=False)), told
     stream = io.StringIO()
     shown = PeerWait(f"the I/O unit at {address}", stream)
     for left in told:
