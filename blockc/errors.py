@@ -170,6 +170,19 @@ def clip(text: str, limit: int = 60) -> str:
     return f"{text[:limit // 2]}...{text[-limit // 4:]} ({len(text)} characters)"
 
 
+def unknown_parameter(name: str, params: Iterable[str]) -> str:
+    """`unknown parameter 'kq' (did you mean 'kp'?)`, with the parameters listed when they are
+    few; the engine has about 600, which no one reads on one line."""
+    names = list(params)
+    text = f"unknown parameter '{clip(name)}'{did_you_mean(name, names)}"
+    if not names:
+        return text + "; this diagram has no parameters"
+    if len(names) <= 12:
+        return text + f"; parameters: {', '.join(names)}"
+    return text + (f"; the diagram has {len(names)} parameters ('blockc dump FILE' lists "
+                   "them)")
+
+
 def did_you_mean(name: str, candidates: Iterable[str], n: int = 3) -> str:
     """` (did you mean 'kp', 'ki'?)` for the candidates close to `name`, else ''."""
     close = difflib.get_close_matches(name, list(candidates), n=n, cutoff=0.6)

@@ -24,8 +24,8 @@ from .build.sources import Source, SystemSource
 from .codegen.hooks import SIM_HOOKS, KernelHooks
 from .codegen.module import GeneratedModule
 from .elab.consteval import ParamEvaluator
-from .errors import BlockcError, SimulationError, clip, did_you_mean
-from .ir import DiagramIR, Schedule
+from .errors import BlockcError, SimulationError, clip, unknown_parameter
+from .ir import CHECK_FINITE, DiagramIR, Schedule
 from .limits import MAX_FRAMES, deep
 from .results import Result
 from .units import Quantity, quantity, seconds
@@ -72,11 +72,15 @@ class Program:
     def __init__(self, source: Source, params: Mapping[str, ParamValue] | None = None, *,
                  method: str | None = None, log: list[str] | None = None,
                  frame: float | None = None, loops: bool = True, hardware: bool = False,
-                 progress: CompileWatcher | None = None):
+                 progress: CompileWatcher | None = None, check_finite: str = "states"):
         self._source = source
         self._hardware = hardware
+        if check_finite not in CHECK_FINITE:
+            raise BlockcError(f"check_finite must be one of {', '.join(CHECK_FINITE)}, got "
+                              f"{clip(repr(check_finite))}")
         self.options = Options(method=method, log=tuple(log) if log else None, frame=frame,
-                               loops=loops, hooks=_hardware_hooks() if hardware else SIM_HOOKS)
+                               loops=loops, hooks=_hardware_hooks() if hardware else SIM_HOOKS,
+                               check_all=check_finite == "all")
         self.overrides = {k: quantity(k, v) for k, v in (params or {}).items()}
         t0 = time.perf_counter()
         front = compile_front(source, self.overrides, self.options)
@@ -161,9 +165,7 @@ class Program:
         overrides.update({k: quantity(k, v) for k, v in params.items()})
         for name in params:
             if name not in self.ir.params:
-                raise BlockcError(f"unknown parameter '{name}'"
-                                  f"{did_you_mean(name, self.ir.params)}; "
-                                  f"parameters: {', '.join(self.ir.params) or '(none)'}")
+                raise BlockcError(unknown_parameter(name, self.ir.params))
         ev = ParamEvaluator(self.ir.params, overrides)
         P = np.array([float(ev.value(e)) for e in self.generated.slots] or [0.0], dtype=np.float64)
         for node in self.ir.nodes:
@@ -187,7 +189,8 @@ class Program:
     def _recompiled(self, params: Mapping[str, ParamValue], frame: float | None) -> Program:
         return Program(self._source, params, method=self.options.method,
                        log=list(self.options.log) if self.options.log else None, frame=frame,
-                       loops=self.options.loops, hardware=self._hardware)
+                       loops=self.options.loops, hardware=self._hardware,
+                       check_finite="all" if self.options.check_all else "states")
 
     def with_params(self, **params: ParamValue) -> Program:
         """A program with new parameter defaults (recompiles only if the code changes)."""
@@ -269,7 +272,12 @@ class Program:
         backend.finish(result, int(status))
         if status >= 0:
             check = self.generated.checks[int(np.flatnonzero(~np.isfinite(CHK))[0])]
-            raise SimulationError(
+            if check.what == "output":  # (--check-finite all) its value at t_k, now logged
+                raise SimulationError(
+                    f"the output of {check.kind} '{check.node}' became non-finite at "
+                    f"t = {(done - 1) * h:.9g} s (frame {done - 1}); the log up to and with "
+                    "that frame is kept", check.span, result)
+            raise SimulationError(  # a state updated in frame k is its value at t_(k+1)
                 f"the {check.what} of {check.kind} '{check.node}' became non-finite at "
                 f"t = {done * h:.9g} s (frame {done}); the log up to t = {(done - 1) * h:.9g} s "
                 "is kept", check.span, result)
@@ -362,18 +370,19 @@ def _bytes(n: float) -> str:
 
 def compile_file(path: str | Path, *, method: str | None = None, log: list[str] | None = None,
                  loops: bool = True, hardware: bool = False,
-                 progress: CompileWatcher | None = None, **params: ParamValue) -> Program:
+                 progress: CompileWatcher | None = None, check_finite: str = "states",
+                 **params: ParamValue) -> Program:
     """Compile a .blk file; keyword arguments override parameters (`kp=2.0`, `m="2 kg"`).
     `loops=False` emits each instance of a for loop as its own code (same numbers);
     `hardware=True` compiles it for the hardware backend (run it with `link=`)."""
     return Program(Path(path), params, method=method, log=log, loops=loops, hardware=hardware,
-                   progress=progress)
+                   progress=progress, check_finite=check_finite)
 
 
 def compile_system(plant: str | Path, controller: str | Path, *, method: str | None = None,
                    log: list[str] | None = None, loops: bool = True,
                    disconnected: tuple[str, ...] = (), progress: CompileWatcher | None = None,
-                   **params: ParamValue) -> Program:
+                   check_finite: str = "states", **params: ParamValue) -> Program:
     """A plant and a controller in one run loop (the sim backend, blockc/passes/merge.py):
     names and parameters get the prefixes `plant.` and `ctl.`, and each channel one drives on
     its outputs the other reads on the same input channel one frame later. Keyword arguments
@@ -381,7 +390,8 @@ def compile_system(plant: str | Path, controller: str | Path, *, method: str | N
     `disconnected` leaves inputs unwired (`("ctl.AI2",)`: a dead pressure channel)."""
     source = SystemSource((("plant", Path(plant)), ("ctl", Path(controller))),
                           tuple(disconnected))
-    return Program(source, params, method=method, log=log, loops=loops, progress=progress)
+    return Program(source, params, method=method, log=log, loops=loops, progress=progress,
+                   check_finite=check_finite)
 
 
 def compile_string(text: str, name: str = "<string>", *, method: str | None = None,

@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import Span
+from ..errors import BlockcError, CompileErrors, Span
 from ..limits import deep
 from ..units import Quantity, quantity
 
@@ -62,20 +62,74 @@ class CheckReport:
         return "\n".join(lines) + "\n"
 
 
-def _library_harness(files):
-    """A diagram instantiating every subsystem of a library once, inputs tied to 0, so that
-    each one is elaborated and sorted (errors point into the library)."""
+def _inputs(definition) -> list[tuple[str, Span]]:
+    from ..syntax import ast
+
+    return [(name, span) for s in definition.body
+            if isinstance(s, ast.PortStmt) and s.kind == "input" for name, span in s.names]
+
+
+def _library_harness(files, conditions: frozenset[tuple[str, str]] = frozenset()):
+    """A diagram instantiating every subsystem of a library once, so that each one is
+    elaborated and sorted (errors point into the library). Inputs are tied to 0, those in
+    `conditions` ((subsystem, input) used as a condition) to false."""
     from ..syntax import ast
     body = []
     for name, definition in files.own.items():
         span = definition.name_span
-        n_inputs = sum(len(s.names) for s in definition.body
-                       if isinstance(s, ast.PortStmt) and s.kind == "input")
-        zeros = tuple(ast.Arg(None, ast.Number(span, 0.0), span) for _ in range(n_inputs))
-        body.append(ast.Assign(span, f"check_{name}", span, ast.Call(span, name, zeros, span)))
+        args = tuple(ast.Arg(None, ast.Bool(span, False) if (name, port) in conditions
+                             else ast.Number(span, 0.0), span)
+                     for port, _ in _inputs(definition))
+        body.append(ast.Assign(span, f"check_{name}", span, ast.Call(span, name, args, span)))
     first = next(iter(files.own.values()))
     return ast.Definition("diagram", "library_check", first.name_span, tuple(body), first.span,
                           files.path)
+
+
+def _elaborate_library(files, loader, overrides, unroll: bool):
+    """Elaborate and sort a library's harness; an input that a subsystem uses as a condition
+    (`on rise(step)`, `IF(dir, ...)`) is tied to false instead of 0 and the harness tried again,
+    so that the library's own types are what is checked."""
+    from ..elab.elaborate import elaborate
+    from ..passes.schedule import schedule
+
+    conditions: frozenset[tuple[str, str]] = frozenset()
+    while True:
+        files.diagrams = [_library_harness(files, conditions)]
+        try:
+            ir = elaborate(files, loader, overrides)
+            return ir, schedule(ir, loops=not unroll)
+        except BlockcError as exc:
+            found = conditions | _conditions_in(exc, files)
+            if found == conditions:
+                raise
+            conditions = found
+
+
+def _conditions_in(exc: BlockcError, files) -> frozenset[tuple[str, str]]:
+    """(subsystem, input) of each "must be a condition" error that points at an input's name
+    in the subsystem's own text."""
+    found = set()
+    for one in exc.errors if isinstance(exc, CompileErrors) else [exc]:
+        span = one.span
+        if span is None or "must be a condition (boolean)" not in one.message:
+            continue
+        for name, definition in files.own.items():
+            where = definition.span
+            if where.file == span.file and where.line <= span.line <= (where.end_line or
+                                                                       span.line):
+                word = _word_at(span)
+                found |= {(name, port) for port, _ in _inputs(definition) if port == word}
+    return frozenset(found)
+
+
+def _word_at(span: Span) -> str:
+    try:
+        line = Path(span.file).read_text(encoding="utf-8").splitlines()[span.line - 1]
+    except (OSError, IndexError, UnicodeDecodeError):
+        return ""
+    end = span.end_col if span.end_line == span.line and span.end_col else len(line) + 1
+    return line[span.col - 1:end - 1].strip()
 
 
 def check(path: str | Path, params: Mapping[str, float | str | Quantity] | None = None, *,
@@ -97,9 +151,10 @@ def _check(path: Path, params: Mapping[str, float | str | Quantity] | None,
     files = loader.load(path)
     library = not files.diagrams and bool(files.own)
     if library:
-        files.diagrams = [_library_harness(files)]
-    ir = elaborate(files, loader, overrides)
-    sched = schedule(ir, loops=not unroll)
+        ir, sched = _elaborate_library(files, loader, overrides, unroll)
+    else:
+        ir = elaborate(files, loader, overrides)
+        sched = schedule(ir, loops=not unroll)
     states = sum(1 for n in ir.nodes for s in n.block.states(n) if s.kind != "temp")
     loops = []
     for rep in ir.replicas:

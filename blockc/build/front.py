@@ -17,7 +17,7 @@ from pathlib import Path
 
 from ..codegen.hooks import SIM_HOOKS, KernelHooks
 from ..codegen.module import GeneratedModule
-from ..errors import BlockcError, SourceText, did_you_mean
+from ..errors import BlockcError, SourceText, Span, clip, did_you_mean
 from ..ir import DiagramIR, Schedule
 from ..ir.names import expand_star
 from ..limits import deep
@@ -26,7 +26,7 @@ from ..version import __version__, build_id
 from .cache import cache_dir
 from .sources import Source, SystemSource, digest, file_digest, identity, split_overrides
 
-__all__ = ["Compiled", "Options", "compile_front", "elaborate_source"]
+__all__ = ["Compiled", "Options", "UnknownLogSignal", "compile_front", "elaborate_source"]
 
 _FORMAT = 3  # bump when the pickled layout changes
 
@@ -40,6 +40,7 @@ class Options:
     frame: float | None = None  # the frame, instead of the diagram's (s)
     loops: bool = True  # a for loop's instances as one loop of the generated code
     hooks: KernelHooks = SIM_HOOKS  # what the backend the kernel is for adds to its frame
+    check_all: bool = False  # every real signal checked finite each frame, not only states
 
 
 @dataclass
@@ -86,6 +87,19 @@ def _store(path: Path, entry: Compiled) -> None:
         pass  # a read-only cache only costs speed
 
 
+class UnknownLogSignal(BlockcError):
+    """A signal asked for in a log request (--log, log=, a scenario's log:) that the diagram
+    does not have. `label` is the request's text, for a caller that knows where it is written
+    (a scenario's YAML) to place the message there."""
+
+    def __init__(self, label: str, suggestion: str, span: Span | None = None):
+        super().__init__(f"log: unknown signal '{clip(label)}'{suggestion}", span)
+        self.label, self.suggestion = label, suggestion
+
+    def at(self, span: Span) -> UnknownLogSignal:
+        return UnknownLogSignal(self.label, self.suggestion, span)
+
+
 def _resolve_logs(ir: DiagramIR, request: tuple[str, ...] | None
                   ) -> tuple[list[str], list[str]]:
     """(labels, signals) to record: the request, else the log statements, else every named
@@ -97,8 +111,7 @@ def _resolve_logs(ir: DiagramIR, request: tuple[str, ...] | None
         for label in dict.fromkeys(expanded):
             name = ir.resolve(label)
             if name is None:
-                raise BlockcError(f"--log: unknown signal '{label}'"
-                                  f"{did_you_mean(label, ir.signals)}")
+                raise UnknownLogSignal(label, did_you_mean(label, ir.signals))
             labels.append(label)
             names.append(name)
         return labels, names
@@ -141,7 +154,7 @@ def _build(source: Source, overrides: Mapping[str, Quantity], options: Options) 
     sched = schedule(ir, options.loops)
     sched.graph = None  # not needed after sorting (and not worth pickling)
     labels, names = _resolve_logs(ir, options.log)
-    generated = generate(ir, sched, names, options.hooks)
+    generated = generate(ir, sched, names, options.hooks, options.check_all)
     read = list(loader.files_read())
     read += [n.statics["table_path"] for n in ir.nodes if n.statics.get("table_path")]
     deps = [(p, d) for p in dict.fromkeys(read) if (d := file_digest(p)) is not None]

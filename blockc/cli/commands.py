@@ -24,7 +24,8 @@ def _program(args: argparse.Namespace, hardware: bool = False):
 
     return Program(Path(args.file), set_pairs(args.set), method=args.method,
                    log=log_list(args.log), loops=not args.unroll, hardware=hardware,
-                   progress=None if getattr(args, "quiet", False) else CompileProgress())
+                   progress=None if getattr(args, "quiet", False) else CompileProgress(),
+                   check_finite=getattr(args, "check_finite", "states"))
 
 
 def _check_out(args: argparse.Namespace) -> None:
@@ -34,6 +35,13 @@ def _check_out(args: argparse.Namespace) -> None:
 
 
 def check(args: argparse.Namespace) -> int:
+    if Path(args.file).suffix.lower() in SCENARIO_SUFFIXES:
+        from ..scenario.check import check_scenario
+
+        _, reports, line = check_scenario(args.file, pairs(args.set, "--set",
+                                                           "plant.speed=2000rpm"))
+        sys.stdout.write("".join(r.summary() for r in reports) + line)
+        return 0
     from ..build.check import check as check_file
 
     report = check_file(args.file, set_pairs(args.set), unroll=args.unroll)

@@ -14,7 +14,7 @@ import sys
 
 from ..backends import BACKENDS
 from ..errors import BlockcError
-from ..ir import METHODS
+from ..ir import CHECK_FINITE, METHODS
 from ..version import __version__
 from . import commands
 from .link_options import add_link_options
@@ -39,8 +39,9 @@ def _parser() -> argparse.ArgumentParser:
         sp.add_argument("--unroll", action="store_true", help="emit each instance of a for "
                         "loop as its own code instead of one loop (same results)")
 
-    sp = sub.add_parser("check", help="parse, elaborate and sort a diagram; report errors")
-    common(sp)
+    sp = sub.add_parser("check", help="parse, elaborate and sort a diagram, or check a "
+                        "scenario (.yaml) and both its diagrams; report errors")
+    common(sp, "a .blk diagram file, or a scenario (.yaml)")
     sp = sub.add_parser("run", help="compile and run a diagram at its fixed frame, or a "
                         "scenario (.yaml): a plant and a controller, a run per seed")
     common(sp, "a .blk diagram file, or a scenario (.yaml)")
@@ -55,6 +56,10 @@ def _parser() -> argparse.ArgumentParser:
                     help="log every N-th frame (default 1)")
     sp.add_argument("--out", metavar="FILE", help="write the log as .csv or .npz")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    sp.add_argument("--check-finite", choices=CHECK_FINITE, default="states",
+                    help="what a run checks finite at each frame's end, stopping at the first "
+                         "NaN or infinity with its block: the states (default), or all: every "
+                         "real signal (slower)")
     sp.add_argument("--backend", choices=BACKENDS,
                     help="sim (the diagram alone; the default), or the hardware backend: its I/O "
                          "images exchanged every frame with an I/O unit or `blockc rig` over UDP "

@@ -53,8 +53,10 @@ LinesOf = Callable[[Node], list[str]]
 
 
 class _Gen:
-    def __init__(self, ir: DiagramIR, sched: Schedule, log_names: list[str], hooks: KernelHooks):
+    def __init__(self, ir: DiagramIR, sched: Schedule, log_names: list[str], hooks: KernelHooks,
+                 check_all: bool = False):
         self.ir = ir
+        self.check_all = check_all  # every real signal checked finite, not only the states
         self.hooks = hooks
         self.sched = sched
         self.log_names = log_names
@@ -176,6 +178,8 @@ class _Gen:
                 exprs = node.block.finite_checks(node, c)
                 assert not c.prelude, f"{node.kind}: a finiteness check reads a deep input"
                 exprs_of.append((node, what, exprs))
+                if self.check_all and self.sched.types[node.name] == "real":
+                    exprs_of.append((node, "output", [c.out]))
             if isinstance(item, Loop):
                 exprs = [x for _, _, xs in exprs_of for x in xs]
                 if not exprs:
@@ -187,9 +191,9 @@ class _Gen:
                         looped_info += [StateCheck(member.name, node.kind, what, node.span)
                                         for _ in xs]
             else:
-                node, what, xs = exprs_of[0]
-                scalar += xs
-                info += [StateCheck(node.name, node.kind, what, node.span) for _ in xs]
+                for node, what, xs in exprs_of:
+                    scalar += xs
+                    info += [StateCheck(node.name, node.kind, what, node.span) for _ in xs]
         return scalar, looped, info + looped_info
 
     def emit_checks(self, e: Emitter) -> None:
@@ -355,10 +359,11 @@ class _Gen:
 
 
 def generate(ir: DiagramIR, sched: Schedule, log_names: list[str],
-             hooks: KernelHooks = SIM_HOOKS) -> GeneratedModule:
+             hooks: KernelHooks = SIM_HOOKS, check_all: bool = False) -> GeneratedModule:
     """The module of one kernel: `ir` in the order of `sched`, logging `log_names`, with what
-    the backend it is compiled for adds (`hooks`)."""
-    return _Gen(ir, sched, log_names, hooks).generate()
+    the backend it is compiled for adds (`hooks`); `check_all` checks every real signal at
+    the end of each frame, not only the states."""
+    return _Gen(ir, sched, log_names, hooks, check_all).generate()
 
 
 def _helper_imports(body: str) -> list[str]:

@@ -9,7 +9,7 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
 from ..blocks.io import check_channels
-from ..errors import BlockcError, CompileErrors, Note, Span, did_you_mean
+from ..errors import BlockcError, CompileErrors, Note, Span, did_you_mean, unknown_parameter
 from ..ir import METHODS, DiagramIR, LogItem, resolve_path
 from ..syntax import ast
 from ..units import TIME, Quantity, check_dim
@@ -67,9 +67,7 @@ def elaborate(files: FileScope, loader: Loader, overrides: Mapping[str, Quantity
             method = stmt.name
     for name in ctx.overrides:
         if name not in ctx.params:
-            ctx.errors.append(BlockcError(
-                f"unknown parameter '{name}'{did_you_mean(name, ctx.params)}; parameters: "
-                f"{', '.join(ctx.params) or '(none)'}"))
+            ctx.errors.append(BlockcError(unknown_parameter(name, ctx.params)))
     if ctx.frame_override is not None:
         frame_value = ctx.frame_override
     resolve_periods(ctx, frame_value)

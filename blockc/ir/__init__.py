@@ -7,6 +7,7 @@ signals (`ctl.pi.kp`, `cyl[2].p`, `cyl[*].p`).
 """
 
 from .diagram import (
+    CHECK_FINITE,
     METHODS,
     DiagramIR,
     LogItem,
@@ -41,6 +42,6 @@ from .exprs import (
 __all__ = [
     "BOOL", "REAL", "IExpr", "Literal", "Sig", "Each", "Par", "Bin", "Un", "Fn", "Reduce",
     "PerInstance", "walk", "transform", "signals_in", "params_in", "expr_key", "render",
-    "METHODS", "ParamDecl", "Node", "Task", "Replica", "LogItem", "DiagramIR",
+    "CHECK_FINITE", "METHODS", "ParamDecl", "Node", "Task", "Replica", "LogItem", "DiagramIR",
     "Schedule", "resolve_path",
 ]

@@ -13,11 +13,14 @@ from .exprs import REAL, IExpr
 if TYPE_CHECKING:
     from ..blocks.base import Block
 
-__all__ = ["METHODS", "ParamDecl", "Node", "Task", "Replica", "LogItem", "DiagramIR",
-           "Schedule", "resolve_path"]
+__all__ = ["CHECK_FINITE", "METHODS", "ParamDecl", "Node", "Task", "Replica", "LogItem",
+           "DiagramIR", "Schedule", "resolve_path"]
 
 # The integration methods of continuous states (DiagramIR.method; codegen/methods.py emits them).
 METHODS = ("euler", "ab2", "rk2", "rk4")
+# What a kernel checks finite at the end of each frame: the states (a fault that grows through
+# them; the default, nearly free), or every real signal (a NaN anywhere, found at its block).
+CHECK_FINITE = ("states", "all")
 
 
 

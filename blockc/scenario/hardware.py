@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..build.front import UnknownLogSignal
 from ..errors import BlockcError, SimulationError
 from ..ir.names import matches_star, of_part, split_part
 from ..results import Result
@@ -88,8 +89,12 @@ class HardwareRuns:
 
         self.scn = scn
         self.notify = notify or (lambda text: None)
-        self.program = Program(scn.controller, log=of_part(scn.log, "ctl"), hardware=True,
-                               progress=progress)
+        try:
+            self.program = Program(scn.controller, log=of_part(scn.log, "ctl"), hardware=True,
+                                   progress=progress)
+        except UnknownLogSignal as exc:  # placed where the scenario names it
+            span = scn.log_spans.get(f"ctl.{exc.label}")
+            raise (exc.at(span) if span is not None else exc) from None
         self.program.check_params(_of_part(scn.params, "ctl"))
 
     def stopped(self, result: Result) -> str | None:

@@ -16,7 +16,7 @@ from typing import Any
 import yaml
 
 from ..backends import BACKENDS
-from ..errors import clip
+from ..errors import Span, clip
 from ..limits import MAX_FRAMES
 from ..syntax.source import check_path
 from ..syntax.yamldoc import AnyKey, YamlDoc, node_span
@@ -79,6 +79,8 @@ class Scenario:
     plot_reference: str | None
     summary: dict[str, Any] = field(default_factory=dict)
     link: dict[str, Any] = field(default_factory=dict)
+    log_spans: dict[str, Span] = field(default_factory=dict)  # where each log entry is written
+    key_spans: dict[str, Span] = field(default_factory=dict)  # "summary.demand" -> its value
 
 
 def _text(doc: YamlDoc, key: str, node: yaml.Node) -> str:
@@ -196,6 +198,8 @@ def load(path: str | Path) -> Scenario:
     log = doc.value(get["log"])
     if not isinstance(log, list) or not log or not all(isinstance(s, str) for s in log):
         raise doc.fail(get["log"], "'log' must be a list of signal names")
+    log_spans = {item.value: node_span(str(doc.path), item) for item in get["log"].value
+                 if isinstance(item, yaml.ScalarNode)}
     disconnect = doc.value(get["disconnect"]) if "disconnect" in get else []
     if not isinstance(disconnect, list) or not all(isinstance(s, str) for s in disconnect):
         raise doc.fail(get["disconnect"], "'disconnect' must be a list of inputs, as [ctl.AI2]")
@@ -212,8 +216,12 @@ def load(path: str | Path) -> Scenario:
         raise doc.fail(outs["plot"], f"'plot' is written as PNG: it must end in .png, got "
                                      f"'{plot}'")
     summary: dict[str, Any] = {}
+    key_spans = {f"outputs.{k}": node_span(str(doc.path), v) for k, v in outs.items()}
+    if "seed_param" in get:
+        key_spans["seed_param"] = node_span(str(doc.path), get["seed_param"])
     if "summary" in get:
         for k, (_, v) in doc.mapping(get["summary"], "summary", SUMMARY_KEYS).items():
+            key_spans[f"summary.{k}"] = node_span(str(doc.path), v)
             if k == "rise":
                 summary[k] = window_bounds(doc, v, "rise")
             elif k == "holds":
@@ -235,4 +243,4 @@ def load(path: str | Path) -> Scenario:
         else None,
         plot_reference=_text(doc, "plot_reference", outs["plot_reference"])
         if "plot_reference" in outs else None,
-        summary=summary, link=link)
+        summary=summary, link=link, log_spans=log_spans, key_spans=key_spans)

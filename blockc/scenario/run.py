@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
 from ..backends.stopping import run_stoppable
+from ..build.front import UnknownLogSignal
 from ..errors import BlockcError
 from ..results import Result
 from .load import Scenario
@@ -72,7 +73,8 @@ class SimRuns:
 
     parallel = True
 
-    def __init__(self, scn: Scenario, progress: CompileWatcher | None = None) -> None:
+    def __init__(self, scn: Scenario, progress: CompileWatcher | None = None,
+                 check_finite: str = "states") -> None:
         from ..backends.sim import SimBackend
         from ..program import compile_system
 
@@ -80,8 +82,12 @@ class SimRuns:
         self.backend = SimBackend()
         # the parameters are given to each run, not to the compile: the compiled system (and
         # its cache entry) is the same for every scenario of this plant, controller and log
-        self.program = compile_system(scn.plant, scn.controller, log=scn.log,
-                                      disconnected=tuple(scn.disconnect), progress=progress)
+        try:
+            self.program = compile_system(scn.plant, scn.controller, log=scn.log,
+                                          disconnected=tuple(scn.disconnect), progress=progress,
+                                          check_finite=check_finite)
+        except UnknownLogSignal as exc:  # placed where the scenario names it
+            raise located_log_error(scn, exc) from None
         self.program.check_params(scn.params)  # a wrong name fails once, before any run
 
     def run(self, duration: float, params: dict[str, object]) -> Result | None:
@@ -100,6 +106,11 @@ class SimRuns:
         return self.program.params
 
 
+def located_log_error(scn: Scenario, exc: UnknownLogSignal) -> BlockcError:
+    span = scn.log_spans.get(exc.label)
+    return exc.at(span) if span is not None else exc
+
+
 def _progress(done: int, total: int, started: float, stream) -> None:
     width = 30
     fill = int(width * done / total)
@@ -114,7 +125,7 @@ def _progress(done: int, total: int, started: float, stream) -> None:
 
 def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None,
         progress: bool = True, workers: int | None = None,
-        compiling: CompileWatcher | None = None) -> Experiment:
+        compiling: CompileWatcher | None = None, check_finite: str = "states") -> Experiment:
     """Compile the scenario's program and run it once per seed; write the logs, the picture
     and the summary into the scenario's output directory. `compiling` is told when a compile
     starts and ends (the command line shows it)."""
@@ -127,7 +138,7 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
 
     t0 = time.perf_counter()
     if scn.backend == "sim":
-        backend_runs: Runs = SimRuns(scn, compiling)
+        backend_runs: Runs = SimRuns(scn, compiling, check_finite)
     else:
         from .hardware import HardwareRuns
 

@@ -1,0 +1,57 @@
+"""`blockc check SCENARIO.yaml` (blockc/scenario/check.py): the scenario, both diagrams and the
+system, in seconds and without machine code; each mistake at its key."""
+
+from __future__ import annotations
+
+import pytest
+
+from blockc.errors import BlockcError
+from blockc.scenario.check import check_scenario
+from tests.cli.test_cli import blockc_cli
+from tests.conftest import ROOT
+
+TORQUE_RAMP = ROOT / "scenarios" / "torque_ramp.yaml"
+
+
+def test_the_torque_ramp_checks_with_both_diagrams() -> None:
+    out = blockc_cli("check", str(TORQUE_RAMP))
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0].endswith("engine4.blk: ok: diagram 'engine4', 1070 blocks, 92 states, 411 "
+                             "parameters, 846 on the continuous path")
+    assert any("engine_ctl.blk: ok: diagram 'engine_ctl'" in line for line in lines)
+    assert lines[-1] == (f"{TORQUE_RAMP}: ok: scenario 'torque_ramp', 11 runs of 60 s on the sim "
+                         "backend, 28 signals logged, 1427 blocks in the system")
+    assert "numba" not in out.stderr
+
+
+def _mutated(tmp_path, old: str, new: str):
+    text = TORQUE_RAMP.read_text().replace("../", f"{ROOT}/")
+    assert old in text
+    path = tmp_path / "s.yaml"
+    path.write_text(text.replace(old, new))
+    return path
+
+
+@pytest.mark.parametrize("old, new, where, message", [
+    ("ctl.torque, ctl.throttle", "ctl.torqe, ctl.throttle", "22:19",
+     "log: unknown signal 'ctl.torqe' (did you mean 'ctl.torque'"),
+    ("seed_param: plant.seed", "seed_param: plant.sead", "21:13",
+     "seed_param: unknown parameter 'plant.sead' (did you mean 'plant.seed'"),
+    ("plot_signal: ctl.torque", "plot_signal: ctl.torq", "29:16",
+     "outputs.plot_signal reads 'ctl.torq', which the scenario does not log"),
+    ("rise: [ctl.up_start", "rise: [ctl.up_strat", "34:10",
+     "unknown parameter 'ctl.up_strat' in a summary window"),
+    ("ctl.up_end: 20 s", "ctl.up_end: 20 kg", "", "engine_ctl.blk:36:28: parameter up_end is a "
+     "time, the value given for it a mass"),
+])
+def test_a_scenario_mistake_is_found_by_check_at_its_key(tmp_path, old, new, where,
+                                                         message) -> None:
+    path = _mutated(tmp_path, old, new)
+    with pytest.raises(BlockcError) as info:
+        check_scenario(path)
+    text = str(info.value)
+    if where:
+        assert text.startswith(f"{path}:{where}: {message}"), text
+    else:
+        assert message in text, text
