@@ -51,13 +51,18 @@ def _JIT_DISABLED() -> bool:  # plain-Python mode (NUMBA_DISABLE_JIT=1): nothing
     return os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
 
 
-def _source_key(source: Source) -> str:
-    """What a compile time is remembered by: the file(s), or the text's name."""
+def _source_key(source: Source, options: Options) -> str:
+    """What a compile time is remembered by: the file(s), or the text's name, and the options
+    that change the code's size (an instrumented or a hardware kernel takes longer)."""
     if isinstance(source, SystemSource):
-        return source.describe()
-    if isinstance(source, tuple):
-        return f"text:{source[1]}"
-    return str(Path(source).resolve())
+        key = source.describe()
+    elif isinstance(source, tuple):
+        key = f"text:{source[1]}"
+    else:
+        key = str(Path(source).resolve())
+    flags = [name for name, on in (("profile", options.profile), ("check all", options.check_all),
+                                   ("hardware", options.hooks is not SIM_HOOKS)) if on]
+    return f"{key} [{', '.join(flags)}]" if flags else key
 
 
 def _hardware_hooks() -> KernelHooks:
@@ -72,7 +77,8 @@ class Program:
     def __init__(self, source: Source, params: Mapping[str, ParamValue] | None = None, *,
                  method: str | None = None, log: list[str] | None = None,
                  frame: float | None = None, loops: bool = True, hardware: bool = False,
-                 progress: CompileWatcher | None = None, check_finite: str = "states"):
+                 progress: CompileWatcher | None = None, check_finite: str = "states",
+                 profile: bool = False):
         self._source = source
         self._hardware = hardware
         if check_finite not in CHECK_FINITE:
@@ -80,7 +86,7 @@ class Program:
                               f"{clip(repr(check_finite))}")
         self.options = Options(method=method, log=tuple(log) if log else None, frame=frame,
                                loops=loops, hooks=_hardware_hooks() if hardware else SIM_HOOKS,
-                               check_all=check_finite == "all")
+                               check_all=check_finite == "all", profile=profile)
         self.overrides = {k: quantity(k, v) for k, v in (params or {}).items()}
         t0 = time.perf_counter()
         front = compile_front(source, self.overrides, self.options)
@@ -92,7 +98,7 @@ class Program:
         self.kernel = self.module.run
         self._P = self._bind({})
         cold = not _JIT_DISABLED() and not is_compiled(self.module_path)
-        key = _source_key(source)
+        key = _source_key(source, self.options)
         shown = progress if cold else None
         if shown is not None:
             states = sum(1 for n in self.ir.nodes for st in n.block.states(n)
@@ -115,7 +121,13 @@ class Program:
         self.kernel(self._P, self.generated.table_data, self.generated.int_data,
                     float(self.ir.frame), 0, 1, np.empty((1, len(self.log_names) + 1)),
                     np.zeros(self.image_size), np.zeros(self.image_size),
-                    np.zeros(max(1, len(self.generated.checks))), *self.hooks.idle_args())
+                    np.zeros(max(1, len(self.generated.checks))), *self.hooks.idle_args(),
+                    *self._profile_arrays())
+
+    def _profile_arrays(self) -> tuple[np.ndarray, ...]:
+        """A profiled kernel's counters (cycles and marks per section), zeroed; else none."""
+        n = len(self.generated.profile)
+        return (np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)) if n else ()
 
     # ---- facts
     @property
@@ -190,7 +202,8 @@ class Program:
         return Program(self._source, params, method=self.options.method,
                        log=list(self.options.log) if self.options.log else None, frame=frame,
                        loops=self.options.loops, hardware=self._hardware,
-                       check_finite="all" if self.options.check_all else "states")
+                       check_finite="all" if self.options.check_all else "states",
+                       profile=self.options.profile)
 
     def with_params(self, **params: ParamValue) -> Program:
         """A program with new parameter defaults (recompiles only if the code changes)."""
@@ -262,13 +275,15 @@ class Program:
         if watch is not None:
             watch(LOG)
         extra = backend.kernel_args(n_frames, h)
+        counters = self._profile_arrays()
         t0 = time.perf_counter()
         done, n_log, status = self.kernel(P, self.generated.table_data, self.generated.int_data,
                                           float(h), int(n_frames), int(decimate), LOG, IN, OUT,
-                                          CHK, *extra)
+                                          CHK, *extra, *counters)
         wall = time.perf_counter() - t0
         result = Result(LOG[:n_log], self.log_labels, h, int(done), wall, self.ir.name)
         result.outputs = self._output_channels(OUT)
+        result.profile = counters  # (cycles, marks) per section of a profiled kernel, else ()
         backend.finish(result, int(status))
         if status >= 0:
             check = self.generated.checks[int(np.flatnonzero(~np.isfinite(CHK))[0])]

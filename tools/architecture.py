@@ -33,7 +33,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("build", "results"),
     ("backends",),
     ("program",),
-    ("scenario",),
+    ("scenario", "profiling"),
     ("cli",),
     ("__init__", "__main__"),
 ]

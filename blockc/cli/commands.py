@@ -13,7 +13,7 @@ from pathlib import Path
 from ..errors import BlockcError, SimulationError
 from .options import log_list, pairs, set_pairs
 
-__all__ = ["check", "run", "rig", "codegen", "dump", "plot", "blocks"]
+__all__ = ["check", "run", "rig", "profile", "codegen", "dump", "plot", "blocks"]
 
 SCENARIO_SUFFIXES = (".yaml", ".yml")
 
@@ -147,6 +147,43 @@ def _listing(args: argparse.Namespace):
 
     return listing(args.file, set_pairs(args.set), method=args.method, log=log_list(args.log),
                    loops=not args.unroll)
+
+
+def profile(args: argparse.Namespace) -> int:
+    """`blockc profile`: the table (and the picture) of where a frame's time goes."""
+    from ..profiling import profile_program
+    from .progress import CompileProgress
+
+    if args.top < 1:
+        raise BlockcError(f"--top must be a whole number >= 1, got {args.top}")
+    if args.out and Path(args.out).suffix.lower() != ".png":
+        raise BlockcError(f"--out must name a .png file, got '{args.out}'")
+    source, params, frame, log = _profiled(args)
+    found = profile_program(source, args.duration, params=params, frame=frame, log=log,
+                            progress=CompileProgress())
+    sys.stdout.write(found.table(args.by, args.top))
+    if args.by != "phase":
+        sys.stdout.write("\n" + found.table("phase"))
+    if args.out:
+        print(f"wrote {found.picture(args.out, args.by)}")
+    return 0
+
+
+def _profiled(args: argparse.Namespace):
+    """What `blockc profile` compiles: a diagram, or a scenario's system with its parameters
+    (the first seed's), frame and log."""
+    if Path(args.file).suffix.lower() not in SCENARIO_SUFFIXES:
+        return Path(args.file), set_pairs(args.set), args.frame, log_list(args.log)
+    from ..build.sources import SystemSource
+    from ..scenario.load import load
+
+    scn = load(args.file)
+    params = {**scn.params, **pairs(args.set, "--set", "plant.speed=2000rpm")}
+    if scn.seed_param:
+        params[scn.seed_param] = float(scn.seeds[0])
+    source = SystemSource((("plant", scn.plant), ("ctl", scn.controller)),
+                          tuple(scn.disconnect))
+    return source, params, args.frame or scn.frame, log_list(args.log) or scn.log
 
 
 def codegen(args: argparse.Namespace) -> int:

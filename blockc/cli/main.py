@@ -13,6 +13,7 @@ import os
 import sys
 
 from ..backends import BACKENDS
+from ..codegen.profile import VIEWS
 from ..errors import BlockcError
 from ..ir import CHECK_FINITE, METHODS
 from ..version import __version__
@@ -95,12 +96,23 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--title", help="the picture's title (default: the log's file name)")
     sp.add_argument("--out", metavar="FILE.png", help="the picture (default: the log's name, "
                     ".png)")
+    sp = sub.add_parser("profile", help="where a frame's time goes: by subsystem instance, "
+                        "block, definition, family or phase (a diagram, or a scenario's system)")
+    common(sp, "a .blk diagram file, or a scenario (.yaml): its plant and controller")
+    sp.add_argument("--duration", default="2s", help="simulated time profiled (default 2s)")
+    sp.add_argument("--frame", help="frame time, such as 100us (default: the diagram's)")
+    sp.add_argument("--by", choices=list(VIEWS), default="instance",
+                    help="how the table groups the time (default instance); the phases are "
+                         "printed too")
+    sp.add_argument("--top", type=int, default=25, metavar="N", help="rows shown (default 25)")
+    sp.add_argument("--out", metavar="FILE.png", help="draw the top rows and the phases")
     sp = sub.add_parser("blocks", help="list every block with its arguments")
     sp.add_argument("--markdown", action="store_true", help="print docs/blocks.md")
     return p
 
 
 _COMMANDS = {"check": commands.check, "run": commands.run, "rig": commands.rig,
+             "profile": commands.profile,
              "codegen": commands.codegen, "dump": commands.dump, "plot": commands.plot,
              "blocks": commands.blocks}
 

@@ -182,7 +182,7 @@ class Layout:
         # In an outputs loop a template's output is a local, stored to its array after the
         # block's lines (the generator adds the store): later templates of the same iteration
         # read the local, which LLVM keeps in a register (array elements it would reload).
-        out = f"o{node.id}" if self.local_out(node) else f"s{node.id}{idx}"
+        out = self.output_var(node)
         c = EmitContext(node, out, inputs, params, state, t, self.step(node), "k", "TD", const)
         c.stage = t != "t"
         c.prelude = prelude
@@ -201,6 +201,11 @@ class Layout:
         c = self.ctx(node, t)
         body = emit(c)
         return [*c.prelude, *body]
+
+    def output_var(self, node: Node) -> str:
+        """Where a block's lines put its output (in a for loop's body, this instance's)."""
+        idx = "[i]" if self.looped(node) else ""
+        return f"o{node.id}" if self.local_out(node) else f"s{node.id}{idx}"
 
     def local_out(self, node: Node) -> bool:
         return self.local_outs and self.looped(node) and node.task is None

@@ -22,6 +22,7 @@ from .exprs import IntTable, SlotTable
 from .hooks import COMPLETED, SIM_HOOKS, KernelHooks
 from .layout import Layout, Loop
 from .methods import ContinuousUpdate
+from .profile import PROFILE_ARGS, Profiler, Section
 
 __all__ = ["GeneratedModule", "generate", "StateCheck", "KERNEL_ARGS"]
 
@@ -47,6 +48,7 @@ class GeneratedModule:
     int_data: np.ndarray  # TI: table offsets and lengths, per-instance integers (int64)
     log_names: list[str]
     checks: list[StateCheck] = field(default_factory=list)
+    profile: list[Section] = field(default_factory=list)  # a profiled kernel's sections
 
 
 LinesOf = Callable[[Node], list[str]]
@@ -54,8 +56,10 @@ LinesOf = Callable[[Node], list[str]]
 
 class _Gen:
     def __init__(self, ir: DiagramIR, sched: Schedule, log_names: list[str], hooks: KernelHooks,
-                 check_all: bool = False):
+                 check_all: bool = False, profile: bool = False):
         self.ir = ir
+        self.prof = Profiler() if profile else None  # an instrumented kernel (codegen/profile)
+        self.prof_phase = ""  # the phase being emitted, for its marks ("": before the loop)
         self.check_all = check_all  # every real signal checked finite, not only the states
         self.hooks = hooks
         self.sched = sched
@@ -142,6 +146,11 @@ class _Gen:
                 current = node.task
             self.comment(e, node)
             e(*lines)
+            if self.prof is not None and self.prof_phase:  # (not in the code before frame 0)
+                group = self.layout.group_of.get(node.id)
+                out = self.layout.output_var(node) if self.prof_phase != "update" else None
+                self.prof.block(e, self.prof_phase, node, group.n if group is not None else 0,
+                                out)
             task = self.event_tasks.get(node.name)
             if task is not None and outputs:
                 ev = f"s{node.id}[i]" if lay.looped(node) else f"s{node.id}"
@@ -241,6 +250,10 @@ class _Gen:
             e.lines += safe.lines
 
     # ---- the module
+    @property
+    def profile_args(self) -> tuple[str, ...]:
+        return PROFILE_ARGS if self.prof is not None else ()
+
     def generate(self) -> GeneratedModule:
         self._place_tables()
         body = Emitter()
@@ -256,7 +269,7 @@ class _Gen:
              "from blockc.runtime.pipeline import KernelPipeline", "",
              f"N_SLOTS = {len(self.slots.exprs)}", f"N_LOG = {len(self.log_names) + 1}", "", "",
              '@njit(cache=True, nogil=True, error_model="numpy", pipeline_class=KernelPipeline)',
-             f"def run({', '.join((*KERNEL_ARGS, *hooks.args))}):")
+             f"def run({', '.join((*KERNEL_ARGS, *hooks.args, *self.profile_args))}):")
         with head.indent():
             head('"""Run n_frames frames; return (frames done, rows logged, status).',
                  "",
@@ -272,7 +285,8 @@ class _Gen:
         data = np.concatenate(self.tables) if self.tables else np.zeros(1)
         ints = np.array(self.ints.values or [0], dtype=np.int64)
         return GeneratedModule(head.text() + body.text(), list(self.slots.exprs), data, ints,
-                               self.log_names, self._checks)
+                               self.log_names, self._checks,
+                               self.prof.sections if self.prof is not None else [])
 
     def init(self, e: Emitter) -> None:
         lay = self.layout
@@ -310,6 +324,9 @@ class _Gen:
     def loop(self, e: Emitter) -> None:
         self.init(e)
         e("n_log = 0", "countdown = 0", f"status = {COMPLETED}", "k = 0")
+        prof = self.prof
+        if prof is not None:
+            prof.start(e)
         e("while k < n_frames:")
         with e.indent():
             e("t = k * h")
@@ -319,9 +336,15 @@ class _Gen:
                 if task.kind == "every":
                     e(f"fire{tid} = k >= {task.offset} and "
                       f"(k - {task.offset}) % {task.period} == 0")
+            if prof is not None:
+                prof.frame_code(e, "frame", "the frame loop, task flags, I/O in")
             e("# ---- outputs phase")
+            self.prof_phase = "outputs"
             self.phase(e, self.items, self.outputs_of(), outputs=True)
+            self.prof_phase = "stages"
             self.cont.derivatives_at_tk(e)
+            if prof is not None:
+                prof.frame_code(e, "stages", "integration arithmetic")
             e("# ---- log (signals at t_k)", "if countdown == 0:")
             with e.indent():
                 e("LOG[n_log, 0] = t")
@@ -329,6 +352,9 @@ class _Gen:
                     e(f"LOG[n_log, {i}] = {self.layout.sig_var[name]}")
                 e("n_log += 1", "countdown = decim")
             e("countdown -= 1")
+            if prof is not None:
+                prof.frame_code(e, "log", "logging")
+            self.prof_phase = "update"
             update = Emitter()
             update.level = e.level
             self.phase(update, self.items,
@@ -337,7 +363,10 @@ class _Gen:
             if update.lines:
                 e("# ---- discrete update (inputs at t_k)")
                 e.lines += update.lines
+            self.prof_phase = "stages"
             self.cont.method(e, self.ir.method, self.outputs_of("ts"))
+            if prof is not None:
+                prof.frame_code(e, "stages", "integration arithmetic")
             if self.ir.links:
                 e("# ---- the system's bus: what each part wrote, the other reads next frame")
                 e(*(f"IN[{a}] = OUT[{b}]" for a, b in self.ir.links))
@@ -348,7 +377,11 @@ class _Gen:
                     e("pass")
             e(*self.hooks.frame_end)
             e("k += 1")
+            if prof is not None:
+                prof.frame_code(e, "frame", "the bus, I/O out")
             self.emit_checks(e)
+            if prof is not None:
+                prof.frame_code(e, "checks", "the finiteness check")
         if self.hooks.finish:
             # however the run ended (not the warm-up call of no frames): outputs safe first
             e(f"if k > 0 or status != {COMPLETED}:")
@@ -359,11 +392,12 @@ class _Gen:
 
 
 def generate(ir: DiagramIR, sched: Schedule, log_names: list[str],
-             hooks: KernelHooks = SIM_HOOKS, check_all: bool = False) -> GeneratedModule:
+             hooks: KernelHooks = SIM_HOOKS, check_all: bool = False,
+             profile: bool = False) -> GeneratedModule:
     """The module of one kernel: `ir` in the order of `sched`, logging `log_names`, with what
     the backend it is compiled for adds (`hooks`); `check_all` checks every real signal at
     the end of each frame, not only the states."""
-    return _Gen(ir, sched, log_names, hooks, check_all).generate()
+    return _Gen(ir, sched, log_names, hooks, check_all, profile).generate()
 
 
 def _helper_imports(body: str) -> list[str]:

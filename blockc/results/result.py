@@ -46,6 +46,7 @@ class Result:
         self._index = {n: i + 1 for i, n in enumerate(self.names)}
         self.outputs: dict[str, float] = {}  # the final output image (AO0, DO1, ...)
         self.run_info: RunInfo | None = None  # what the backend knows of the run
+        self.profile: tuple[np.ndarray, ...] = ()  # a profiled kernel's counters (profiling.py)
 
     @property
     def t(self) -> np.ndarray:

@@ -26,6 +26,7 @@ MODULES: dict[str, tuple[str, ...]] = {
              "vmax_"),
     "tables": ("tab1_", "tab1c_", "tab2_", "tab2c_"),
     "signals": ("noise_seed_", "noise_next_", "noise_uniform_", "noise_gauss_"),
+    "profiling": ("cycles_", "cycles_after_"),
 }
 HELPERS: dict[str, str] = {name: module for module, names in MODULES.items() for name in names}
 
