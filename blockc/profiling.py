@@ -126,7 +126,10 @@ def _key(section: Section, view: str) -> str | None:
     if view == "subsystem":
         return section.defined_in
     if "." in name:
-        return name.rsplit(".", 1)[0]
+        prefix = name.rsplit(".", 1)[0]
+        if prefix == "_" or prefix.endswith("._"):  # a block called inside an expression
+            return (prefix[:-2] or "(top level)") + " (block calls in expressions)"
+        return prefix
     return "(top level, in a for loop)" if section.looped else "(top level)"
 
 

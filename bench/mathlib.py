@@ -1,0 +1,122 @@
+"""What the engine's arithmetic costs on this CPU: each math function blockc's kernels call, in
+nanoseconds per call and in multiply-adds, compiled as the kernels are.
+
+Why: the engine costs 2.5 times more, relative to plain arithmetic, on the AMD machines than on
+the earlier Intel ones (bench/RESULTS.md). A kernel is divisions, square roots, powers and the
+odd exponential (`blockc profile` shows where); this says what each one costs here, with normal
+inputs and with subnormal ones (a state decaying towards zero passes through them, and some
+processors take a slow path there).
+
+What is measured: for each function, a compiled loop of --n calls, each call's argument depending
+on the previous result (latency, as in a kernel's chain of blocks), timed with perf_counter
+around the whole loop, the best of --reps runs; the reference is the same loop of one multiply
+and one add. The functions are blockc's own runtime helpers (blockc/runtime/core.py), so their
+IEEE guards are included as in a kernel.
+
+Run: python bench/mathlib.py [--n 2000000] [--reps 7]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from numba import njit
+
+from blockc.runtime.core import div_, exp_, log_, pow_, sqrt_
+
+SUBNORMAL = 1e-310  # below the smallest normal double (2.2e-308)
+
+
+@njit(cache=True, error_model="numpy")
+def _fma(n, x):
+    acc = x
+    for _ in range(n):
+        acc = acc * 0.999999 + 1e-9
+    return acc
+
+
+@njit(cache=True, error_model="numpy")
+def _div(n, x):
+    acc = x
+    for _ in range(n):
+        acc = div_(1.0, acc + 1.5)
+    return acc
+
+
+@njit(cache=True, error_model="numpy")
+def _sqrt(n, x):
+    acc = x
+    for _ in range(n):
+        acc = sqrt_(acc + 2.0)
+    return acc
+
+
+@njit(cache=True, error_model="numpy")
+def _exp(n, x):
+    acc = x
+    for _ in range(n):
+        acc = exp_(acc * 1e-3 - 0.5)
+    return acc
+
+
+@njit(cache=True, error_model="numpy")
+def _log(n, x):
+    acc = x
+    for _ in range(n):
+        acc = log_(acc + 3.0)
+    return acc
+
+
+@njit(cache=True, error_model="numpy")
+def _pow(n, x):
+    acc = x
+    for _ in range(n):
+        acc = pow_(acc + 1.5, 1.35)  # a polytropic exponent, as the engine's gas laws
+    return acc
+
+
+@njit(cache=True, error_model="numpy")
+def _fma_subnormal(n, x):
+    acc = x
+    for _ in range(n):
+        acc = acc * 0.5 + 1e-310  # stays subnormal: every operand and result below 2.2e-308
+    return acc
+
+
+@njit(cache=True, error_model="numpy")
+def _div_subnormal(n, x):
+    acc = x
+    for _ in range(n):
+        acc = div_(acc, 1.0000001) + 1e-311
+    return acc
+
+
+CASES = [("multiply-add (reference)", _fma, 0.5), ("division", _div, 0.5), ("sqrt", _sqrt, 0.5),
+         ("exp", _exp, 0.5), ("log", _log, 0.5), ("pow(x, 1.35)", _pow, 0.5),
+         ("multiply-add, subnormal", _fma_subnormal, SUBNORMAL),
+         ("division, subnormal", _div_subnormal, SUBNORMAL)]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=2_000_000)
+    ap.add_argument("--reps", type=int, default=7)
+    args = ap.parse_args()
+    best: dict[str, float] = {}
+    for _name, fn, x in CASES:
+        fn(10, x)  # compile (or load) first
+    for _ in range(args.reps):  # the cases in turn, round after round
+        for name, fn, x in CASES:
+            t0 = time.perf_counter()
+            fn(args.n, x)
+            ns = (time.perf_counter() - t0) / args.n * 1e9
+            best[name] = min(best.get(name, ns), ns)
+    ref = best[CASES[0][0]]
+    print(f"{args.n} dependent calls each, best of {args.reps} rounds")
+    for name, _, _ in CASES:
+        print(f"  {name:26} {best[name]:7.2f} ns/call  {best[name] / ref:6.1f} multiply-adds")
+
+
+if __name__ == "__main__":
+    main()
