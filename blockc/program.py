@@ -61,7 +61,8 @@ def _source_key(source: Source, options: Options) -> str:
     else:
         key = str(Path(source).resolve())
     flags = [name for name, on in (("profile", options.profile), ("check all", options.check_all),
-                                   ("hardware", options.hooks is not SIM_HOOKS)) if on]
+                                   ("hardware", options.hooks is not SIM_HOOKS),
+                                   ("fast math", options.fast_math)) if on]
     return f"{key} [{', '.join(flags)}]" if flags else key
 
 
@@ -78,7 +79,7 @@ class Program:
                  method: str | None = None, log: list[str] | None = None,
                  frame: float | None = None, loops: bool = True, hardware: bool = False,
                  progress: CompileWatcher | None = None, check_finite: str = "states",
-                 profile: bool = False):
+                 profile: bool = False, fast_math: bool = False):
         self._source = source
         self._hardware = hardware
         if check_finite not in CHECK_FINITE:
@@ -86,7 +87,8 @@ class Program:
                               f"{clip(repr(check_finite))}")
         self.options = Options(method=method, log=tuple(log) if log else None, frame=frame,
                                loops=loops, hooks=_hardware_hooks() if hardware else SIM_HOOKS,
-                               check_all=check_finite == "all", profile=profile)
+                               check_all=check_finite == "all", profile=profile,
+                               fast_math=fast_math)
         self.overrides = {k: quantity(k, v) for k, v in (params or {}).items()}
         t0 = time.perf_counter()
         front = compile_front(source, self.overrides, self.options)
@@ -203,7 +205,7 @@ class Program:
                        log=list(self.options.log) if self.options.log else None, frame=frame,
                        loops=self.options.loops, hardware=self._hardware,
                        check_finite="all" if self.options.check_all else "states",
-                       profile=self.options.profile)
+                       profile=self.options.profile, fast_math=self.options.fast_math)
 
     def with_params(self, **params: ParamValue) -> Program:
         """A program with new parameter defaults (recompiles only if the code changes)."""
@@ -386,18 +388,19 @@ def _bytes(n: float) -> str:
 def compile_file(path: str | Path, *, method: str | None = None, log: list[str] | None = None,
                  loops: bool = True, hardware: bool = False,
                  progress: CompileWatcher | None = None, check_finite: str = "states",
-                 **params: ParamValue) -> Program:
+                 fast_math: bool = False, **params: ParamValue) -> Program:
     """Compile a .blk file; keyword arguments override parameters (`kp=2.0`, `m="2 kg"`).
     `loops=False` emits each instance of a for loop as its own code (same numbers);
     `hardware=True` compiles it for the hardware backend (run it with `link=`)."""
     return Program(Path(path), params, method=method, log=log, loops=loops, hardware=hardware,
-                   progress=progress, check_finite=check_finite)
+                   progress=progress, check_finite=check_finite, fast_math=fast_math)
 
 
 def compile_system(plant: str | Path, controller: str | Path, *, method: str | None = None,
                    log: list[str] | None = None, loops: bool = True,
                    disconnected: tuple[str, ...] = (), progress: CompileWatcher | None = None,
-                   check_finite: str = "states", **params: ParamValue) -> Program:
+                   check_finite: str = "states", fast_math: bool = False,
+                   **params: ParamValue) -> Program:
     """A plant and a controller in one run loop (the sim backend, blockc/passes/merge.py):
     names and parameters get the prefixes `plant.` and `ctl.`, and each channel one drives on
     its outputs the other reads on the same input channel one frame later. Keyword arguments
@@ -406,7 +409,7 @@ def compile_system(plant: str | Path, controller: str | Path, *, method: str | N
     source = SystemSource((("plant", Path(plant)), ("ctl", Path(controller))),
                           tuple(disconnected))
     return Program(source, params, method=method, log=log, loops=loops, progress=progress,
-                   check_finite=check_finite)
+                   check_finite=check_finite, fast_math=fast_math)
 
 
 def compile_string(text: str, name: str = "<string>", *, method: str | None = None,

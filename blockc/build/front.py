@@ -42,6 +42,7 @@ class Options:
     hooks: KernelHooks = SIM_HOOKS  # what the backend the kernel is for adds to its frame
     check_all: bool = False  # every real signal checked finite each frame, not only states
     profile: bool = False  # a kernel instrumented for `blockc profile` (codegen/profile.py)
+    fast_math: bool = False  # looser arithmetic, opt-in (codegen.module.FAST_MATH)
 
 
 @dataclass
@@ -155,7 +156,8 @@ def _build(source: Source, overrides: Mapping[str, Quantity], options: Options) 
     sched = schedule(ir, options.loops)
     sched.graph = None  # not needed after sorting (and not worth pickling)
     labels, names = _resolve_logs(ir, options.log)
-    generated = generate(ir, sched, names, options.hooks, options.check_all, options.profile)
+    generated = generate(ir, sched, names, options.hooks, options.check_all, options.profile,
+                         options.fast_math)
     read = list(loader.files_read())
     read += [n.statics["table_path"] for n in ir.nodes if n.statics.get("table_path")]
     deps = [(p, d) for p in dict.fromkeys(read) if (d := file_digest(p)) is not None]

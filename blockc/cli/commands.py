@@ -25,7 +25,8 @@ def _program(args: argparse.Namespace, hardware: bool = False):
     return Program(Path(args.file), set_pairs(args.set), method=args.method,
                    log=log_list(args.log), loops=not args.unroll, hardware=hardware,
                    progress=None if getattr(args, "quiet", False) else CompileProgress(),
-                   check_finite=getattr(args, "check_finite", "states"))
+                   check_finite=getattr(args, "check_finite", "states"),
+                   fast_math=getattr(args, "fast_math", False))
 
 
 def _check_out(args: argparse.Namespace) -> None:

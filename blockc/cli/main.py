@@ -57,6 +57,10 @@ def _parser() -> argparse.ArgumentParser:
                     help="log every N-th frame (default 1)")
     sp.add_argument("--out", metavar="FILE", help="write the log as .csv or .npz")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    sp.add_argument("--fast-math", action="store_true",
+                    help="compile the kernel with looser floating-point rules (reassociation, "
+                         "contraction, fast library functions): faster, not bit for bit the "
+                         "same (docs/semantics.md, \"Fast math\")")
     sp.add_argument("--check-finite", choices=CHECK_FINITE, default="states",
                     help="what a run checks finite at each frame's end, stopping at the first "
                          "NaN or infinity with its block: the states (default), or all: every "

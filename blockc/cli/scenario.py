@@ -44,7 +44,7 @@ def run_scenario(args: argparse.Namespace) -> int:
 
     exp = experiment.run(scn, duration=duration, runs=args.runs, progress=not args.quiet,
                          compiling=None if args.quiet else CompileProgress(),
-                         check_finite=args.check_finite)
+                         check_finite=args.check_finite, fast_math=args.fast_math)
     if not args.quiet and exp.results:
         frames = sum(r.frames for r in exp.results.values())
         per_frame = sum(r.wall_time for r in exp.results.values()) / max(frames, 1) * 1e6

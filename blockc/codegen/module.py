@@ -24,9 +24,22 @@ from .layout import Layout, Loop
 from .methods import ContinuousUpdate
 from .profile import PROFILE_ARGS, Profiler, Section
 
-__all__ = ["GeneratedModule", "generate", "StateCheck", "KERNEL_ARGS"]
+__all__ = ["FAST_MATH", "GeneratedModule", "KERNEL_ARGS", "StateCheck", "fast_math_literal",
+           "generate"]
 
 # The kernel's parameters every backend gives it (a backend's own come after: KernelHooks.args).
+# An opt-in kernel of looser arithmetic (docs/semantics.md, "Fast math"): the compiler may
+# reassociate sums and products, contract a multiply and an add into one rounding, use
+# reciprocals and faster library functions, and ignore the sign of zero. Not "nnan" or "ninf":
+# the finiteness check must still see a NaN.
+FAST_MATH = frozenset({"afn", "arcp", "contract", "nsz", "reassoc"})
+
+
+def fast_math_literal() -> str:
+    """FAST_MATH as the set literal of the kernel's decorator (numba takes a set, not a list)."""
+    return "{" + ", ".join(repr(flag) for flag in sorted(FAST_MATH)) + "}"
+
+
 KERNEL_ARGS = ("P", "TD", "TI", "h", "n_frames", "decim", "LOG", "IN", "OUT", "CHK")
 
 
@@ -56,8 +69,9 @@ LinesOf = Callable[[Node], list[str]]
 
 class _Gen:
     def __init__(self, ir: DiagramIR, sched: Schedule, log_names: list[str], hooks: KernelHooks,
-                 check_all: bool = False, profile: bool = False):
+                 check_all: bool = False, profile: bool = False, fast_math: bool = False):
         self.ir = ir
+        self.fast_math = fast_math  # the kernel compiled with FAST_MATH's flags
         self.prof = Profiler() if profile else None  # an instrumented kernel (codegen/profile)
         self.prof_phase = ""  # the phase being emitted, for its marks ("": before the loop)
         self.check_all = check_all  # every real signal checked finite, not only the states
@@ -268,7 +282,8 @@ class _Gen:
              *_helper_imports(body.text()), *hooks.imports,
              "from blockc.runtime.pipeline import KernelPipeline", "",
              f"N_SLOTS = {len(self.slots.exprs)}", f"N_LOG = {len(self.log_names) + 1}", "", "",
-             '@njit(cache=True, nogil=True, error_model="numpy", pipeline_class=KernelPipeline)',
+             '@njit(cache=True, nogil=True, error_model="numpy", pipeline_class=KernelPipeline'
+             + (f", fastmath={fast_math_literal()})" if self.fast_math else ")"),
              f"def run({', '.join((*KERNEL_ARGS, *hooks.args, *self.profile_args))}):")
         with head.indent():
             head('"""Run n_frames frames; return (frames done, rows logged, status).',
@@ -393,11 +408,11 @@ class _Gen:
 
 def generate(ir: DiagramIR, sched: Schedule, log_names: list[str],
              hooks: KernelHooks = SIM_HOOKS, check_all: bool = False,
-             profile: bool = False) -> GeneratedModule:
+             profile: bool = False, fast_math: bool = False) -> GeneratedModule:
     """The module of one kernel: `ir` in the order of `sched`, logging `log_names`, with what
     the backend it is compiled for adds (`hooks`); `check_all` checks every real signal at
     the end of each frame, not only the states."""
-    return _Gen(ir, sched, log_names, hooks, check_all, profile).generate()
+    return _Gen(ir, sched, log_names, hooks, check_all, profile, fast_math).generate()
 
 
 def _helper_imports(body: str) -> list[str]:

@@ -74,7 +74,7 @@ class SimRuns:
     parallel = True
 
     def __init__(self, scn: Scenario, progress: CompileWatcher | None = None,
-                 check_finite: str = "states") -> None:
+                 check_finite: str = "states", fast_math: bool = False) -> None:
         from ..backends.sim import SimBackend
         from ..program import compile_system
 
@@ -85,7 +85,7 @@ class SimRuns:
         try:
             self.program = compile_system(scn.plant, scn.controller, log=scn.log,
                                           disconnected=tuple(scn.disconnect), progress=progress,
-                                          check_finite=check_finite)
+                                          check_finite=check_finite, fast_math=fast_math)
         except UnknownLogSignal as exc:  # placed where the scenario names it
             raise located_log_error(scn, exc) from None
         self.program.check_params(scn.params)  # a wrong name fails once, before any run
@@ -125,7 +125,8 @@ def _progress(done: int, total: int, started: float, stream) -> None:
 
 def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None,
         progress: bool = True, workers: int | None = None,
-        compiling: CompileWatcher | None = None, check_finite: str = "states") -> Experiment:
+        compiling: CompileWatcher | None = None, check_finite: str = "states",
+        fast_math: bool = False) -> Experiment:
     """Compile the scenario's program and run it once per seed; write the logs, the picture
     and the summary into the scenario's output directory. `compiling` is told when a compile
     starts and ends (the command line shows it)."""
@@ -138,7 +139,7 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
 
     t0 = time.perf_counter()
     if scn.backend == "sim":
-        backend_runs: Runs = SimRuns(scn, compiling, check_finite)
+        backend_runs: Runs = SimRuns(scn, compiling, check_finite, fast_math)
     else:
         from .hardware import HardwareRuns
 

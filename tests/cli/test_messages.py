@@ -63,3 +63,23 @@ def test_help_names_what_check_and_run_take() -> None:
         out = blockc_cli(command, "--help")
         assert "a .blk diagram file, or a scenario (.yaml)" in out.stdout, out.stdout
     assert "--check-finite {states,all}" in blockc_cli("run", "--help").stdout
+
+
+def test_fast_math_is_close_and_still_stops_at_a_nan(tmp_path, spring_pi) -> None:
+    """--fast-math: the compiler's looser rules, never those that would hide a NaN from the
+    finiteness check (docs/semantics.md, "Fast math")."""
+    from blockc.codegen.module import FAST_MATH, fast_math_literal
+
+    fast = blockc.compile_file(EXAMPLES / "spring_pi.blk", fast_math=True)
+    assert f"fastmath={fast_math_literal()})" in fast.source and "nnan" not in FAST_MATH
+    a, b = spring_pi.run(10.0), fast.run(10.0)
+    np.testing.assert_allclose(b["x"], a["x"], rtol=0, atol=1e-9)
+    path = tmp_path / "nan.blk"
+    path.write_text("diagram nan\n  frame 1 ms\n  y = INT(sqrt(0.5 - TIME()), ic = 0)\n"
+                    "  log y\nend\n")
+    messages = []
+    for fast_math in (False, True):  # the same fault, the same frame, the same message
+        with pytest.raises(blockc.SimulationError) as info:
+            blockc.compile_file(path, fast_math=fast_math).run(1.0)
+        messages.append(str(info.value))
+    assert messages[0] == messages[1] and "became non-finite at t = 0.501 s" in messages[0]
