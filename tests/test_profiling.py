@@ -99,3 +99,16 @@ def test_bad_options_are_refused(found, args, message) -> None:
     path, _ = found
     out = blockc_cli("profile", str(path), *args)
     assert out.returncode != 0 and message in out.stderr, out.stderr
+
+
+def test_a_scenario_is_profiled_as_its_system(parts, tmp_path) -> None:
+    """`blockc profile SCENARIO`: the plant and the controller in one kernel, their blocks under
+    their parts' names."""
+    (tmp_path / "s.yaml").write_text(
+        "name: small\nplant: plant.blk\ncontroller: ctl.blk\nduration: 60 s\n"
+        "log: [ctl.u, plant.x]\noutputs:\n  dir: out\n")
+    out = blockc_cli("profile", str(tmp_path / "s.yaml"), "--by", "block", "--duration", "1s")
+    assert out.returncode == 0, out.stderr
+    names = {line.split()[0] for line in out.stdout.splitlines()[2:] if line.strip()}
+    assert any(n.startswith("plant.") for n in names) and any(n.startswith("ctl.") for n in names)
+    assert "(1001 frames profiled" in out.stdout.splitlines()[0]  # the frame of 1 ms, 1 s
