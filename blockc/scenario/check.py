@@ -18,7 +18,7 @@ from ..build.sources import SystemSource, split_overrides
 from ..errors import BlockcError, did_you_mean, unknown_parameter
 from ..ir.names import expand_star
 from ..units import quantity
-from .load import Scenario, load
+from .load import Scenario, blame_param, load
 from .run import located_log_error
 from .windows import bounds_of, check_bounds
 
@@ -35,7 +35,14 @@ def check_scenario(path: str | Path, params: Mapping[str, object] | None = None
                           tuple(scn.disconnect))
     overrides = {k: quantity(k, v) for k, v in scn.params.items()}  # type: ignore[arg-type]
     by_part = split_overrides(source, overrides)
-    reports = [check(part, by_part[prefix]) for prefix, part in source.parts]
+    reports = []
+    for prefix, part in source.parts:
+        try:
+            reports.append(check(part, by_part[prefix]))
+        except BlockcError as exc:
+            given = {k: v for k, v in scn.params.items() if k.startswith(f"{prefix}.")}
+            raise blame_param(scn, exc, lambda k, v, part=part, prefix=prefix: check(
+                part, {k.removeprefix(f"{prefix}."): quantity(k, v)}), given) from None
     try:
         front = compile_front(source, overrides, Options(log=tuple(scn.log)))
     except UnknownLogSignal as exc:

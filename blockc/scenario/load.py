@@ -9,6 +9,7 @@ compiles the system once and runs it once per seed.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,7 +17,7 @@ from typing import Any
 import yaml
 
 from ..backends import BACKENDS
-from ..errors import Span, clip
+from ..errors import BlockcError, CompileErrors, Note, Span, clip
 from ..limits import MAX_FRAMES
 from ..syntax.source import check_path
 from ..syntax.yamldoc import AnyKey, YamlDoc, node_span
@@ -157,6 +158,30 @@ def _finite(value: int | float) -> bool:
         return False
 
 
+def blame_param(scn: Scenario, exc: BlockcError, accepts: Callable[[str, Any], None],
+                given: Mapping[str, Any] | None = None) -> BlockcError:
+    """`exc`, raised by a check of the scenario's parameters, with the scenario's own place
+    for the value at fault: the first one that `accepts(name, value)` refuses alone. An error
+    with no position of its own (an unknown name) moves there; one located in a diagram (a
+    value of the wrong dimension) gets a note there."""
+    if isinstance(exc, CompileErrors):
+        if len(exc.errors) != 1:
+            return exc  # several mistakes: each already where it is
+        exc = exc.errors[0]
+    for name, value in (given if given is not None else scn.params).items():
+        span = scn.key_spans.get(f"params.{name}")
+        if span is None:
+            continue
+        try:
+            accepts(name, value)
+        except BlockcError:
+            if exc.span is None:
+                return BlockcError(exc.message, span, exc.notes)
+            exc.notes.append(Note(f"the scenario gives {name} = {clip(str(value))} here", span))
+            return exc
+    return exc
+
+
 def load(path: str | Path) -> Scenario:
     """Read and check a scenario file."""
     doc = YamlDoc(Path(path), "scenario")
@@ -174,6 +199,7 @@ def load(path: str | Path) -> Scenario:
         raise doc.fail(get["disconnect"], f"'disconnect' is a wiring fault the sim backend "
                                           f"simulates; on the {backend} backend, unplug it")
     params: dict[str, Any] = {}
+    param_spans: dict[str, Span] = {}
     if "params" in get:
         for k, v in doc.mapping(get["params"], "params", AnyKey()).items():
             value = doc.value(v[1])
@@ -183,6 +209,7 @@ def load(path: str | Path) -> Scenario:
                 raise doc.fail(v[1], f"parameter '{clip(k)}': {clip(repr(value))} is not a "
                                      "finite number")
             params[k] = value
+            param_spans[k] = node_span(str(doc.path), v[1])
     seeds: list[int] = []
     if "seeds" in get:
         raw = doc.value(get["seeds"])
@@ -217,6 +244,7 @@ def load(path: str | Path) -> Scenario:
                                      f"'{plot}'")
     summary: dict[str, Any] = {}
     key_spans = {f"outputs.{k}": node_span(str(doc.path), v) for k, v in outs.items()}
+    key_spans.update({f"params.{k}": span for k, span in param_spans.items()})
     if "seed_param" in get:
         key_spans["seed_param"] = node_span(str(doc.path), get["seed_param"])
     if "summary" in get:

@@ -21,7 +21,7 @@ from ..backends.stopping import run_stoppable
 from ..build.front import UnknownLogSignal
 from ..errors import BlockcError
 from ..results import Result
-from .load import Scenario
+from .load import Scenario, blame_param
 from .outputs import manifest_path, remove_earlier, was_stopped, write_manifest
 from .summary import composite, summarize, table, write_summary
 from .windows import bounds_of, check_bounds, resolved
@@ -88,7 +88,11 @@ class SimRuns:
                                           check_finite=check_finite, fast_math=fast_math)
         except UnknownLogSignal as exc:  # placed where the scenario names it
             raise located_log_error(scn, exc) from None
-        self.program.check_params(scn.params)  # a wrong name fails once, before any run
+        try:  # a wrong name or value fails once, before any run, at the scenario's key
+            self.program.check_params(scn.params)
+        except BlockcError as exc:
+            raise blame_param(scn, exc, lambda k, v: self.program.check_params({k: v})
+                              ) from None
 
     def run(self, duration: float, params: dict[str, object]) -> Result | None:
         if self.backend.stopping:

@@ -44,6 +44,8 @@ def _mutated(tmp_path, old: str, new: str):
      "unknown parameter 'ctl.up_strat' in a summary window"),
     ("ctl.up_end: 20 s", "ctl.up_end: 20 kg", "", "engine_ctl.blk:36:28: parameter up_end is a "
      "time, the value given for it a mass"),
+    ("ctl.up_end: 20 s", "ctl.up_ed: 20 s", "17:14", "unknown parameter 'up_ed' (did you mean "
+                                                      "'up_end'"),
 ])
 def test_a_scenario_mistake_is_found_by_check_at_its_key(tmp_path, old, new, where,
                                                          message) -> None:
@@ -55,3 +57,11 @@ def test_a_scenario_mistake_is_found_by_check_at_its_key(tmp_path, old, new, whe
         assert text.startswith(f"{path}:{where}: {message}"), text
     else:
         assert message in text, text
+
+
+def test_a_bad_value_in_the_diagram_notes_the_scenarios_key(tmp_path) -> None:
+    path = _mutated(tmp_path, "ctl.up_end: 20 s", "ctl.up_end: 20 kg")
+    with pytest.raises(BlockcError) as info:
+        check_scenario(path)
+    assert [(n.message, n.span.line, n.span.col) for n in info.value.notes] == [
+        ("the scenario gives ctl.up_end = 20 kg here", 17, 15)]

@@ -7,6 +7,7 @@ import json
 
 import matplotlib.image
 import numpy as np
+import pytest
 
 from blockc.scenario import load as scenario
 from blockc.scenario import run as experiment
@@ -197,3 +198,15 @@ def test_a_second_invocation_leaves_no_file_of_the_first(parts, tmp_path) -> Non
     assert [r["seed"] for r in manifest["runs"]] == [1, 2]
     assert manifest["content_hash"] == first["content_hash"] != ""
     assert manifest["params"] == {} and manifest["seed_param"] == "ctl.seed"
+
+
+def test_a_parameter_the_system_refuses_is_located_at_the_scenarios_key(parts, tmp_path) -> None:
+    from blockc.errors import BlockcError
+
+    (tmp_path / "s.yaml").write_text(
+        "name: bad\nplant: plant.blk\ncontroller: ctl.blk\nduration: 1 s\nparams:\n"
+        "  ctl.kq: 1\nlog: [ctl.u]\noutputs:\n  dir: out\n")
+    with pytest.raises(BlockcError) as info:
+        experiment.run(scenario.load(tmp_path / "s.yaml"), progress=False)
+    assert str(info.value).startswith(f"{tmp_path / 's.yaml'}:6:11: unknown parameter 'ctl.kq'")
+    assert not (tmp_path / "out").exists()  # refused before any run
