@@ -120,10 +120,16 @@ def _progress(done: int, total: int, started: float, stream) -> None:
     fill = int(width * done / total)
     rate = (time.perf_counter() - started) / max(done, 1)
     eta = rate * (total - done)
-    stream.write(f"\r  [{'#' * fill}{'.' * (width - fill)}] {done}/{total} runs, "
-                 f"{time.perf_counter() - started:5.1f} s, about {eta:4.1f} s to go")
-    if done == total:
-        stream.write("\n")
+    text = (f"[{'#' * fill}{'.' * (width - fill)}] {done}/{total} runs, "
+            f"{time.perf_counter() - started:5.1f} s, about {eta:4.1f} s to go")
+    try:
+        tty = stream.isatty()
+    except (AttributeError, ValueError):
+        tty = False
+    if tty:  # redrawn in place
+        stream.write(f"\r  {text}" + ("\n" if done == total else ""))
+    else:  # a log or a pipe: a line per finished run, no carriage returns
+        stream.write(f"  {text}\n")
     stream.flush()
 
 

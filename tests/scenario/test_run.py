@@ -210,3 +210,18 @@ def test_a_parameter_the_system_refuses_is_located_at_the_scenarios_key(parts, t
         experiment.run(scenario.load(tmp_path / "s.yaml"), progress=False)
     assert str(info.value).startswith(f"{tmp_path / 's.yaml'}:6:11: unknown parameter 'ctl.kq'")
     assert not (tmp_path / "out").exists()  # refused before any run
+
+
+def test_the_progress_of_runs_in_a_log_is_a_line_per_run() -> None:
+    """Not a terminal (a CI log, a pipe): no carriage returns, one line per finished run."""
+    import io
+    import time
+
+    stream = io.StringIO()
+    started = time.perf_counter()
+    for done in (1, 2, 3):
+        experiment._progress(done, 3, started, stream)
+    lines = stream.getvalue().split("\n")
+    assert "\r" not in stream.getvalue() and lines[-1] == "" and len(lines) == 4
+    assert lines[0].startswith("  [##########....................] 1/3 runs, ")
+    assert lines[2].startswith("  [##############################] 3/3 runs, ")
