@@ -7,11 +7,11 @@ odd exponential (`blockc profile` shows where); this says what each one costs he
 inputs and with subnormal ones (a state decaying towards zero passes through them, and some
 processors take a slow path there).
 
-What is measured: for each function, a compiled loop of --n calls, each call's argument depending
-on the previous result (latency, as in a kernel's chain of blocks), timed with perf_counter
-around the whole loop, the best of --reps runs; the reference is the same loop of one multiply
-and one add. The functions are blockc's own runtime helpers (blockc/runtime/core.py), so their
-IEEE guards are included as in a kernel.
+What is measured: for each function, a compiled loop of --n calls (one loop, `_chain`, compiled
+for each function), each call's argument depending on the previous result (latency, as in a
+kernel's chain of blocks), timed with perf_counter around the whole loop, the best of --reps
+runs; the reference is the same loop of one multiply and one add. The functions are blockc's
+own runtime helpers (blockc/runtime/core.py), so their IEEE guards are included as in a kernel.
 
 Run: python bench/mathlib.py [--n 2000000] [--reps 7]
 """
@@ -28,68 +28,28 @@ from blockc.runtime.core import div_, exp_, log_, pow_, sqrt_
 SUBNORMAL = 1e-310  # below the smallest normal double (2.2e-308)
 
 
-@njit(cache=True, error_model="numpy")
-def _fma(n, x):
+_step = njit(inline="always", error_model="numpy")
+
+
+@njit(error_model="numpy")
+def _chain(n, x, step):
+    """n calls of `step`, each on the previous result: latency, as a kernel's chain of blocks
+    (numba compiles this loop once per step function, with the step inlined)."""
     acc = x
     for _ in range(n):
-        acc = acc * 0.999999 + 1e-9
+        acc = step(acc)
     return acc
 
 
-@njit(cache=True, error_model="numpy")
-def _div(n, x):
-    acc = x
-    for _ in range(n):
-        acc = div_(1.0, acc + 1.5)
-    return acc
-
-
-@njit(cache=True, error_model="numpy")
-def _sqrt(n, x):
-    acc = x
-    for _ in range(n):
-        acc = sqrt_(acc + 2.0)
-    return acc
-
-
-@njit(cache=True, error_model="numpy")
-def _exp(n, x):
-    acc = x
-    for _ in range(n):
-        acc = exp_(acc * 1e-3 - 0.5)
-    return acc
-
-
-@njit(cache=True, error_model="numpy")
-def _log(n, x):
-    acc = x
-    for _ in range(n):
-        acc = log_(acc + 3.0)
-    return acc
-
-
-@njit(cache=True, error_model="numpy")
-def _pow(n, x):
-    acc = x
-    for _ in range(n):
-        acc = pow_(acc + 1.5, 1.35)  # a polytropic exponent, as the engine's gas laws
-    return acc
-
-
-@njit(cache=True, error_model="numpy")
-def _fma_subnormal(n, x):
-    acc = x
-    for _ in range(n):
-        acc = acc * 0.5 + 1e-310  # stays subnormal: every operand and result below 2.2e-308
-    return acc
-
-
-@njit(cache=True, error_model="numpy")
-def _div_subnormal(n, x):
-    acc = x
-    for _ in range(n):
-        acc = div_(acc, 1.0000001) + 1e-311
-    return acc
+_fma = _step(lambda a: a * 0.999999 + 1e-9)
+_div = _step(lambda a: div_(1.0, a + 1.5))
+_sqrt = _step(lambda a: sqrt_(a + 2.0))
+_exp = _step(lambda a: exp_(a * 1e-3 - 0.5))
+_log = _step(lambda a: log_(a + 3.0))
+_pow = _step(lambda a: pow_(a + 1.5, 1.35))  # a polytropic exponent, as the engine's gas laws
+# stay subnormal: every operand and result below the smallest normal double (2.2e-308)
+_fma_subnormal = _step(lambda a: a * 0.5 + 1e-310)
+_div_subnormal = _step(lambda a: div_(a, 1.0000001) + 1e-311)
 
 
 CASES = [("multiply-add (reference)", _fma, 0.5), ("division", _div, 0.5), ("sqrt", _sqrt, 0.5),
@@ -104,12 +64,12 @@ def main() -> None:
     ap.add_argument("--reps", type=int, default=7)
     args = ap.parse_args()
     best: dict[str, float] = {}
-    for _name, fn, x in CASES:
-        fn(10, x)  # compile (or load) first
+    for _name, step, x in CASES:
+        _chain(10, x, step)  # compile first
     for _ in range(args.reps):  # the cases in turn, round after round
-        for name, fn, x in CASES:
+        for name, step, x in CASES:
             t0 = time.perf_counter()
-            fn(args.n, x)
+            _chain(args.n, x, step)
             ns = (time.perf_counter() - t0) / args.n * 1e9
             best[name] = min(best.get(name, ns), ns)
     ref = best[CASES[0][0]]

@@ -47,10 +47,6 @@ class CompileWatcher(Protocol):
         ...
 
 
-def _JIT_DISABLED() -> bool:  # plain-Python mode (NUMBA_DISABLE_JIT=1): nothing to compile
-    return os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
-
-
 def _source_key(source: Source, options: Options) -> str:
     """What a compile time is remembered by: the file(s), or the text's name, and the options
     that change the code's size (an instrumented or a hardware kernel takes longer)."""
@@ -99,7 +95,10 @@ class Program:
         self.module, self.module_path = load_generated(self.generated.source)
         self.kernel = self.module.run
         self._P = self._bind({})
-        cold = not _JIT_DISABLED() and not is_compiled(self.module_path)
+        # (numba is loaded by the generated module; plain-Python mode has nothing to compile)
+        import numba
+
+        cold = not numba.config.DISABLE_JIT and not is_compiled(self.module_path)
         key = _source_key(source, self.options)
         shown = progress if cold else None
         if shown is not None:
@@ -273,10 +272,7 @@ class Program:
         LOG = np.empty((rows, len(self.log_names) + 1), dtype=np.float64)
         IN, OUT = self.input_image(inputs), np.zeros(self.image_size)
         CHK = np.zeros(max(1, len(self.generated.checks)))
-        watch = getattr(backend, "watch", None)  # a backend that shows a run's progress
-        if watch is not None:
-            watch(LOG)
-        extra = backend.kernel_args(n_frames, h)
+        extra = backend.kernel_args(n_frames, h, LOG)
         counters = self._profile_arrays()
         t0 = time.perf_counter()
         done, n_log, status = self.kernel(P, self.generated.table_data, self.generated.int_data,

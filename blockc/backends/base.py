@@ -30,8 +30,10 @@ class Backend(Protocol):
         """What the backend adds to the kernel (the program must be compiled with them)."""
         ...
 
-    def kernel_args(self, n_frames: int, frame: float) -> tuple[np.ndarray, ...]:
-        """The kernel's arguments after CHK, for a run of `n_frames` frames of `frame` s."""
+    def kernel_args(self, n_frames: int, frame: float, log: np.ndarray
+                    ) -> tuple[np.ndarray, ...]:
+        """The kernel's arguments after CHK, for a run of `n_frames` frames of `frame` s that
+        logs into `log` (a backend that shows a run's progress follows it there)."""
         ...
 
     def finish(self, result: Result, status: int) -> None:

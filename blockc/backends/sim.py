@@ -48,14 +48,6 @@ class SimBackend:
         self.watched = watched  # whether `simulated()` follows the runs
         self._log: np.ndarray | None = None  # the log of the run being watched
 
-    def watch(self, log: np.ndarray) -> None:
-        """Follow a run's progress through its log, if this backend is watched: its time column
-        is set to NaN before the run, and each row's time is written as the run logs it
-        (nothing is added to the frame)."""
-        if not self.watched:
-            return
-        log[:, 0] = np.nan
-        self._log = log
 
     def simulated(self) -> float:
         """The time of the last row the watched run has logged (0 before the first)."""
@@ -64,7 +56,11 @@ class SimBackend:
         done = int(np.searchsorted(np.isnan(times), True)) if len(times) else 0
         return float(times[done - 1]) if done else 0.0
 
-    def kernel_args(self, n_frames: int, frame: float) -> tuple[np.ndarray, ...]:
+    def kernel_args(self, n_frames: int, frame: float, log: np.ndarray
+                    ) -> tuple[np.ndarray, ...]:
+        if self.watched:  # progress read from the log: its time column is NaN until written,
+            log[:, 0] = np.nan  # so nothing is added to the frame
+            self._log = log
         return (self.flag,)
 
     def stop(self) -> None:

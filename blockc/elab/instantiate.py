@@ -189,7 +189,7 @@ def _instance(ctx: ElabContext, stmt: ast.Assign, scope: Scope, stack: tuple[str
                          f"\"Limits\"): {chain_text((*stack, sub.name))}",
                          call.func_span)
     if sub.name in stack:
-        chain = " -> ".join((*stack[stack.index(sub.name):], sub.name))
+        chain = chain_text((*stack[stack.index(sub.name):], sub.name))
         raise BlockcError(f"subsystem '{sub.name}' instantiates itself ({chain})",
                           call.func_span)
     inputs = [n for n, _ in ports_of(sub, "input")]

@@ -18,8 +18,7 @@ from ..build.sources import SystemSource, split_overrides
 from ..errors import BlockcError, did_you_mean, unknown_parameter
 from ..ir.names import expand_star
 from ..units import quantity
-from .load import Scenario, blame_param, load
-from .run import located_log_error
+from .load import Scenario, blame_param, load, located_log_error
 from .windows import bounds_of, check_bounds
 
 __all__ = ["check_scenario"]

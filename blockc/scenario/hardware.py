@@ -23,7 +23,7 @@ from ..build.front import UnknownLogSignal
 from ..errors import BlockcError, SimulationError
 from ..ir.names import matches_star, of_part, split_part
 from ..results import Result
-from .load import Scenario
+from .load import Scenario, located_log_error
 
 __all__ = ["HardwareRuns", "RigJob", "on_controller_ticks", "serve_rig"]
 
@@ -93,8 +93,7 @@ class HardwareRuns:
             self.program = Program(scn.controller, log=of_part(scn.log, "ctl"), hardware=True,
                                    progress=progress)
         except UnknownLogSignal as exc:  # placed where the scenario names it
-            span = scn.log_spans.get(f"ctl.{exc.label}")
-            raise (exc.at(span) if span is not None else exc) from None
+            raise located_log_error(scn, exc, "ctl.") from None
         self.program.check_params(_of_part(scn.params, "ctl"))
 
     def stopped(self, result: Result) -> str | None:

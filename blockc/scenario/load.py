@@ -17,6 +17,7 @@ from typing import Any
 import yaml
 
 from ..backends import BACKENDS
+from ..build.front import UnknownLogSignal
 from ..errors import BlockcError, CompileErrors, Note, Span, clip
 from ..limits import MAX_FRAMES
 from ..syntax.source import check_path
@@ -156,6 +157,13 @@ def _finite(value: int | float) -> bool:
         return math.isfinite(float(value))
     except OverflowError:  # an integer too large for a float
         return False
+
+
+def located_log_error(scn: Scenario, exc: UnknownLogSignal, part: str = "") -> BlockcError:
+    """An unknown signal of a log request, placed at the scenario's `log:` entry that asked
+    for it; `part` is the prefix the request lost on its way to one part's diagram."""
+    span = scn.log_spans.get(part + exc.label)
+    return exc.at(span) if span is not None else exc
 
 
 def blame_param(scn: Scenario, exc: BlockcError, accepts: Callable[[str, Any], None],

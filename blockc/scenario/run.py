@@ -21,7 +21,7 @@ from ..backends.stopping import run_stoppable
 from ..build.front import UnknownLogSignal
 from ..errors import BlockcError
 from ..results import Result
-from .load import Scenario, blame_param
+from .load import Scenario, blame_param, located_log_error
 from .outputs import manifest_path, remove_earlier, was_stopped, write_manifest
 from .summary import composite, summarize, table, write_summary
 from .windows import bounds_of, check_bounds, resolved
@@ -108,11 +108,6 @@ class SimRuns:
 
     def param_values(self) -> dict[str, float]:
         return self.program.params
-
-
-def located_log_error(scn: Scenario, exc: UnknownLogSignal) -> BlockcError:
-    span = scn.log_spans.get(exc.label)
-    return exc.at(span) if span is not None else exc
 
 
 def _progress(done: int, total: int, started: float, stream) -> None:

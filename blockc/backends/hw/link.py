@@ -107,7 +107,7 @@ class Link:
     def transport(self) -> str:
         return "shared memory" if self._shared is not None else "UDP"
 
-    def kernel_args(self, n_frames: int, frame: float) -> tuple:
+    def kernel_args(self, n_frames: int, frame: float, log: np.ndarray) -> tuple:
         """The kernel's LINK for a run of n_frames frames of `frame` seconds."""
         self.io[Io.PERIOD] = round(frame * 1e9)
         self.io[Io.STOP] = self.io[Io.FINAL] = self.io[Io.PEER_ENDED] = 0
