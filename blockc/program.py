@@ -22,6 +22,7 @@ from .build.cache import is_compiled, last_compile_time, load_generated, record_
 from .build.front import Compiled, Options, compile_front
 from .build.sources import Source, SystemSource
 from .codegen.hooks import SIM_HOOKS, KernelHooks
+from .codegen.image import log_addresses
 from .codegen.module import GeneratedModule
 from .elab.consteval import ParamEvaluator
 from .errors import BlockcError, SimulationError, clip, unknown_parameter
@@ -92,6 +93,8 @@ class Program:
         self.schedule: Schedule = front.schedule
         self.log_labels, self.log_names = front.log_labels, front.log_names
         self.generated: GeneratedModule = front.generated
+        self._LI = np.array(log_addresses(self.generated.image, self.log_names),
+                            dtype=np.int64).reshape(-1, 2)
         self.module, self.module_path = load_generated(self.generated.source)
         self.kernel = self.module.run
         self._P = self._bind({})
@@ -121,9 +124,15 @@ class Program:
         """Compile (or load) the kernel now: a call of no frames, with arrays of its types."""
         self.kernel(self._P, self.generated.table_data, self.generated.int_data,
                     float(self.ir.frame), 0, 1, np.empty((1, len(self.log_names) + 1)),
-                    np.zeros(self.image_size), np.zeros(self.image_size),
+                    self._LI, *self._signal_image(), np.zeros(self.image_size),
+                    np.zeros(self.image_size),
                     np.zeros(max(1, len(self.generated.checks))), *self.hooks.idle_args(),
                     *self._profile_arrays())
+
+    def _signal_image(self) -> tuple[np.ndarray, np.ndarray]:
+        """A run's signal image (SIG, SIGB), zeroed: what the log is read from."""
+        image = self.generated.image
+        return np.zeros(image.n_real), np.zeros(image.n_bool, dtype=np.bool_)
 
     def _profile_arrays(self) -> tuple[np.ndarray, ...]:
         """A profiled kernel's counters (cycles and marks per section), zeroed; else none."""
@@ -276,8 +285,9 @@ class Program:
         counters = self._profile_arrays()
         t0 = time.perf_counter()
         done, n_log, status = self.kernel(P, self.generated.table_data, self.generated.int_data,
-                                          float(h), int(n_frames), int(decimate), LOG, IN, OUT,
-                                          CHK, *extra, *counters)
+                                          float(h), int(n_frames), int(decimate), LOG,
+                                          self._LI, *self._signal_image(), IN, OUT, CHK,
+                                          *extra, *counters)
         wall = time.perf_counter() - t0
         result = Result(LOG[:n_log], self.log_labels, h, int(done), wall, self.ir.name)
         result.outputs = self._output_channels(OUT)

@@ -12,7 +12,7 @@ import os
 import pickle
 import tempfile
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..codegen.hooks import SIM_HOOKS, KernelHooks
@@ -28,7 +28,7 @@ from .sources import Source, SystemSource, digest, file_digest, identity, split_
 
 __all__ = ["Compiled", "Options", "UnknownLogSignal", "compile_front", "elaborate_source"]
 
-_FORMAT = 3  # bump when the pickled layout changes
+_FORMAT = 4  # bump when the pickled layout changes
 
 
 @dataclass(frozen=True)
@@ -60,7 +60,8 @@ def _key(source: Source, overrides: Mapping[str, Quantity], options: Options) ->
     if ident is None:
         return None  # let the real compile report the missing file
     opts = sorted((k, repr(q.value), str(q.dim)) for k, q in overrides.items())
-    material = repr((_FORMAT, __version__, build_id(), ident, opts, options))
+    # (not the log request: what a kernel logs is data, codegen/image.py)
+    material = repr((_FORMAT, __version__, build_id(), ident, opts, replace(options, log=None)))
     return digest(material.encode("utf-8"))[:32]
 
 
@@ -155,17 +156,24 @@ def _build(source: Source, overrides: Mapping[str, Quantity], options: Options) 
         ir.method = options.method
     sched = schedule(ir, options.loops)
     sched.graph = None  # not needed after sorting (and not worth pickling)
-    labels, names = _resolve_logs(ir, options.log)
-    generated = generate(ir, sched, names, options.hooks, options.check_all, options.profile,
+    generated = generate(ir, sched, options.hooks, options.check_all, options.profile,
                          options.fast_math)
     read = list(loader.files_read())
     read += [n.statics["table_path"] for n in ir.nodes if n.statics.get("table_path")]
     deps = [(p, d) for p in dict.fromkeys(read) if (d := file_digest(p)) is not None]
-    return Compiled(ir, sched, labels, names, generated, deps)
+    return Compiled(ir, sched, [], [], generated, deps)
 
 
 def compile_front(source: Source, overrides: Mapping[str, Quantity],
                   options: Options = Options()) -> Compiled:
+    """The front half's result for `source`, from the cache when nothing it read has changed;
+    the log request is resolved on it afterwards (it changes neither the code nor the key)."""
+    entry = _front(source, overrides, options)
+    labels, names = deep(lambda: _resolve_logs(entry.ir, options.log))
+    return replace(entry, log_labels=labels, log_names=names)
+
+
+def _front(source: Source, overrides: Mapping[str, Quantity], options: Options) -> Compiled:
     key = None if os.environ.get("BLOCKC_NO_FRONT_CACHE") else _key(source, overrides, options)
     path = cache_dir() / f"front_{key}.pkl" if key else None
     if path is not None and path.exists():

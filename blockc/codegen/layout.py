@@ -17,6 +17,7 @@ from ..ir import BOOL, DiagramIR, Node, Schedule
 from ..passes.grouping import Group
 from ..passes.typecheck import ExprTyper
 from .exprs import HOIST_HEIGHT, ExprCompiler, IntTable, SlotTable
+from .image import RowBlock, SignalImage
 
 __all__ = ["Layout", "Loop", "Symbol", "DTYPES"]
 
@@ -84,14 +85,22 @@ class Layout:
                                   self.sig_var, slots, array_var, vectors)
         self.local_outs = False  # emitting outputs inside a loop: outputs go to locals first
         self.symbols: dict[str, Symbol] = {}
+        self.image = SignalImage()
+        self.looped_signals: dict[str, list[str]] = {}  # template's array -> instances' names
+        self.loop_sizes = {grp.n for grp in self.groups.values()}
         for node in ir.nodes:
             emitted = self.emitted(node)
             if emitted is None:
                 continue
             grp = self.group_of.get(node.id)
             lead = (grp.n,) if grp is not None else ()
-            self.declare(f"s{node.id}", BOOL_DTYPE if sched.types.get(node.name) == BOOL
-                         else "f8", lead)
+            boolean = sched.types.get(node.name) == BOOL
+            if grp is not None:
+                self.looped_signals[f"s{node.id}"] = [ir.nodes[m].name
+                                                      for m in grp.members[node.id]]
+                self.declare(f"s{node.id}", BOOL_DTYPE if boolean else "f8", lead)
+            else:
+                self.image.add_scalar(node.name, f"s{node.id}", boolean)
             for st in emitted.block.states(emitted):
                 self.declare(self.state_var(emitted, st.key), st.dtype,
                              lead + ((st.size,) if st.size else ()))
@@ -101,8 +110,34 @@ class Layout:
         if shape:
             self.symbols[name] = Symbol(name, dtype, shape)
 
-    def arrays(self) -> list[Symbol]:
-        return list(self.symbols.values())
+    def allocations(self) -> list[str]:
+        """The lines that allocate every array, once before the loop: each one-dimensional
+        real array of a replicated subsystem a row of the block of its length
+        (codegen/image.py), any other array its own; the looped signals' places in the image
+        follow (a boolean one is copied into SIGB with the scalars)."""
+        blocks: dict[int, RowBlock] = {}
+        row_of: dict[str, tuple[RowBlock, int]] = {}
+        for sym in self.symbols.values():
+            if len(sym.shape) == 1 and sym.dtype == "f8" and sym.shape[0] in self.loop_sizes:
+                n = sym.shape[0]
+                if n not in blocks:
+                    blocks[n] = RowBlock(f"F{n}", n)
+                    self.image.blocks.append(blocks[n])
+                row_of[sym.name] = (blocks[n], len(blocks[n].rows))
+                blocks[n].rows.append(sym.name)
+        lines = [block.allocation() for block in blocks.values()]
+        for sym in self.symbols.values():  # (in the order of declaration)
+            names = self.looped_signals.get(sym.name)
+            if sym.name in row_of:
+                block, row = row_of[sym.name]
+                lines.append(f"{sym.name} = {block.name}[{row}]")
+                if names is not None:
+                    self.image.add_looped(names, block, row)
+            else:
+                lines.append(f"{sym.name} = {sym.zeros()}")
+                if names is not None:
+                    self.image.add_copied(names, sym.name, sym.dtype == BOOL_DTYPE)
+        return lines
 
     # ---- what is emitted
     def emitted(self, node: Node) -> Node | None:

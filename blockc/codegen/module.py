@@ -20,6 +20,7 @@ from ..version import __version__, build_id
 from .emitter import Emitter, safe_comment
 from .exprs import IntTable, SlotTable
 from .hooks import COMPLETED, SIM_HOOKS, KernelHooks
+from .image import SignalImage
 from .layout import Layout, Loop
 from .methods import ContinuousUpdate
 from .profile import PROFILE_ARGS, Profiler, Section
@@ -40,7 +41,8 @@ def fast_math_literal() -> str:
     return "{" + ", ".join(repr(flag) for flag in sorted(FAST_MATH)) + "}"
 
 
-KERNEL_ARGS = ("P", "TD", "TI", "h", "n_frames", "decim", "LOG", "IN", "OUT", "CHK")
+KERNEL_ARGS = ("P", "TD", "TI", "h", "n_frames", "decim", "LOG", "LI", "SIG", "SIGB", "IN", "OUT",
+               "CHK")
 
 
 @dataclass(frozen=True)
@@ -59,7 +61,7 @@ class GeneratedModule:
     slots: list[IExpr]
     table_data: np.ndarray
     int_data: np.ndarray  # TI: table offsets and lengths, per-instance integers (int64)
-    log_names: list[str]
+    image: SignalImage  # where each signal is in SIG and SIGB, which the log reads (LI)
     checks: list[StateCheck] = field(default_factory=list)
     profile: list[Section] = field(default_factory=list)  # a profiled kernel's sections
 
@@ -68,7 +70,7 @@ LinesOf = Callable[[Node], list[str]]
 
 
 class _Gen:
-    def __init__(self, ir: DiagramIR, sched: Schedule, log_names: list[str], hooks: KernelHooks,
+    def __init__(self, ir: DiagramIR, sched: Schedule, hooks: KernelHooks,
                  check_all: bool = False, profile: bool = False, fast_math: bool = False):
         self.ir = ir
         self.fast_math = fast_math  # the kernel compiled with FAST_MATH's flags
@@ -77,7 +79,6 @@ class _Gen:
         self.check_all = check_all  # every real signal checked finite, not only the states
         self.hooks = hooks
         self.sched = sched
-        self.log_names = log_names
         self.slots = SlotTable()
         self.ints = IntTable()
         self.layout = Layout(ir, sched, self.slots, self.ints)
@@ -281,7 +282,8 @@ class _Gen:
              "import math", "", "import numpy as np", "from numba import njit", "",
              *_helper_imports(body.text()), *hooks.imports,
              "from blockc.runtime.pipeline import KernelPipeline", "",
-             f"N_SLOTS = {len(self.slots.exprs)}", f"N_LOG = {len(self.log_names) + 1}", "", "",
+             f"N_SLOTS = {len(self.slots.exprs)}", f"N_SIG = {self.layout.image.n_real}",
+             f"N_SIGB = {self.layout.image.n_bool}", "", "",
              '@njit(cache=True, nogil=True, error_model="numpy", pipeline_class=KernelPipeline'
              + (f", fastmath={fast_math_literal()})" if self.fast_math else ")"),
              f"def run({', '.join((*KERNEL_ARGS, *hooks.args, *self.profile_args))}):")
@@ -291,6 +293,8 @@ class _Gen:
                  "IN and OUT are the I/O bus images (analog channels in volts, then digital",
                  "lines as 0/1): IN is read by ADC and DIN blocks, OUT written by DAC and DOUT.",
                  "TD holds table data (float64), TI table offsets and other integers (int64).",
+                 "SIG and SIGB are the signal image (real, boolean signals); LOG's column j + 1",
+                 "records the signal at image address LI[j] (codegen/image.py).",
                  f"Status {COMPLETED}: every frame was run; status i >= 0: the checked state i "
                  "(in CHK)",
                  "became non-finite." + (f" {hooks.doc}" if hooks.doc else "") + '"""')
@@ -300,7 +304,7 @@ class _Gen:
         data = np.concatenate(self.tables) if self.tables else np.zeros(1)
         ints = np.array(self.ints.values or [0], dtype=np.int64)
         return GeneratedModule(head.text() + body.text(), list(self.slots.exprs), data, ints,
-                               self.log_names, self._checks,
+                               self.layout.image, self._checks,
                                self.prof.sections if self.prof is not None else [])
 
     def init(self, e: Emitter) -> None:
@@ -313,11 +317,10 @@ class _Gen:
                     for v in ("tev", "tlast", "hev"):
                         lay.declare(f"{v}{tid}", "f8", shape)
         self.cont.declare()
-        arrays = lay.arrays()
+        arrays = lay.allocations()
         if arrays:
             e("# ---- arrays: buffers, and the values of replicated subsystems (one per instance)")
-            for sym in arrays:
-                e(f"{sym.name} = {sym.zeros()}")
+            e(*arrays)
         e("# ---- initial states")
         self.phase(e, self.items,
                    lambda node: lay.lines(node, lambda c: node.block.emit_init(node, c)),
@@ -360,11 +363,11 @@ class _Gen:
             self.cont.derivatives_at_tk(e)
             if prof is not None:
                 prof.frame_code(e, "stages", "integration arithmetic")
-            e("# ---- log (signals at t_k)", "if countdown == 0:")
+            e("# ---- log (signals at t_k): the image, then the logged columns from it",
+              "if countdown == 0:")
             with e.indent():
-                e("LOG[n_log, 0] = t")
-                for i, name in enumerate(self.log_names, start=1):
-                    e(f"LOG[n_log, {i}] = {self.layout.sig_var[name]}")
+                e(*self.layout.image.copies())
+                e("LOG[n_log, 0] = t", *self.layout.image.gather())
                 e("n_log += 1", "countdown = decim")
             e("countdown -= 1")
             if prof is not None:
@@ -406,13 +409,13 @@ class _Gen:
         e("return k, n_log, status")
 
 
-def generate(ir: DiagramIR, sched: Schedule, log_names: list[str],
-             hooks: KernelHooks = SIM_HOOKS, check_all: bool = False,
-             profile: bool = False, fast_math: bool = False) -> GeneratedModule:
-    """The module of one kernel: `ir` in the order of `sched`, logging `log_names`, with what
-    the backend it is compiled for adds (`hooks`); `check_all` checks every real signal at
-    the end of each frame, not only the states."""
-    return _Gen(ir, sched, log_names, hooks, check_all, profile, fast_math).generate()
+def generate(ir: DiagramIR, sched: Schedule, hooks: KernelHooks = SIM_HOOKS,
+             check_all: bool = False, profile: bool = False,
+             fast_math: bool = False) -> GeneratedModule:
+    """The module of one kernel: `ir` in the order of `sched`, with what the backend it is
+    compiled for adds (`hooks`); `check_all` checks every real signal at the end of each
+    frame, not only the states. What it logs is data (`image.log_addresses`)."""
+    return _Gen(ir, sched, hooks, check_all, profile, fast_math).generate()
 
 
 def _helper_imports(body: str) -> list[str]:
