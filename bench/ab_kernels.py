@@ -51,7 +51,8 @@ image = getattr(g, "image", None)
 if image is not None:
     from blockc.codegen.image import log_addresses
     arrays.update(LI=np.array(log_addresses(image, front.log_names), dtype=np.int64),
-                  n_real=image.n_real, n_bool=image.n_bool)
+                  n_sig=getattr(image, "size", getattr(image, "n_real", 0)),
+                  n_bool=getattr(image, "n_bool", 0))
 np.savez(out + ".npz", **arrays)
 """
 
@@ -74,8 +75,8 @@ def call(n):
                  IN=np.zeros(size), OUT=np.zeros(size), CHK=np.zeros(int(d["checks"])),
                  STOP=np.zeros(1, dtype=np.int64))
     if "LI" in d:
-        given.update(LI=d["LI"].reshape(-1, 2), SIG=np.zeros(int(d["n_real"])),
-                     SIGB=np.zeros(int(d["n_bool"]), dtype=np.bool_))
+        given.update(LI=d["LI"].reshape(-1, 2), SIG=np.zeros(int(d["n_sig"])),
+                     SIGB=np.zeros(int(d["n_bool"]), dtype=np.bool_))  # (SIGB: ec558f3 only)
     t0 = time.perf_counter()
     module.run(*[given[name] for name in names])
     return time.perf_counter() - t0, log

@@ -129,10 +129,9 @@ class Program:
                     np.zeros(max(1, len(self.generated.checks))), *self.hooks.idle_args(),
                     *self._profile_arrays())
 
-    def _signal_image(self) -> tuple[np.ndarray, np.ndarray]:
-        """A run's signal image (SIG, SIGB), zeroed: what the log is read from."""
-        image = self.generated.image
-        return np.zeros(image.n_real), np.zeros(image.n_bool, dtype=np.bool_)
+    def _signal_image(self) -> tuple[np.ndarray]:
+        """A run's signal image (SIG), zeroed: where the log reads the signals outside loops."""
+        return (np.zeros(self.generated.image.size),)
 
     def _profile_arrays(self) -> tuple[np.ndarray, ...]:
         """A profiled kernel's counters (cycles and marks per section), zeroed; else none."""

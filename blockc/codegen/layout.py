@@ -100,7 +100,7 @@ class Layout:
                                                       for m in grp.members[node.id]]
                 self.declare(f"s{node.id}", BOOL_DTYPE if boolean else "f8", lead)
             else:
-                self.image.add_scalar(node.name, f"s{node.id}", boolean)
+                self.image.add_scalar(node.name, f"s{node.id}")
             for st in emitted.block.states(emitted):
                 self.declare(self.state_var(emitted, st.key), st.dtype,
                              lead + ((st.size,) if st.size else ()))
@@ -114,7 +114,7 @@ class Layout:
         """The lines that allocate every array, once before the loop: each one-dimensional
         real array of a replicated subsystem a row of the block of its length
         (codegen/image.py), any other array its own; the looped signals' places in the image
-        follow (a boolean one is copied into SIGB with the scalars)."""
+        follow (a boolean one is copied into SIG with the scalars)."""
         blocks: dict[int, RowBlock] = {}
         row_of: dict[str, tuple[RowBlock, int]] = {}
         for sym in self.symbols.values():
@@ -136,7 +136,7 @@ class Layout:
             else:
                 lines.append(f"{sym.name} = {sym.zeros()}")
                 if names is not None:
-                    self.image.add_copied(names, sym.name, sym.dtype == BOOL_DTYPE)
+                    self.image.add_copied(names, sym.name)
         return lines
 
     # ---- what is emitted

@@ -41,8 +41,7 @@ def fast_math_literal() -> str:
     return "{" + ", ".join(repr(flag) for flag in sorted(FAST_MATH)) + "}"
 
 
-KERNEL_ARGS = ("P", "TD", "TI", "h", "n_frames", "decim", "LOG", "LI", "SIG", "SIGB", "IN", "OUT",
-               "CHK")
+KERNEL_ARGS = ("P", "TD", "TI", "h", "n_frames", "decim", "LOG", "LI", "SIG", "IN", "OUT", "CHK")
 
 
 @dataclass(frozen=True)
@@ -61,7 +60,7 @@ class GeneratedModule:
     slots: list[IExpr]
     table_data: np.ndarray
     int_data: np.ndarray  # TI: table offsets and lengths, per-instance integers (int64)
-    image: SignalImage  # where each signal is in SIG and SIGB, which the log reads (LI)
+    image: SignalImage  # where the log (LI) reads each signal: SIG or a row block
     checks: list[StateCheck] = field(default_factory=list)
     profile: list[Section] = field(default_factory=list)  # a profiled kernel's sections
 
@@ -282,8 +281,7 @@ class _Gen:
              "import math", "", "import numpy as np", "from numba import njit", "",
              *_helper_imports(body.text()), *hooks.imports,
              "from blockc.runtime.pipeline import KernelPipeline", "",
-             f"N_SLOTS = {len(self.slots.exprs)}", f"N_SIG = {self.layout.image.n_real}",
-             f"N_SIGB = {self.layout.image.n_bool}", "", "",
+             f"N_SLOTS = {len(self.slots.exprs)}", f"N_SIG = {self.layout.image.size}", "", "",
              '@njit(cache=True, nogil=True, error_model="numpy", pipeline_class=KernelPipeline'
              + (f", fastmath={fast_math_literal()})" if self.fast_math else ")"),
              f"def run({', '.join((*KERNEL_ARGS, *hooks.args, *self.profile_args))}):")
@@ -293,8 +291,8 @@ class _Gen:
                  "IN and OUT are the I/O bus images (analog channels in volts, then digital",
                  "lines as 0/1): IN is read by ADC and DIN blocks, OUT written by DAC and DOUT.",
                  "TD holds table data (float64), TI table offsets and other integers (int64).",
-                 "SIG and SIGB are the signal image (real, boolean signals); LOG's column j + 1",
-                 "records the signal at image address LI[j] (codegen/image.py).",
+                 "SIG is the signal image; LOG's column j + 1 records the signal at address LI[j]",
+                 "(codegen/image.py).",
                  f"Status {COMPLETED}: every frame was run; status i >= 0: the checked state i "
                  "(in CHK)",
                  "became non-finite." + (f" {hooks.doc}" if hooks.doc else "") + '"""')
