@@ -19,7 +19,7 @@ overlap, where separately allocated arrays may). The arrays must be allocated in
 declaration, rows and others interleaved: all the others first, then the rows, compiled
 1.25-1.35 times slower (why was not found). Rejected: the rows as views of the image (compile
 1.07 times the old one, run 0.96: LLVM must assume that a store to the image may change any
-row), and copying each row into the image at logged frames (compile 1.16).
+row), and copying each row into the image at logged frames (compile 1.15-1.32).
 """
 
 from __future__ import annotations
