@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import blockc
 
@@ -78,3 +79,18 @@ def test_every_kind_of_signal_reaches_its_column() -> None:
     assert part.names == subset
     for name in subset:
         np.testing.assert_array_equal(part[name], full[name])
+
+
+def test_an_unknown_log_signal_is_refused_when_the_front_end_comes_from_its_cache(
+        tmp_path: Path, monkeypatch) -> None:
+    """The front end's cache does not depend on the log list, so the request is checked after
+    a hit too."""
+    monkeypatch.setenv("BLOCKC_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.delenv("BLOCKC_NO_FRONT_CACHE", raising=False)
+    path = tmp_path / "cyl.blk"
+    path.write_text(SOURCE, encoding="utf-8")
+    blockc.compile_file(path, log=["theta"])
+    assert list((tmp_path / "cache").glob("front_*.pkl"))  # the next compile is a hit
+    with pytest.raises(blockc.BlockcError, match=r"unknown signal 'cyl\[1\]\.vv'.*"
+                                                 r"did you mean 'cyl\[1\]\.v'"):
+        blockc.compile_file(path, log=["cyl[1].vv"])
