@@ -275,3 +275,16 @@ def test_actuators_and_sensors_on_the_bus(engine) -> None:
     assert out["AO7"] == pytest.approx(r["v_angle"][-1], rel=1e-12)
     assert out["AO0"] == pytest.approx(r["v_p[0]"][-1], rel=1e-12)
     assert out["DO0"] == float(r["theta"][-1] < math.radians(10.0))
+
+
+def test_every_signal_of_the_engine_can_be_logged_by_the_same_machine_code(engine) -> None:
+    """The log list is data (codegen/image.py): logging every one of the engine's signals,
+    scalar or looped, real or boolean, inside tasks or not, runs the module compiled for LOG,
+    and each signal the two lists share has the same samples."""
+    every = blockc.compile_file(ENGINE, log=engine.signals)
+    assert every.content_hash == engine.content_hash
+    assert len(every.log_names) == len(engine.signals) > 1000
+    a, b = engine.run(0.05), every.run(0.05)
+    for label, name in zip(engine.log_labels, engine.log_names, strict=True):
+        np.testing.assert_array_equal(a[label], b[name])
+    assert np.isfinite(b.data).all()
