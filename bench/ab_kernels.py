@@ -50,9 +50,7 @@ arrays = dict(P=np.array([float(ev.value(e)) for e in g.slots]), TD=g.table_data
 image = getattr(g, "image", None)
 if image is not None:
     from blockc.codegen.image import log_addresses
-    arrays.update(LI=np.array(log_addresses(image, front.log_names), dtype=np.int64),
-                  n_sig=getattr(image, "size", getattr(image, "n_real", 0)),
-                  n_bool=getattr(image, "n_bool", 0))
+    arrays.update(LI=log_addresses(image, front.log_names), n_sig=image.size)
 np.savez(out + ".npz", **arrays)
 """
 
@@ -75,8 +73,7 @@ def call(n):
                  IN=np.zeros(size), OUT=np.zeros(size), CHK=np.zeros(int(d["checks"])),
                  STOP=np.zeros(1, dtype=np.int64))
     if "LI" in d:
-        given.update(LI=d["LI"].reshape(-1, 2), SIG=np.zeros(int(d["n_sig"])),
-                     SIGB=np.zeros(int(d["n_bool"]), dtype=np.bool_))  # (SIGB: ec558f3 only)
+        given.update(LI=d["LI"], SIG=np.zeros(int(d["n_sig"])))
     t0 = time.perf_counter()
     module.run(*[given[name] for name in names])
     return time.perf_counter() - t0, log

@@ -59,8 +59,8 @@ def main() -> None:
         chk = np.zeros(max(1, len(program.generated.checks)))
         t0 = time.perf_counter()
         kernel(program._P, program.generated.table_data, program.generated.int_data, h, n, 1,
-               log, program._LI, *program._signal_image(), np.zeros(program.image_size),
-               np.zeros(program.image_size), chk, *extra)
+               log, program._LI, np.zeros(program.generated.image.size),
+               np.zeros(program.image_size), np.zeros(program.image_size), chk, *extra)
         return time.perf_counter() - t0, log
 
     _, with_flag = call(program.kernel, (stop,))  # (compiles the old kernel on its first call)

@@ -93,8 +93,7 @@ class Program:
         self.schedule: Schedule = front.schedule
         self.log_labels, self.log_names = front.log_labels, front.log_names
         self.generated: GeneratedModule = front.generated
-        self._LI = np.array(log_addresses(self.generated.image, self.log_names),
-                            dtype=np.int64).reshape(-1, 2)
+        self._LI = log_addresses(self.generated.image, self.log_names)
         self.module, self.module_path = load_generated(self.generated.source)
         self.kernel = self.module.run
         self._P = self._bind({})
@@ -122,16 +121,25 @@ class Program:
 
     def _warm_up(self) -> None:
         """Compile (or load) the kernel now: a call of no frames, with arrays of its types."""
-        self.kernel(self._P, self.generated.table_data, self.generated.int_data,
-                    float(self.ir.frame), 0, 1, np.empty((1, len(self.log_names) + 1)),
-                    self._LI, *self._signal_image(), np.zeros(self.image_size),
-                    np.zeros(self.image_size),
-                    np.zeros(max(1, len(self.generated.checks))), *self.hooks.idle_args(),
-                    *self._profile_arrays())
+        self.call_kernel(self._P, float(self.ir.frame), 0, 1,
+                         np.empty((1, len(self.log_names) + 1)), np.zeros(self.image_size),
+                         np.zeros(self.image_size), self.hooks.idle_args(),
+                         self._profile_arrays())
 
-    def _signal_image(self) -> tuple[np.ndarray]:
-        """A run's signal image (SIG), zeroed: where the log reads the signals outside loops."""
-        return (np.zeros(self.generated.image.size),)
+    def call_kernel(self, P: np.ndarray, h: float, n_frames: int, decimate: int,
+                    LOG: np.ndarray, IN: np.ndarray, OUT: np.ndarray, extra: tuple = (),
+                    counters: tuple = ()) -> tuple[int, int, int, np.ndarray, float]:
+        """One call of the kernel: (frames done, rows logged, status, CHK, wall time of the
+        call alone). The arguments every backend gives it are made here (KERNEL_ARGS), a
+        backend's own are `extra`."""
+        g = self.generated
+        CHK = np.zeros(max(1, len(g.checks)))
+        SIG = np.zeros(g.image.size)  # the signal image the log reads (codegen/image.py)
+        t0 = time.perf_counter()
+        done, n_log, status = self.kernel(P, g.table_data, g.int_data, float(h),
+                                          int(n_frames), int(decimate), LOG, self._LI, SIG,
+                                          IN, OUT, CHK, *extra, *counters)
+        return done, n_log, status, CHK, time.perf_counter() - t0
 
     def _profile_arrays(self) -> tuple[np.ndarray, ...]:
         """A profiled kernel's counters (cycles and marks per section), zeroed; else none."""
@@ -279,15 +287,10 @@ class Program:
         _check_log_size(rows, len(self.log_names) + 1)
         LOG = np.empty((rows, len(self.log_names) + 1), dtype=np.float64)
         IN, OUT = self.input_image(inputs), np.zeros(self.image_size)
-        CHK = np.zeros(max(1, len(self.generated.checks)))
         extra = backend.kernel_args(n_frames, h, LOG)
         counters = self._profile_arrays()
-        t0 = time.perf_counter()
-        done, n_log, status = self.kernel(P, self.generated.table_data, self.generated.int_data,
-                                          float(h), int(n_frames), int(decimate), LOG,
-                                          self._LI, *self._signal_image(), IN, OUT, CHK,
-                                          *extra, *counters)
-        wall = time.perf_counter() - t0
+        done, n_log, status, CHK, wall = self.call_kernel(P, h, n_frames, decimate, LOG, IN, OUT,
+                                                          extra, counters)
         result = Result(LOG[:n_log], self.log_labels, h, int(done), wall, self.ir.name)
         result.outputs = self._output_channels(OUT)
         result.profile = counters  # (cycles, marks) per section of a profiled kernel, else ()

@@ -26,6 +26,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 __all__ = ["RowBlock", "SignalImage", "log_addresses"]
 
 
@@ -93,6 +95,6 @@ class SignalImage:
         return lines
 
 
-def log_addresses(image: SignalImage, names: list[str]) -> list[tuple[int, int]]:
-    """The (source, index) of each logged signal, in log order (the rows of LI)."""
-    return [image.address[name] for name in names]
+def log_addresses(image: SignalImage, names: list[str]) -> np.ndarray:
+    """LI: the (source, index) of each logged signal, one row per column of the log."""
+    return np.array([image.address[name] for name in names], dtype=np.int64).reshape(-1, 2)

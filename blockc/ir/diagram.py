@@ -4,14 +4,11 @@ parameters, tasks and replicas, and the schedule the sorting pass makes of it.""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from ..errors import Span
 from ..units import Dim
 from .exprs import REAL, IExpr
-
-if TYPE_CHECKING:
-    from ..blocks.base import Block
 
 __all__ = ["CHECK_FINITE", "METHODS", "ParamDecl", "Node", "Task", "Replica", "LogItem",
            "DiagramIR", "Schedule", "resolve_path"]
@@ -49,7 +46,8 @@ class Node:
 
     id: int
     name: str
-    block: Block
+    block: Any  # its blocks.base.Block: the IR holds it, the block library defines it (ir
+    # imports nothing above it)
     inputs: dict[str, IExpr]  # port -> expression (signals and constants)
     params: dict[str, IExpr]  # run-time numeric parameters (constant expressions)
     statics: dict[str, Any]  # compile-time values (counts, modes, table data)
