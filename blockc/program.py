@@ -18,12 +18,20 @@ import numpy as np
 from .backends.base import Backend
 from .backends.sim import SIM
 from .blocks.io import IMAGE_SIZE, N_ANALOG, N_DIGITAL, channel_name, image_slot, input_slot
-from .build.cache import is_compiled, last_compile_time, load_generated, record_compile_time
+from .build.cache import (
+    content_hash,
+    is_compiled,
+    last_compile_time,
+    load_generated,
+    record_compile_time,
+)
 from .build.front import Compiled, Options, compile_front
+from .build.parts import SystemKernel
 from .build.sources import Source, SystemSource
 from .codegen.hooks import SIM_HOOKS, KernelHooks
 from .codegen.image import log_addresses
 from .codegen.module import GeneratedModule
+from .codegen.part import SystemModule
 from .elab.consteval import ParamEvaluator
 from .errors import BlockcError, SimulationError, clip, unknown_parameter
 from .ir import CHECK_FINITE, DiagramIR, Schedule
@@ -76,31 +84,42 @@ class Program:
                  method: str | None = None, log: list[str] | None = None,
                  frame: float | None = None, loops: bool = True, hardware: bool = False,
                  progress: CompileWatcher | None = None, check_finite: str = "states",
-                 profile: bool = False, fast_math: bool = False):
+                 profile: bool = False, fast_math: bool = False, parts: bool = True):
         self._source = source
         self._hardware = hardware
         if check_finite not in CHECK_FINITE:
             raise BlockcError(f"check_finite must be one of {', '.join(CHECK_FINITE)}, got "
                               f"{clip(repr(check_finite))}")
+        # (numba is loaded by the generated module; plain-Python mode has nothing to compile)
+        import numba
+
+        # A system on the sim backend: each part compiled on its own (build/parts.py); as plain
+        # Python, instrumented or for hardware, one merged kernel.
+        parts = parts and isinstance(source, SystemSource) and not hardware and not profile \
+            and not numba.config.DISABLE_JIT
         self.options = Options(method=method, log=tuple(log) if log else None, frame=frame,
                                loops=loops, hooks=_hardware_hooks() if hardware else SIM_HOOKS,
                                check_all=check_finite == "all", profile=profile,
-                               fast_math=fast_math)
+                               fast_math=fast_math, parts=parts)
         self.overrides = {k: quantity(k, v) for k, v in (params or {}).items()}
         t0 = time.perf_counter()
         front = compile_front(source, self.overrides, self.options)
         self.ir: DiagramIR = front.ir
         self.schedule: Schedule = front.schedule
         self.log_labels, self.log_names = front.log_labels, front.log_names
-        self.generated: GeneratedModule = front.generated
-        self._LI = log_addresses(self.generated.image, self.log_names)
-        self.module, self.module_path = load_generated(self.generated.source)
-        self.kernel = self.module.run
+        self.generated: GeneratedModule | SystemModule = front.generated
+        self.system: SystemKernel | None = None
+        if isinstance(self.generated, SystemModule):
+            self.system = SystemKernel(self.generated, self.image_size)
+            self._LI = self.generated.log_addresses(self.log_names)
+            self.module_path = self.system.paths[0]
+            cold = not self.system.compiled()
+        else:
+            self._LI = log_addresses(self.generated.image, self.log_names)
+            self.module, self.module_path = load_generated(self.generated.source)
+            self.kernel = self.module.run
+            cold = not numba.config.DISABLE_JIT and not is_compiled(self.module_path)
         self._P = self._bind({})
-        # (numba is loaded by the generated module; plain-Python mode has nothing to compile)
-        import numba
-
-        cold = not numba.config.DISABLE_JIT and not is_compiled(self.module_path)
         key = _source_key(source, self.options)
         shown = progress if cold else None
         if shown is not None:
@@ -111,11 +130,14 @@ class Program:
                                         f"{lines} lines of Python", last_compile_time(key))
         t1 = time.perf_counter()
         try:
+            if self.system is not None:
+                self.system.load()
             self._warm_up()
         finally:
             if shown is not None:
                 shown.finished(time.perf_counter() - t1)
-        if cold and is_compiled(self.module_path):
+        if cold and (self.system.compiled() if self.system is not None
+                     else is_compiled(self.module_path)):
             record_compile_time(key, time.perf_counter() - t1)
         self.compile_time = time.perf_counter() - t0
 
@@ -133,6 +155,12 @@ class Program:
         call alone). The arguments every backend gives it are made here (KERNEL_ARGS), a
         backend's own are `extra`."""
         g = self.generated
+        if self.system is not None:  # (the sim backend's only argument: its stop flag)
+            t0 = time.perf_counter()
+            done, n_log, status, CHK = self.system.call(P, h, n_frames, decimate, LOG, self._LI,
+                                                        IN, OUT, *extra)
+            return done, n_log, status, CHK, time.perf_counter() - t0
+        assert isinstance(g, GeneratedModule)
         CHK = np.zeros(max(1, len(g.checks)))
         SIG = np.zeros(g.image.size)  # the signal image the log reads (codegen/image.py)
         t0 = time.perf_counter()
@@ -164,9 +192,11 @@ class Program:
 
     @property
     def content_hash(self) -> str:
-        """The hash of the generated module (its cache name): it changes with the diagram, its
-        compile options and blockc's own code, not with the values of tunable parameters."""
-        return self.module_path.stem.removeprefix("blockc_")
+        """The hash of the generated module (its cache name; a system's parts: of all their
+        modules): it changes with the diagram, its compile options and blockc's own code, not
+        with the values of tunable parameters."""
+        return content_hash(self.generated.source) if self.system is not None else \
+            self.module_path.stem.removeprefix("blockc_")
 
     @property
     def frame(self) -> float:
@@ -220,7 +250,8 @@ class Program:
                        log=list(self.options.log) if self.options.log else None, frame=frame,
                        loops=self.options.loops, hardware=self._hardware,
                        check_finite="all" if self.options.check_all else "states",
-                       profile=self.options.profile, fast_math=self.options.fast_math)
+                       profile=self.options.profile, fast_math=self.options.fast_math,
+                       parts=self.options.parts)
 
     def with_params(self, **params: ParamValue) -> Program:
         """A program with new parameter defaults (recompiles only if the code changes)."""
@@ -407,17 +438,20 @@ def compile_file(path: str | Path, *, method: str | None = None, log: list[str] 
 def compile_system(plant: str | Path, controller: str | Path, *, method: str | None = None,
                    log: list[str] | None = None, loops: bool = True,
                    disconnected: tuple[str, ...] = (), progress: CompileWatcher | None = None,
-                   check_finite: str = "states", fast_math: bool = False,
+                   check_finite: str = "states", fast_math: bool = False, parts: bool = True,
                    **params: ParamValue) -> Program:
     """A plant and a controller in one run loop (the sim backend, blockc/passes/merge.py):
     names and parameters get the prefixes `plant.` and `ctl.`, and each channel one drives on
     its outputs the other reads on the same input channel one frame later. Keyword arguments
     override parameters by those names: `compile_system(p, c, **{"plant.speed": "2000 rpm"})`.
-    `disconnected` leaves inputs unwired (`("ctl.AI2",)`: a dead pressure channel)."""
+    `disconnected` leaves inputs unwired (`("ctl.AI2",)`: a dead pressure channel).
+    Each part is compiled on its own and cached (an edited controller compiles only the
+    controller); `parts=False` compiles the system as one merged kernel instead (the same
+    numbers; what plain Python, `--profile` and benchmarks run)."""
     source = SystemSource((("plant", Path(plant)), ("ctl", Path(controller))),
                           tuple(disconnected))
     return Program(source, params, method=method, log=log, loops=loops, progress=progress,
-                   check_finite=check_finite, fast_math=fast_math)
+                   check_finite=check_finite, fast_math=fast_math, parts=parts)
 
 
 def compile_string(text: str, name: str = "<string>", *, method: str | None = None,

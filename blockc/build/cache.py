@@ -16,8 +16,8 @@ import tempfile
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["cache_dir", "content_hash", "is_compiled", "last_compile_time", "load_generated",
-           "module_path", "record_compile_time"]
+__all__ = ["cache_dir", "content_hash", "import_generated", "is_compiled", "last_compile_time",
+           "load_generated", "module_path", "record_compile_time", "write_generated"]
 
 
 def cache_dir() -> Path:
@@ -38,23 +38,36 @@ def module_path(source: str) -> Path:
     return cache_dir() / f"blockc_{content_hash(source)}.py"
 
 
-def load_generated(source: str) -> tuple[ModuleType, Path]:
+def write_generated(source: str) -> Path:
+    """The file of a generated module, written unless it is there."""
     path = module_path(source)
-    name = path.stem
-    if name in sys.modules:
-        return sys.modules[name], path
     path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
     if not path.exists():
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp_", suffix=".py")
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(source)
         os.replace(tmp, path)  # atomic: a concurrent process sees the old or the whole file
+    return path
+
+
+def load_generated(source: str) -> tuple[ModuleType, Path]:
+    """The generated module of `source`, imported (numba compiles it or loads its cache)."""
+    path = module_path(source)
+    if path.stem in sys.modules:
+        return sys.modules[path.stem], path
+    return import_generated(write_generated(source)), path
+
+
+def import_generated(path: Path) -> ModuleType:
+    name = path.stem
+    if name in sys.modules:
+        return sys.modules[name]
     spec = importlib.util.spec_from_file_location(name, path)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     spec.loader.exec_module(module)
-    return module, path
+    return module
 
 
 def is_compiled(path: Path) -> bool:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from ..codegen.hooks import SIM_HOOKS, KernelHooks
 from ..codegen.module import GeneratedModule
+from ..codegen.part import SystemModule
 from ..errors import BlockcError, SourceText, Span, clip, did_you_mean
 from ..ir import DiagramIR, Schedule
 from ..ir.names import expand_star
@@ -43,6 +44,7 @@ class Options:
     check_all: bool = False  # every real signal checked finite each frame, not only states
     profile: bool = False  # a kernel instrumented for `blockc profile` (codegen/profile.py)
     fast_math: bool = False  # looser arithmetic, opt-in (codegen.module.FAST_MATH)
+    parts: bool = False  # a system's parts compiled on their own (codegen/part.py)
 
 
 @dataclass
@@ -51,7 +53,7 @@ class Compiled:
     schedule: Schedule
     log_labels: list[str]
     log_names: list[str]
-    generated: GeneratedModule
+    generated: GeneratedModule | SystemModule  # one kernel, or a system's parts
     deps: list[tuple[str, str]]  # (path, sha256 of its bytes) of every file read
 
 
@@ -133,9 +135,7 @@ def elaborate_source(source: Source, overrides: Mapping[str, Quantity],
 
     loader = Loader()
     if isinstance(source, SystemSource):
-        by_part = split_overrides(source, overrides)
-        ir = merge_parts([(prefix, elaborate(loader.load(path), loader, by_part[prefix], frame))
-                          for prefix, path in source.parts], source.disconnected)
+        ir = merge_parts(elaborate_parts(source, overrides, loader, frame), source.disconnected)
     else:
         files = (loader.load(source) if isinstance(source, Path)
                  else loader.load_text(source[0], source[1]))
@@ -143,25 +143,74 @@ def elaborate_source(source: Source, overrides: Mapping[str, Quantity],
     return ir, loader
 
 
-def _build(source: Source, overrides: Mapping[str, Quantity], options: Options) -> Compiled:
-    from ..codegen import generate
-    from ..ir import METHODS
-    from ..passes.schedule import schedule
+def elaborate_parts(source: SystemSource, overrides: Mapping[str, Quantity], loader,
+                    frame: float | None = None) -> list[tuple[str, DiagramIR]]:
+    """The IR of each part of a system, as it would be alone: (prefix, IR) in bus order."""
+    from ..elab.elaborate import elaborate
 
-    ir, loader = elaborate_source(source, overrides, options.frame)
+    by_part = split_overrides(source, overrides)
+    return [(prefix, elaborate(loader.load(path), loader, by_part[prefix], frame))
+            for prefix, path in source.parts]
+
+
+def _method(options: Options, ir: DiagramIR) -> None:
+    from ..ir import METHODS
+
     if options.method is not None:
         if options.method not in METHODS:
             raise BlockcError(f"unknown method '{options.method}'; choose one of "
                               f"{', '.join(METHODS)}")
         ir.method = options.method
+
+
+def _build(source: Source, overrides: Mapping[str, Quantity], options: Options) -> Compiled:
+    from ..codegen import generate
+    from ..passes.schedule import schedule
+
+    if options.parts and isinstance(source, SystemSource):
+        return _build_parts(source, overrides, options)
+    ir, loader = elaborate_source(source, overrides, options.frame)
+    _method(options, ir)
     sched = schedule(ir, options.loops)
     sched.graph = None  # not needed after sorting (and not worth pickling)
     generated = generate(ir, sched, options.hooks, options.check_all, options.profile,
                          options.fast_math)
+    return Compiled(ir, sched, [], [], generated, _deps(loader, ir))
+
+
+def _build_parts(source: SystemSource, overrides: Mapping[str, Quantity],
+                 options: Options) -> Compiled:
+    """A system whose parts are compiled on their own: each part's module is generated from
+    its own IR, with its I/O on its own bus, as the merged IR has them (passes/merge.py); the
+    merged IR and its schedule are the program's facts (names, parameters, dump)."""
+    from ..codegen.part import generate_part
+    from ..passes.merge import merge_parts
+    from ..passes.schedule import schedule
+    from ..syntax.loader import Loader
+
+    loader = Loader()
+    parts = elaborate_parts(source, overrides, loader, options.frame)
+    ir = merge_parts(parts, source.disconnected)
+    _method(options, ir)
+    sched = schedule(ir, options.loops)
+    sched.graph = None
+    modules = []
+    for bus, (prefix, part) in enumerate(parts):
+        for node in part.nodes:
+            if getattr(node.block, "io_kind", None) is not None:
+                node.statics["bus"] = bus
+        part.method = ir.method  # (one method for the system: merge_parts checked it)
+        part_sched = schedule(part, options.loops)
+        modules.append((prefix, generate_part(part, part_sched, options.check_all,
+                                              options.fast_math)))
+    return Compiled(ir, sched, [], [], SystemModule(modules, list(ir.links)), _deps(loader, ir))
+
+
+def _deps(loader, ir: DiagramIR) -> list[tuple[str, str]]:
+    """(path, digest) of every file a compile read: the diagrams and the table files."""
     read = list(loader.files_read())
     read += [n.statics["table_path"] for n in ir.nodes if n.statics.get("table_path")]
-    deps = [(p, d) for p in dict.fromkeys(read) if (d := file_digest(p)) is not None]
-    return Compiled(ir, sched, [], [], generated, deps)
+    return [(p, d) for p in dict.fromkeys(read) if (d := file_digest(p)) is not None]
 
 
 def compile_front(source: Source, overrides: Mapping[str, Quantity],

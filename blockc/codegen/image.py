@@ -39,9 +39,6 @@ class RowBlock:
     n: int
     rows: list[str] = field(default_factory=list)  # the arrays, in row order
 
-    def allocation(self) -> str:
-        return f"{self.name} = np.zeros(({len(self.rows)}, {self.n}), dtype=np.float64)"
-
 
 @dataclass
 class SignalImage:
@@ -82,15 +79,19 @@ class SignalImage:
             lines += [f"    SIG[{first} + i] = {array}[i]" for array, first in arrays]
         return lines
 
-    def gather(self) -> list[str]:
-        """The lines that fill row n_log of LOG from the addresses in LI."""
+    def gather(self, columns: bool = False) -> list[str]:
+        """The lines that fill row n_log of LOG from the addresses in LI: its column j + 1 from
+        LI[j] = (source, index); with `columns` (a part of a system, which fills only its own
+        columns), the column from LI[j] = (column, source, index)."""
+        at, column = ("1", "LI[j, 0]") if columns else ("0", "j + 1")
+        source, index = f"LI[j, {int(at)}]", f"LI[j, {int(at) + 1}]"
         lines = ["for j in range(LI.shape[0]):"]
         if not self.blocks:  # (a diagram without for loops: no branch)
-            return [*lines, "    LOG[n_log, j + 1] = SIG[LI[j, 1]]"]
-        lines += ["    w = LI[j, 0]", "    a = LI[j, 1]", "    if w == 0:",
-                  "        LOG[n_log, j + 1] = SIG[a]"]
+            return [*lines, f"    LOG[n_log, {column}] = SIG[{index}]"]
+        lines += [f"    w = {source}", f"    a = {index}", "    if w == 0:",
+                  f"        LOG[n_log, {column}] = SIG[a]"]
         for w, b in enumerate(self.blocks, start=1):
-            lines += [f"    elif w == {w}:", f"        LOG[n_log, j + 1] = {b.name}[a // {b.n}, "
+            lines += [f"    elif w == {w}:", f"        LOG[n_log, {column}] = {b.name}[a // {b.n}, "
                       f"a % {b.n}]"]
         return lines
 

@@ -37,7 +37,7 @@ class Symbol:
     shape: tuple[int, ...]
 
     def zeros(self) -> str:
-        shape = f"({', '.join(map(str, self.shape))},)" if len(self.shape) > 1 else \
+        shape = f"({', '.join(map(str, self.shape))})" if len(self.shape) > 1 else \
             str(self.shape[0])
         return f"np.zeros({shape}, dtype={DTYPES[self.dtype]})"
 
@@ -85,6 +85,8 @@ class Layout:
                                   self.sig_var, slots, array_var, vectors)
         self.local_outs = False  # emitting outputs inside a loop: outputs go to locals first
         self.symbols: dict[str, Symbol] = {}
+        self.scalars: dict[str, str] = {}  # every scalar value declared -> its dtype
+        self._arrays: list[Symbol | str] | None = None  # (made once: `arrays`)
         self.image = SignalImage()
         self.looped_signals: dict[str, list[str]] = {}  # template's array -> instances' names
         self.loop_sizes = {grp.n for grp in self.groups.values()}
@@ -101,6 +103,7 @@ class Layout:
                 self.declare(f"s{node.id}", BOOL_DTYPE if boolean else "f8", lead)
             else:
                 self.image.add_scalar(node.name, f"s{node.id}")
+                self.scalars[f"s{node.id}"] = BOOL_DTYPE if boolean else "f8"
             for st in emitted.block.states(emitted):
                 self.declare(self.state_var(emitted, st.key), st.dtype,
                              lead + ((st.size,) if st.size else ()))
@@ -109,12 +112,23 @@ class Layout:
         """A value of the frame function; it is allocated only if it is an array."""
         if shape:
             self.symbols[name] = Symbol(name, dtype, shape)
+        else:
+            self.scalars[name] = dtype
 
     def allocations(self) -> list[str]:
-        """The lines that allocate every array, once before the loop: each one-dimensional
-        real array of a replicated subsystem a row of the block of its length
-        (codegen/image.py), any other array its own; the looped signals' places in the image
-        follow (a boolean one is copied into SIG with the scalars)."""
+        """The lines that allocate every array, once before the loop (`arrays`)."""
+        return [f"{a.name} = {a.zeros()}" if isinstance(a, Symbol) else a for a in self.arrays()]
+
+    def arrays(self) -> list[Symbol | str]:
+        """Every array of the frame function, in the order it is made: an array it owns (a
+        `Symbol`), or the line that names a row of one. Each one-dimensional real array of a
+        replicated subsystem is a row of the block of its length (codegen/image.py), any other
+        array its own; the looped signals' places in the image follow (a boolean one is copied
+        into SIG with the scalars). The blocks come first, then the others in their order of
+        declaration, rows and owned arrays interleaved (image.py says why that order). Made
+        once, after every value is declared: it places the looped signals in the image."""
+        if self._arrays is not None:
+            return self._arrays
         blocks: dict[int, RowBlock] = {}
         row_of: dict[str, tuple[RowBlock, int]] = {}
         for sym in self.symbols.values():
@@ -125,19 +139,21 @@ class Layout:
                     self.image.blocks.append(blocks[n])
                 row_of[sym.name] = (blocks[n], len(blocks[n].rows))
                 blocks[n].rows.append(sym.name)
-        lines = [block.allocation() for block in blocks.values()]
+        out: list[Symbol | str] = [Symbol(block.name, "f8", (len(block.rows), block.n))
+                                   for block in blocks.values()]
         for sym in self.symbols.values():  # (in the order of declaration)
             names = self.looped_signals.get(sym.name)
             if sym.name in row_of:
                 block, row = row_of[sym.name]
-                lines.append(f"{sym.name} = {block.name}[{row}]")
+                out.append(f"{sym.name} = {block.name}[{row}]")
                 if names is not None:
                     self.image.add_looped(names, block, row)
             else:
-                lines.append(f"{sym.name} = {sym.zeros()}")
+                out.append(sym)
                 if names is not None:
                     self.image.add_copied(names, sym.name)
-        return lines
+        self._arrays = out
+        return out
 
     # ---- what is emitted
     def emitted(self, node: Node) -> Node | None:

@@ -306,6 +306,15 @@ class _Gen:
                                self.prof.sections if self.prof is not None else [])
 
     def init(self, e: Emitter) -> None:
+        self.declare_values()
+        arrays = self.layout.allocations()
+        if arrays:
+            e("# ---- arrays: buffers, and the values of replicated subsystems (one per instance)")
+            e(*arrays)
+        self.initial_states(e)
+
+    def declare_values(self) -> None:
+        """The values of the tasks and of the integration method, beside the blocks' own."""
         lay = self.layout
         if self.ir.tasks:
             for tid in lay.emitted_tasks():
@@ -315,10 +324,9 @@ class _Gen:
                     for v in ("tev", "tlast", "hev"):
                         lay.declare(f"{v}{tid}", "f8", shape)
         self.cont.declare()
-        arrays = lay.allocations()
-        if arrays:
-            e("# ---- arrays: buffers, and the values of replicated subsystems (one per instance)")
-            e(*arrays)
+
+    def initial_states(self, e: Emitter) -> None:
+        lay = self.layout
         e("# ---- initial states")
         self.phase(e, self.items,
                    lambda node: lay.lines(node, lambda c: node.block.emit_init(node, c)),
@@ -345,59 +353,7 @@ class _Gen:
             prof.start(e)
         e("while k < n_frames:")
         with e.indent():
-            e("t = k * h")
-            e(*self.hooks.frame_start)
-            for tid in self.layout.emitted_tasks():
-                task = self.ir.tasks[tid]
-                if task.kind == "every":
-                    e(f"fire{tid} = k >= {task.offset} and "
-                      f"(k - {task.offset}) % {task.period} == 0")
-            if prof is not None:
-                prof.frame_code(e, "frame", "the frame loop, task flags, I/O in")
-            e("# ---- outputs phase")
-            self.prof_phase = "outputs"
-            self.phase(e, self.items, self.outputs_of(), outputs=True)
-            self.prof_phase = "stages"
-            self.cont.derivatives_at_tk(e)
-            if prof is not None:
-                prof.frame_code(e, "stages", "integration arithmetic")
-            e("# ---- log (signals at t_k): the image, then the logged columns from it",
-              "if countdown == 0:")
-            with e.indent():
-                e(*self.layout.image.copies())
-                e("LOG[n_log, 0] = t", *self.layout.image.gather())
-                e("n_log += 1", "countdown = decim")
-            e("countdown -= 1")
-            if prof is not None:
-                prof.frame_code(e, "log", "logging")
-            self.prof_phase = "update"
-            update = Emitter()
-            update.level = e.level
-            self.phase(update, self.items,
-                       lambda node: self.layout.lines(
-                           node, lambda c: node.block.emit_update(node, c)))
-            if update.lines:
-                e("# ---- discrete update (inputs at t_k)")
-                e.lines += update.lines
-            self.prof_phase = "stages"
-            self.cont.method(e, self.ir.method, self.outputs_of("ts"))
-            if prof is not None:
-                prof.frame_code(e, "stages", "integration arithmetic")
-            if self.ir.links:
-                e("# ---- the system's bus: what each part wrote, the other reads next frame")
-                e(*(f"IN[{a}] = OUT[{b}]" for a, b in self.ir.links))
-            if self.hooks.hold_safe:
-                e(f"if {self.hooks.hold_safe}:  # the outputs held safe")
-                with e.indent():
-                    self.safe_outputs(e)
-                    e("pass")
-            e(*self.hooks.frame_end)
-            e("k += 1")
-            if prof is not None:
-                prof.frame_code(e, "frame", "the bus, I/O out")
-            self.emit_checks(e)
-            if prof is not None:
-                prof.frame_code(e, "checks", "the finiteness check")
+            self.frame(e)
         if self.hooks.finish:
             # however the run ended (not the warm-up call of no frames): outputs safe first
             e(f"if k > 0 or status != {COMPLETED}:")
@@ -405,6 +361,66 @@ class _Gen:
                 self.safe_outputs(e)
                 e(*self.hooks.finish)
         e("return k, n_log, status")
+
+    def frame(self, e: Emitter) -> None:
+        """One frame, from its time to `k += 1` and the finiteness check (which may `break`)."""
+        prof = self.prof
+        e("t = k * h")
+        e(*self.hooks.frame_start)
+        for tid in self.layout.emitted_tasks():
+            task = self.ir.tasks[tid]
+            if task.kind == "every":
+                e(f"fire{tid} = k >= {task.offset} and "
+                  f"(k - {task.offset}) % {task.period} == 0")
+        if prof is not None:
+            prof.frame_code(e, "frame", "the frame loop, task flags, I/O in")
+        e("# ---- outputs phase")
+        self.prof_phase = "outputs"
+        self.phase(e, self.items, self.outputs_of(), outputs=True)
+        self.prof_phase = "stages"
+        self.cont.derivatives_at_tk(e)
+        if prof is not None:
+            prof.frame_code(e, "stages", "integration arithmetic")
+        self.log(e)
+        if prof is not None:
+            prof.frame_code(e, "log", "logging")
+        self.prof_phase = "update"
+        update = Emitter()
+        update.level = e.level
+        self.phase(update, self.items,
+                   lambda node: self.layout.lines(
+                       node, lambda c: node.block.emit_update(node, c)))
+        if update.lines:
+            e("# ---- discrete update (inputs at t_k)")
+            e.lines += update.lines
+        self.prof_phase = "stages"
+        self.cont.method(e, self.ir.method, self.outputs_of("ts"))
+        if prof is not None:
+            prof.frame_code(e, "stages", "integration arithmetic")
+        if self.ir.links:
+            e("# ---- the system's bus: what each part wrote, the other reads next frame")
+            e(*(f"IN[{a}] = OUT[{b}]" for a, b in self.ir.links))
+        if self.hooks.hold_safe:
+            e(f"if {self.hooks.hold_safe}:  # the outputs held safe")
+            with e.indent():
+                self.safe_outputs(e)
+                e("pass")
+        e(*self.hooks.frame_end)
+        e("k += 1")
+        if prof is not None:
+            prof.frame_code(e, "frame", "the bus, I/O out")
+        self.emit_checks(e)
+        if prof is not None:
+            prof.frame_code(e, "checks", "the finiteness check")
+
+    def log(self, e: Emitter) -> None:
+        e("# ---- log (signals at t_k): the image, then the logged columns from it",
+          "if countdown == 0:")
+        with e.indent():
+            e(*self.layout.image.copies())
+            e("LOG[n_log, 0] = t", *self.layout.image.gather())
+            e("n_log += 1", "countdown = decim")
+        e("countdown -= 1")
 
 
 def generate(ir: DiagramIR, sched: Schedule, hooks: KernelHooks = SIM_HOOKS,

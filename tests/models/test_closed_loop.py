@@ -6,6 +6,9 @@ its scheduled values and say so."""
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -119,3 +122,28 @@ def test_a_missing_tdc_reference_falls_back_too(system) -> None:
     assert np.all(np.degrees(r["ctl.spark"][late]) == pytest.approx(24.0))
     assert np.all(r["ctl.status"][r.t < 0.2] < 8)  # before three cycles have passed, not yet
     assert math.isfinite(float(r["ctl.torque"][-1]))
+
+
+PLAIN = """
+import sys, numpy as np, blockc
+from tests.models.test_closed_loop import CONTROLLER, PLANT, SHORT
+program = blockc.compile_system(PLANT, CONTROLLER, log=sys.argv[2:])
+assert program.system is None  # plain Python runs the one merged kernel
+np.save(sys.argv[1], program.run(0.01, params=SHORT).data)
+"""
+
+
+def test_the_parts_compute_what_the_merged_kernel_computes_as_plain_python(system, tmp_path
+                                                                           ) -> None:
+    """The paper's system as parts, each compiled on its own, against its one merged kernel run
+    as plain Python (NUMBA_DISABLE_JIT=1): every signal of both parts, frame for frame."""
+    every = blockc.compile_system(PLANT, CONTROLLER, log=system.signals)  # (a log is data)
+    assert every.system is not None and len(every.log_names) > 1400
+    parts = every.run(0.01, params=SHORT)
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1", "BLOCKC_CACHE_DIR": str(tmp_path)}
+    done = subprocess.run([sys.executable, "-c", PLAIN, str(tmp_path / "plain.npy"),
+                           *system.signals], env=env, capture_output=True, text=True,
+                          timeout=600, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    np.testing.assert_array_equal(parts.data, np.load(tmp_path / "plain.npy"))
+    assert parts.data.shape[0] == 101

@@ -1,0 +1,242 @@
+"""A part of a system as a function of its own: one frame per call, through its address.
+
+The generated `part(k, ctx, mode)` is numba's `cfunc` (a C function, cached beside its module
+like a kernel): the system's loop (runtime/parts.py) calls it once per frame, so numba compiles
+each part alone and an edited controller does not compile the engine again (docs/design.md,
+"Parts compiled on their own"). Its code is a merged kernel's, phase for phase (module.py): the
+same emitters write the initial states, the frame and the safe outputs. What differs is where
+the values live between frames. In a kernel they are locals of its loop; here a call is one
+frame, so every value the frame reads from the frame before (a state, a held task output, a
+task's flags) is loaded from memory at entry and stored at exit (`carried`), and every array is
+memory the caller allocated, given by address in the context (part_abi.py).
+"""
+
+from __future__ import annotations
+
+import ast
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..ir import DiagramIR, IExpr, Schedule, render
+from ..ir.names import split_part, with_part
+from ..passes.merge import rename_expr
+from ..runtime.part_abi import ARRAYS, CARRIED_DTYPES, CTX, FRAME, INIT, SAFE
+from ..version import __version__, build_id
+from .emitter import Emitter, safe_comment
+from .hooks import COMPLETED, KernelHooks
+from .image import SignalImage
+from .layout import Symbol
+from .module import StateCheck, _Gen, _helper_imports, fast_math_literal
+
+__all__ = ["PartModule", "SystemModule", "generate_part"]
+
+# A part has no hooks: the system's loop tests the stop flag (runtime/parts.py).
+_PART_HOOKS = KernelHooks(backend="sim")
+
+_POINTER = {"f8": "f8ptr_", "i8": "i8ptr_", "u8": "u8ptr_", "b1": "b1ptr_"}
+
+
+@dataclass
+class PartModule:
+    """The generated module of one part, and what its caller must allocate."""
+
+    source: str
+    slots: list[IExpr]
+    table_data: np.ndarray
+    int_data: np.ndarray
+    image: SignalImage
+    checks: list[StateCheck]
+    arrays: list[Symbol]  # the part's own arrays, in the order of their addresses in ctx
+    carried: dict[str, int] = field(default_factory=dict)  # dtype -> values carried
+
+
+@dataclass
+class SystemModule:
+    """The modules of a system's parts, in bus order, and what they share: one parameter
+    vector, one CHK (each part's slots and checks after the previous part's), the links."""
+
+    parts: list[tuple[str, PartModule]]  # (prefix, module)
+    links: list[tuple[int, int]]  # (input slot, output slot), as DiagramIR.links
+    slots: list[IExpr] = field(init=False)  # every part's, its names with the part's prefix
+    checks: list[StateCheck] = field(init=False)
+    slot_offsets: list[int] = field(init=False)
+    check_offsets: list[int] = field(init=False)
+    profile: list = field(default_factory=list)  # (a system of parts is not instrumented)
+
+    def __post_init__(self) -> None:
+        self.slots, self.checks, self.slot_offsets, self.check_offsets = [], [], [], []
+        for prefix, module in self.parts:
+            self.slot_offsets.append(len(self.slots))
+            self.check_offsets.append(len(self.checks))
+            self.slots += [rename_expr(e, lambda n, p=prefix: with_part(p, n))
+                           for e in module.slots]
+            self.checks += [StateCheck(with_part(prefix, c.node), c.kind, c.what, c.span)
+                            for c in module.checks]
+
+    @property
+    def source(self) -> str:
+        """Every part's module, one after the other (what `blockc codegen` prints)."""
+        return "\n\n".join(module.source for _, module in self.parts)
+
+    def log_addresses(self, names: list[str]) -> list[np.ndarray]:
+        """Each part's LI: (column, source, index) of each logged signal that is the part's."""
+        rows: list[list[tuple[int, int, int]]] = [[] for _ in self.parts]
+        prefixes = [prefix for prefix, _ in self.parts]
+        for column, name in enumerate(names, start=1):
+            prefix, local = split_part(name)
+            p = prefixes.index(prefix)
+            rows[p].append((column, *self.parts[p][1].image.address[local]))
+        return [np.array(r, dtype=np.int64).reshape(-1, 3) for r in rows]
+
+
+def _names(code: str) -> tuple[set[str], set[str]]:
+    """The names `code` (one block of statements) assigns, and the names it reads before or
+    without assigning them; a loop's variable counts as neither (it is set where it is used)."""
+    stored: set[str] = set()
+    loaded: set[str] = set()
+    loop_vars: set[str] = set()
+    for node in ast.walk(ast.parse(code)):
+        if isinstance(node, ast.For) and isinstance(node.target, ast.Name):
+            loop_vars.add(node.target.id)
+        elif isinstance(node, ast.Name):
+            (stored if isinstance(node.ctx, ast.Store) else loaded).add(node.id)
+    return stored - loop_vars, loaded - loop_vars
+
+
+class _PartGen(_Gen):
+    def log(self, e: Emitter) -> None:
+        # The loop writes the time column and counts the rows; the part fills its own columns.
+        e("# ---- log (signals at t_k): the image, then this part's logged columns from it",
+          "if log_now:")
+        with e.indent():
+            e(*self.layout.image.copies())
+            e(*self.layout.image.gather(columns=True))
+
+    def generate_part(self) -> PartModule:
+        self._place_tables()
+        lay = self.layout
+        self.declare_values()
+        arrays = [a for a in lay.arrays() if isinstance(a, Symbol)]
+        init = Emitter()
+        self.initial_states(init)
+        frame = Emitter()
+        self.frame(frame)
+        safe = Emitter()
+        self.safe_outputs(safe)
+        carried = self._carried(init.text(), frame.text() + safe.text())
+        by_dtype: dict[str, list[str]] = {d: [] for d in CARRIED_DTYPES}
+        for name in carried:
+            by_dtype[self._dtype(name)].append(name)
+
+        e = Emitter()
+        e(f"# Generated by blockc {__version__} (build {build_id()}) for part '{self.ir.name}' of "
+          "a system. Do not edit:",
+          "# the file name is the hash of this text, which is the compile cache key.",
+          "import math", "", "import numpy as np", "from numba import carray, cfunc, types", "",
+          *_helper_imports(init.text() + frame.text() + safe.text()),
+          "from blockc.runtime.parts import b1ptr_, f8ptr_, i8ptr_, u8ptr_",
+          "from blockc.runtime.pipeline import KernelPipeline", "", "",
+          "@cfunc(types.int64(types.int64, types.int64, types.int64), cache=True, "
+          'error_model="numpy", pipeline_class=KernelPipeline'
+          + (f", fastmath={fast_math_literal()})" if self.fast_math else ")"),
+          "def part(k, ctx, mode):")
+        with e.indent():
+            e(f'"""Mode {FRAME}: run frame k, return the status ({COMPLETED}, or i >= 0: the '
+              "checked state i (in CHK)",
+              f"became non-finite). Mode {INIT}: the initial states. Mode {SAFE}: the outputs "
+              "to their safe values.",
+              "ctx holds the addresses and sizes of runtime/part_abi.py's CTX, then the "
+              'addresses of the part\'s arrays."""')
+            self._views(e, arrays, by_dtype)
+            for i in self.slots.scalar_slots():
+                e(f"p{i} = P[{i}]  # {safe_comment(render(self.slots.exprs[i]))}")
+            self._arrays(e, arrays)
+            e(f"if mode == {INIT}:")
+            with e.indent():
+                e(*init.lines)
+                self._store(e, by_dtype)
+                e(f"return {COMPLETED}")
+            self._load(e, by_dtype)
+            e(f"if mode == {SAFE}:")
+            with e.indent():
+                e(*safe.lines)
+                e(f"return {COMPLETED}")
+            e(f"status = {COMPLETED}", f"n_log = C[{CTX['n_log']}]",
+              f"log_now = C[{CTX['log_now']}] != 0",
+              "while True:  # one frame (a fault leaves it early)")
+            with e.indent():
+                e(*frame.lines)
+                e("break")
+            self._store(e, by_dtype)
+            e("return status")
+        data = np.concatenate(self.tables) if self.tables else np.zeros(1)
+        ints = np.array(self.ints.values or [0], dtype=np.int64)
+        return PartModule(e.text(), list(self.slots.exprs), data, ints, lay.image, self._checks,
+                          arrays, {d: len(v) for d, v in by_dtype.items()})
+
+    # ---- the values carried from frame to frame
+    def _carried(self, init: str, frame: str) -> list[str]:
+        """What the frame reads that the initial code set: the values a call must load at
+        entry and store at exit (in the order of the initial code)."""
+        set_before, _ = _names(init)
+        _, read = _names(frame)
+        local = {"k", "t", "status", "n_log", "log_now", "h"}
+        params = {f"p{i}" for i in range(len(self.slots.exprs))}
+        return sorted((set_before & read) - local - params)
+
+    def _dtype(self, name: str) -> str:
+        dtype = self.layout.scalars.get(name)
+        if dtype is None:
+            raise AssertionError(f"part {self.ir.name}: the carried value {name} was never "
+                                 "declared (Layout.declare)")
+        return dtype
+
+    @staticmethod
+    def _store(e: Emitter, by_dtype: dict[str, list[str]]) -> None:
+        for dtype, names in by_dtype.items():
+            e(*(f"X{dtype}[{j}] = {name}" for j, name in enumerate(names)))
+
+    @staticmethod
+    def _load(e: Emitter, by_dtype: dict[str, list[str]]) -> None:
+        for dtype, names in by_dtype.items():
+            e(*(f"{name} = X{dtype}[{j}]" for j, name in enumerate(names)))
+
+    def _views(self, e: Emitter, arrays: list[Symbol], by_dtype: dict[str, list[str]]) -> None:
+        """The context, and the arrays every part has, as views of the caller's memory."""
+        def at(name: str) -> str:
+            return f"C[{CTX[name]}]"
+        n_checks = max(1, len(self._checks))
+        e(f"C = carray(i8ptr_(ctx), ({ARRAYS + len(arrays)},))",
+          f"P = carray(f8ptr_({at('P')}), ({max(1, len(self.slots.exprs))},))",
+          f"TD = carray(f8ptr_({at('TD')}), ({max(1, self.table_len)},))",
+          f"TI = carray(i8ptr_({at('TI')}), ({max(1, len(self.ints.values))},))",
+          f"SIG = carray(f8ptr_({at('SIG')}), ({max(1, self.layout.image.size)},))",
+          f"IN = carray(f8ptr_({at('IN')}), ({at('image_size')},))",
+          f"OUT = carray(f8ptr_({at('OUT')}), ({at('image_size')},))",
+          f"LOG = carray(f8ptr_({at('LOG')}), ({at('log_rows')}, {at('log_columns')}))",
+          f"LI = carray(i8ptr_({at('LI')}), ({at('log_signals')}, 3))",
+          f"CHK = carray(f8ptr_({at('CHK')}), ({n_checks},))",
+          f"h = carray(f8ptr_({at('H')}), (1,))[0]")
+        for dtype, names in by_dtype.items():
+            if names:
+                e(f"X{dtype} = carray({_POINTER[dtype]}({at('X' + dtype)}), ({len(names)},))")
+
+    def _arrays(self, e: Emitter, arrays: list[Symbol]) -> None:
+        """The part's arrays as views of the caller's memory, then the rows of the blocks."""
+        if not arrays:
+            return
+        e("# ---- arrays: buffers, and the values of replicated subsystems (one per instance)")
+        index = {a.name: ARRAYS + j for j, a in enumerate(arrays)}
+        for a in self.layout.arrays():
+            if isinstance(a, Symbol):
+                shape = f"({a.shape[0]},)" if len(a.shape) == 1 else str(a.shape)
+                e(f"{a.name} = carray({_POINTER[a.dtype]}(C[{index[a.name]}]), {shape})")
+            else:
+                e(a)
+
+
+def generate_part(ir: DiagramIR, sched: Schedule, check_all: bool = False,
+                  fast_math: bool = False) -> PartModule:
+    """The module of one part of a system (its I/O blocks already on its own bus)."""
+    return _PartGen(ir, sched, _PART_HOOKS, check_all, False, fast_math).generate_part()

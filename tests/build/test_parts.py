@@ -1,0 +1,176 @@
+"""A system's parts compiled on their own (codegen/part.py, build/parts.py): the same numbers as
+the one merged kernel, frame for frame, in every phase a part has (tasks, events, for loops,
+booleans, noise, buffers, the integration method's own values), on a fault and on a stop; and an
+edited controller leaves the plant's machine code as it was."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import blockc
+from blockc.backends.sim import SimBackend
+from blockc.build.front import Options, compile_front
+from blockc.build.sources import SystemSource
+from blockc.codegen.hooks import COMPLETED, STOPPED
+from blockc.runtime import parts as runtime_parts
+from tests.test_errors import assert_clean_module
+
+# Everything a part keeps from frame to frame: states of two methods' kinds, a for loop whose
+# instances have an event task of their own, booleans inside and outside loops, a periodic
+# task's held output, a noise stream, a delay line.
+PLANT = """
+subsystem wheel
+    input drive
+    output w, hit, count
+    param k = 1
+    w = INT(drive - k * w)
+    hit = w > 0.5
+    on rise(hit)
+        count = DELAY(count) + 1
+    end
+end
+
+diagram plant
+    frame 1 ms
+    method ab2
+    u = ADC(ch = 0, bits = 0)
+    for j in 0..2
+        wh[j] = wheel(drive = u * (j + 1), k = 1 + j)
+    end
+    z = INT(u - z)
+    n = NOISE(seed = 4)
+    late = DELAY(u, n = 7)
+    any = wh[0].hit or wh[2].hit
+    y = DAC(wh[1].w + 0.01 * n + 0.1 * z, ch = 1, bits = 0)
+    d = DOUT(any, ch = 2)
+end
+"""
+
+CONTROLLER = """
+diagram ctl
+    frame 1 ms
+    param r = 1, kp = 3, ki = 2
+    x = ADC(ch = 1, bits = 0)
+    e = r - x
+    i = DINT(ki * e)
+    every 5 ms
+        slow = DELAY(slow) + e
+    end
+    flag = DIN(ch = 2)
+    u = DAC(kp * e + i + IF(flag, 0.1, 0) + 0.001 * slow, ch = 0, bits = 0, safe = -1)
+end
+"""
+
+# the square root of a negative number from t = 0.021 s on: the integrator's state is NaN after
+# that frame's update
+FAULTY = CONTROLLER.replace("i = DINT(ki * e)", "i = DINT(ki * e + sqrt(0.0205 - TIME()))")
+
+
+def _files(d: Path, controller: str = CONTROLLER) -> tuple[Path, Path]:
+    (d / "plant.blk").write_text(PLANT)
+    (d / "ctl.blk").write_text(controller)
+    return d / "plant.blk", d / "ctl.blk"
+
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory) -> tuple[blockc.Program, blockc.Program]:
+    """The system as parts, and as one merged kernel, every signal logged."""
+    plant, ctl = _files(tmp_path_factory.mktemp("parts"))
+    merged = blockc.compile_system(plant, ctl, parts=False)
+    signals = merged.signals
+    return (blockc.compile_system(plant, ctl, log=signals),
+            blockc.compile_system(plant, ctl, log=signals, parts=False))
+
+
+def test_the_parts_compute_what_the_merged_kernel_computes(pair) -> None:
+    split, merged = pair
+    assert split.system is not None and merged.system is None
+    for decimate in (1, 3):
+        a = split.run(0.2, decimate=decimate, params={"ctl.kp": 2.5})
+        b = merged.run(0.2, decimate=decimate, params={"ctl.kp": 2.5})
+        assert a.names == b.names and len(a.names) > 30
+        np.testing.assert_array_equal(a.data, b.data)
+        assert a.frames == b.frames == 201
+        assert a.outputs == b.outputs
+    # the run did something in every kind of value: the event task counted, the slow task
+    # held, the noise moved
+    assert a["plant.wh[2].count"][-1] >= 1 and np.ptp(a["ctl.slow"]) > 0
+    assert np.ptp(a["plant.n"]) > 0
+
+
+def test_each_run_starts_from_the_initial_states(pair) -> None:
+    split, _ = pair
+    first = split.run(0.05)
+    split.run(0.13)
+    np.testing.assert_array_equal(split.run(0.05).data, first.data)
+
+
+def test_a_fault_in_one_part_stops_both_as_the_merged_kernel_does(tmp_path) -> None:
+    plant, ctl = _files(tmp_path, FAULTY)
+    outcomes = []
+    for parts in (True, False):
+        program = blockc.compile_system(plant, ctl, log=["ctl.i", "plant.wh[1].w", "ctl.u"],
+                                        parts=parts)
+        with pytest.raises(blockc.SimulationError) as info:
+            program.run(0.1)
+        outcomes.append((str(info.value), info.value.result))
+    (said, a), (said_merged, b) = outcomes
+    assert said == said_merged
+    assert "DINT 'ctl.i' became non-finite at t = 0.022 s (frame 22)" in said
+    np.testing.assert_array_equal(a.data, b.data)
+    assert a.frames == b.frames == 22 and len(a) == 22
+    assert a.outputs == b.outputs and a.outputs["ctl.AO0"] == -1.0  # its safe value
+
+
+def test_a_stop_request_ends_the_run_of_parts_at_a_frame_boundary(pair) -> None:
+    split, _ = pair
+    backend = SimBackend()
+    backend.stop()
+    r = split.run(0.1, backend=backend)
+    assert r.frames == 0 and len(r) == 0
+    assert r.run_info.stopped_at == 0
+
+
+def test_the_loop_and_the_kernels_agree_on_the_statuses() -> None:
+    assert (runtime_parts.COMPLETED, runtime_parts.STOPPED) == (COMPLETED, STOPPED)
+
+
+def test_an_edited_controller_compiles_only_the_controller(tmp_path) -> None:
+    plant, ctl = _files(tmp_path)
+    before = blockc.compile_system(plant, ctl)
+    assert before.system is not None
+    plant_module, ctl_module = before.system.paths
+    machine_code = sorted((plant_module.parent / "__pycache__").glob(f"{plant_module.stem}.*"))
+    assert machine_code
+    stamps = [p.stat().st_mtime_ns for p in machine_code]
+    ctl.write_text(CONTROLLER.replace("    flag = DIN", "    extra = 2 * e\n    flag = DIN"))
+    after = blockc.compile_system(plant, ctl, log=["ctl.extra", "ctl.e"])
+    assert after.system is not None
+    assert after.system.paths[0] == plant_module  # the same text, so the same file
+    assert after.system.paths[1] != ctl_module
+    assert [p.stat().st_mtime_ns for p in machine_code] == stamps  # loaded, not compiled
+    r = after.run(0.01)
+    np.testing.assert_array_equal(r["ctl.extra"], 2 * r["ctl.e"])
+
+
+def test_a_parts_module_imports_only_the_runtime_and_names_what_it_carries(tmp_path) -> None:
+    plant, ctl = _files(tmp_path)
+    front = compile_front(SystemSource((("plant", plant), ("ctl", ctl))), {},
+                          Options(parts=True))
+    for prefix, module in front.generated.parts:
+        assert_clean_module(module.source)
+        tree = ast.parse(module.source)
+        part = next(n for n in tree.body if isinstance(n, ast.FunctionDef))
+        assert part.name == "part"
+        # the carried values are stored back at both exits of a frame and of the initial code
+        stores = [line.strip() for line in module.source.splitlines()
+                  if line.strip().startswith("Xf8[0] = ")]
+        assert len(stores) == 2, (prefix, stores)
+    plant_module = dict(front.generated.parts)["plant"]
+    # the plant carries z and ab2's previous derivative of it (the wheels' values are arrays),
+    # the noise generator's state and the delay line's position
+    assert plant_module.carried == {"f8": 2, "i8": 1, "u8": 1, "b1": 0}
