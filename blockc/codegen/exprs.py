@@ -43,16 +43,19 @@ class IntTable:
 class SlotTable:
     """Run-time constants: each distinct parameter expression gets one slot of P."""
 
-    def __init__(self) -> None:
+    def __init__(self, read_in_place: bool = False) -> None:
         self.exprs: list[IExpr] = []
         self._index: dict[tuple, int] = {}
+        # a slot read from P where it is used (`P[3]`), not from a local loaded once (`p3`)
+        self.read_in_place = read_in_place
 
     def slot(self, e: IExpr) -> str:
         key = expr_key(e)
         if key not in self._index:
             self._index[key] = len(self.exprs)
             self.exprs.append(e)
-        return f"p{self._index[key]}"
+        i = self._index[key]
+        return f"P[{i}]" if self.read_in_place else f"p{i}"
 
     def scalar_slots(self) -> list[int]:
         """The slots read into locals at the start of `run` (not the per-instance vectors)."""

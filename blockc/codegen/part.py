@@ -114,6 +114,7 @@ class _PartGen(_Gen):
             e(*self.layout.image.gather(columns=True))
 
     def generate_part(self) -> PartModule:
+        self.slots.read_in_place = True
         self._place_tables()
         lay = self.layout
         self.declare_values()
@@ -149,8 +150,9 @@ class _PartGen(_Gen):
               "ctx holds the addresses and sizes of runtime/part_abi.py's CTX, then the "
               'addresses of the part\'s arrays."""')
             self._views(e, arrays, by_dtype)
-            for i in self.slots.scalar_slots():
-                e(f"p{i} = P[{i}]  # {safe_comment(render(self.slots.exprs[i]))}")
+            # (a part reads each parameter where it uses it: numba compiles fewer locals)
+            e(*(f"# P[{i}] = {safe_comment(render(self.slots.exprs[i]))}"
+                for i in self.slots.scalar_slots()))
             self._arrays(e, arrays)
             e(f"if mode == {INIT}:")
             with e.indent():
