@@ -105,7 +105,7 @@ class Program:
         t0 = time.perf_counter()
         front = compile_front(source, self.overrides, self.options)
         self.ir: DiagramIR = front.ir
-        self.schedule: Schedule = front.schedule
+        self._front = front
         self.log_labels, self.log_names = front.log_labels, front.log_names
         self.generated: GeneratedModule | SystemModule = front.generated
         self.system: SystemKernel | None = None
@@ -175,6 +175,11 @@ class Program:
         return (np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)) if n else ()
 
     # ---- facts
+    @property
+    def schedule(self) -> Schedule:
+        """The sorted diagram (a system of parts sorts its merged IR only when asked)."""
+        return self._front.sorted(self.options.loops)
+
     @property
     def hooks(self) -> KernelHooks:
         """What the backend this program is compiled for adds to its kernel."""

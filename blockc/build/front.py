@@ -17,7 +17,7 @@ from pathlib import Path
 
 from ..codegen.hooks import SIM_HOOKS, KernelHooks
 from ..codegen.module import GeneratedModule
-from ..codegen.part import SystemModule
+from ..codegen.part import PartModule, SystemModule
 from ..errors import BlockcError, SourceText, Span, clip, did_you_mean
 from ..ir import DiagramIR, Schedule
 from ..ir.names import expand_star
@@ -50,11 +50,21 @@ class Options:
 @dataclass
 class Compiled:
     ir: DiagramIR
-    schedule: Schedule
+    schedule: Schedule | None  # (None for a system of parts until `sorted` is asked)
     log_labels: list[str]
     log_names: list[str]
     generated: GeneratedModule | SystemModule  # one kernel, or a system's parts
     deps: list[tuple[str, str]]  # (path, sha256 of its bytes) of every file read
+
+    def sorted(self, loops: bool = True) -> Schedule:
+        """The schedule of the IR (a system of parts makes its merged schedule only here: its
+        parts have their own, and only a listing needs this one)."""
+        if self.schedule is None:
+            from ..passes.schedule import schedule
+
+            self.schedule = schedule(self.ir, loops)
+            self.schedule.graph = None
+        return self.schedule
 
 
 def _key(source: Source, overrides: Mapping[str, Quantity], options: Options) -> str | None:
@@ -67,13 +77,14 @@ def _key(source: Source, overrides: Mapping[str, Quantity], options: Options) ->
     return digest(material.encode("utf-8"))[:32]
 
 
-def _load(path: Path) -> Compiled | None:
+def _load(path: Path, kind: type = Compiled):
+    """The entry at `path` if it is a `kind` whose files are unchanged, else None."""
     try:
         with path.open("rb") as f:
             entry = pickle.load(f)
     except Exception:  # a damaged or outdated entry is a miss, never an error
         return None
-    if not isinstance(entry, Compiled):
+    if not isinstance(entry, kind):
         return None
     for dep, dig in entry.deps:
         if file_digest(dep) != dig:
@@ -81,7 +92,7 @@ def _load(path: Path) -> Compiled | None:
     return entry
 
 
-def _store(path: Path, entry: Compiled) -> None:
+def _store(path: Path, entry: object) -> None:
     try:
         path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp_", suffix=".pkl")
@@ -181,29 +192,69 @@ def _build(source: Source, overrides: Mapping[str, Quantity], options: Options) 
 def _build_parts(source: SystemSource, overrides: Mapping[str, Quantity],
                  options: Options) -> Compiled:
     """A system whose parts are compiled on their own: each part's module is generated from
-    its own IR, with its I/O on its own bus, as the merged IR has them (passes/merge.py); the
-    merged IR and its schedule are the program's facts (names, parameters, dump)."""
-    from ..codegen.part import generate_part
+    its own IR, with its I/O on its own bus, and cached on its own (an edited controller
+    leaves the engine's entry valid); the merged IR is the program's facts (names, parameters,
+    the dump), its schedule is made when asked for (`Compiled.sorted`)."""
     from ..passes.merge import merge_parts
+
+    by_part = split_overrides(source, overrides)
+    fronts = [_part_front(bus, path, by_part[prefix], options)
+              for bus, (prefix, path) in enumerate(source.parts)]
+    ir = merge_parts([(prefix, front.ir) for (prefix, _), front in zip(source.parts, fronts,
+                                                                          strict=True)],
+                     source.disconnected)
+    _method(options, ir)
+    modules = [(prefix, front.module) for (prefix, _), front in zip(source.parts, fronts,
+                                                                    strict=True)]
+    deps = [dep for front in fronts for dep in front.deps]
+    return Compiled(ir, None, [], [], SystemModule(modules, list(ir.links)), deps)
+
+
+@dataclass
+class PartFront:
+    """The front half's result for one part of a system, cached on its own."""
+
+    ir: DiagramIR  # the part's own IR, its I/O on its bus
+    module: PartModule
+    deps: list[tuple[str, str]]
+
+
+def _part_front(bus: int, path: Path, overrides: Mapping[str, Quantity],
+                options: Options) -> PartFront:
+    ident = identity(path)
+    key = None
+    if ident is not None and not os.environ.get("BLOCKC_NO_FRONT_CACHE"):
+        opts = sorted((k, repr(q.value), str(q.dim)) for k, q in overrides.items())
+        material = repr((_FORMAT, __version__, build_id(), "part", bus, ident, opts,
+                         replace(options, log=None)))
+        key = digest(material.encode("utf-8"))[:32]
+    cached = cache_dir() / f"part_{key}.pkl" if key else None
+    if cached is not None and cached.exists():
+        entry = deep(lambda: _load(cached, PartFront))
+        if entry is not None:
+            return entry
+    entry = deep(lambda: _build_part(bus, path, overrides, options))
+    if cached is not None:
+        deep(lambda: _store(cached, entry))
+    return entry
+
+
+def _build_part(bus: int, path: Path, overrides: Mapping[str, Quantity],
+                options: Options) -> PartFront:
+    from ..codegen.part import generate_part
+    from ..elab.elaborate import elaborate
     from ..passes.schedule import schedule
     from ..syntax.loader import Loader
 
     loader = Loader()
-    parts = elaborate_parts(source, overrides, loader, options.frame)
-    ir = merge_parts(parts, source.disconnected)
+    ir = elaborate(loader.load(path), loader, overrides, options.frame)
     _method(options, ir)
+    for node in ir.nodes:
+        if getattr(node.block, "io_kind", None) is not None:
+            node.statics["bus"] = bus
     sched = schedule(ir, options.loops)
-    sched.graph = None
-    modules = []
-    for bus, (prefix, part) in enumerate(parts):
-        for node in part.nodes:
-            if getattr(node.block, "io_kind", None) is not None:
-                node.statics["bus"] = bus
-        part.method = ir.method  # (one method for the system: merge_parts checked it)
-        part_sched = schedule(part, options.loops)
-        modules.append((prefix, generate_part(part, part_sched, options.check_all,
-                                              options.fast_math)))
-    return Compiled(ir, sched, [], [], SystemModule(modules, list(ir.links)), _deps(loader, ir))
+    module = generate_part(ir, sched, options.check_all, options.fast_math)
+    return PartFront(ir, module, _deps(loader, ir))
 
 
 def _deps(loader, ir: DiagramIR) -> list[tuple[str, str]]:

@@ -196,7 +196,7 @@ def dump(args: argparse.Namespace) -> int:
     from ..program import dump_text
 
     front = _listing(args)
-    sys.stdout.write(dump_text(front.ir, front.schedule, front.log_labels))
+    sys.stdout.write(dump_text(front.ir, front.sorted(), front.log_labels))
     return 0
 
 
