@@ -1,10 +1,10 @@
 """The sim backend: the kernel alone, as fast as it runs, deterministic.
 
-A system's plant and controller are one kernel (blockc/passes/merge.py): their I/O channels are
-copied by the kernel itself at the end of each frame, so the sim backend adds nothing to the run
-but its stop flag: `stop()` (from another thread, or a signal handler) ends every run of this
-backend at its next frame boundary, each with its log up to there and `run_info` saying where
-it stopped.
+A system's plant and controller run in one loop (blockc/passes/merge.py, blockc/build/parts.py):
+their I/O channels are copied by the loop itself at the end of each frame, so the sim backend adds
+nothing to the run but its stop flag: `stop()` (from another thread, or a signal handler) ends
+every run of this backend at its next frame boundary, each with its log up to there and
+`run_info` saying where it stopped.
 """
 
 from __future__ import annotations

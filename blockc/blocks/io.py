@@ -50,7 +50,7 @@ def input_slot(name: str, buses: list[str]) -> int | None:
 
 def image_slot(kind: str, ch: int, bus: int = 0) -> int:
     """The element of an image a channel is: analog channels first, then the digital lines; in
-    a system (blockc/system.py) each part's bus is its own region of the images."""
+    a system (blockc/passes/merge.py) each part's bus is its own region of the images."""
     return bus * IMAGE_SIZE + (ch if kind[0] == "A" else N_ANALOG + ch)
 
 

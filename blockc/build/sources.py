@@ -1,6 +1,6 @@
 """What a program is compiled from: a diagram file, diagram text, or a system of parts.
 
-A system is the sim backend's plant and controller in one kernel (blockc/passes/merge.py): its
+A system is the sim backend's plant and controller in one run loop (blockc/passes/merge.py): its
 parameters are named by part (`plant.throttle_deg`, `ctl.kp`).
 """
 

@@ -1,5 +1,6 @@
-"""The sim backend's system (blockc/system.py): a plant and a controller, each its own diagram,
-compiled into one run loop and wired by channel number with one frame of delay each way."""
+"""The sim backend's system (blockc/passes/merge.py): a plant and a controller, each its own
+diagram, compiled into one run loop and wired by channel number with one frame of delay each
+way."""
 
 from __future__ import annotations
 
