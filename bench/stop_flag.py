@@ -45,7 +45,8 @@ def main() -> None:
     ap.add_argument("--diagram", choices=("spring_pi", "system"), default="spring_pi")
     args = ap.parse_args()
     source = _source(args.diagram)
-    program = Program(source)  # the kernel with the stop flag, and the parameter vector
+    # the kernel with the stop flag, and the parameter vector (a system as one merged kernel)
+    program = Program(source, parts=False)
     bare = compile_front(source, program.overrides, Options(hooks=NO_HOOKS))
     old_kernel = load_generated(bare.generated.source)[0].run
     assert "STOP" not in bare.generated.source and "STOP" in program.source

@@ -138,7 +138,8 @@ def profile_program(source: Path | SystemSource, duration: float | str, *,
                     log: list[str] | None = None, reps: int = 5, progress=None) -> Profile:
     """Profile a diagram file or a system over `duration` simulated seconds."""
     T = seconds("duration", duration)
-    plain = Program(source, log=log, progress=progress)
+    # (a system as one merged kernel, timed as it is instrumented: like for like)
+    plain = Program(source, log=log, progress=progress, parts=False)
     timed = Program(source, log=log, progress=progress, profile=True)
     run_params = dict(params or {})
     # the real frame: the best of `reps` runs (the least disturbed by the machine)

@@ -90,8 +90,7 @@ class Program:
         if check_finite not in CHECK_FINITE:
             raise BlockcError(f"check_finite must be one of {', '.join(CHECK_FINITE)}, got "
                               f"{clip(repr(check_finite))}")
-        # (numba is loaded by the generated module; plain-Python mode has nothing to compile)
-        import numba
+        import numba  # (plain Python, NUMBA_DISABLE_JIT=1, has nothing to compile)
 
         # A system on the sim backend: each part compiled on its own (build/parts.py); as plain
         # Python, instrumented or for hardware, one merged kernel.

@@ -13,6 +13,7 @@ import json
 import os
 import sys
 import tempfile
+import threading
 from pathlib import Path
 from types import ModuleType
 
@@ -58,22 +59,40 @@ def load_generated(source: str) -> tuple[ModuleType, Path]:
     return import_generated(write_generated(source)), path
 
 
+# One import at a time: numba compiles under its own global lock anyway, and two threads that
+# build the same program (a scenario's runs) must not see a module that is still executing.
+_IMPORTING = threading.RLock()
+
+
 def import_generated(path: Path) -> ModuleType:
+    """The module at `path`, imported once (numba compiles it or loads its machine code)."""
     name = path.stem
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+    with _IMPORTING:
+        if name in sys.modules:
+            return sys.modules[name]
+        spec = importlib.util.spec_from_file_location(name, path)
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        try:
+            spec.loader.exec_module(module)
+        except BaseException:  # (a failed or interrupted compile is tried again next time)
+            del sys.modules[name]
+            raise
+        return module
 
 
 def is_compiled(path: Path) -> bool:
-    """Whether numba's cache beside the generated module holds its machine code (a start from
-    it takes a second, a compile can take a minute)."""
-    return any((path.parent / "__pycache__").glob(f"{path.stem}.*.nbi"))
+    """Whether numba's cache holds the generated module's machine code (a start from it takes
+    a second, a compile can take a minute): beside the module, or under NUMBA_CACHE_DIR where
+    numba puts it when that is set."""
+    places = [path.parent / "__pycache__"]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        from numba.core.caching import _CacheLocator  # (numba's own name for the place)
+
+        places.append(Path(os.environ["NUMBA_CACHE_DIR"])
+                      / _CacheLocator.get_suitable_cache_subpath(str(path)))
+    return any(any(place.glob(f"{path.stem}.*.nbi")) for place in places)
 
 
 _TIMES = "compile_times.json"  # the last compile time of each source, for progress messages

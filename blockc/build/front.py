@@ -67,13 +67,15 @@ class Compiled:
         return self.schedule
 
 
-def _key(source: Source, overrides: Mapping[str, Quantity], options: Options) -> str | None:
+def _key(source: Source, overrides: Mapping[str, Quantity], options: Options,
+         extra: tuple = ()) -> str | None:
     ident = identity(source)
     if ident is None:
         return None  # let the real compile report the missing file
     opts = sorted((k, repr(q.value), str(q.dim)) for k, q in overrides.items())
     # (not the log request: what a kernel logs is data, codegen/image.py)
-    material = repr((_FORMAT, __version__, build_id(), ident, opts, replace(options, log=None)))
+    material = repr((_FORMAT, __version__, build_id(), ident, opts, replace(options, log=None),
+                     *extra))
     return digest(material.encode("utf-8"))[:32]
 
 
@@ -179,6 +181,8 @@ def _build(source: Source, overrides: Mapping[str, Quantity], options: Options) 
     from ..passes.schedule import schedule
 
     if options.parts and isinstance(source, SystemSource):
+        # (a part has no hooks and no instrumentation: Program asks for parts only without)
+        assert options.hooks is SIM_HOOKS and not options.profile, "parts of a sim system only"
         return _build_parts(source, overrides, options)
     ir, loader = elaborate_source(source, overrides, options.frame)
     _method(options, ir)
@@ -221,22 +225,10 @@ class PartFront:
 
 def _part_front(bus: int, path: Path, overrides: Mapping[str, Quantity],
                 options: Options) -> PartFront:
-    ident = identity(path)
-    key = None
-    if ident is not None and not os.environ.get("BLOCKC_NO_FRONT_CACHE"):
-        opts = sorted((k, repr(q.value), str(q.dim)) for k, q in overrides.items())
-        material = repr((_FORMAT, __version__, build_id(), "part", bus, ident, opts,
-                         replace(options, log=None)))
-        key = digest(material.encode("utf-8"))[:32]
-    cached = cache_dir() / f"part_{key}.pkl" if key else None
-    if cached is not None and cached.exists():
-        entry = deep(lambda: _load(cached, PartFront))
-        if entry is not None:
-            return entry
-    entry = deep(lambda: _build_part(bus, path, overrides, options))
-    if cached is not None:
-        deep(lambda: _store(cached, entry))
-    return entry
+    """One part's front half, cached by its file, its parameters, its bus and the options."""
+    key = _key(path, overrides, options, ("part", bus))
+    return _cached(f"part_{key}" if key else None, PartFront,
+                   lambda: _build_part(bus, path, overrides, options))
 
 
 def _build_part(bus: int, path: Path, overrides: Mapping[str, Quantity],
@@ -274,15 +266,24 @@ def compile_front(source: Source, overrides: Mapping[str, Quantity],
 
 
 def _front(source: Source, overrides: Mapping[str, Quantity], options: Options) -> Compiled:
-    key = None if os.environ.get("BLOCKC_NO_FRONT_CACHE") else _key(source, overrides, options)
-    path = cache_dir() / f"front_{key}.pkl" if key else None
+    key = _key(source, overrides, options)
+    entry = _cached(f"front_{key}" if key else None, Compiled,
+                    lambda: _build(source, overrides, options))
+    if isinstance(source, tuple):
+        SourceText.register(source[1], source[0])
+    return entry
+
+
+def _cached(name: str | None, kind: type, build):
+    """The cache's entry `name` (a `kind`, valid while its files are unchanged), else `build()`
+    stored under that name; no cache for a name of None or with BLOCKC_NO_FRONT_CACHE."""
+    path = cache_dir() / f"{name}.pkl" if name and not os.environ.get(
+        "BLOCKC_NO_FRONT_CACHE") else None
     if path is not None and path.exists():
-        entry = deep(lambda: _load(path))
+        entry = deep(lambda: _load(path, kind))
         if entry is not None:
-            if isinstance(source, tuple):
-                SourceText.register(source[1], source[0])
             return entry
-    entry = deep(lambda: _build(source, overrides, options))
+    entry = deep(build)
     if path is not None:
         deep(lambda: _store(path, entry))  # pickling walks the IR's trees recursively too
     return entry

@@ -48,15 +48,25 @@ class SystemKernel:
         return all(is_compiled(path) for path in self.paths)
 
     def load(self) -> None:
-        """Import every part, compiling the ones not in the cache, in parallel."""
+        """Import every part, compiling the ones not in the cache, in parallel. A part whose
+        process failed (or could not start) compiles here after the others, and says why."""
         cold = [path for path in self.paths if not is_compiled(path)]
-        others = [_compile_process(path) for path in cold[1:]]
+        others: list[subprocess.Popen] = []
+        try:
+            for path in cold[1:]:
+                others.append(_compile_process(path))
+        except OSError:  # (no process to be had: the parts compile here, one after the other)
+            pass
         try:
             if cold:
                 import_generated(cold[0])
-        finally:
             for process in others:
-                process.wait()  # (a part that failed there compiles here, and says why)
+                process.wait()
+        finally:  # interrupted, or the compile here failed: the others are not needed
+            for process in others:
+                if process.poll() is None:
+                    process.kill()
+                    process.wait()
         from ..runtime import parts  # noqa: F401  (the loop: compiled once, then cached)
 
         self.functions = np.array([import_generated(path).part.address for path in self.paths],

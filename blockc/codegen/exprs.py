@@ -43,11 +43,12 @@ class IntTable:
 class SlotTable:
     """Run-time constants: each distinct parameter expression gets one slot of P."""
 
-    def __init__(self, read_in_place: bool = False) -> None:
+    def __init__(self) -> None:
         self.exprs: list[IExpr] = []
         self._index: dict[tuple, int] = {}
-        # a slot read from P where it is used (`P[3]`), not from a local loaded once (`p3`)
-        self.read_in_place = read_in_place
+        # a slot read from P where it is used (`P[3]`), not from a local loaded once (`p3`):
+        # a part's (codegen/part.py)
+        self.read_in_place = False
 
     def slot(self, e: IExpr) -> str:
         key = expr_key(e)

@@ -76,7 +76,7 @@ class SystemModule:
 
     @property
     def source(self) -> str:
-        """Every part's module, one after the other (what `blockc codegen` prints)."""
+        """Every part's module, one after the other (`Program.source` of a system)."""
         return "\n\n".join(module.source for _, module in self.parts)
 
     def log_addresses(self, names: list[str]) -> list[np.ndarray]:
@@ -91,8 +91,9 @@ class SystemModule:
 
 
 def _names(code: str) -> tuple[set[str], set[str]]:
-    """The names `code` (one block of statements) assigns, and the names it reads before or
-    without assigning them; a loop's variable counts as neither (it is set where it is used)."""
+    """The names `code` (one block of statements) assigns, and the names it reads anywhere (so
+    a value the frame sets before it reads it may be carried too: a few loads and stores more,
+    never a value lost); a loop's variable counts as neither (it is set where it is used)."""
     stored: set[str] = set()
     loaded: set[str] = set()
     loop_vars: set[str] = set()
@@ -143,10 +144,10 @@ class _PartGen(_Gen):
           + (f", fastmath={fast_math_literal()})" if self.fast_math else ")"),
           "def part(k, ctx, mode):")
         with e.indent():
-            e(f'"""Mode {FRAME}: run frame k, return the status ({COMPLETED}, or i >= 0: the '
-              "checked state i (in CHK)",
-              f"became non-finite). Mode {INIT}: the initial states. Mode {SAFE}: the outputs "
-              "to their safe values.",
+            e(f'"""Mode {FRAME}: run frame k, return the status ({COMPLETED}, or 0: a checked '
+              "state became non-finite,",
+              f"its value in CHK). Mode {INIT}: the initial states. Mode {SAFE}: the outputs to "
+              "their safe values.",
               "ctx holds the addresses and sizes of runtime/part_abi.py's CTX, then the "
               'addresses of the part\'s arrays."""')
             self._views(e, arrays, by_dtype)
@@ -180,12 +181,12 @@ class _PartGen(_Gen):
     # ---- the values carried from frame to frame
     def _carried(self, init: str, frame: str) -> list[str]:
         """What the frame reads that the initial code set: the values a call must load at
-        entry and store at exit (in the order of the initial code)."""
+        entry and store at exit, by name. (The generated frame reads nothing it neither sets
+        nor gets from the initial code: numba would not type it.)"""
         set_before, _ = _names(init)
         _, read = _names(frame)
         local = {"k", "t", "status", "n_log", "log_now", "h"}
-        params = {f"p{i}" for i in range(len(self.slots.exprs))}
-        return sorted((set_before & read) - local - params)
+        return sorted((set_before & read) - local)
 
     def _dtype(self, name: str) -> str:
         dtype = self.layout.scalars.get(name)

@@ -10,7 +10,7 @@ the runtime and the builder all read these numbers.
 
 from __future__ import annotations
 
-__all__ = ["ARRAYS", "CARRIED_DTYPES", "CTX", "FRAME", "INIT", "SAFE", "ctx_size"]
+__all__ = ["ARRAYS", "CARRIED_DTYPES", "CTX", "FRAME", "INIT", "SAFE"]
 
 # the modes of a call
 FRAME = 0  # run frame k; returns the status (COMPLETED, or >= 0: a state became non-finite)
@@ -29,7 +29,3 @@ CTX = {name: i for i, name in enumerate((
 ))}
 ARRAYS = len(CTX)  # the addresses of the part's own arrays follow, in the order it lists them
 
-
-def ctx_size(n_arrays: int) -> int:
-    """The entries of a context for a part of `n_arrays` arrays."""
-    return ARRAYS + n_arrays
