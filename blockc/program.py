@@ -35,6 +35,7 @@ from .codegen.part import SystemModule
 from .elab.consteval import ParamEvaluator
 from .errors import BlockcError, SimulationError, clip, unknown_parameter
 from .ir import CHECK_FINITE, DiagramIR, Schedule
+from .ir.names import split_part
 from .limits import MAX_FRAMES, deep
 from .results import Result
 from .units import Quantity, quantity, seconds
@@ -108,25 +109,24 @@ class Program:
         self.log_labels, self.log_names = front.log_labels, front.log_names
         self.generated: GeneratedModule | SystemModule = front.generated
         self.system: SystemKernel | None = None
+        key = _source_key(source, self.options)
         if isinstance(self.generated, SystemModule):
             self.system = SystemKernel(self.generated, self.image_size)
             self._LI = self.generated.log_addresses(self.log_names)
-            self.module_path = self.system.paths[0]
-            cold = not self.system.compiled()
+            self.module_path = self.system.paths[0]  # (the first part's module)
+            cold_parts = self.system.cold_parts()
+            cold = bool(cold_parts)
+            key += f" [parts {', '.join(cold_parts)}]"  # (what compiles says how long it takes)
         else:
             self._LI = log_addresses(self.generated.image, self.log_names)
             self.module, self.module_path = load_generated(self.generated.source)
             self.kernel = self.module.run
             cold = not numba.config.DISABLE_JIT and not is_compiled(self.module_path)
+            cold_parts = []
         self._P = self._bind({})
-        key = _source_key(source, self.options)
         shown = progress if cold else None
         if shown is not None:
-            states = sum(1 for n in self.ir.nodes for st in n.block.states(n)
-                         if st.kind != "temp")
-            lines = self.generated.source.count("\n")
-            shown.started(self.ir.name, f"{len(self.ir.nodes)} blocks, {states} states, "
-                                        f"{lines} lines of Python", last_compile_time(key))
+            self._announce(shown, cold_parts, last_compile_time(key))
         t1 = time.perf_counter()
         try:
             if self.system is not None:
@@ -139,6 +139,23 @@ class Program:
                      else is_compiled(self.module_path)):
             record_compile_time(key, time.perf_counter() - t1)
         self.compile_time = time.perf_counter() - t0
+
+    def _announce(self, progress: CompileWatcher, cold_parts: list[str],
+                  last: float | None) -> None:
+        """Tell `progress` what compiles: the diagram, or the parts of a system not in the
+        cache, and its size."""
+        nodes = self.ir.nodes
+        sources = [self.generated.source]
+        what = self.ir.name
+        if isinstance(self.generated, SystemModule):
+            nodes = [n for n in nodes if split_part(n.name)[0] in cold_parts]
+            sources = [m.source for prefix, m in self.generated.parts if prefix in cold_parts]
+            if len(cold_parts) < len(self.generated.parts):
+                what += f" (part {', '.join(cold_parts)})"
+        states = sum(1 for n in nodes for st in n.block.states(n) if st.kind != "temp")
+        lines = sum(text.count("\n") for text in sources)
+        progress.started(what, f"{len(nodes)} blocks, {states} states, {lines} lines of Python",
+                         last)
 
     def _warm_up(self) -> None:
         """Compile (or load) the kernel now: a call of no frames, with arrays of its types."""

@@ -45,7 +45,12 @@ class SystemKernel:
 
     def compiled(self) -> bool:
         """Whether every part's machine code is in the cache."""
-        return all(is_compiled(path) for path in self.paths)
+        return not self.cold_parts()
+
+    def cold_parts(self) -> list[str]:
+        """The prefixes of the parts whose machine code is not in the cache."""
+        return [prefix for (prefix, _), path in zip(self.system.parts, self.paths, strict=True)
+                if not is_compiled(path)]
 
     def load(self) -> None:
         """Import every part, compiling the ones not in the cache, in parallel. A part whose

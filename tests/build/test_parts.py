@@ -6,6 +6,9 @@ edited controller leaves the plant's machine code as it was."""
 from __future__ import annotations
 
 import ast
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +20,7 @@ from blockc.build.front import Options, compile_front
 from blockc.build.sources import SystemSource
 from blockc.codegen.hooks import COMPLETED, STOPPED
 from blockc.runtime import parts as runtime_parts
+from tests.conftest import ROOT
 from tests.test_errors import assert_clean_module
 
 # Everything a part keeps from frame to frame: states of two methods' kinds, a for loop whose
@@ -174,3 +178,60 @@ def test_a_parts_module_imports_only_the_runtime_and_names_what_it_carries(tmp_p
     # the plant carries z and ab2's previous derivative of it (the wheels' values are arrays),
     # the noise generator's state and the delay line's position
     assert plant_module.carried == {"f8": 2, "i8": 1, "u8": 1, "b1": 0}
+
+
+class _Watcher:
+    def __init__(self) -> None:
+        self.said: list[tuple[str, str]] = []
+
+    def started(self, what: str, size: str, last: float | None) -> None:
+        self.said.append((what, size))
+
+    def finished(self, seconds: float) -> None:
+        pass
+
+
+def test_the_progress_names_the_parts_that_compile(tmp_path) -> None:
+    # (the diagrams two lines lower: modules of their own, not the ones this process loaded)
+    (tmp_path / "plant.blk").write_text("\n\n" + PLANT)
+    ctl = tmp_path / "ctl.blk"
+    ctl.write_text("\n\n" + CONTROLLER)
+    plant = tmp_path / "plant.blk"
+    cold = _Watcher()
+    blockc.compile_system(plant, ctl, progress=cold)
+    assert [what for what, _ in cold.said] == ["plant+ctl"]
+    ctl.write_text("\n\n" + CONTROLLER.replace("    flag = DIN",
+                                                "    extra = 2 * e\n    flag = DIN"))
+    edited = _Watcher()
+    blockc.compile_system(plant, ctl, progress=edited)
+    (what, size), = edited.said
+    assert what == "plant+ctl (part ctl)"
+    blocks = int(size.split()[0])
+    assert 0 < blocks < int(cold.said[0][1].split()[0]) / 2  # the controller's blocks only
+    warm = _Watcher()
+    blockc.compile_system(plant, ctl, progress=warm)
+    assert warm.said == []
+
+
+WARM = """
+import sys, blockc
+class Watcher:
+    def started(self, what, size, last): print("compiling", what)
+    def finished(self, seconds): pass
+blockc.compile_system(sys.argv[1], sys.argv[2], progress=Watcher()).run(0.01)
+"""
+
+
+def test_a_warm_start_finds_the_parts_under_numba_cache_dir(tmp_path) -> None:
+    """With NUMBA_CACHE_DIR numba keeps the machine code there, not beside the module: a
+    second process still finds every part compiled."""
+    plant, ctl = _files(tmp_path)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba"),
+           "BLOCKC_CACHE_DIR": str(tmp_path / "cache")}
+    said = [subprocess.run([sys.executable, "-c", WARM, str(plant), str(ctl)], env=env,
+                           capture_output=True, text=True, timeout=300, cwd=ROOT)
+            for _ in range(2)]
+    assert [s.returncode for s in said] == [0, 0], said[0].stderr + said[1].stderr
+    assert "compiling plant+ctl" in said[0].stdout
+    assert said[1].stdout == ""
+    assert any((tmp_path / "numba").rglob("*.nbi"))
