@@ -69,6 +69,8 @@ LinesOf = Callable[[Node], list[str]]
 
 
 class _Gen:
+    leave_frame = "break"  # how the frame's code stops the run on a fault: out of the loop
+
     def __init__(self, ir: DiagramIR, sched: Schedule, hooks: KernelHooks,
                  check_all: bool = False, profile: bool = False, fast_math: bool = False):
         self.ir = ir
@@ -250,7 +252,7 @@ class _Gen:
                 base += n * m
             e("status = 0")
             self.safe_outputs(e)
-            e("break")
+            e(self.leave_frame)
 
     def safe_outputs(self, e: Emitter) -> None:
         """Every output to its declared safe value (before a run stops on a fault)."""

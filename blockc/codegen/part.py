@@ -106,6 +106,9 @@ def _names(code: str) -> tuple[set[str], set[str]]:
 
 
 class _PartGen(_Gen):
+    # A fault ends the call (the run stops: the values it would carry are not needed).
+    leave_frame = "return status"
+
     def log(self, e: Emitter) -> None:
         # The loop writes the time column and counts the rows; the part fills its own columns.
         e("# ---- log (signals at t_k): the image, then this part's logged columns from it",
@@ -166,11 +169,8 @@ class _PartGen(_Gen):
                 e(*safe.lines)
                 e(f"return {COMPLETED}")
             e(f"status = {COMPLETED}", f"n_log = C[{CTX['n_log']}]",
-              f"log_now = C[{CTX['log_now']}] != 0",
-              "while True:  # one frame (a fault leaves it early)")
-            with e.indent():
-                e(*frame.lines)
-                e("break")
+              f"log_now = C[{CTX['log_now']}] != 0")
+            e(*frame.lines)
             self._store(e, by_dtype)
             e("return status")
         data = np.concatenate(self.tables) if self.tables else np.zeros(1)
