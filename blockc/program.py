@@ -47,7 +47,7 @@ ParamValue = float | int | bool | str | Quantity
 
 class CompileWatcher(Protocol):
     """Told when a program's machine code is compiled rather than loaded from the cache (the
-    command line shows it: a cold compile of the paper's system takes half a minute)."""
+    command line shows it: a cold compile of the paper's system takes 20 s or more)."""
 
     def started(self, what: str, size: str, last: float | None) -> None:
         """`what` (the diagram's name) of `size` starts compiling; it took `last` s before."""
