@@ -18,11 +18,42 @@ def _count(n: int, noun: str) -> str:
     return f"{n} {noun}" + ("" if n == 1 else "s")
 
 
+# The options of `blockc run` that a scenario does not take, and what says it in a scenario:
+# given for one, each is refused, never ignored.
+# (dest: the option, its default, where a scenario says it)
+_NOT_FOR_A_SCENARIO = {
+    "log": ("--log", None, "its 'log:' list"),
+    "unroll": ("--unroll", False, None),
+    "frame": ("--frame", None, "its 'frame:'"),
+    "input": ("--input", [], "its plant's outputs"),
+    "decimate": ("--decimate", 1, "its 'decimate:'"),
+    "out": ("--out", None, "its 'outputs:' (a file per run)"),
+    "connect": ("--connect", None, "its 'link:' settings"),
+}
+
+
+def _refuse_diagram_options(args: argparse.Namespace) -> None:
+    for dest, (option, default, instead) in _NOT_FOR_A_SCENARIO.items():
+        value = getattr(args, dest, default)
+        if value != default:
+            said = f"; a scenario says it in {instead}" if instead else ""
+            raise BlockcError(f"{option} is for a diagram run alone, not for a scenario "
+                              f"({args.file}){said}")
+    if args.method is not None and args.backend not in (None, "sim"):
+        raise BlockcError(f"--method is for a scenario on the sim backend: on the "
+                          f"{args.backend} backend each diagram integrates by its own method")
+
+
 def run_scenario(args: argparse.Namespace) -> int:
     from ..scenario import load as scenario
     from ..scenario import run as experiment
 
+    _refuse_diagram_options(args)
     scn = scenario.load(args.file)
+    if args.method is not None and scn.backend != "sim":
+        raise BlockcError(f"--method is for a scenario on the sim backend: {args.file} runs on "
+                          f"the {scn.backend} backend, where each diagram integrates by its own "
+                          "method")
     scn.params.update(pairs(args.set, "--set", "plant.speed=2000rpm"))
     if args.backend is not None:
         if args.backend != "sim" and scn.disconnect:
@@ -44,7 +75,8 @@ def run_scenario(args: argparse.Namespace) -> int:
 
     exp = experiment.run(scn, duration=duration, runs=args.runs, progress=not args.quiet,
                          compiling=None if args.quiet else CompileProgress(),
-                         check_finite=args.check_finite, fast_math=args.fast_math)
+                         check_finite=args.check_finite, fast_math=args.fast_math,
+                         method=args.method)
     if not args.quiet and exp.results:
         frames = sum(r.frames for r in exp.results.values())
         per_frame = sum(r.wall_time for r in exp.results.values()) / max(frames, 1) * 1e6

@@ -67,7 +67,7 @@ def remove_earlier(scn: Scenario) -> list[str]:
 
 def write_manifest(scn: Scenario, *, seeds: list[int], results: dict[int, Result],
                    files: list[Path], content_hash: str, stopped: str | None,
-                   duration: float) -> Path:
+                   duration: float, method: str | None = None) -> Path:
     runs: list[dict[str, Any]] = []
     for seed in seeds:
         r = results.get(seed)
@@ -85,6 +85,7 @@ def write_manifest(scn: Scenario, *, seeds: list[int], results: dict[int, Result
         "scenario": str(scn.path.resolve()), "name": scn.name,
         "plant": str(scn.plant.resolve()), "controller": str(scn.controller.resolve()),
         "backend": scn.backend, "duration_s": duration, "frame_s": scn.frame,
+        "method": method,  # the integration method of a sim backend's system
         "params": {k: v for k, v in scn.params.items()}, "seed_param": scn.seed_param,
         "seeds": list(seeds), "runs": runs, "stopped_by": stopped,
         "blockc_version": __version__, "content_hash": content_hash,

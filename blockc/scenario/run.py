@@ -74,7 +74,8 @@ class SimRuns:
     parallel = True
 
     def __init__(self, scn: Scenario, progress: CompileWatcher | None = None,
-                 check_finite: str = "states", fast_math: bool = False) -> None:
+                 check_finite: str = "states", fast_math: bool = False,
+                 method: str | None = None) -> None:
         from ..backends.sim import SimBackend
         from ..program import compile_system
 
@@ -85,7 +86,8 @@ class SimRuns:
         try:
             self.program = compile_system(scn.plant, scn.controller, log=scn.log,
                                           disconnected=tuple(scn.disconnect), progress=progress,
-                                          check_finite=check_finite, fast_math=fast_math)
+                                          check_finite=check_finite, fast_math=fast_math,
+                                          method=method)
         except UnknownLogSignal as exc:  # placed where the scenario names it
             raise located_log_error(scn, exc) from None
         try:  # a wrong name or value fails once, before any run, at the scenario's key
@@ -131,7 +133,7 @@ def _progress(done: int, total: int, started: float, stream) -> None:
 def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None,
         progress: bool = True, workers: int | None = None,
         compiling: CompileWatcher | None = None, check_finite: str = "states",
-        fast_math: bool = False) -> Experiment:
+        fast_math: bool = False, method: str | None = None) -> Experiment:
     """Compile the scenario's program and run it once per seed; write the logs, the picture
     and the summary into the scenario's output directory. `compiling` is told when a compile
     starts and ends (the command line shows it)."""
@@ -144,7 +146,7 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
 
     t0 = time.perf_counter()
     if scn.backend == "sim":
-        backend_runs: Runs = SimRuns(scn, compiling, check_finite, fast_math)
+        backend_runs: Runs = SimRuns(scn, compiling, check_finite, fast_math, method)
     else:
         from .hardware import HardwareRuns
 
@@ -213,5 +215,6 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
         files.append(composite(scn, results))
     files.append(write_manifest(scn, seeds=seeds, results=results, files=files,
                                 content_hash=program.content_hash,
-                                stopped=stopped, duration=T))
+                                stopped=stopped, duration=T,
+                                method=program.method if scn.backend == "sim" else None))
     return Experiment(scn, results, rows, files, wall, compile_time, stopped, list(seeds))

@@ -210,6 +210,19 @@ def test_a_ten_times_finer_step_changes_imep_and_peak_little(engine) -> None:
     assert peak(coarse)[0] == pytest.approx(peak(fine)[0], rel=0.02)
 
 
+def test_ab2_at_the_frame_is_within_the_same_tolerance(engine) -> None:
+    """`method ab2` (one evaluation of the continuous path per frame, docs/engine.md "Accuracy
+    and speed"), at the 100 us frame: IMEP within 1% and peak pressure within 2% of the default
+    diagram at 10 us, as validation 6 asks of the default."""
+    ab2 = blockc.compile_file(ENGINE, log=LOG, method="ab2")
+    assert ab2.method == "ab2"
+    coarse = ab2.run(1.0, params={"fired": 1.0, "throttle_deg": 7.0})
+    fine = engine.run(1.0, frame="10 us", params={"fired": 1.0, "throttle_deg": 7.0})
+    for j in range(4):
+        assert imep(coarse, j) == pytest.approx(imep(fine, j), rel=0.01)
+    assert peak(coarse)[0] == pytest.approx(peak(fine)[0], rel=0.02)
+
+
 def test_cylinders_repeat_each_other_180_degrees_apart(engine) -> None:
     r = run(engine, fired=0.0, throttle_deg=10.0)
     seg = _cycles(r)

@@ -225,3 +225,34 @@ def test_the_progress_of_runs_in_a_log_is_a_line_per_run() -> None:
     assert "\r" not in stream.getvalue() and lines[-1] == "" and len(lines) == 4
     assert lines[0].startswith("  [##########....................] 1/3 runs, ")
     assert lines[2].startswith("  [##############################] 3/3 runs, ")
+
+
+@pytest.mark.parametrize("option", [["--log", "ctl.u"], ["--unroll"], ["--frame", "1ms"],
+                                    ["--input", "AI0=1"], ["--decimate", "5"],
+                                    ["--out", "x.npz"], ["--connect", "127.0.0.1:9"]])
+def test_an_option_of_a_diagram_run_is_refused_for_a_scenario(parts, tmp_path, option) -> None:
+    """Never ignored: each says where a scenario says it, before anything compiles."""
+    from tests.cli.test_cli import blockc_cli
+
+    _short_scenario(tmp_path)
+    done = blockc_cli("run", str(tmp_path / "s.yaml"), *option, cwd=tmp_path)
+    assert done.returncode != 0 and "Traceback" not in done.stderr
+    assert f"{option[0]} is for a diagram run alone, not for a scenario" in done.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_method_compiles_a_scenarios_system_for_it_and_the_manifest_says_so(parts, tmp_path):
+    from blockc.cli.main import main
+
+    (tmp_path / "ctl.blk").write_text((tmp_path / "ctl.blk").read_text().replace(
+        "diagram ctl\n", "diagram ctl\n    param seed = 0\n"))
+    _short_scenario(tmp_path, "[1]")
+    runs = {}
+    for method in ("euler", "rk4"):
+        assert main(["run", str(tmp_path / "s.yaml"), "--method", method, "--quiet"]) == 0
+        manifest = json.loads((tmp_path / "out" / "long_manifest.json").read_text())
+        assert manifest["method"] == method
+        runs[method] = np.load(tmp_path / "out" / "long_seed1.npz")["plant.x"]
+    assert not np.array_equal(runs["euler"], runs["rk4"])  # the plant integrates either way
+    hardware = main(["run", str(tmp_path / "s.yaml"), "--method", "rk4", "--backend", "udp"])
+    assert hardware != 0
