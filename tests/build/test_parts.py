@@ -235,3 +235,25 @@ def test_a_warm_start_finds_the_parts_under_numba_cache_dir(tmp_path) -> None:
     assert "compiling plant+ctl" in said[0].stdout
     assert said[1].stdout == ""
     assert any((tmp_path / "numba").rglob("*.nbi"))
+
+
+def test_a_part_whose_compile_process_fails_compiles_here(tmp_path, monkeypatch) -> None:
+    """The parallel compile is an optimization: a process that fails costs only time."""
+    from blockc.build import parts as build_parts
+
+    monkeypatch.setattr(build_parts, "_COMPILE", "raise SystemExit(3)\n")
+    started: list[list[str]] = []
+    original = build_parts._compile_process
+
+    def failing(path):
+        started.append([str(path)])
+        return original(path)
+
+    monkeypatch.setattr(build_parts, "_compile_process", failing)
+    (tmp_path / "plant.blk").write_text("\n\n\n" + PLANT)  # (modules of their own)
+    (tmp_path / "ctl.blk").write_text("\n\n\n" + CONTROLLER)
+    program = blockc.compile_system(tmp_path / "plant.blk", tmp_path / "ctl.blk")
+    assert len(started) == 1  # the second part went to a process, which failed
+    assert program.system is not None and program.system.compiled()
+    r = program.run(0.05)
+    assert r.frames == 51 and np.all(np.isfinite(r.data))
