@@ -38,7 +38,12 @@ def _check_out(args: argparse.Namespace) -> None:
 def check(args: argparse.Namespace) -> int:
     if Path(args.file).suffix.lower() in SCENARIO_SUFFIXES:
         from ..scenario.check import check_scenario
+        from .scenario import refuse_diagram_options
 
+        refuse_diagram_options(args)
+        if args.method is not None:
+            raise BlockcError("--method is for running a scenario (blockc run): a check "
+                              "takes each diagram's own method")
         _, reports, line = check_scenario(args.file, pairs(args.set, "--set",
                                                            "plant.speed=2000rpm"))
         sys.stdout.write("".join(r.summary() for r in reports) + line)

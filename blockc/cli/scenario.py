@@ -32,23 +32,26 @@ _NOT_FOR_A_SCENARIO = {
 }
 
 
-def _refuse_diagram_options(args: argparse.Namespace) -> None:
+def refuse_diagram_options(args: argparse.Namespace) -> None:
+    """A BlockcError for the first option given that a scenario does not take (`blockc run` and
+    `blockc check` of a scenario)."""
     for dest, (option, default, instead) in _NOT_FOR_A_SCENARIO.items():
         value = getattr(args, dest, default)
         if value != default:
             said = f"; a scenario says it in {instead}" if instead else ""
             raise BlockcError(f"{option} is for a diagram run alone, not for a scenario "
                               f"({args.file}){said}")
-    if args.method is not None and args.backend not in (None, "sim"):
+    backend = getattr(args, "backend", None)  # (`blockc check` has no --backend)
+    if args.method is not None and backend not in (None, "sim"):
         raise BlockcError(f"--method is for a scenario on the sim backend: on the "
-                          f"{args.backend} backend each diagram integrates by its own method")
+                          f"{backend} backend each diagram integrates by its own method")
 
 
 def run_scenario(args: argparse.Namespace) -> int:
     from ..scenario import load as scenario
     from ..scenario import run as experiment
 
-    _refuse_diagram_options(args)
+    refuse_diagram_options(args)
     scn = scenario.load(args.file)
     if args.method is not None and scn.backend != "sim":
         raise BlockcError(f"--method is for a scenario on the sim backend: {args.file} runs on "

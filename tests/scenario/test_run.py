@@ -256,3 +256,17 @@ def test_method_compiles_a_scenarios_system_for_it_and_the_manifest_says_so(part
     assert not np.array_equal(runs["euler"], runs["rk4"])  # the plant integrates either way
     hardware = main(["run", str(tmp_path / "s.yaml"), "--method", "rk4", "--backend", "udp"])
     assert hardware != 0
+
+
+@pytest.mark.parametrize("option", [["--log", "ctl.u"], ["--unroll"], ["--method", "rk4"]])
+def test_a_check_of_a_scenario_refuses_what_it_would_ignore(parts, tmp_path, option) -> None:
+    from tests.cli.test_cli import blockc_cli
+
+    (tmp_path / "ctl.blk").write_text((tmp_path / "ctl.blk").read_text().replace(
+        "diagram ctl\n", "diagram ctl\n    param seed = 0\n"))
+    _short_scenario(tmp_path)
+    checked = blockc_cli("check", str(tmp_path / "s.yaml"), cwd=tmp_path)
+    assert checked.returncode == 0, checked.stderr
+    done = blockc_cli("check", str(tmp_path / "s.yaml"), *option, cwd=tmp_path)
+    assert done.returncode != 0 and "Traceback" not in done.stderr
+    assert option[0] in done.stderr
