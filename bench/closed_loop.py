@@ -17,7 +17,9 @@ What is measured:
 Goal (issue 5): engine plus controller at least 50x faster than real time, all eleven runs in
 under 15 s.
 
-Run: python bench/closed_loop.py [--reps N] [--duration S] [--no-eleven] [--merged]
+  --method     the system compiled with another integration method (ab2: docs/engine.md)
+
+Run: python bench/closed_loop.py [--reps N] [--duration S] [--no-eleven] [--merged] [--method M]
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--no-eleven", action="store_true", help="skip the eleven 60 s runs")
+    ap.add_argument("--method", help="integration method (default: the diagrams')")
     ap.add_argument("--merged", action="store_true",
                     help="also run the system as one merged kernel, interleaved")
     args = ap.parse_args(argv)
@@ -50,10 +53,11 @@ def main(argv: list[str] | None = None) -> int:
 
     scn = scenario.load(SCENARIO)
     t0 = time.perf_counter()
-    prog = blockc.compile_system(scn.plant, scn.controller, log=scn.log, **scn.params)
+    prog = blockc.compile_system(scn.plant, scn.controller, log=scn.log, method=args.method,
+                                 **scn.params)
     print(f"compile and load: {time.perf_counter() - t0:.2f} s (cached: run it twice)")
     merged = blockc.compile_system(scn.plant, scn.controller, log=scn.log, parts=False,
-                                   **scn.params) if args.merged else None
+                                   method=args.method, **scn.params) if args.merged else None
     frames = int(round(args.duration / prog.ir.frame)) + 1
     loops = spring_pi.build_loops(spring_pi.step_in_stages(
         blockc.compile_file(spring_pi.MODEL)))
@@ -77,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
         ref_t.append(time.perf_counter() - t0)
     med = statistics.median(sys_t) / frames * 1e6
     ref = statistics.median(ref_t) / frames * 1e6
-    print(f"engine4 + engine_ctl, {frames} frames of 100 us ({args.duration:g} s), "
+    print(f"engine4 + engine_ctl ({prog.method}), {frames} frames of 100 us ({args.duration:g} s), "
           f"{args.reps} repetitions; load average {spring_pi.loadavg()}")
     print(f"  system: best {min(sys_t) / frames * 1e6:.3f} us/frame, median {med:.3f} "
           f"({100 / med:.1f}x real time); reference {ref:.3f} us/frame, ratio {med / ref:.1f}")
@@ -88,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{statistics.median(ratios):.3f} (median of the pairs), the logs bit for bit equal")
     if not args.no_eleven:
         for workers in (None, 1):
-            exp = experiment.run(scn, progress=False, workers=workers)
+            exp = experiment.run(scn, progress=False, workers=workers, method=args.method)
             n = len(exp.results)
             label = "threads, one per core" if workers is None else "one at a time"
             print(f"  eleven runs of 60 s ({label}): {exp.wall:.2f} s for {n} runs "
