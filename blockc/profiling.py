@@ -135,12 +135,16 @@ def _key(section: Section, view: str) -> str | None:
 
 def profile_program(source: Path | SystemSource, duration: float | str, *,
                     params: Mapping[str, object] | None = None, frame: float | None = None,
-                    log: list[str] | None = None, reps: int = 5, progress=None) -> Profile:
-    """Profile a diagram file or a system over `duration` simulated seconds."""
+                    log: list[str] | None = None, reps: int = 5, progress=None,
+                    method: str | None = None, loops: bool = True) -> Profile:
+    """Profile a diagram file or a system over `duration` simulated seconds (`method` and
+    `loops` as Program takes them)."""
     T = seconds("duration", duration)
     # (a system as one merged kernel, timed as it is instrumented: like for like)
-    plain = Program(source, log=log, progress=progress, parts=False)
-    timed = Program(source, log=log, progress=progress, profile=True)
+    plain = Program(source, log=log, progress=progress, parts=False, method=method,
+                    loops=loops)
+    timed = Program(source, log=log, progress=progress, profile=True, method=method,
+                    loops=loops)
     run_params = dict(params or {})
     # the real frame: the best of `reps` runs (the least disturbed by the machine)
     walls = []

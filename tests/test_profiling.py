@@ -112,3 +112,21 @@ def test_a_scenario_is_profiled_as_its_system(parts, tmp_path) -> None:
     names = {line.split()[0] for line in out.stdout.splitlines()[2:] if line.strip()}
     assert any(n.startswith("plant.") for n in names) and any(n.startswith("ctl.") for n in names)
     assert "(1001 frames profiled" in out.stdout.splitlines()[0]  # the frame of 1 ms, 1 s
+
+
+def test_method_reaches_the_profiled_system(parts, tmp_path) -> None:
+    """`--method rk4` profiles the system as rk4 integrates it: its stages re-evaluate the
+    plant's continuous path (the plant's own method, euler, does not)."""
+    (tmp_path / "s.yaml").write_text(
+        "name: small\nplant: plant.blk\ncontroller: ctl.blk\nduration: 60 s\n"
+        "log: [ctl.u, plant.x]\noutputs:\n  dir: out\n")
+
+    def stages(*extra: str) -> list[str]:
+        out = blockc_cli("profile", str(tmp_path / "s.yaml"), "--by", "phase", "--duration",
+                         "0.2s", *extra)
+        assert out.returncode == 0, out.stderr
+        return [line for line in out.stdout.splitlines() if line.startswith("stages")]
+
+    (euler,), (rk4,) = stages(), stages("--method", "rk4")
+    # blocks per frame in the stages: the derivatives, and with rk4 the path three times more
+    assert float(rk4.split()[-1]) > float(euler.split()[-1])

@@ -166,7 +166,8 @@ def profile(args: argparse.Namespace) -> int:
         raise BlockcError(f"--out must name a .png file, got '{args.out}'")
     source, params, frame, log = _profiled(args)
     found = profile_program(source, args.duration, params=params, frame=frame, log=log,
-                            progress=CompileProgress())
+                            progress=CompileProgress(), method=args.method,
+                            loops=not args.unroll)
     sys.stdout.write(found.table(args.by, args.top))
     if args.by != "phase":
         sys.stdout.write("\n" + found.table("phase"))
