@@ -235,6 +235,7 @@ def _build_part(bus: int, path: Path, overrides: Mapping[str, Quantity],
                 options: Options) -> PartFront:
     from ..codegen.part import generate_part
     from ..elab.elaborate import elaborate
+    from ..passes.merge import on_bus
     from ..passes.schedule import schedule
     from ..syntax.loader import Loader
 
@@ -242,8 +243,7 @@ def _build_part(bus: int, path: Path, overrides: Mapping[str, Quantity],
     ir = elaborate(loader.load(path), loader, overrides, options.frame)
     _method(options, ir)
     for node in ir.nodes:
-        if getattr(node.block, "io_kind", None) is not None:
-            node.statics["bus"] = bus
+        node.statics = on_bus(node, bus)
     sched = schedule(ir, options.loops)
     module = generate_part(ir, sched, options.check_all, options.fast_math)
     return PartFront(ir, module, _deps(loader, ir))

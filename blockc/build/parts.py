@@ -49,13 +49,17 @@ class SystemKernel:
 
     def cold_parts(self) -> list[str]:
         """The prefixes of the parts whose machine code is not in the cache."""
-        return [prefix for (prefix, _), path in zip(self.system.parts, self.paths, strict=True)
+        return [prefix for prefix, _ in self._cold()]
+
+    def _cold(self) -> list[tuple[str, Path]]:
+        return [(prefix, path) for (prefix, _), path in zip(self.system.parts, self.paths,
+                                                              strict=True)
                 if not is_compiled(path)]
 
     def load(self) -> None:
         """Import every part, compiling the ones not in the cache, in parallel. A part whose
         process failed (or could not start) compiles here after the others, and says why."""
-        cold = [path for path in self.paths if not is_compiled(path)]
+        cold = [path for _, path in self._cold()]
         others: list[subprocess.Popen] = []
         try:
             for path in cold[1:]:

@@ -41,10 +41,6 @@ def refuse_diagram_options(args: argparse.Namespace) -> None:
             said = f"; a scenario says it in {instead}" if instead else ""
             raise BlockcError(f"{option} is for a diagram run alone, not for a scenario "
                               f"({args.file}){said}")
-    backend = getattr(args, "backend", None)  # (`blockc check` has no --backend)
-    if args.method is not None and backend not in (None, "sim"):
-        raise BlockcError(f"--method is for a scenario on the sim backend: on the "
-                          f"{backend} backend each diagram integrates by its own method")
 
 
 def run_scenario(args: argparse.Namespace) -> int:
@@ -53,16 +49,16 @@ def run_scenario(args: argparse.Namespace) -> int:
 
     refuse_diagram_options(args)
     scn = scenario.load(args.file)
-    if args.method is not None and scn.backend != "sim":
-        raise BlockcError(f"--method is for a scenario on the sim backend: {args.file} runs on "
-                          f"the {scn.backend} backend, where each diagram integrates by its own "
-                          "method")
     scn.params.update(pairs(args.set, "--set", "plant.speed=2000rpm"))
     if args.backend is not None:
         if args.backend != "sim" and scn.disconnect:
             raise BlockcError(f"{args.file}: 'disconnect' is a wiring fault the sim backend "
                               f"simulates; it cannot run on the {args.backend} backend")
         scn.backend = args.backend
+    if args.method is not None and scn.backend != "sim":  # (the file's backend, or --backend)
+        raise BlockcError(f"--method is for a scenario on the sim backend; {args.file} runs on "
+                          f"the {scn.backend} backend, where each diagram integrates by its own "
+                          "method")
     if args.realtime:
         if scn.backend == "sim":
             raise BlockcError("--realtime is for the hardware backends (--backend udp or shm)")

@@ -33,7 +33,7 @@ from ..ir import (
 )
 from ..ir.names import with_part
 
-__all__ = ["merge_parts"]
+__all__ = ["merge_parts", "on_bus"]
 
 
 def _renamer(prefix: str) -> Callable[[str], str]:
@@ -47,6 +47,14 @@ def rename_expr(e: IExpr, rn: Callable[[str], str]) -> IExpr:
 
 def _has_continuous_states(ir: DiagramIR) -> bool:
     return any(spec.kind == "cont" for n in ir.nodes for spec in n.block.states(n))
+
+
+def on_bus(node: Node, bus: int) -> dict:
+    """The statics of `node` with an I/O block's channels on the part's `bus` (a copy)."""
+    statics = dict(node.statics)
+    if getattr(node.block, "io_kind", None) is not None:
+        statics["bus"] = bus
+    return statics
 
 
 def merge_parts(parts: list[tuple[str, DiagramIR]], disconnected: tuple[str, ...] = ()
@@ -84,9 +92,7 @@ def merge_parts(parts: list[tuple[str, DiagramIR]], disconnected: tuple[str, ...
             return None if r is None else (r[0] + rep0, r[1])
 
         for n in ir.nodes:
-            statics = dict(n.statics)
-            if getattr(n.block, "io_kind", None) is not None:
-                statics["bus"] = bus
+            statics = on_bus(n, bus)
             nodes.append(replace(
                 n, id=n.id + ids, name=rn(n.name),
                 inputs={k: rename_expr(v, rn) for k, v in n.inputs.items()},
