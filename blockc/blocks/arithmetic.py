@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 from ..ir import Literal, Node
+from ..ir.dims import D, DimQuery
 from .base import Block, EmitContext, param, port
 
 __all__ = ["Expr", "Limit", "Const", "Deadband", "Quant"]
@@ -36,6 +37,9 @@ class Expr(Block):
     summary = "an arithmetic expression: y = value"
     args = (port("value", "the expression", type="any"),)
 
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.arg('value')
+
     def out_type(self, node: Node, in_types: dict[str, str]) -> str:
         return in_types["value"]
 
@@ -53,6 +57,9 @@ class Limit(Block):
         port("hi", "upper bound"),
     )
 
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.agree('u', 'lo', 'hi')
+
     def check(self, node: Node) -> None:
         lo, hi = node.inputs["lo"], node.inputs["hi"]
         if isinstance(lo, Literal) and isinstance(hi, Literal) and \
@@ -69,6 +76,9 @@ class Const(Block):
     family = "arithmetic"
     summary = "a constant: y = value (a parameter, tunable without recompiling)"
     args = (param("value", doc="the value"),)
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.arg('value')
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
         return [f"{c.out} = {c.par('value')}"]
@@ -91,6 +101,9 @@ side without a band edge (`hi = inf` gives 0 for every `u >= lo`).
         param("lo", doc="lower end of the band (lo <= hi)"),
         param("hi", doc="upper end of the band"),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.agree('u', 'lo', 'hi')
 
     def check(self, node: Node) -> None:
         values = _known(node, ("lo", "hi"))
@@ -128,6 +141,9 @@ and finite (checked at compile time for a number, and whenever the parameters ch
         port("u", "input"),
         param("step", doc="quantization step (positive)"),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.agree('u', 'step')
 
     def check(self, node: Node) -> None:
         values = _known(node, ("step",))

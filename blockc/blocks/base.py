@@ -14,7 +14,8 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from ..errors import BlockcError
-from ..ir import REAL, Node
+from ..ir import BOOL, REAL, Node
+from ..ir.dims import UNKNOWN, D, DimQuery, dimensionless
 from ..units import Dim
 
 __all__ = ["ArgSpec", "StateSpec", "Block", "EmitContext", "port", "param", "static", "choice",
@@ -206,6 +207,12 @@ class Block:
 
     def out_type(self, node: Node, in_types: dict[str, str]) -> str:
         return self.output_type
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        """The output's dimension from the arguments' (blockc/ir/dims.py, checked by
+        passes/dims.py); arguments that must agree are checked here too. A condition's output
+        is dimensionless; a block whose output follows its inputs overrides this."""
+        return dimensionless() if self.output_type == BOOL else UNKNOWN
 
     def instance_constants(self, node: Node) -> dict[str, int]:
         """Integers the emitted code uses that may differ between the instances of a for loop

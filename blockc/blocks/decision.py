@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from ..errors import BlockcError
 from ..ir import BOOL, REAL, Node
+from ..ir.dims import D, DimQuery, dimensionless
 from ..units import TIME
 from .base import Block, EmitContext, StateSpec, choice, param, port
 
@@ -62,6 +63,9 @@ class If(Block):
         port("b", "value when cond is false", type="any"),
     )
 
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.agree('a', 'b')
+
     def out_type(self, node: Node, in_types: dict[str, str]) -> str:
         a, b = in_types["a"], in_types["b"]
         if a == b:
@@ -97,6 +101,9 @@ class Select(Block):
         *(port(f"u{i}", f"value for index {i} (leave out for fewer inputs)", type="any",
                default=0.0) for i in range(2, _N_SELECT)),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.agree(*self._inputs(node))
 
     @staticmethod
     def _inputs(node: Node) -> list[str]:
@@ -205,6 +212,10 @@ class Hyst(Block):
         param("off", doc="switch-off level: the output turns false when u <= off (below on)"),
         param("ic", False, "output before the input first reaches a level (true or false)"),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        q.agree('u', 'on', 'off')
+        return dimensionless()
 
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("q", "disc", "relay state", "b1")]
@@ -326,6 +337,9 @@ class Count(Block):
                "count rising edges of up, or frames in which up is true"),
     )
 
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return dimensionless()
+
     def states(self, node: Node) -> list[StateSpec]:
         st = [StateSpec("n", "disc", "count")]
         if node.statics["mode"] == "edges":
@@ -417,6 +431,9 @@ class SampleHold(Block):
         port("trigger", "sample u while this is true", type=BOOL),
         param("ic", 0.0, "output before the first trigger"),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.agree('u', 'ic')
 
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("z", "disc", "held value")]

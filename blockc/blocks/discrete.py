@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 from ..ir import Literal, Node
+from ..ir.dims import D, DimQuery, fixed, over, times
 from ..units import TIME
 from .base import REQUIRED, Block, EmitContext, StateSpec, param, port, static
 
@@ -32,6 +33,9 @@ class Hold(Block):
     sampled = True
     args = (port("u", "the value to hold"),)
 
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.arg('u')
+
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
         return [f"{c.out} = {c.inp('u')}"]
 
@@ -46,6 +50,9 @@ class Delay(Block):
         static("n", 1, "delay in frames", minimum=1, maximum=1_000_000),
         param("ic", 0.0, "output before n frames have passed"),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.agree('u', 'ic')
 
     def states(self, node: Node) -> list[StateSpec]:
         n = node.statics["n"]
@@ -173,6 +180,13 @@ path): a loop straight around a DPI needs a state (the plant's `INT`/`LAG`, or a
         param("ic", 0.0, "initial integrator state (within [lo, hi])"),
     )
 
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        out = times(q.arg('kp'), q.arg('e'))
+        per = fixed(TIME, 'the integral')
+        integral = times(times(q.arg('ki'), q.arg('e')), per)
+        return q.agree(('kp times e', out), ('ki times the integral of e', integral),
+                       'lo', 'hi', 'ic')
+
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("i", "disc", "PI integrator state"), *_STEP_TEMPS]
 
@@ -217,6 +231,14 @@ the first frame has no derivative kick; `tf = 0` is the unfiltered backward diff
         param("hi", math.inf, "upper output limit"),
         param("ic", 0.0, "initial integrator state (within [lo, hi])"),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        out = times(q.arg('kp'), q.arg('e'))
+        per = fixed(TIME, 'the integral')
+        integral = times(times(q.arg('ki'), q.arg('e')), per)
+        derivative = over(times(q.arg('kd'), q.arg('e')), per)
+        return q.agree(('kp times e', out), ('ki times the integral of e', integral),
+                       ('kd times the derivative of e', derivative), 'lo', 'hi', 'ic')
 
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("i", "disc", "PID integrator state"),
@@ -276,6 +298,13 @@ The output depends on `u` in the same frame (feedthrough).
         param("ic", 0.0, "output before the first frame"),
     )
 
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        out = q.agree('u', 'ic')
+        step = fixed(TIME, 'a rate times time')
+        q.agree(('u', out), ('rise times time', times(q.arg('rise'), step)),
+                ('fall times time', times(q.arg('fall'), step)))
+        return out
+
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("z", "disc", "rate limiter state")]
 
@@ -325,6 +354,9 @@ constant input gives that constant to within `n` rounding errors.
         static("n", REQUIRED, "number of samples averaged", minimum=1, maximum=1_000_000),
         param("ic", 0.0, "input before t = 0 (fills the window)"),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.agree('u', 'ic')
 
     def states(self, node: Node) -> list[StateSpec]:
         # The buffer and its position are checked through `c`, which they are built from.

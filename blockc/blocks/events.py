@@ -9,6 +9,7 @@ previous frame. The task's statements see `frac` by that name.
 from __future__ import annotations
 
 from ..ir import BOOL, Node
+from ..ir.dims import D, DimQuery, dimensionless
 from .base import Block, EmitContext, StateSpec, choice, param, port
 
 __all__ = ["EdgeEvent", "CrossEvent", "EVENT_BLOCKS"]
@@ -23,6 +24,9 @@ class EdgeEvent(Block):
         port("cond", "the condition", type=BOOL),
         choice("edge", ("rise", "fall"), "rise", "which change"),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return dimensionless()  # the fraction of the frame before the edge
 
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("prev", "disc", "previous condition", "b1")]
@@ -51,6 +55,10 @@ class CrossEvent(Block):
         param("wrap", 0.0, "the period of a wrapped signal (720 deg for a crank angle), 0: none"),
         choice("dir", ("up", "down", "either"), "up", "which direction counts"),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        q.agree("x", "level", "wrap")
+        return dimensionless()  # the fraction of the frame before the crossing
 
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("xp", "disc", "previous value")]

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from ..errors import BlockcError, Span
 from ..ir import Node
+from ..ir.dims import D, DimQuery
 from .base import Block, EmitContext, StateSpec, array, choice, matrix, port, string
 from .tabledata import (
     Axis,
@@ -136,6 +137,10 @@ the same as a binary search from scratch.
     data_args = ("x", "y")
     index_keys = ("i",)
 
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        q.agree('u', ('the x list', q.array('x')))
+        return q.array('y')
+
     def _table(self, node: Node) -> tuple:
         data = self._load(node, 1)
         x, y = data if data is not None else (_inline(node, "x"), _inline(node, "y"))
@@ -204,6 +209,11 @@ from them, as TAB1 does: the result is the same as binary searches from scratch.
     )
     data_args = ("x", "y", "z")
     index_keys = ("i", "j")
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        q.agree('u1', ('the x list', q.array('x')))
+        q.agree('u2', ('the y list', q.array('y')))
+        return q.array('z')
 
     def _table(self, node: Node) -> tuple:
         data = self._load(node, 2)

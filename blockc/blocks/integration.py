@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 from ..ir import BOOL, Literal, Node
+from ..ir.dims import D, DimQuery, fixed, over, times
 from ..units import ANGULAR_SPEED, TIME
 from .base import REQUIRED, Block, EmitContext, StateSpec, param, port
 
@@ -113,6 +114,10 @@ to 0 happens inside the step in which the angle crosses it.
         param("wrap", 0.0, "period: the state is kept in [0, wrap) (0: no wrap)"),
     )
 
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        out = times(q.arg('u'), fixed(TIME, 'the integral of u'))
+        return q.agree(('the integral of u', out), 'ic', 'lower', 'upper', 'reset_value', 'wrap')
+
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("x", "cont", "integrator state")]
 
@@ -177,6 +182,10 @@ class Dint(Block):
         param("upper", math.inf, "upper limit of the state (anti-windup)"),
     )
 
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        out = times(q.arg('u'), fixed(TIME, 'the sum of u times the frame'))
+        return q.agree(('the sum of u times the frame', out), 'ic', 'lower', 'upper')
+
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("z", "disc", "discrete integrator state")]
 
@@ -211,6 +220,9 @@ about `h/2.8` for rk4), so keep `tau` a few frames long.
         param("gain", 1.0, "static gain"),
         param("ic", 0.0, "initial output (the state)"),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.agree(('gain times u', times(q.arg('gain'), q.arg('u'))), 'ic')
 
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("x", "cont", "lag state")]
@@ -250,6 +262,10 @@ positive; `t_lead` may be any finite time (0 gives a lag, a negative one a right
         param("gain", 1.0, "static gain"),
         param("u0", 0.0, "input before t = 0 (the state starts at rest there)"),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        q.agree('u', 'u0')
+        return times(q.arg('gain'), q.arg('u'))
 
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("x", "cont", "lead-lag state")]
@@ -293,6 +309,9 @@ times `h` leaves its stability region (at about 2.8 for rk4, 2 for euler).
         param("ic", 0.0, "initial output (its rate starts at 0)"),
     )
 
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.agree(('gain times u', times(q.arg('gain'), q.arg('u'))), 'ic')
+
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("x", "cont", "second-order filter output state"),
                 StateSpec("v", "cont", "second-order filter rate state")]
@@ -335,6 +354,10 @@ be positive (and a few frames long: the filter pole is at `-1/tau`).
         param("tau", REQUIRED, "filter time constant (> 0)", dim=TIME),
         param("u0", 0.0, "input before t = 0 (the state starts at rest there)"),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        q.agree('u', 'u0')
+        return over(q.arg('u'), fixed(TIME, 'the derivative of u'))
 
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("x", "cont", "derivative filter state")]

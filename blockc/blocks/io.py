@@ -14,6 +14,7 @@ import re
 
 from ..errors import BlockcError, Note
 from ..ir import BOOL, Node
+from ..ir.dims import D, DimQuery, fixed, times
 from ..units import VOLTAGE
 from .base import Block, EmitContext, choice, param, port, static
 
@@ -80,6 +81,11 @@ _CONVERTER_ARGS = (
 )
 
 
+def _engineering(q: DimQuery) -> D:
+    """What a converter's volts are in engineering units: its scale (per volt) times a volt."""
+    return times(q.arg("scale"), fixed(VOLTAGE, "a channel's volts"))
+
+
 class _IoBlock(Block):
     io_kind: str  # AI | AO | DI | DO
     instance_statics = ("ch",)
@@ -99,6 +105,10 @@ class Adc(_IoBlock):
     sampled = True
     args = _CONVERTER_ARGS
     io_kind = "AI"
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        # y = scale * volts + offset: a scale in bar/V gives bar
+        return q.agree(("scale times volts", _engineering(q)), "offset")
 
     def check_values(self, node: Node, values: dict[str, float]) -> None:
         if values["range"] <= 0:
@@ -127,6 +137,10 @@ class Dac(_IoBlock):
     io_kind = "AO"
 
     check_values = Adc.check_values
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        q.agree("value", ("scale times volts", _engineering(q)), "offset", "safe")
+        return fixed(VOLTAGE, "the voltage written")
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
         v = c.local("v")

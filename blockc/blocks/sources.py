@@ -15,6 +15,7 @@ import numpy as np
 
 from ..errors import BlockcError
 from ..ir import Node
+from ..ir.dims import FREE, D, DimQuery, dimensionless, fixed, times
 from ..units import ANGLE, FREQUENCY, TIME
 from .base import Block, EmitContext, StateSpec, array, choice, param, port, string
 from .tabledata import check_breakpoints, file_argument, load_csv_columns
@@ -31,6 +32,11 @@ class Time(Block):
     family = "sources"
     summary = "simulation time: y = t"
     time_source = True
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        # (a time in strict mode; else, like a bare number, anything: TIME() is the usual
+        # stand-in for a test signal, as in sin(TIME()))
+        return fixed(TIME, 'the time') if q.strict else FREE
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
         return [f"{c.out} = {c.t}"]
@@ -51,6 +57,9 @@ class Step(Block):
         param("from", 0.0, "value before the step"),
     )
 
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.agree('to', 'from')
+
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
         return [f"{c.out} = {c.par('to')} if {c.t} + {_EPS_FRAMES} * {c.h} >= {c.par('at')} "
                 f"else {c.par('from')}"]
@@ -66,6 +75,9 @@ class Ramp(Block):
         param("start", 0.0, "start time", dim=TIME),
         param("initial", 0.0, "value before the start"),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.agree(('slope times time', times(q.arg('slope'), fixed(TIME, 'time'))), 'initial')
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
         return [f"{c.out} = {c.par('initial')} + {c.par('slope')} * "
@@ -83,6 +95,9 @@ class Sine(Block):
         param("phase", 0.0, "phase (rad, or with a unit: 90 deg)", dim=ANGLE),
         param("bias", 0.0, "offset"),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.agree('amp', 'bias')
 
     def check_values(self, node: Node, values: dict[str, float]) -> None:
         if values["freq"] < 0:
@@ -112,6 +127,9 @@ class Pulse(Block):
         param("amp", 1.0, "value during a pulse"),
         param("delay", 0.0, "start of the first pulse", dim=TIME),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.arg('amp')
 
     def check_values(self, node: Node, values: dict[str, float]) -> None:
         period, width, delay = values["period"], values["width"], values["delay"]
@@ -154,6 +172,9 @@ class Profile(Block):
         array("y", None, "values at those times"),
         string("file", None, "CSV file with columns t, y (path relative to the diagram)"),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return q.array('y')
 
     def check(self, node: Node) -> None:
         """Load the points (from the file or inline) and check them; keep them in statics."""
@@ -220,6 +241,10 @@ class Noise(Block):
         param("seed", 0.0, "a whole number 0 .. 2^53 selecting the run's realization"),
     )
 
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        # (the one of amp and sigma that the kind uses: the other is not given)
+        return q.arg('sigma' if node.statics.get('kind') == 'gaussian' else 'amp')
+
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("s", "disc", "generator state", "u8")]
 
@@ -266,6 +291,9 @@ class Frame(Block):
                "same for the whole frame (sampled).")
     sampled = True
 
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return dimensionless()
+
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
         return [f"{c.out} = {c.k} * 1.0"]  # k is an integer; * 1.0 makes a real in both modes
 
@@ -290,6 +318,10 @@ class Duty(Block):
         port("start", "pulse start time (s)"),
         port("width", "pulse width (s)"),
     )
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        q.agree('start', 'width')
+        return dimensionless()
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
         s, w = c.inp("start"), c.inp("width")

@@ -16,8 +16,9 @@ from ..blocks import Block
 from ..blocks.base import ArgSpec
 from ..errors import BlockcError, Span, did_you_mean
 from ..ir import IExpr, Literal, Node
+from ..ir.dims import WILD, known, same
 from ..syntax import ast
-from ..units import check_dim
+from ..units import Dim, check_dim
 from .consteval import require_const
 from .context import ElabContext
 from .scope import Scope
@@ -113,7 +114,8 @@ def _choice(ctx, spec: ArgSpec, arg, scope, lower, args: _Args, where: str) -> N
 def _array(ctx, spec: ArgSpec, arg, scope, lower, args: _Args, where: str) -> None:
     if not isinstance(arg.value, ast.Array):
         raise BlockcError(f"{where} must be a list of numbers: [1, 2, 3]", arg.value.span)
-    args.statics[spec.name] = _constants(ctx, arg.value.items, scope, lower, where, spec.dim)
+    args.statics[spec.name], args.statics[f"{spec.name}_dim"] = _constants(
+        ctx, arg.value.items, scope, lower, where, spec.dim)
     args.statics[f"{spec.name}_spans"] = [i.span for i in arg.value.items]
 
 
@@ -121,13 +123,17 @@ def _matrix(ctx, spec: ArgSpec, arg, scope, lower, args: _Args, where: str) -> N
     rows = arg.value.items if isinstance(arg.value, ast.Array) else None
     if not rows or not all(isinstance(r, ast.Array) for r in rows):
         raise BlockcError(f"{where} must be a list of rows: [[1, 2], [3, 4]]", arg.value.span)
-    values = []
+    values, dims = [], []
     for row in rows:
         if len(row.items) != len(rows[0].items):
             raise BlockcError(f"{where}: every row needs {len(rows[0].items)} values, "
                               f"this one has {len(row.items)}", row.span)
-        values.append(_constants(ctx, row.items, scope, lower, where))
+        row_values, row_dim = _constants(ctx, row.items, scope, lower, where)
+        values.append(row_values)
+        dims.append(WILD if row_dim is None else known(row_dim, row.span, "its unit"))
     args.statics[spec.name] = values
+    args.statics[f"{spec.name}_dim"] = same([(f"row {i + 1}", d) for i, d in enumerate(dims)],
+                                            arg.value.span, "mix").dim
     args.statics[f"{spec.name}_spans"] = [[i.span for i in r.items] for r in rows]
 
 
@@ -142,10 +148,11 @@ _LOWER_ARG = {"port": _port, "param": _param, "static": _static, "choice": _choi
 
 
 def _constants(ctx: ElabContext, items, scope: Scope, lower: Lower, where: str,
-               dim=None) -> list[float]:
+               dim=None) -> tuple[list[float], Dim | None]:
     """The values of a list's constant expressions (their parameters become structural),
-    each checked against the dimension the argument expects."""
-    values = []
+    each checked against the dimension the argument expects, and their one dimension (None:
+    bare numbers); a list that mixes two dimensions is an error."""
+    values, dims = [], []
     for item in items:
         e = lower(ctx, item, scope)
         require_const(e, where)
@@ -155,7 +162,10 @@ def _constants(ctx: ElabContext, items, scope: Scope, lower: Lower, where: str,
         if msg:
             raise BlockcError(msg, item.span)
         values.append(float(value))
-    return values
+        dims.append((f"item {len(dims) + 1}", WILD if got is None else known(got, item.span,
+                                                                             "its unit")))
+    common = same(dims, items[0].span if items else Span("", 0, 0), "mix") if dims else WILD
+    return values, common.dim
 
 
 def match_args(call: ast.Call, specs: list[tuple[str, bool]], what: str) -> dict[str, ast.Arg]:

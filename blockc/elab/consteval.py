@@ -10,16 +10,18 @@ from collections.abc import Mapping
 
 from ..errors import BlockcError, Note, Span
 from ..ir import BOOL, Bin, Fn, IExpr, Literal, Par, ParamDecl, Sig, Un, signals_in
-from ..ir.ops import operator_of
+from ..ir.dims import WILD, D, known
+from ..ir.ops import STATED, operator_of
 from ..units import Dim, Quantity, article
 
-__all__ = ["ParamEvaluator", "fold", "require_const"]
+__all__ = ["ParamEvaluator", "fold", "literal_dim", "require_const"]
 
 
-def fold(e: IExpr) -> IExpr:
+def fold(e: IExpr, check_dims: bool = True) -> IExpr:
     """An operation whose operands are all literals, as one literal, its dimension checked and
-    kept (`1 s + 2 m` is an error, `2 * 3 kg` a mass). An operation on conditions whose operands
-    are not both conditions is left alone, for the type check to report."""
+    kept (`1 s + 2 m` is an error, `2 * 3 kg` a mass; not checked inside `e as unit`, where
+    `check_dims` is False). An operation on conditions whose operands are not both conditions
+    is left alone, for the type check to report."""
     if not isinstance(e, Bin | Un | Fn):
         return e
     args = e.children()
@@ -29,8 +31,19 @@ def fold(e: IExpr) -> IExpr:
     values = tuple(a.value for a in args)  # type: ignore[attr-defined]
     if op.operands == BOOL and not all(isinstance(v, bool) for v in values):
         return e
-    dim = op.dims(tuple(a.dim for a in args), values, e.span)  # type: ignore[attr-defined]
-    return Literal(e.span, op.fold(*values), dim)
+    dims = tuple(literal_dim(a) if check_dims else WILD for a in args)  # type: ignore[arg-type]
+    value, d = op.fold(*values), op.dims(dims, values, e.span)
+    # the folded number keeps a dimension that written units decided (not a condition's, or
+    # cos()'s: a number, as a bare one)
+    return Literal(e.span, value, d.dim if d.origin is not None and not isinstance(value, bool)
+                   else None)
+
+
+def literal_dim(e: Literal) -> D:
+    """A literal's dimension for the rules of blockc.ir.dims: its unit's, or a bare number's."""
+    if e.dim is None:
+        return WILD
+    return known(e.dim, e.span, "its unit")
 
 
 def require_const(e: IExpr, where: str) -> None:
@@ -80,7 +93,9 @@ class ParamEvaluator:
                 raise BlockcError(f"parameter {name} is {article(str(dim))}, the value given "
                                   f"for it {article(str(q.dim))}", decl.span)
             value = q.value
+            dim = dim if dim is not None else q.dim
         self.values[name] = (value, dim)
+        decl.dim = dim  # (the dimension check of signals reads it: passes/dims.py)
         return value, dim
 
     def value(self, e: IExpr) -> float | bool:
@@ -104,6 +119,11 @@ class ParamEvaluator:
             raise BlockcError(f"'{e.name}' is a signal; a constant expression is required here",
                               e.span)
         op = operator_of(e)
+        if op is STATED:  # `e as unit`: the unit's dimension, e's not checked
+            return self.value(e), e.children()[1].dim  # type: ignore[attr-defined]
         evaluated = [self.eval(a) for a in e.children()]
         values = tuple(v for v, _ in evaluated)
-        return op.fold(*values), op.dims(tuple(d for _, d in evaluated), values, e.span)
+        dims = tuple(WILD if d is None else known(d, a.span, "")
+                     for (_, d), a in zip(evaluated, e.children(), strict=True))
+        d = op.dims(dims, values, e.span)
+        return op.fold(*values), d.dim if d.origin is not None else None  # (as `fold`)

@@ -59,6 +59,7 @@ class ElabContext:
     rep: tuple[int, int] | None = None  # (replica, instance position) being elaborated
     owner: str | None = None  # the node whose arguments are being lowered
     in_param: str | None = None  # the parameter whose value is being lowered
+    check_dims: bool = True  # False inside `e as unit` (an empirical law's inside)
     # the diagram, then the subsystem instances being elaborated in it: (name, where it is
     # called, or the diagram's name)
     chain: tuple[tuple[str, Span], ...] = ()

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 from ..blocks.io import check_channels
 from ..errors import BlockcError, CompileErrors, Note, Span, did_you_mean, unknown_parameter
 from ..ir import METHODS, DiagramIR, LogItem, resolve_path
+from ..passes.dims import infer_dims
 from ..syntax import ast
 from ..units import TIME, Quantity, check_dim
 from .context import ElabContext
@@ -30,8 +31,9 @@ DEFAULT_METHOD = "rk4"
 
 
 def elaborate(files: FileScope, loader: Loader, overrides: Mapping[str, Quantity],
-              frame: float | None = None) -> DiagramIR:
-    """Elaborate the file's diagram; `frame` replaces the diagram's own frame."""
+              frame: float | None = None, units: str = "check") -> DiagramIR:
+    """Elaborate the file's diagram; `frame` replaces the diagram's own frame; `units` is how
+    its signals' dimensions are checked (passes/dims.py: check, strict or off)."""
     if not files.diagrams:
         holds = "only subsystems" if files.own else "it is empty" if not files.subsystems \
             else "only imports"
@@ -81,9 +83,11 @@ def elaborate(files: FileScope, loader: Loader, overrides: Mapping[str, Quantity
     if ctx.errors:
         raise CompileErrors(ctx.errors)
     values = {n: ctx.evaluator.param(n)[0] for n in ctx.params}
-    return DiagramIR(diagram.name, files.path, frame_value, frame_span, method, ctx.nodes,
-                     ctx.signals, ctx.params, ctx.structural, logs, values,
-                     ctx.instance_outputs, ctx.tasks, ctx.replicas)
+    ir = DiagramIR(diagram.name, files.path, frame_value, frame_span, method, ctx.nodes,
+                   ctx.signals, ctx.params, ctx.structural, logs, values,
+                   ctx.instance_outputs, ctx.tasks, ctx.replicas)
+    ir.dims = infer_dims(ir, units, {f.path: f.source.units for f in loader.scopes()})
+    return ir
 
 
 def _reserved_names(loader: Loader) -> list[BlockcError]:

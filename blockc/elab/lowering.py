@@ -8,7 +8,7 @@ import math
 from ..blocks import REGISTRY
 from ..errors import BlockcError, Note, Span, did_you_mean
 from ..ir import Bin, Fn, IExpr, Literal, Par, Reduce, Sig, Un, signals_in
-from ..ir.ops import FUNCTIONS, REDUCTIONS
+from ..ir.ops import FUNCTIONS, REDUCTIONS, STATED
 from ..syntax import ast
 from ..units import UnitError, parse_unit, scaled
 from .blockcall import block_node
@@ -46,10 +46,12 @@ def lower(ctx: ElabContext, e: ast.Expr, scope: Scope, owner: str | None = None)
         return _value_of(_indexed_key(ctx, e, scope), scope, e.span)
     if isinstance(e, ast.BinOp):
         return fold(Bin(e.span, e.op, lower(ctx, e.left, scope, owner),
-                        lower(ctx, e.right, scope, owner)))
+                        lower(ctx, e.right, scope, owner)), ctx.check_dims)
     if isinstance(e, ast.UnaryOp):
         inner = lower(ctx, e.operand, scope, owner)
-        return inner if e.op == "+" else fold(Un(e.span, e.op, inner))
+        return inner if e.op == "+" else fold(Un(e.span, e.op, inner), ctx.check_dims)
+    if isinstance(e, ast.Stated):
+        return _stated(ctx, e, scope, owner)
     if isinstance(e, ast.Call):
         return _call(ctx, e, scope, owner)
     if isinstance(e, ast.Array):
@@ -59,6 +61,21 @@ def lower(ctx: ElabContext, e: ast.Expr, scope: Scope, owner: str | None = None)
         raise BlockcError("a string is only allowed as a block argument (such as file = ...)",
                           e.span)
     raise TypeError(e)
+
+
+def _stated(ctx: ElabContext, e: ast.Stated, scope: Scope, owner: str | None) -> IExpr:
+    """`e as unit`: e's value (SI) times the unit's factor, of the unit's dimension; e's own
+    dimensions are not checked (docs/language.md, "Units")."""
+    try:
+        factor, dim = parse_unit(e.unit)
+    except UnitError as exc:
+        raise BlockcError(exc.message, e.unit_span) from None
+    outer, ctx.check_dims = ctx.check_dims, False
+    try:
+        inner = lower(ctx, e.operand, scope, owner)
+    finally:
+        ctx.check_dims = outer
+    return fold(Fn(e.span, STATED.name, (inner, Literal(e.unit_span, factor, dim))), outer)
 
 
 def _name(ctx: ElabContext, e: ast.Name, scope: Scope) -> IExpr:
@@ -204,7 +221,7 @@ def _call(ctx: ElabContext, e: ast.Call, scope: Scope, owner: str | None) -> IEx
             raise BlockcError(f"function {e.func}() takes {arity} argument"
                               f"{'s' if arity != 1 else ''}, got {len(e.args)}", e.span)
         return fold(Fn(e.span, e.func, tuple(lower(ctx, a.value, scope, owner)
-                                             for a in e.args)))
+                                             for a in e.args)), ctx.check_dims)
     if e.func in REGISTRY:
         if ctx.in_param is not None:
             raise BlockcError(f"parameter '{ctx.in_param}' must be a constant expression; "

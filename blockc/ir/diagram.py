@@ -125,6 +125,8 @@ class DiagramIR:
     bus_names: list[str] = field(default_factory=list)  # the parts' prefixes, in bus order
     links: list[tuple[int, int]] = field(default_factory=list)  # (input slot, output slot)
     hardware: bool = False  # a hardware kernel: the I/O unit's exchange at every frame's end
+    # every signal's dimension (None: a bare number's, or not known; passes/dims.py)
+    dims: dict[str, Dim | None] = field(default_factory=dict)
 
     def resolve(self, path: str) -> str | None:
         return resolve_path(path, self.instance_outputs, self.signals)

@@ -14,15 +14,17 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from ..errors import BlockcError, Span
-from ..units import Dim, article
+from ..units import ANGLE, DIMENSIONLESS, Dim, article
 from . import ieee
+from .dims import D, agrees, dimensionless, over, power, same, times
 from .exprs import BOOL, REAL, Bin, Fn, IExpr, Literal, Un
 
-__all__ = ["Operator", "BINARY", "UNARY", "FUNCTIONS", "REDUCTIONS", "operator_of"]
+__all__ = ["Operator", "BINARY", "UNARY", "FUNCTIONS", "STATED", "REDUCTIONS", "operator_of"]
 
-Dims = tuple[Dim | None, ...]
-# how the dimensions of the operands combine: (dims, operand values or None, span) -> dim
-DimRule = Callable[[Dims, tuple | None, Span], Dim | None]
+Dims = tuple[D, ...]
+# how the dimensions of the operands combine: (dims, operand values or None, span) -> dim. The
+# values are the operands' where they are constants (None for a signal): a power's exponent.
+DimRule = Callable[[Dims, tuple | None, Span], D]
 
 
 @dataclass(frozen=True)
@@ -39,43 +41,85 @@ class Operator:
     result: str = REAL
 
 
-# ---- dimension rules
+# ---- dimension rules (blockc/ir/dims.py: known, a bare number's, or not known yet)
 
-def _unspecified(dims: Dims, values: tuple | None, span: Span) -> Dim | None:
-    return None
+_SIDES = ("the left side", "the right side")
 
 
-def _keep(dims: Dims, values: tuple | None, span: Span) -> Dim | None:
+def _condition(dims: Dims, values: tuple | None, span: Span) -> D:
+    return dimensionless()
+
+
+def _keep(dims: Dims, values: tuple | None, span: Span) -> D:
     return dims[0]
 
 
 def _same(word: str) -> DimRule:
-    def rule(dims: Dims, values: tuple | None, span: Span) -> Dim | None:
-        a, b = dims
-        if a is not None and b is not None and a != b:
-            raise BlockcError(f"cannot {word} {article(str(a))} and {article(str(b))}", span)
-        return a if a is not None else b
+    def rule(dims: Dims, values: tuple | None, span: Span) -> D:
+        return same(list(zip(_SIDES, dims, strict=True)), span, word)
     return rule
 
 
-def _product(dims: Dims, values: tuple | None, span: Span) -> Dim | None:
-    a, b = dims
-    return None if a is None and b is None else (a or Dim()) * (b or Dim())
+def _compare(dims: Dims, values: tuple | None, span: Span) -> D:
+    same(list(zip(_SIDES, dims, strict=True)), span, "compare")
+    return dimensionless()
 
 
-def _quotient(dims: Dims, values: tuple | None, span: Span) -> Dim | None:
-    a, b = dims
-    return None if a is None and b is None else (a or Dim()) / (b or Dim())
+def _product(dims: Dims, values: tuple | None, span: Span) -> D:
+    return times(dims[0], dims[1])
 
 
-def _power(dims: Dims, values: tuple | None, span: Span) -> Dim | None:
-    base = dims[0]
-    if base is None or base.is_dimensionless:
-        return base
-    exponent = float(values[1]) if values is not None else math.nan
-    if not exponent.is_integer():
-        raise BlockcError(f"{article(str(base))} can only be raised to a whole power", span)
-    return base ** int(exponent)
+def _quotient(dims: Dims, values: tuple | None, span: Span) -> D:
+    return over(dims[0], dims[1])
+
+
+def _power(dims: Dims, values: tuple | None, span: Span) -> D:
+    return power(dims[0], None if values is None else values[1], span)
+
+
+def _arguments(n: int) -> tuple[str, ...]:
+    return tuple(f"argument {i + 1}" for i in range(n))
+
+
+def _agree(name: str) -> DimRule:
+    """min, max, hypot, mod, wrap: arguments of one dimension, the result of it."""
+    def rule(dims: Dims, values: tuple | None, span: Span) -> D:
+        return same(list(zip(_arguments(len(dims)), dims, strict=True)), span,
+                    f"take the {name} of")
+    return rule
+
+
+def _of(name: str, accepts: tuple[Dim, ...], gives: Dim) -> DimRule:
+    """A function of a number (or of one of `accepts`): sin of an angle, exp of a number."""
+    def rule(dims: Dims, values: tuple | None, span: Span) -> D:
+        for d in dims:
+            if d.dim is not None and not any(agrees(d.dim, a) for a in accepts):
+                wanted = " or ".join(article(str(a)) for a in accepts)
+                raise BlockcError(f"{name}() takes {wanted}, not {d.named()}", span,
+                                  [n for n in (d.note("its argument"),) if n is not None])
+        return D(gives)
+    return rule
+
+
+def _sqrt(dims: Dims, values: tuple | None, span: Span) -> D:
+    d = dims[0]
+    if d.dim is None or d.dim.is_dimensionless:
+        return d
+    if any(e % 2 for e in d.dim.exps[:-1]):  # (the radian is a ratio: blockc.ir.dims.agrees)
+        raise BlockcError(f"sqrt() of {d.named()} has no dimension: its units' powers must be "
+                          "even (m^2, m^2/s^2)", span,
+                          [n for n in (d.note("its argument"),) if n is not None])
+    return D(Dim(tuple(e // 2 for e in d.dim.exps)), False, d.origin, d.why)
+
+
+def _atan2(dims: Dims, values: tuple | None, span: Span) -> D:
+    same(list(zip(_arguments(2), dims, strict=True)), span, "take atan2 of")
+    return D(ANGLE)
+
+
+def _stated(dims: Dims, values: tuple | None, span: Span) -> D:
+    # `e as W/m^2/K`: the unit's dimension, whatever e's (the check does not look inside)
+    return D(dims[1].dim, False, span, "stated with `as`")
 
 
 # ---- code
@@ -96,7 +140,7 @@ def _emit_power(code: tuple[str, ...], args: tuple[IExpr, ...]) -> str:
     return f"pow_({code[0]}, {code[1]})"
 
 
-def _compare(fn: Callable[[float, float], bool]) -> Callable[[object, object], bool]:
+def _compare_values(fn: Callable[[float, float], bool]) -> Callable[[object, object], bool]:
     return lambda a, b: fn(float(a), float(b))
 
 
@@ -110,45 +154,65 @@ BINARY: dict[str, Operator] = {op.name: op for op in (
     _binary("*", lambda a, b: float(a) * float(b), _product),
     _binary("/", lambda a, b: ieee.div_(float(a), float(b)), _quotient, _call("div_")),
     _binary("^", lambda a, b: ieee.pow_(float(a), float(b)), _power, _emit_power),
-    _binary("==", _compare(lambda a, b: a == b), _unspecified, result=BOOL),
-    _binary("!=", _compare(lambda a, b: a != b), _unspecified, result=BOOL),
-    _binary("<", _compare(lambda a, b: a < b), _unspecified, result=BOOL),
-    _binary("<=", _compare(lambda a, b: a <= b), _unspecified, result=BOOL),
-    _binary(">", _compare(lambda a, b: a > b), _unspecified, result=BOOL),
-    _binary(">=", _compare(lambda a, b: a >= b), _unspecified, result=BOOL),
-    _binary("and", lambda a, b: bool(a) and bool(b), _unspecified, operands=BOOL, result=BOOL),
-    _binary("or", lambda a, b: bool(a) or bool(b), _unspecified, operands=BOOL, result=BOOL),
+    _binary("==", _compare_values(lambda a, b: a == b), _compare, result=BOOL),
+    _binary("!=", _compare_values(lambda a, b: a != b), _compare, result=BOOL),
+    _binary("<", _compare_values(lambda a, b: a < b), _compare, result=BOOL),
+    _binary("<=", _compare_values(lambda a, b: a <= b), _compare, result=BOOL),
+    _binary(">", _compare_values(lambda a, b: a > b), _compare, result=BOOL),
+    _binary(">=", _compare_values(lambda a, b: a >= b), _compare, result=BOOL),
+    _binary("and", lambda a, b: bool(a) and bool(b), _condition, operands=BOOL, result=BOOL),
+    _binary("or", lambda a, b: bool(a) or bool(b), _condition, operands=BOOL, result=BOOL),
 )}
 
 UNARY: dict[str, Operator] = {
     "-": Operator("-", 1, lambda a: -float(a), lambda code, args: f"(-{code[0]})", _keep),
     "not": Operator("not", 1, lambda a: not bool(a), lambda code, args: f"(not {code[0]})",
-                    _unspecified, operands=BOOL, result=BOOL),
+                    _condition, operands=BOOL, result=BOOL),
 }
 
 
-def _function(name: str, arity: int, fold, helper: str) -> Operator:
+def _function(name: str, arity: int, fold, helper: str, dims: DimRule) -> Operator:
     return Operator(name, arity, lambda *a: float(fold(*[float(x) for x in a])), _call(helper),
-                    _unspecified)
+                    dims)
 
 
-# The math functions of the language: name -> (plain-Python value, the helper the code calls).
-# A helper `math.x` is the math module's own (the generated module imports math).
+_NUMBER = (DIMENSIONLESS,)
+_ANGLE_OR_NUMBER = (ANGLE, DIMENSIONLESS)
+
+# The math functions of the language: name -> (plain-Python value, the helper the code calls,
+# how the dimensions go). A helper `math.x` is the math module's own (the generated module
+# imports math).
 FUNCTIONS: dict[str, Operator] = {f.name: f for f in (
-    _function("sin", 1, ieee.sin_, "sin_"), _function("cos", 1, ieee.cos_, "cos_"),
-    _function("tan", 1, ieee.tan_, "tan_"), _function("asin", 1, ieee.asin_, "asin_"),
-    _function("acos", 1, ieee.acos_, "acos_"), _function("atan", 1, math.atan, "math.atan"),
-    _function("atan2", 2, math.atan2, "math.atan2"),
-    _function("sinh", 1, ieee.sinh_, "sinh_"), _function("cosh", 1, ieee.cosh_, "cosh_"),
-    _function("tanh", 1, math.tanh, "math.tanh"), _function("exp", 1, ieee.exp_, "exp_"),
-    _function("log", 1, ieee.log_, "log_"), _function("ln", 1, ieee.log_, "log_"),
-    _function("log10", 1, ieee.log10_, "log10_"), _function("sqrt", 1, ieee.sqrt_, "sqrt_"),
-    _function("abs", 1, abs, "abs"), _function("sign", 1, ieee.sign_, "sign_"),
-    _function("floor", 1, ieee.floor_, "floor_"), _function("ceil", 1, ieee.ceil_, "ceil_"),
-    _function("min", 2, ieee.min_, "min_"), _function("max", 2, ieee.max_, "max_"),
-    _function("hypot", 2, math.hypot, "math.hypot"), _function("pow", 2, ieee.pow_, "pow_"),
-    _function("mod", 2, ieee.mod_, "mod_"), _function("wrap", 3, ieee.wrap_, "wrap_"),
+    _function("sin", 1, ieee.sin_, "sin_", _of("sin", _ANGLE_OR_NUMBER, DIMENSIONLESS)),
+    _function("cos", 1, ieee.cos_, "cos_", _of("cos", _ANGLE_OR_NUMBER, DIMENSIONLESS)),
+    _function("tan", 1, ieee.tan_, "tan_", _of("tan", _ANGLE_OR_NUMBER, DIMENSIONLESS)),
+    _function("asin", 1, ieee.asin_, "asin_", _of("asin", _NUMBER, ANGLE)),
+    _function("acos", 1, ieee.acos_, "acos_", _of("acos", _NUMBER, ANGLE)),
+    _function("atan", 1, math.atan, "math.atan", _of("atan", _NUMBER, ANGLE)),
+    _function("atan2", 2, math.atan2, "math.atan2", _atan2),
+    _function("sinh", 1, ieee.sinh_, "sinh_", _of("sinh", _NUMBER, DIMENSIONLESS)),
+    _function("cosh", 1, ieee.cosh_, "cosh_", _of("cosh", _NUMBER, DIMENSIONLESS)),
+    _function("tanh", 1, math.tanh, "math.tanh", _of("tanh", _NUMBER, DIMENSIONLESS)),
+    _function("exp", 1, ieee.exp_, "exp_", _of("exp", _NUMBER, DIMENSIONLESS)),
+    _function("log", 1, ieee.log_, "log_", _of("log", _NUMBER, DIMENSIONLESS)),
+    _function("ln", 1, ieee.log_, "log_", _of("ln", _NUMBER, DIMENSIONLESS)),
+    _function("log10", 1, ieee.log10_, "log10_", _of("log10", _NUMBER, DIMENSIONLESS)),
+    _function("sqrt", 1, ieee.sqrt_, "sqrt_", _sqrt),
+    _function("abs", 1, abs, "abs", _keep), _function("sign", 1, ieee.sign_, "sign_", _condition),
+    _function("floor", 1, ieee.floor_, "floor_", _keep),
+    _function("ceil", 1, ieee.ceil_, "ceil_", _keep),
+    _function("min", 2, ieee.min_, "min_", _agree("minimum")),
+    _function("max", 2, ieee.max_, "max_", _agree("maximum")),
+    _function("hypot", 2, math.hypot, "math.hypot", _agree("hypotenuse")),
+    _function("pow", 2, ieee.pow_, "pow_", _power),
+    _function("mod", 2, ieee.mod_, "mod_", _agree("remainder")),
+    _function("wrap", 3, ieee.wrap_, "wrap_", _agree("wrapped value")),
 )}
+
+# `e as W/m^2/K` (lowered to this, over e and the unit as a literal): the value of e, in SI,
+# times the unit's factor, of the unit's dimension. Not a function a diagram can call by name.
+STATED = Operator("as", 2, lambda a, b: float(a) * float(b),
+                  lambda code, args: f"({code[0]} * {code[1]})", _stated)
 
 
 @dataclass(frozen=True)
@@ -178,5 +242,5 @@ def operator_of(e: IExpr) -> Operator:
     if isinstance(e, Un):
         return UNARY[e.op]
     if isinstance(e, Fn):
-        return FUNCTIONS[e.func]
+        return STATED if e.func == STATED.name else FUNCTIONS[e.func]
     raise TypeError(f"{type(e).__name__} is not an operation")

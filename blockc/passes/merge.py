@@ -118,6 +118,7 @@ def merge_parts(parts: list[tuple[str, DiagramIR]], disconnected: tuple[str, ...
         param_values=values, instance_outputs=inst, tasks=tasks, replicas=replicas)
     merged.buses = len(parts)
     merged.bus_names = [prefix for prefix, _ in parts]
+    merged.dims = {_renamer(prefix)(k): d for prefix, ir in parts for k, d in ir.dims.items()}
     links = _links(nodes, len(parts))
     for name in disconnected:
         slot = _input_slot(name, merged.bus_names)

@@ -7,9 +7,9 @@ from dataclasses import dataclass, field
 from ..errors import Span
 
 __all__ = [
-    "Expr", "Number", "Name", "String", "Bool", "Array", "Member", "Call", "Arg",
-    "BinOp", "UnaryOp", "Index", "ForStmt", "Stmt", "FrameStmt", "MethodStmt", "ParamDef",
-    "ParamStmt",
+    "Expr", "Number", "Name", "String", "Bool", "Array", "Member", "Call", "Arg", "BinOp",
+    "UnaryOp", "Stated", "UnitsStmt", "UNIT_CHECKS", "Index", "ForStmt", "Stmt", "FrameStmt",
+    "MethodStmt", "ParamDef", "ParamStmt",
     "PortStmt", "LogStmt", "Assign", "TaskStmt", "Definition", "Import", "SourceFile", "render",
 ]
 
@@ -84,6 +84,26 @@ class BinOp(Expr):
 class UnaryOp(Expr):
     op: str  # - + not
     operand: Expr
+
+
+UNIT_CHECKS = ("check", "strict", "off")  # what `units ...` at the top of a file may say
+
+
+@dataclass(frozen=True)
+class UnitsStmt:
+    """`units strict` (or `units check`) at the top level of a file."""
+
+    mode: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Stated(Expr):
+    """`operand as unit`: the value of an empirical law, stated to be in `unit`."""
+
+    operand: Expr
+    unit: str
+    unit_span: Span
 
 
 @dataclass(frozen=True)
@@ -177,6 +197,7 @@ class SourceFile:
     path: str
     imports: list[Import] = field(default_factory=list)
     definitions: list[Definition] = field(default_factory=list)
+    units: str = "check"  # `units strict`: how the dimensions of this file's numbers count
 
 
 _PREC = {"or": 1, "and": 2, "==": 4, "!=": 4, "<": 4, "<=": 4, ">": 4, ">=": 4,
@@ -220,6 +241,9 @@ def _render(e: Expr, outer: int) -> str:
             left_p = p + 1 if op == "^" else p
             text = f"{_render(l, left_p)} {op} {_render(r, right_p)}"
             return f"({text})" if p < outer else text
+        case Stated(operand=x, unit=u):
+            text = f"{_render(x, 1)} as {u}"
+            return f"({text})" if outer > 0 else text
         case UnaryOp(op=op, operand=x):
             p = 3 if op == "not" else 7
             text = f"not {_render(x, p)}" if op == "not" else f"{op}{_render(x, p)}"

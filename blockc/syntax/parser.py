@@ -13,7 +13,7 @@ from lark.exceptions import (
     VisitError,
 )
 
-from ..errors import BlockcError, Note, SourceText, Span, clip
+from ..errors import BlockcError, Note, SourceText, Span, clip, did_you_mean
 from ..limits import MAX_NESTING, MAX_OPERATORS, LimitError
 from . import ast
 from .source import read_text
@@ -228,9 +228,24 @@ class _ToAst(Transformer):
     # ---- file structure
     def start(self, meta, items):
         sf = ast.SourceFile(self.file)
+        seen: ast.UnitsStmt | None = None
         for it in items:
+            if isinstance(it, ast.UnitsStmt):
+                if seen is not None:
+                    raise BlockcError("a file says how its units are checked once (`units "
+                                      f"{seen.mode}` is above)", it.span)
+                seen, sf.units = it, it.mode
+                continue
             (sf.imports if isinstance(it, ast.Import) else sf.definitions).append(it)
         return sf
+
+    def units_stmt(self, meta, children):
+        (tok,) = children
+        if tok.value not in ast.UNIT_CHECKS:
+            raise BlockcError(f"units must be one of {', '.join(ast.UNIT_CHECKS)}, got "
+                              f"'{clip(tok.value)}'{did_you_mean(tok.value, ast.UNIT_CHECKS)}",
+                              _tspan(self.file, tok))
+        return ast.UnitsStmt(tok.value, _tspan(self.file, tok))
 
     def import_stmt(self, meta, children):
         (tok,) = children
@@ -317,6 +332,9 @@ class _ToAst(Transformer):
 
     def unary_op(self, meta, c):
         return ast.UnaryOp(self._s(meta), c[0].value, c[1])
+
+    def stated(self, meta, c):
+        return ast.Stated(self._s(meta), c[0], c[1].value, _tspan(self.file, c[1]))
 
     def member(self, meta, c):
         return ast.Member(self._s(meta), c[0], c[1].value)

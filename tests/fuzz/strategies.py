@@ -282,8 +282,10 @@ class _Scope:
         ]
         if not in_task:  # tasks hold no continuous blocks
             calls += [
+                # (a bare wrap: the integrand may be the integrator itself, x' = x, which is
+                # dimensionally sound only if nothing says what x is)
                 (f"INT({u(1, (name,))}, ic = {self.number()}"
-                 f"{r.choice(['', ', lower = -5', ', wrap = 720 deg', ', upper = 3'])})", False),
+                 f"{r.choice(['', ', lower = -5', ', wrap = 720', ', upper = 3'])})", False),
                 (f"LAG({u()}, {r.choice(['10 ms', '1 s', '2 us'])})", False),
                 (f"SINE(freq = {r.choice(['50 Hz', '1 kHz', '0.1'])}, amp = {self.number()})",
                  False),
@@ -342,7 +344,8 @@ def gen_grammar(rng: random.Random) -> Case:
     if rng.random() < 0.5:  # parameters with units, checked against each other
         s.lines.append(["param m_ = 1500 g, g_ = 9.81 m/s^2, w_ = m_ * g_, t_on = 2 * t_h, "
                         "t_h = 2 ms, sp = 800 rpm, f_ = sp / (1 rev) * 2"])
-        s.lines.append(["on_ = STEP(at = t_on, to = w_ / 2)"])
+        # (a number: the random expressions it joins may not be dimensionally sound)
+        s.lines.append(["on_ = STEP(at = t_on, to = w_ / 2 / 1 N)"])
         s.reals.append("on_")
     for _ in range(rng.randint(1, 8)):
         what = rng.randrange(10)
