@@ -107,6 +107,7 @@ class Program:
         self.ir: DiagramIR = front.ir
         self._front = front
         self.log_labels, self.log_names = front.log_labels, front.log_names
+        self.log_units = front.log_units  # the unit each is shown in (`p in bar`, or rpm)
         self.generated: GeneratedModule | SystemModule = front.generated
         self.system: SystemKernel | None = None
         key = _source_key(source, self.options)
@@ -343,7 +344,8 @@ class Program:
         counters = self._profile_arrays()
         done, n_log, status, CHK, wall = self.call_kernel(P, h, n_frames, decimate, LOG, IN, OUT,
                                                           extra, counters)
-        result = Result(LOG[:n_log], self.log_labels, h, int(done), wall, self.ir.name)
+        result = Result(LOG[:n_log], self.log_labels, h, int(done), wall, self.ir.name,
+                        units=dict(zip(self.log_labels, self.log_units, strict=True)))
         result.outputs = self._output_channels(OUT)
         result.profile = counters  # (cycles, marks) per section of a profiled kernel, else ()
         backend.finish(result, int(status))

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from .errors import BlockcError, clip, did_you_mean
 
 __all__ = ["Dim", "Quantity", "parse_unit", "parse_quantity", "quantity", "seconds", "UnitError",
-           "TIME", "FREQUENCY", "DIMENSIONLESS"]
+           "TIME", "FREQUENCY", "DIMENSIONLESS", "ANGLE", "si_unit", "display_unit", "unit_factor"]
 
 _BASES = ("m", "kg", "s", "A", "K", "rad")
 
@@ -112,6 +112,54 @@ _UNITS: dict[str, tuple[float, Dim]] = {
     "rpm": (2.0 * math.pi / 60.0, ANGULAR_SPEED),
     "L": (1e-3, VOLUME), "cc": (1e-6, VOLUME),
 }
+
+# The unit a signal of a dimension is shown in when none is asked for (logs, plots, the run's
+# summary): what a test cell reads. A dimension without an entry is shown in SI base units.
+_DISPLAY: dict[tuple[int, ...], str] = {
+    PRESSURE.exps: "bar", ANGLE.exps: "deg", ANGULAR_SPEED.exps: "rpm", TEMPERATURE.exps: "K",
+    TIME.exps: "s", LENGTH.exps: "mm", MASS.exps: "g", _d(kg=1, s=-1).exps: "g/s",
+    VOLUME.exps: "L", FORCE.exps: "N", ENERGY.exps: "N*m", POWER.exps: "kW",
+    _d(m=1, s=-1).exps: "m/s", VOLTAGE.exps: "V", CURRENT.exps: "A", FREQUENCY.exps: "Hz",
+    _d(m=1, s=-2).exps: "m/s^2", _d(rad=1, s=-2).exps: "rad/s^2", _d(m=2).exps: "mm^2",
+    _d(m=2, s=-2).exps: "kJ/kg", _d(m=2, s=-2, K=-1).exps: "J/kg/K",
+    _d(kg=1, s=-3, K=-1).exps: "W/m^2/K", _d(m=-3, kg=1).exps: "kg/m^3",
+    _d(m=3, s=-1).exps: "L/s", _d(kg=1, s=-2).exps: "N/m",
+}
+
+
+def si_unit(dim: Dim) -> str:
+    """The dimension in SI base units, as a unit is written (`m^2*kg/s^2`; '' if none)."""
+    num = [f"{b}^{e}" if e != 1 else b for b, e in zip(_BASES, dim.exps, strict=True) if e > 0]
+    den = [f"{b}^{-e}" if e != -1 else b for b, e in zip(_BASES, dim.exps, strict=True) if e < 0]
+    if not num and not den:
+        return ""
+    return ("*".join(num) or "1") + "".join(f"/{d}" for d in den)
+
+
+def display_unit(dim: Dim | None) -> str:
+    """The unit a signal of `dim` is shown in by default ('' for a number)."""
+    if dim is None or dim.is_dimensionless:
+        return ""
+    return _DISPLAY.get(dim.exps) or si_unit(dim)
+
+
+def shown_in(label: str, unit: str, dim: Dim | None) -> str | None:
+    """A message if `label`, of `dim`, cannot be shown in `unit` (its dimension exactly: rpm is
+    not Hz); None if it can. A signal whose dimension is not known may be shown in any unit."""
+    try:
+        _, want = parse_unit(unit)
+    except UnitError as exc:
+        return exc.message
+    if dim is None or want == dim:
+        return None
+    return f"'{clip(label)}' is {article(str(dim))}; it cannot be shown in {unit} " \
+           f"({article(str(want))})"
+
+
+def unit_factor(unit: str) -> float:
+    """The SI value of one `unit` ('' is 1): a value in SI over it is the value in `unit`."""
+    return parse_unit(unit)[0] if unit else 1.0
+
 
 _FACTOR = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(?:\^(-?[0-9]+))?")
 

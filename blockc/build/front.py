@@ -12,7 +12,7 @@ import os
 import pickle
 import tempfile
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..codegen.hooks import SIM_HOOKS, KernelHooks
@@ -22,7 +22,7 @@ from ..errors import BlockcError, SourceText, Span, clip, did_you_mean
 from ..ir import DiagramIR, Schedule
 from ..ir.names import expand_star
 from ..limits import deep
-from ..units import Quantity
+from ..units import Quantity, display_unit, shown_in
 from ..version import __version__, build_id
 from .cache import cache_dir
 from .sources import Source, SystemSource, digest, file_digest, identity, split_overrides
@@ -55,6 +55,7 @@ class Compiled:
     log_names: list[str]
     generated: GeneratedModule | SystemModule  # one kernel, or a system's parts
     deps: list[tuple[str, str]]  # (path, sha256 of its bytes) of every file read
+    log_units: list[str] = field(default_factory=list)  # the unit each is shown in
 
     def sorted(self, loops: bool = True) -> Schedule:
         """The schedule of the IR (a system of parts makes its merged schedule only here: its
@@ -110,33 +111,42 @@ class UnknownLogSignal(BlockcError):
     does not have. `label` is the request's text, for a caller that knows where it is written
     (a scenario's YAML) to place the message there."""
 
-    def __init__(self, label: str, suggestion: str, span: Span | None = None):
-        super().__init__(f"log: unknown signal '{clip(label)}'{suggestion}", span)
-        self.label, self.suggestion = label, suggestion
+    def __init__(self, label: str, suggestion: str, span: Span | None = None,
+                 message: str | None = None):
+        super().__init__(message or f"log: unknown signal '{clip(label)}'{suggestion}", span)
+        self.label, self.suggestion, self.text = label, suggestion, message
 
     def at(self, span: Span) -> UnknownLogSignal:
-        return UnknownLogSignal(self.label, self.suggestion, span)
+        return UnknownLogSignal(self.label, self.suggestion, span, self.text)
 
 
 def _resolve_logs(ir: DiagramIR, request: tuple[str, ...] | None
-                  ) -> tuple[list[str], list[str]]:
-    """(labels, signals) to record: the request, else the log statements, else every named
-    top-level signal. `cyl[*].p` in a request stands for every instance, as in a log
+                  ) -> tuple[list[str], list[str], list[str]]:
+    """(labels, signals, units) to record: the request, else the log statements, else every
+    named top-level signal; each one's unit is the one it is shown in (`p in bar`), else its
+    dimension's default. `cyl[*].p` in a request stands for every instance, as in a log
     statement."""
     if request is not None:
-        labels, names = [], []
-        expanded = [name for label in request for name in expand_star(label, ir.signals)]
-        for label in dict.fromkeys(expanded):
-            name = ir.resolve(label)
-            if name is None:
-                raise UnknownLogSignal(label, did_you_mean(label, ir.signals))
-            labels.append(label)
-            names.append(name)
-        return labels, names
+        labels, names, units = [], [], []
+        for text in request:
+            label, _, unit = (part.strip() for part in text.partition(" in "))
+            for one in expand_star(label, ir.signals):
+                name = ir.resolve(one)
+                if name is None:
+                    raise UnknownLogSignal(one, did_you_mean(one, ir.signals))
+                if one in labels:
+                    continue
+                if unit and (msg := shown_in(one, unit, ir.dims.get(name))) is not None:
+                    raise UnknownLogSignal(one, "", message=f"log: {msg}")
+                labels.append(one)
+                names.append(name)
+                units.append(unit or display_unit(ir.dims.get(name)))
+        return labels, names, units
     if ir.logs:
-        return [i.label or i.name for i in ir.logs], [i.name for i in ir.logs]
+        return ([i.label or i.name for i in ir.logs], [i.name for i in ir.logs],
+                [i.unit or display_unit(ir.dims.get(i.name)) for i in ir.logs])
     names = [n.name for n in ir.nodes if "." not in n.name and not n.anonymous]
-    return names, names
+    return names, names, [display_unit(ir.dims.get(n)) for n in names]
 
 
 def elaborate_source(source: Source, overrides: Mapping[str, Quantity],
@@ -261,8 +271,8 @@ def compile_front(source: Source, overrides: Mapping[str, Quantity],
     """The front half's result for `source`, from the cache when nothing it read has changed;
     the log request is resolved on it afterwards (it changes neither the code nor the key)."""
     entry = _front(source, overrides, options)
-    labels, names = deep(lambda: _resolve_logs(entry.ir, options.log))
-    return replace(entry, log_labels=labels, log_names=names)
+    labels, names, units = deep(lambda: _resolve_logs(entry.ir, options.log))
+    return replace(entry, log_labels=labels, log_names=names, log_units=units)
 
 
 def _front(source: Source, overrides: Mapping[str, Quantity], options: Options) -> Compiled:

@@ -98,7 +98,9 @@ def run(args: argparse.Namespace) -> int:
               f"{result.us_per_frame:.3f} us/frame, {result.realtime_factor:.0f}x real time "
               f"(compile and load {program.compile_time:.2f} s)")
         if result.names and len(result):
-            finals = ", ".join(f"{n} = {result[n][-1]:.6g}" for n in result.names[:8])
+            finals = ", ".join(
+                f"{n} = {result.shown(n)[-1]:.6g}" + (f" {u}" if (u := result.units[n]) else "")
+                for n in result.names[:8])
             print(f"at t = {result.t[-1]:g} s: {finals}")
         if args.out:
             print(f"wrote {args.out} ({len(result)} rows, {len(result.names) + 1} columns)")

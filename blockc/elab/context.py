@@ -45,7 +45,8 @@ class ElabContext:
     signal_spans: dict[str, Span] = field(default_factory=dict)
     params: dict[str, ParamDecl] = field(default_factory=dict)
     structural: set[str] = field(default_factory=set)  # parameters that shape the code
-    logs: list[tuple[str, Span]] = field(default_factory=list)  # (full path, where)
+    # (full path, where, the unit it is shown in and where that is written, if given)
+    logs: list[tuple[str, Span, tuple[str, Span] | None]] = field(default_factory=list)
     errors: list[BlockcError] = field(default_factory=list)
     failed: set[str] = field(default_factory=set)  # signals whose definition had an error
     instance_outputs: dict[str, list[str]] = field(default_factory=dict)  # "loop.ctl" -> ["u"]

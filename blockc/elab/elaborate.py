@@ -13,7 +13,7 @@ from ..errors import BlockcError, CompileErrors, Note, Span, did_you_mean, unkno
 from ..ir import METHODS, DiagramIR, LogItem, resolve_path
 from ..passes.dims import infer_dims
 from ..syntax import ast
-from ..units import TIME, Quantity, check_dim
+from ..units import TIME, Quantity, check_dim, shown_in
 from .context import ElabContext
 from .instantiate import instantiate
 from .lowering import lower
@@ -87,6 +87,11 @@ def elaborate(files: FileScope, loader: Loader, overrides: Mapping[str, Quantity
                    ctx.signals, ctx.params, ctx.structural, logs, values,
                    ctx.instance_outputs, ctx.tasks, ctx.replicas)
     ir.dims = infer_dims(ir, units, {f.path: f.source.units for f in loader.scopes()})
+    errors = [BlockcError(msg, item.unit_span) for item in logs if item.unit
+              if (msg := shown_in(item.label or item.name, item.unit,
+                                  ir.dims.get(item.name))) is not None]
+    if errors:
+        raise CompileErrors(errors)
     return ir
 
 
@@ -118,7 +123,7 @@ def _frame(ctx: ElabContext, stmt: ast.FrameStmt, scope: Scope) -> float:
 def _resolve_logs(ctx: ElabContext) -> list[LogItem]:
     out: list[LogItem] = []
     seen = set()
-    for label, span in ctx.logs:
+    for label, span, unit in ctx.logs:
         name = resolve_path(label, ctx.instance_outputs, ctx.signals)
         if label in ctx.failed or any(label.startswith(f + ".") for f in ctx.failed):
             continue
@@ -127,5 +132,5 @@ def _resolve_logs(ctx: ElabContext) -> list[LogItem]:
                                           f"{did_you_mean(label, ctx.signals)}", span))
         elif label not in seen:
             seen.add(label)
-            out.append(LogItem(name, span, label))
+            out.append(LogItem(name, span, label, *(unit or ("", None))))
     return out

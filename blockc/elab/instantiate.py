@@ -144,7 +144,8 @@ def _declare(ctx: ElabContext, scope: Scope) -> None:
 def _statement(ctx: ElabContext, stmt: ast.Stmt, scope: Scope, stack: tuple[str, ...],
                statement) -> None:
     if isinstance(stmt, ast.LogStmt):
-        for item in stmt.items:
+        for item, unit in zip(stmt.items, stmt.units or [None] * len(stmt.items),
+                              strict=True):
             try:
                 paths = log_paths(ctx, item, scope)
             except BlockcError as exc:
@@ -154,7 +155,7 @@ def _statement(ctx: ElabContext, stmt: ast.Stmt, scope: Scope, stack: tuple[str,
                 ctx.errors.append(BlockcError("log takes signal names (such as x, "
                                               "ctl.loop.i or cyl[*].p)", item.span))
             else:
-                ctx.logs += [(scope.prefix + path, item.span) for path in paths]
+                ctx.logs += [(scope.prefix + path, item.span, unit) for path in paths]
         return
     if isinstance(stmt, ast.TaskStmt):
         elaborate_task(ctx, stmt, scope, statement)

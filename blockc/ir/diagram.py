@@ -102,6 +102,8 @@ class LogItem:
     name: str  # the signal
     span: Span | None
     label: str = ""  # what the user wrote (an instance name stands for its only output)
+    unit: str = ""  # the unit it is shown in (`log p in bar`), else its dimension's default
+    unit_span: Span | None = None
 
 
 @dataclass

@@ -8,14 +8,17 @@ The log's first column is the time (`t`, or `time` when a signal is named `t`, a
 from __future__ import annotations
 
 import csv
+import json
 import math
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import BlockcError, did_you_mean
+from ..units import unit_factor
+from .result import META, split_header
 
-__all__ = ["read_log", "plot_log", "broken_at_wraps"]
+__all__ = ["read_log", "read_units", "plot_log", "broken_at_wraps"]
 
 TIME_COLUMNS = ("t", "time", "time_s", "_t")
 
@@ -32,17 +35,48 @@ def read_log(path: str | Path) -> dict[str, np.ndarray]:
     if suffix == ".npz":
         try:
             with np.load(p, allow_pickle=False) as data:
-                # (`rt:` arrays are a link run's report and timing, not signals)
+                # (`rt:` arrays are a link run's report and timing, `meta:` what the log
+                # says of itself: not signals)
                 columns = {name: np.asarray(data[name], dtype=float) for name in data.files
-                           if not name.startswith("rt:")}
+                           if not name.startswith(("rt:", "meta:"))}
         except (OSError, ValueError) as exc:
             raise BlockcError(f"{p}: not a readable .npz log ({exc})") from None
     else:
-        columns = _read_csv(p)
+        columns = {split_header(h)[0]: v for h, v in _read_csv(p).items()}
     lengths = {len(v) for v in columns.values()}
     if not columns or len(lengths) != 1 or any(v.ndim != 1 for v in columns.values()):
         raise BlockcError(f"{p}: not a log of equally long columns")
     return columns
+
+
+def read_units(path: str | Path) -> dict[str, str]:
+    """The unit each column of a log is shown in ('' a number or unknown): a CSV's headers
+    (`p [bar]`, its values in bar), an NPZ's metadata (its values SI)."""
+    p = Path(path)
+    if p.suffix.lower() == ".npz":
+        try:
+            with np.load(p, allow_pickle=False) as data:
+                if META not in data.files:
+                    return {}
+                meta = json.loads(str(data[META]))
+        except (OSError, ValueError) as exc:
+            raise BlockcError(f"{p}: not a readable .npz log ({exc})") from None
+        return {**{meta["time"]["name"]: meta["time"]["unit"]}, **meta["units"]}
+    try:
+        with p.open(newline="", encoding="utf-8") as f:
+            header = next(csv.reader(f), [])
+    except (OSError, UnicodeDecodeError) as exc:
+        raise BlockcError(f"cannot read {p}: {exc}") from None
+    return dict(split_header(h) for h in header)
+
+
+def _shown(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """The columns of a log in the units they are shown in, and those units."""
+    columns, units = read_log(path), read_units(path)
+    if path.suffix.lower() == ".npz":  # SI values: divided by their unit's factor
+        columns = {n: (v / unit_factor(units[n]) if units.get(n) else v)
+                   for n, v in columns.items()}
+    return columns, units
 
 
 def _read_csv(p: Path) -> dict[str, np.ndarray]:
@@ -64,6 +98,11 @@ def _read_csv(p: Path) -> dict[str, np.ndarray]:
             raise BlockcError(f"{p}:{line}: a value is not a number") from None
     data = np.array(values, dtype=float).reshape(len(values), len(header))
     return {name: data[:, i] for i, name in enumerate(header)}
+
+
+def _labelled(name: str, unit: str) -> str:
+    """An axis label: the name and its unit in brackets (`p [bar]`)."""
+    return f"{name} [{unit}]" if unit else name
 
 
 def broken_at_wraps(xs: np.ndarray, *ys: np.ndarray) -> list[np.ndarray]:
@@ -97,7 +136,7 @@ def plot_log(path: str | Path, ys: list[str], x: str = "t", out: str | Path | No
     p = Path(path)
     if not ys:
         raise BlockcError("plot: name at least one signal to draw (--y x,v)")
-    columns = read_log(p)
+    columns, units = _shown(p)
     t = _column(columns, "t", p)
     keep = np.ones(len(t), dtype=bool)
     if start is not None:
@@ -110,8 +149,10 @@ def plot_log(path: str | Path, ys: list[str], x: str = "t", out: str | Path | No
         raise BlockcError(f"plot: no samples in the chosen time range ({chosen}); the log "
                           f"covers {t[0]:g} to {t[-1]:g} s")
     xs = _column(columns, x, p)[keep]
-    if degrees:
+    x_unit = units.get(x, "")
+    if degrees and x_unit != "deg":  # (an angle already shown in degrees stays so)
         xs = np.degrees(xs)
+        x_unit = "deg"
     target = Path(out) if out is not None else p.with_suffix(".png")
     if target.suffix.lower() != ".png":
         raise BlockcError(f"plot: the picture is written as PNG: --out must end in .png, got "
@@ -126,14 +167,32 @@ def plot_log(path: str | Path, ys: list[str], x: str = "t", out: str | Path | No
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
     # each cycle of a wrapped angle is drawn over the previous one
     drawn = broken_at_wraps(xs, *(s for _, s in series))
-    for (name, _), ys_ in zip(series, drawn[1:], strict=True):
-        ax.plot(drawn[0], ys_, label=name, linewidth=1.0)
+    # one axis per unit, the first two units on the left and right; more share the left one,
+    # each signal's unit in the legend then
+    shown = list(dict.fromkeys(units.get(name, "") for name, _ in series))
+    axes = {shown[0]: ax}
+    if len(shown) == 2:
+        axes[shown[1]] = ax.twinx()
+    colours = plt.get_cmap("tab10" if len(series) <= 10 else "tab20")
+    lines = []
+    for i, ((name, _), ys_) in enumerate(zip(series, drawn[1:], strict=True)):
+        unit = units.get(name, "")
+        on = axes.get(unit, ax)
+        label = name if on is not ax or len(shown) <= 2 else _labelled(name, unit)
+        lines += on.plot(drawn[0], ys_, label=label, linewidth=1.0, color=colours(i % 20))
     is_time = x in ("t", "time") or x in TIME_COLUMNS
-    ax.set_xlabel("time (s)" if is_time else (f"{x} (deg)" if degrees else x))
-    ax.set_ylabel(series[0][0] if len(series) == 1 else "value (SI units)")
+    ax.set_xlabel(_labelled("time", "s") if is_time else _labelled(x, x_unit))
+    if len(series) == 1:
+        ax.set_ylabel(_labelled(series[0][0], shown[0]))
+    elif len(shown) <= 2:
+        for unit, on in axes.items():
+            names = [n for n, _ in series if units.get(n, "") == unit]
+            on.set_ylabel(_labelled(", ".join(names) if len(names) <= 3 else "value", unit))
+    else:
+        ax.set_ylabel("value (each in its unit)")
     ax.set_title(title or p.name)
     if len(series) > 1:
-        ax.legend(loc="best", fontsize="small")
+        ax.legend(lines, [ln.get_label() for ln in lines], loc="best", fontsize="small")
     ax.grid(True, linewidth=0.3)
     if not all(math.isfinite(float(v)) for _, s in series for v in (np.nanmin(s), np.nanmax(s))):
         ax.text(0.01, 0.01, "non-finite values not drawn", transform=ax.transAxes,

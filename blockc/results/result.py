@@ -14,8 +14,26 @@ from typing import Protocol
 import numpy as np
 
 from ..errors import BlockcError
+from ..units import unit_factor
+from ..version import __version__
 
-__all__ = ["Result", "RunInfo"]
+__all__ = ["Result", "RunInfo", "META", "csv_header", "split_header"]
+
+META = "meta:log"  # the NPZ entry that describes the log (Result.metadata), as JSON text
+
+
+def csv_header(name: str, unit: str) -> str:
+    """A CSV column's header: `p [bar]`, or the name alone for a number."""
+    return f"{name} [{unit}]" if unit else name
+
+
+def split_header(header: str) -> tuple[str, str]:
+    """(name, unit) of a CSV column's header (`p [bar]`)."""
+    header = header.strip()
+    if header.endswith("]") and " [" in header:
+        name, _, unit = header[:-1].rpartition(" [")
+        return name, unit
+    return header, ""
 
 
 class RunInfo(Protocol):
@@ -36,9 +54,11 @@ class Result:
     In CSV and NPZ files the time column is `t` (or `time` if a logged signal is named `t`)."""
 
     def __init__(self, data: np.ndarray, names: list[str], frame: float, frames: int,
-                 wall_time: float, diagram: str):
-        self.data = data
+                 wall_time: float, diagram: str, units: dict[str, str] | None = None):
+        self.data = data  # in SI, whatever unit a signal is shown in
         self.names = list(names)
+        # the unit each signal is shown in (files, plots, the summary); '' a number
+        self.units = {n: (units or {}).get(n, "") for n in self.names}
         self.frame = frame
         self.frames = frames
         self.wall_time = wall_time
@@ -86,6 +106,19 @@ class Result:
     def as_dict(self) -> dict[str, np.ndarray]:
         return {self.time_column: self.t, **{n: self[n] for n in self.names}}
 
+    def shown(self, name: str) -> np.ndarray:
+        """A signal's samples in the unit it is shown in (`result.units[name]`)."""
+        factor = unit_factor(self.units.get(name, ""))
+        values = self[name]
+        return values if factor == 1.0 else values / factor
+
+    def metadata(self) -> dict:
+        """What a log file says about itself: the diagram, the frame, each column's unit (the
+        unit it is shown in; the values of an NPZ are SI, a CSV's are in that unit)."""
+        return {"diagram": self.diagram, "frame_s": self.frame, "blockc": __version__,
+                "time": {"name": self.time_column, "unit": "s"},
+                "units": {n: self.units.get(n, "") for n in self.names}}
+
     def save(self, path: str | Path) -> None:
         """Write CSV (`.csv`: a header row `t,x,...`) or NPZ (`.npz`: one array per signal)."""
         p = Path(path)
@@ -95,12 +128,16 @@ class Result:
         try:
             info = self.run_info
             if suffix == ".npz":
-                np.savez(p, **self.as_dict(), **(info.to_arrays() if info else {}))
+                np.savez(p, **self.as_dict(), **(info.to_arrays() if info else {}),
+                         **{META: np.array(json.dumps(self.metadata()))})
             else:
+                factors = np.array([1.0] + [unit_factor(self.units.get(n, ""))
+                                            for n in self.names])
                 with p.open("w", newline="", encoding="utf-8") as f:
                     w = csv.writer(f)
-                    w.writerow([self.time_column, *self.names])
-                    for row in self.data:
+                    w.writerow([csv_header(self.time_column, "s"),
+                                *(csv_header(n, self.units.get(n, "")) for n in self.names)])
+                    for row in self.data / factors:
                         w.writerow([repr(float(v)) for v in row])
                 report = info.to_json() if info else None
                 if report is not None:

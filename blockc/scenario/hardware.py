@@ -23,6 +23,7 @@ from ..build.front import UnknownLogSignal
 from ..errors import BlockcError, SimulationError
 from ..ir.names import matches_star, of_part, split_part
 from ..results import Result
+from ..results.plot import read_units
 from .load import Scenario, located_log_error
 
 __all__ = ["HardwareRuns", "RigJob", "on_controller_ticks", "serve_rig"]
@@ -147,12 +148,13 @@ class HardwareRuns:
                 raise BlockcError(f"the rig emulator for {scn.plant.name} failed: {failure}")
             with np.load(job.out) as plant_log:
                 plant = {n: np.asarray(plant_log[n]) for n in plant_log.files
-                         if not n.startswith("rt:")}
+                         if not n.startswith(("rt:", "meta:"))}
                 plant_ticks = np.asarray(plant_log["rt:tick_ns"])
+            plant_units = read_units(job.out)
         ctl = session.result
         if opts["realtime"]:
             plant = on_controller_ticks(plant, plant_ticks, ctl, scn.decimate)
-        merged = _merge(ctl, plant, scn)
+        merged = _merge(ctl, plant, scn, plant_units)
         merged.run_info = ctl.run_info  # the controller's report and frame timing
         return merged
 
@@ -174,7 +176,8 @@ def on_controller_ticks(plant: dict[str, np.ndarray], plant_ticks: np.ndarray, c
     return {n: v[row] for n, v in plant.items()}
 
 
-def _merge(ctl: Result, plant: dict[str, np.ndarray], scn: Scenario) -> Result:
+def _merge(ctl: Result, plant: dict[str, np.ndarray], scn: Scenario,
+           plant_units: dict[str, str]) -> Result:
     time_column = next(iter(plant))
     rows = min(len(ctl), len(plant[time_column]))
     # a controller stopped by a signal ends the rig one frame later: it has a row more
@@ -182,16 +185,18 @@ def _merge(ctl: Result, plant: dict[str, np.ndarray], scn: Scenario) -> Result:
                                                      and rows == len(ctl)):
         raise SimulationError(f"the controller logged {len(ctl)} rows and the rig "
                               f"{len(plant[time_column])}: the run did not complete", None, ctl)
-    names, columns = [], [ctl.t[:rows]]
+    names, columns, units = [], [ctl.t[:rows]], {}
     for n in scn.log:
-        part, own = split_part(n)
+        part, own = split_part(n.partition(" in ")[0].strip())  # (the unit: in its side's log)
         if part == "ctl":
             matched = [m for m in ctl.names if matches_star(own, m)]
             columns += [ctl[m][:rows] for m in matched]
             names += [f"ctl.{m}" for m in matched]
+            units |= {f"ctl.{m}": ctl.units.get(m, "") for m in matched}
         else:
             matched = [m for m in plant if m != time_column and matches_star(own, m)]
             columns += [plant[m][:rows] for m in matched]
             names += [f"plant.{m}" for m in matched]
+            units |= {f"plant.{m}": plant_units.get(m, "") for m in matched}
     return Result(np.column_stack(columns), names, ctl.frame, ctl.frames, ctl.wall_time,
-                  f"{scn.plant.stem}+{scn.controller.stem}")
+                  f"{scn.plant.stem}+{scn.controller.stem}", units=units)

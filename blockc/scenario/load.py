@@ -233,8 +233,9 @@ def load(path: str | Path) -> Scenario:
     log = doc.value(get["log"])
     if not isinstance(log, list) or not log or not all(isinstance(s, str) for s in log):
         raise doc.fail(get["log"], "'log' must be a list of signal names")
-    log_spans = {item.value: node_span(str(doc.path), item) for item in get["log"].value
-                 if isinstance(item, yaml.ScalarNode)}
+    # (by the signal's name: an entry may say the unit it is shown in, `plant.p in bar`)
+    log_spans = {item.value.partition(" in ")[0].strip(): node_span(str(doc.path), item)
+                 for item in get["log"].value if isinstance(item, yaml.ScalarNode)}
     disconnect = doc.value(get["disconnect"]) if "disconnect" in get else []
     if not isinstance(disconnect, list) or not all(isinstance(s, str) for s in disconnect):
         raise doc.fail(get["disconnect"], "'disconnect' must be a list of inputs, as [ctl.AI2]")

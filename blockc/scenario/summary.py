@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..results import Result
+from ..units import ENERGY, parse_unit, unit_factor
 from .load import Scenario
 
 __all__ = ["summarize", "table", "write_summary", "composite", "FT_LBF"]
@@ -110,17 +111,23 @@ def composite(scn: Scenario, results: dict[int, Result]) -> Path:
     import matplotlib.pyplot as plt
 
     sig = scn.plot_signal or scn.log[0]
-    fig, ax = plt.subplots(figsize=(9, 5), dpi=100)
-    for seed, r in results.items():
-        ax.plot(r.t, r[sig], linewidth=0.7, alpha=0.8, label=f"seed {seed}")
     first = next(iter(results.values()))
+    unit = first.units.get(sig, "")
+    fig, ax = plt.subplots(figsize=(9, 5), dpi=100)
+    # a colour of its own for each run, from a map of as many as there are runs
+    colours = plt.get_cmap("tab10" if len(results) <= 10 else "tab20" if len(results) <= 20
+                           else "turbo", max(len(results), 1))
+    for i, (seed, r) in enumerate(results.items()):
+        ax.plot(r.t, r.shown(sig), linewidth=0.7, alpha=0.8, label=f"seed {seed}",
+                color=colours(i))
     if scn.plot_reference:
-        ax.plot(first.t, first[scn.plot_reference], "k--", linewidth=1.5,
+        ax.plot(first.t, first.shown(scn.plot_reference), "k--", linewidth=1.5,
                 label=scn.plot_reference)
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel(f"{sig} (SI units)")
-    if "torque" in sig:  # the paper's figure is in ft-lbf
-        sec = ax.secondary_yaxis("right", functions=(lambda v: v / FT_LBF, lambda v: v * FT_LBF))
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(f"{sig} [{unit}]" if unit else sig)
+    if unit and parse_unit(unit)[1] == ENERGY:  # a torque: the paper's figure is in ft-lbf
+        k = unit_factor(unit) / FT_LBF
+        sec = ax.secondary_yaxis("right", functions=(lambda v: v * k, lambda v: v / k))
         sec.set_ylabel("ft-lbf")
     ax.set_title(f"{scn.name}: {sig}, {len(results)} runs")
     ax.grid(True, linewidth=0.3)

@@ -143,6 +143,7 @@ class PortStmt(Stmt):
 @dataclass(frozen=True)
 class LogStmt(Stmt):
     items: tuple[Expr, ...]
+    units: tuple[tuple[str, Span] | None, ...] = ()  # per item: `in bar` (the unit, its place)
 
 
 @dataclass(frozen=True)

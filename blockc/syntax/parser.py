@@ -291,7 +291,12 @@ class _ToAst(Transformer):
         return self._ports("output", meta, children)
 
     def log_stmt(self, meta, children):
-        return ast.LogStmt(self._s(meta), tuple(children))
+        return ast.LogStmt(self._s(meta), tuple(e for e, _ in children),
+                           tuple(u for _, u in children))
+
+    def log_item(self, meta, children):
+        expr, unit = (*children, None)[:2]
+        return expr, None if unit is None else (unit.value, _tspan(self.file, unit))
 
     def every_stmt(self, meta, children):
         period, offset, body = children if len(children) == 3 else (children[0], None,

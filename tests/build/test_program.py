@@ -149,7 +149,7 @@ def test_result_files(spring_pi, tmp_path: Path) -> None:
     r.save(tmp_path / "out.csv")
     r.save(tmp_path / "out.npz")
     lines = (tmp_path / "out.csv").read_text().splitlines()
-    assert lines[0] == "t,x,v,u" and len(lines) == 1 + len(r)
+    assert lines[0] == "t [s],x,v,u" and len(lines) == 1 + len(r)
     z = np.load(tmp_path / "out.npz")
     np.testing.assert_array_equal(z["t"], r.t)
     np.testing.assert_array_equal(z["u"], r["u"])
@@ -194,4 +194,4 @@ def test_a_signal_named_t_is_not_hidden_by_the_time_column(tmp_path: Path) -> No
     np.testing.assert_array_equal(r["t"], [5, 6, 7])
     np.testing.assert_array_equal(r.t, [0, 1, 2])
     r.save(tmp_path / "t.csv")
-    assert (tmp_path / "t.csv").read_text().splitlines()[:2] == ["time,t", "0.0,5.0"]
+    assert (tmp_path / "t.csv").read_text().splitlines()[:2] == ["time [s],t", "0.0,5.0"]

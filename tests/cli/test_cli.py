@@ -37,7 +37,7 @@ def test_run_writes_csv_with_overrides_and_log_choice(tmp_path: Path) -> None:
     assert out.returncode == 0, out.stderr
     assert "501 frames" in out.stdout and "us/frame" in out.stdout
     header = out_file.read_text().splitlines()[0]
-    assert header == "t,x,e"
+    assert header == "t [s],x,e"
     data = np.loadtxt(out_file, delimiter=",", skiprows=1)
     api = blockc.compile_file(EXAMPLES / "spring_pi.blk", k=8, m=2, log=["x", "e"]).run(
         0.5, frame=1e-3)
@@ -65,7 +65,7 @@ def test_run_writes_npz_with_decimation(tmp_path: Path) -> None:
     assert out.returncode == 0, out.stderr
     assert out.stdout == ""
     z = np.load(out_file)
-    assert sorted(z.files) == ["t", "u", "y"]
+    assert sorted(z.files) == ["meta:log", "t", "u", "y"]
     np.testing.assert_allclose(z["t"], np.arange(0, 1.0001, 0.01), atol=1e-12)
 
 
