@@ -19,11 +19,12 @@ Inside `e as unit` nothing is checked: the value is stated to be in the unit.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import replace
 
 from ..errors import BlockcError, CompileErrors, Note, Span
-from ..ir import DiagramIR, IExpr, Literal, Node, Par, PerInstance, Reduce, Sig
+from ..ir import DiagramIR, IExpr, Literal, Node, Par, PerInstance, Reduce, Sig, signals_in
 from ..ir.dims import FREE, UNKNOWN, WILD, D, agrees, dimensionless, known, same
 from ..ir.ops import STATED, operator_of
 from ..units import Dim
@@ -50,6 +51,11 @@ class _Inference:
         self.dims: dict[str, D] = {}
         self.errors: dict[int, BlockcError] = {}  # node id -> its first error
         self.guess = False  # close feedback loops (the second phase of `run`)
+        self.users: dict[str, list[Node]] = {}  # signal -> the nodes that read it
+        for node in ir.nodes:
+            for e in (*node.inputs.values(), *node.params.values()):
+                for name in signals_in(e):
+                    self.users.setdefault(name, []).append(node)
 
     def run(self) -> dict[str, Dim | None]:
         # First only what follows from known dimensions (an operation with an operand not
@@ -72,24 +78,28 @@ class _Inference:
 
     def _settle(self, guess: bool, stop_at_error: bool = False) -> None:
         """Visit the nodes until no signal learns a dimension (or, with `stop_at_error`, until
-        a node fails)."""
+        a node fails): every node once, then again the readers of each signal that learned
+        one (a signal learns at most twice: a bare number's, then a known one)."""
         self.guess = guess
-        changed, rounds = True, 0
-        while changed and rounds <= len(self.ir.nodes) + 1:
-            changed, rounds = False, rounds + 1
-            for node in self.ir.nodes:
-                if node.id in self.errors:
-                    continue
-                try:
-                    d = FREE if self.unchecked(node) else self._natural(
-                        node.block.output_dim(node, _Query(self, node)), node.span)
-                    changed |= self._learn(node, d)
-                except BlockcError as exc:
-                    self.errors[node.id] = exc
-                    if stop_at_error:
-                        return
-                    if len(self.errors) >= _MAX_ERRORS:
-                        return
+        todo = deque(n for n in self.ir.nodes if n.id not in self.errors)
+        queued = {n.id for n in todo}
+        while todo:
+            node = todo.popleft()
+            queued.discard(node.id)
+            try:
+                d = FREE if self.unchecked(node) else self._natural(
+                    node.block.output_dim(node, _Query(self, node)), node.span)
+                learned = self._learn(node, d)
+            except BlockcError as exc:
+                self.errors[node.id] = exc
+                if stop_at_error or len(self.errors) >= _MAX_ERRORS:
+                    return
+                continue
+            if learned:
+                for user in self.users.get(node.name, ()):
+                    if user.id not in queued and user.id not in self.errors:
+                        todo.append(user)
+                        queued.add(user.id)
 
     def _learn(self, node: Node, d: D) -> bool:
         """Record what a node's output turned out to be; True if it is news."""
