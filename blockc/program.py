@@ -255,6 +255,24 @@ class Program:
                                                for k, e in node.params.items()})
         return P
 
+    def _sources(self) -> dict[str, str]:
+        """Where each logged signal is defined (`file:line:col`), for a log's channels."""
+        spans = {n.name: n.span for n in self.ir.nodes}
+        return {label: str(spans[name]) for label, name in zip(self.log_labels, self.log_names,
+                                                                 strict=True)
+                if spans.get(name) is not None}
+
+    def _provenance(self, params: Mapping[str, ParamValue]) -> dict:
+        """What a run's log says it came from: every file the program was compiled from with
+        the hash of its content, and the value of every parameter in the run."""
+        overrides = {**self.overrides, **{k: quantity(k, v) for k, v in params.items()}}
+        ev = ParamEvaluator(self.ir.params, overrides)
+        values = {}
+        for name in self.ir.params:
+            value = ev.param(name)[0]
+            values[name] = value if isinstance(value, bool) else float(value)
+        return {"files": {path: digest for path, digest in self._front.deps}, "params": values}
+
     def check_params(self, params: Mapping[str, ParamValue]) -> None:
         """Raise BlockcError for a parameter the program does not have or a value it rejects."""
         self._bind(params)
@@ -346,6 +364,7 @@ class Program:
                                                           extra, counters)
         result = Result(LOG[:n_log], self.log_labels, h, int(done), wall, self.ir.name,
                         units=dict(zip(self.log_labels, self.log_units, strict=True)))
+        result.sources, result.provenance = self._sources(), self._provenance(params)
         result.outputs = self._output_channels(OUT)
         result.profile = counters  # (cycles, marks) per section of a profiled kernel, else ()
         backend.finish(result, int(status))

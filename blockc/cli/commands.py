@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 from ..errors import BlockcError, SimulationError
+from ..results.result import LOG_SUFFIXES
 from .options import log_list, pairs, set_pairs
 
 __all__ = ["check", "run", "rig", "profile", "codegen", "dump", "plot", "blocks"]
@@ -31,8 +32,8 @@ def _program(args: argparse.Namespace, hardware: bool = False):
 
 def _check_out(args: argparse.Namespace) -> None:
     """A bad --out is refused before the run, not after it."""
-    if args.out and Path(args.out).suffix.lower() not in (".csv", ".npz"):
-        raise BlockcError(f"--out must name a .csv or .npz file, got '{args.out}'")
+    if args.out and Path(args.out).suffix.lower() not in LOG_SUFFIXES:
+        raise BlockcError(f"--out must name a .csv, .npz or .mf4 file, got '{args.out}'")
 
 
 def check(args: argparse.Namespace) -> int:

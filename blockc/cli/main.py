@@ -55,7 +55,7 @@ def _parser() -> argparse.ArgumentParser:
                          "repeatable")
     sp.add_argument("--decimate", type=int, default=1, metavar="N",
                     help="log every N-th frame (default 1)")
-    sp.add_argument("--out", metavar="FILE", help="write the log as .csv or .npz")
+    sp.add_argument("--out", metavar="FILE", help="write the log as .csv, .npz or .mf4 (MDF4)")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
     sp.add_argument("--fast-math", action="store_true",
                     help="compile the kernel with looser floating-point rules (reassociation, "
@@ -81,16 +81,17 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--duration", default="10s", help="simulated time (default 10s)")
     sp.add_argument("--frame", help="frame time, such as 100us (default: the diagram's)")
     sp.add_argument("--decimate", type=int, default=1, metavar="N")
-    sp.add_argument("--out", metavar="FILE", help="write the plant's log as .csv or .npz")
+    sp.add_argument("--out", metavar="FILE",
+                    help="write the plant's log as .csv, .npz or .mf4 (MDF4)")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
     add_link_options(sp, "rig")
     sp = sub.add_parser("codegen", help="print the generated Python module")
     common(sp)
     sp = sub.add_parser("dump", help="print the elaborated diagram and its schedule")
     common(sp)
-    sp = sub.add_parser("plot", help="draw logged signals (a .csv or .npz from run --out) "
+    sp = sub.add_parser("plot", help="draw logged signals (a .csv, .npz or .mf4 from run --out) "
                         "into a PNG")
-    sp.add_argument("log", help="a .csv or .npz log written by blockc run --out")
+    sp.add_argument("log", help="a .csv, .npz or .mf4 log written by blockc run --out")
     sp.add_argument("--y", required=True, metavar="SIG,...", help="the signals to draw")
     sp.add_argument("--x", default="t", metavar="SIG", help="the horizontal axis (default: t)")
     sp.add_argument("--deg", action="store_true", help="x is an angle in radians: show degrees")

@@ -16,7 +16,8 @@ import numpy as np
 
 from ..errors import BlockcError, did_you_mean
 from ..units import unit_factor
-from .result import META, split_header
+from .mdf import SUFFIX, read_mdf
+from .result import LOG_SUFFIXES, META, split_header
 
 __all__ = ["read_log", "read_units", "plot_log", "broken_at_wraps"]
 
@@ -27,12 +28,14 @@ def read_log(path: str | Path) -> dict[str, np.ndarray]:
     """The columns of a log file by name, in file order (the time column first)."""
     p = Path(path)
     suffix = p.suffix.lower()
-    if suffix not in (".csv", ".npz"):
-        raise BlockcError(f"a log is a .csv or .npz file (as blockc run --out writes), got "
-                          f"'{p.name}'")
+    if suffix not in LOG_SUFFIXES:
+        raise BlockcError(f"a log is a .csv, .npz or .mf4 file (as blockc run --out writes), "
+                          f"got '{p.name}'")
     if not p.is_file():
         raise BlockcError(f"log file not found: {p}")
-    if suffix == ".npz":
+    if suffix == SUFFIX:
+        columns = read_mdf(p)[0]
+    elif suffix == ".npz":
         try:
             with np.load(p, allow_pickle=False) as data:
                 # (`rt:` arrays are a link run's report and timing, `meta:` what the log
@@ -53,6 +56,8 @@ def read_units(path: str | Path) -> dict[str, str]:
     """The unit each column of a log is shown in ('' a number or unknown): a CSV's headers
     (`p [bar]`, its values in bar), an NPZ's metadata (its values SI)."""
     p = Path(path)
+    if p.suffix.lower() == SUFFIX:
+        return read_mdf(p)[1]
     if p.suffix.lower() == ".npz":
         try:
             with np.load(p, allow_pickle=False) as data:

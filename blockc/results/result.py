@@ -16,10 +16,12 @@ import numpy as np
 from ..errors import BlockcError
 from ..units import unit_factor
 from ..version import __version__
+from .mdf import SUFFIX, write_mdf
 
-__all__ = ["Result", "RunInfo", "META", "csv_header", "split_header"]
+__all__ = ["Result", "RunInfo", "META", "LOG_SUFFIXES", "csv_header", "split_header"]
 
 META = "meta:log"  # the NPZ entry that describes the log (Result.metadata), as JSON text
+LOG_SUFFIXES = (".csv", ".npz", SUFFIX)
 
 
 def csv_header(name: str, unit: str) -> str:
@@ -59,6 +61,8 @@ class Result:
         self.names = list(names)
         # the unit each signal is shown in (files, plots, the summary); '' a number
         self.units = {n: (units or {}).get(n, "") for n in self.names}
+        self.sources: dict[str, str] = {}  # where each signal is defined (file:line:col)
+        self.provenance: dict = {}  # what the run came from: files' hashes, parameters, seed
         self.frame = frame
         self.frames = frames
         self.wall_time = wall_time
@@ -114,20 +118,28 @@ class Result:
 
     def metadata(self) -> dict:
         """What a log file says about itself: the diagram, the frame, each column's unit (the
-        unit it is shown in; the values of an NPZ are SI, a CSV's are in that unit)."""
+        unit it is shown in; the values of an NPZ are SI, a CSV's are in that unit) and where
+        it is defined, and the run's provenance."""
         return {"diagram": self.diagram, "frame_s": self.frame, "blockc": __version__,
                 "time": {"name": self.time_column, "unit": "s"},
-                "units": {n: self.units.get(n, "") for n in self.names}}
+                "units": {n: self.units.get(n, "") for n in self.names},
+                "sources": {n: self.sources[n] for n in self.names if n in self.sources},
+                **self.provenance}
 
     def save(self, path: str | Path) -> None:
-        """Write CSV (`.csv`: a header row `t,x,...`) or NPZ (`.npz`: one array per signal)."""
+        """Write CSV (`.csv`: a header row `t [s],p [bar],...`, values in those units), NPZ
+        (`.npz`: one SI array per signal, and the metadata) or MDF4 (`.mf4`: results/mdf.py)."""
         p = Path(path)
         suffix = p.suffix.lower()
-        if suffix not in (".csv", ".npz"):
-            raise BlockcError(f"output file must end in .csv or .npz, got '{p.name}'")
+        if suffix not in LOG_SUFFIXES:
+            raise BlockcError(f"output file must end in .csv, .npz or .mf4, got '{p.name}'")
         try:
             info = self.run_info
-            if suffix == ".npz":
+            if suffix == SUFFIX:
+                write_mdf(p, self.t, {n: self[n] for n in self.names}, self.units, self.sources,
+                          {k: v for k, v in self.metadata().items()
+                           if k not in ("units", "sources", "time")})
+            elif suffix == ".npz":
                 np.savez(p, **self.as_dict(), **(info.to_arrays() if info else {}),
                          **{META: np.array(json.dumps(self.metadata()))})
             else:

@@ -18,7 +18,7 @@ import yaml
 
 from ..backends import BACKENDS
 from ..build.front import UnknownLogSignal
-from ..errors import BlockcError, CompileErrors, Note, Span, clip
+from ..errors import BlockcError, CompileErrors, Note, Span, clip, did_you_mean
 from ..limits import MAX_FRAMES
 from ..syntax.source import check_path
 from ..syntax.yamldoc import AnyKey, YamlDoc, node_span
@@ -49,7 +49,9 @@ KEYS: dict[str, tuple[str, bool]] = {
 OUTPUT_KEYS = {"dir": "a directory, relative to the scenario file",
                "plot": "the composite picture's file name (.png)",
                "plot_signal": "the signal drawn for every run",
-               "plot_reference": "a signal drawn once, over them (the demand)"}
+               "plot_reference": "a signal drawn once, over them (the demand)",
+               "format": "each run's log file: npz (the default), mf4 or csv"}
+LOG_FORMATS = ("npz", "mf4", "csv")
 LINK_KEYS = {"timeout": "the longest wait for a frame's input, as '100 ms'",
              "watchdog": "frames without input that stop the run (0: never)",
              "realtime": "true: paced at the frame, free running; false: lock-step"}
@@ -80,6 +82,7 @@ class Scenario:
     plot_signal: str | None
     plot_reference: str | None
     summary: dict[str, Any] = field(default_factory=dict)
+    log_format: str = "npz"  # each run's log: npz, mf4 or csv
     link: dict[str, Any] = field(default_factory=dict)
     log_spans: dict[str, Span] = field(default_factory=dict)  # where each log entry is written
     key_spans: dict[str, Span] = field(default_factory=dict)  # "summary.demand" -> its value
@@ -251,6 +254,10 @@ def load(path: str | Path) -> Scenario:
     if plot is not None and not plot.lower().endswith(".png"):
         raise doc.fail(outs["plot"], f"'plot' is written as PNG: it must end in .png, got "
                                      f"'{plot}'")
+    log_format = _text(doc, "format", outs["format"]) if "format" in outs else "npz"
+    if log_format not in LOG_FORMATS:
+        raise doc.fail(outs["format"], f"'format' must be one of {', '.join(LOG_FORMATS)}, got "
+                                       f"'{log_format}'{did_you_mean(log_format, LOG_FORMATS)}")
     summary: dict[str, Any] = {}
     key_spans = {f"outputs.{k}": node_span(str(doc.path), v) for k, v in outs.items()}
     key_spans.update({f"params.{k}": span for k, span in param_spans.items()})
@@ -278,6 +285,7 @@ def load(path: str | Path) -> Scenario:
         out_dir=_path(doc, "dir", outs["dir"]), plot=plot,
         plot_signal=_text(doc, "plot_signal", outs["plot_signal"]) if "plot_signal" in outs
         else None,
+        log_format=log_format,
         plot_reference=_text(doc, "plot_reference", outs["plot_reference"])
         if "plot_reference" in outs else None,
         summary=summary, link=link, log_spans=log_spans, key_spans=key_spans)

@@ -46,7 +46,7 @@ def remove_earlier(scn: Scenario) -> list[str]:
         earlier.add(manifest)
     except (OSError, ValueError, AttributeError):
         pass  # no manifest, or not one of ours: only our own names below
-    ours = re.compile(rf"{re.escape(scn.name)}_(seed\d+\.npz|seed\d+\.report\.json|"
+    ours = re.compile(rf"{re.escape(scn.name)}_(seed\d+\.(?:npz|mf4|csv)|seed\d+\.report\.json|"
                       r"summary\.md|summary\.csv)")
     with contextlib.suppress(OSError):  # (no directory yet: nothing of ours in it)
         earlier |= {p for p in scn.out_dir.iterdir() if ours.fullmatch(p.name)}

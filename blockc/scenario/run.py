@@ -203,7 +203,9 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
     remove_earlier(scn)
     files = []
     for seed, r in results.items():
-        path = scn.out_dir / f"{scn.name}_seed{seed}.npz"
+        path = scn.out_dir / f"{scn.name}_seed{seed}.{scn.log_format}"
+        if scn.seed_param is not None:
+            r.provenance["seed"] = seed
         r.save(path)
         files.append(path)
     # a run that a stop cut short keeps its log, but is not measured beside complete ones

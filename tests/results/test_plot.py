@@ -86,7 +86,7 @@ def test_bad_plot_options(logs, args, words) -> None:
 
 @pytest.mark.parametrize(("name", "text", "words"), [
     ("missing.csv", None, ["log file not found"]),
-    ("run.txt", "t,y\n0,1\n", ["a log is a .csv or .npz file"]),
+    ("run.txt", "t,y\n0,1\n", ["a log is a .csv, .npz or .mf4 file"]),
     ("short.csv", "t,y\n0,1\n0.1\n", ["short.csv:3: 1 values, the header has 2"]),
     ("word.csv", "t,y\n0,one\n", ["word.csv:2: a value is not a number"]),
     ("empty.csv", "", ["empty file"]),

@@ -270,3 +270,37 @@ def test_a_check_of_a_scenario_refuses_what_it_would_ignore(parts, tmp_path, opt
     done = blockc_cli("check", str(tmp_path / "s.yaml"), *option, cwd=tmp_path)
     assert done.returncode != 0 and "Traceback" not in done.stderr
     assert option[0] in done.stderr
+
+
+def test_a_scenario_writes_its_logs_as_mdf4_with_the_seed_and_units(parts, tmp_path) -> None:
+    """`outputs.format: mf4`: a log per seed in MDF4, its header holding the run's seed and
+    parameters, a `log:` entry's unit (`plant.x in mm`) on its channel."""
+    import asammdf
+
+    from blockc.results.mdf import read_mdf
+
+    (tmp_path / "ctl.blk").write_text((tmp_path / "ctl.blk").read_text().replace(
+        "diagram ctl\n", "diagram ctl\n    param seed = 0\n"))
+    (tmp_path / "s.yaml").write_text(
+        "name: mdf\nplant: plant.blk\ncontroller: ctl.blk\nduration: 0.2 s\n"
+        "seeds: [4, 5]\nseed_param: ctl.seed\nlog: [ctl.u, \"plant.x in mm\"]\n"
+        "decimate: 10\noutputs:\n  dir: out\n  format: mf4\n")
+    exp = experiment.run(scenario.load(tmp_path / "s.yaml"), progress=False)
+    names = sorted(p.name for p in exp.files)
+    assert "mdf_seed4.mf4" in names and "mdf_seed5.mf4" in names
+    _, units, provenance = read_mdf(tmp_path / "out" / "mdf_seed5.mf4")
+    assert provenance["seed"] == 5 and provenance["params"]["ctl.seed"] == 5.0
+    assert units["plant.x"] == "mm"
+    with asammdf.MDF(tmp_path / "out" / "mdf_seed5.mf4") as mdf:
+        raw = mdf.get("plant.x", raw=True).samples
+    assert np.array_equal(raw, exp.results[5]["plant.x"])  # SI, bit for bit
+
+
+def test_a_log_format_the_scenario_cannot_write_is_located(tmp_path) -> None:
+    from tests.conftest import assert_error_at
+
+    (tmp_path / "s.yaml").write_text(
+        "name: bad\nplant: p.blk\ncontroller: c.blk\nduration: 1 s\nlog: [ctl.u]\n"
+        "outputs:\n  dir: out\n  format: mf5\n")
+    assert_error_at(scenario.load, tmp_path / "s.yaml", "8:11",
+                    "'format' must be one of npz, mf4, csv, got 'mf5' (did you mean 'mf4'?)")

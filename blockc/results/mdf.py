@@ -1,0 +1,96 @@
+"""Logs in ASAM MDF4 (`.mf4`), the test cell's measurement format, through asammdf.
+
+Each logged signal is a channel of one data group with the log's time as its master channel.
+A channel's raw values are the log's, in SI, bit for bit as in an NPZ; its conversion to the
+unit it is shown in (`log p in bar`) is a linear one, so a tool reading the physical values
+(CANape, INCA, asammdf's `get`) sees bar, and one reading raw values sees the SI numbers. Each
+channel's comment says where the signal is defined in the diagram. The file header's comment
+holds the provenance as JSON: the diagram, the content hash of every file it was compiled from,
+the parameters, the seed and blockc's version. The data blocks are compressed (deflate of the
+transposed samples).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from xml.etree import ElementTree
+from xml.sax.saxutils import escape
+
+import numpy as np
+
+from ..errors import BlockcError
+from ..units import unit_factor
+
+__all__ = ["write_mdf", "read_mdf", "SUFFIX"]
+
+SUFFIX = ".mf4"
+_COMPRESSION = 2  # transposed deflate: the best ratio for float channels
+
+
+def _mdf():
+    try:
+        import asammdf
+    except ImportError:  # pragma: no cover - asammdf is a dependency
+        raise BlockcError("writing or reading .mf4 needs asammdf: pip install asammdf") from None
+    return asammdf
+
+
+def write_mdf(path: Path, t: np.ndarray, columns: dict[str, np.ndarray], units: dict[str, str],
+              sources: dict[str, str], provenance: dict, compress: bool = True) -> None:
+    """Write the log (`t` in s, each column SI) as an MDF 4.10 file."""
+    asammdf = _mdf()
+    signals = []
+    for name, values in columns.items():
+        unit = units.get(name, "")
+        factor = unit_factor(unit)
+        signals.append(asammdf.Signal(
+            np.ascontiguousarray(values, dtype=np.float64), t, name=name, unit=unit,
+            conversion=None if factor == 1.0 else {"a": 1.0 / factor, "b": 0.0},
+            comment=sources.get(name, "")))
+    mdf = asammdf.MDF(version="4.10")
+    try:
+        mdf.header.comment = ("<HDcomment><TX>" + escape(json.dumps(provenance, sort_keys=True))
+                              + "</TX></HDcomment>")
+        if signals:
+            mdf.append(signals, acq_name=str(provenance.get("diagram", "")), common_timebase=True,
+                       comment="blockc log")
+        mdf.save(path, overwrite=True, compression=_COMPRESSION if compress else 0)
+    finally:
+        mdf.close()
+
+
+def read_mdf(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str], dict]:
+    """(columns as shown, in each one's unit; units; the header's provenance) of an .mf4 log
+    (the time first, as `t`)."""
+    asammdf = _mdf()
+    try:
+        mdf = asammdf.MDF(path)
+    except Exception as exc:  # (asammdf raises many kinds for a file that is not MDF)
+        raise BlockcError(f"{path}: not a readable MDF4 log ({exc})") from None
+    try:
+        columns: dict[str, np.ndarray] = {}
+        units: dict[str, str] = {"t": "s"}
+        for group_index, group in enumerate(mdf.groups):
+            for channel_index, channel in enumerate(group.channels):
+                if channel_index == 0:  # the master: the time
+                    continue
+                sig = mdf.get(channel.name, group=group_index, index=channel_index)
+                if "t" not in columns:
+                    columns["t"] = np.asarray(sig.timestamps, dtype=float)
+                columns[channel.name] = np.asarray(sig.samples, dtype=float)
+                units[channel.name] = sig.unit or ""
+        provenance = _provenance(mdf.header.comment)
+    finally:
+        mdf.close()
+    return columns, units, provenance
+
+
+def _provenance(comment: str) -> dict:
+    """The JSON in the header comment's TX element (asammdf hands the comment back as XML)."""
+    try:
+        text = ElementTree.fromstring(comment).findtext("TX") if comment.startswith("<") \
+            else comment
+        return json.loads(text or "")
+    except (ElementTree.ParseError, ValueError):
+        return {}
