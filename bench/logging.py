@@ -1,0 +1,79 @@
+"""Write time and file size of the torque ramp's log as NPZ, CSV and MDF4 (compressed and not).
+
+One run of the paper's system (the scenario's parameters and log list, decimation 10: 1 ms rows)
+for `--duration` simulated seconds; then its log written in each format, the formats
+interleaved over `--reps` rounds in this one process, each write timed alone. Printed: the
+median write time, the file size, and both against the NPZ's.
+
+    python bench/logging.py [--duration 60] [--reps 3]
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+# This file's name is the issue's; its directory must not shadow the standard library's
+# `logging` (numba imports it) when it is run as a script.
+HERE = Path(__file__).resolve().parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != HERE]
+
+import argparse  # noqa: E402
+import statistics  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+
+ROOT = HERE.parent
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds")
+    ap.add_argument("--reps", type=int, default=3)
+    args = ap.parse_args(argv)
+
+    import blockc
+    from blockc.results.mdf import write_mdf
+    from blockc.scenario import load as scenario
+
+    scn = scenario.load(ROOT / "scenarios" / "torque_ramp.yaml")
+    program = blockc.compile_system(scn.plant, scn.controller, log=scn.log)
+    params = {**scn.params, scn.seed_param: scn.seeds[0]}
+    t0 = time.perf_counter()
+    r = program.run(args.duration, params=params, decimate=scn.decimate)
+    run_s = time.perf_counter() - t0
+    rows, cols = r.data.shape
+    print(f"log: {rows} rows x {cols} columns ({r.data.nbytes / 1e6:.1f} MB in memory), "
+          f"the run {run_s:.2f} s; {args.reps} rounds")
+
+    def mdf(path: Path, compress: bool) -> None:
+        write_mdf(path, r.t, {n: r[n] for n in r.names}, r.units, r.sources,
+                  {"diagram": r.diagram}, compress=compress)
+
+    writers = {
+        "npz": (".npz", r.save),
+        "csv": (".csv", r.save),
+        "mf4 compressed": (".mf4", lambda p: mdf(p, True)),
+        "mf4 uncompressed": (".mf4", lambda p: mdf(p, False)),
+    }
+    times: dict[str, list[float]] = {k: [] for k in writers}
+    sizes: dict[str, int] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for rep in range(args.reps):
+            for name, (suffix, write) in writers.items():
+                path = Path(tmp) / f"{name.replace(' ', '_')}{rep}{suffix}"
+                t0 = time.perf_counter()
+                write(path)
+                times[name].append(time.perf_counter() - t0)
+                sizes[name] = path.stat().st_size
+                path.unlink()
+    base_t, base_s = statistics.median(times["npz"]), sizes["npz"]
+    print(f"{'format':18} {'write s':>8} {'vs npz':>7} {'MB':>8} {'vs npz':>7}")
+    for name in writers:
+        t, s = statistics.median(times[name]), sizes[name]
+        print(f"{name:18} {t:8.3f} {t / base_t:7.2f} {s / 1e6:8.2f} {s / base_s:7.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
