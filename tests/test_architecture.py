@@ -78,7 +78,7 @@ def test_the_check_command_loads_neither_numba_nor_llvm() -> None:
             "('numba', 'llvmlite'))))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=ROOT, check=True)
-    assert out.stdout.strip().endswith("on the continuous path"), out.stdout
+    assert out.stdout.strip().endswith("of known dimension"), out.stdout  # (and no module)
 
 
 def test_the_check_api_reports_what_the_command_prints() -> None:

@@ -43,6 +43,8 @@ class CheckReport:
     continuous_path: int  # blocks re-evaluated at each Runge-Kutta stage
     loops: list[LoopReport] = field(default_factory=list)
     subsystems: list[str] = field(default_factory=list)  # of a library
+    dimensioned: int = 0  # signals whose dimension is known (passes/dims.py)
+    strict: bool = False  # every file read says `units strict`
 
     @property
     def is_library(self) -> bool:
@@ -56,7 +58,8 @@ class CheckReport:
                     "instantiated once\n")
         lines = [f"{self.path}: ok: diagram '{self.name}', {self.blocks} blocks, {self.states} "
                  f"states, {self.params} parameters, {self.continuous_path} on the continuous "
-                 "path"]
+                 f"path, {self.dimensioned} of known dimension"
+                 + (" (units strict)" if self.strict else "")]
         lines += [f"  {r.span}: for {r.var} in {r.first}..{r.last}: {r.instances} instances, "
                   f"{r.emitted}" for r in self.loops]
         return "\n".join(lines) + "\n"
@@ -162,5 +165,8 @@ def _check(path: Path, params: Mapping[str, float | str | Quantity] | None,
                if rep.unrolled else "one loop in the generated code")
         loops.append(LoopReport(rep.span, rep.var, rep.indices[0], rep.indices[-1],
                                 len(rep.indices), how))
+    dimensioned = sum(1 for n in ir.nodes if ir.dims.get(n.name) is not None)
+    strict = all(f.source.units == "strict" for f in loader.scopes())
     return CheckReport(str(path), ir.name, len(ir.nodes), states, len(ir.params),
-                       len(sched.path), loops, list(files.own) if library else [])
+                       len(sched.path), loops, list(files.own) if library else [],
+                       dimensioned, strict)

@@ -112,7 +112,7 @@ class _Inference:
                 not agrees(old.dim, d.dim):
             # (a feedback loop gave the signal one dimension, its definition another)
             notes = [n for n in (old.note("it"),) if n is not None]
-            raise BlockcError(f"'{_local(node)}' is {d.named()} by its definition, but "
+            raise BlockcError(f"'{node.name}' is {d.named()} by its definition, but "
                               f"{old.named()} where it feeds back", node.span, notes)
         if old is not None and old.dim is not None:
             return False  # known beats a bare number's
@@ -129,7 +129,7 @@ class _Inference:
             d = self.dims.get(e.name, UNKNOWN)
             if d.dim is None:
                 return d
-            return D(d.dim, False, d.origin, f"'{_short(e.name)}' gets it from here")
+            return D(d.dim, False, d.origin, f"'{e.name}' gets it from here")
         if isinstance(e, Par):
             return self._param(e)
         if isinstance(e, PerInstance | Reduce):
@@ -179,11 +179,11 @@ class _Inference:
     def _param(self, e: Par) -> D:
         decl = self.ir.params.get(e.name)
         if decl is not None and decl.dim is not None:
-            return known(decl.dim, decl.span, f"parameter '{_short(e.name)}'")
+            return known(decl.dim, decl.span, f"parameter '{e.name}'")
         if not self.strict(decl.span if decl else e.span):
             return FREE
         return dimensionless(decl.span if decl else e.span,
-                             f"parameter '{_short(e.name)}' has no unit, in strict mode")
+                             f"parameter '{e.name}' has no unit, in strict mode")
 
     def _constant(self, e: IExpr) -> float | None:
         """The value of a literal or a parameter (a power's exponent), else None."""
@@ -240,7 +240,7 @@ class _Query:
                 span = self._span_of(label)
                 raise BlockcError(f"{self.node.kind}: {a_label} is {a.named()}, but {label} "
                                   f"is {d.named()}; they must have one dimension", span,
-                                  notes or [Note(f"in '{_local(self.node)}'", self.node.span)])
+                                  notes or [Note(f"in '{self.node.name}'", self.node.span)])
         if not self.inference.guess and any(d.dim is None and not d.wild for _, d in named):
             return UNKNOWN
         if first is not None:
@@ -257,13 +257,3 @@ class _Query:
 def _position(exc: BlockcError) -> tuple:
     span = exc.span
     return (span.file, span.line, span.col) if span is not None else ("", 0, 0)
-
-
-def _short(name: str) -> str:
-    """A signal's or parameter's name as its own diagram writes it (without the instance path
-    for a message inside a subsystem: the note's location says where)."""
-    return name
-
-
-def _local(node: Node) -> str:
-    return node.name
