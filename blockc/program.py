@@ -108,6 +108,7 @@ class Program:
         self._front = front
         self.log_labels, self.log_names = front.log_labels, front.log_names
         self.log_units = front.log_units  # the unit each is shown in (`p in bar`, or rpm)
+        self._log_sources: dict[str, str] | None = None  # (made by the first run)
         self.generated: GeneratedModule | SystemModule = front.generated
         self.system: SystemKernel | None = None
         key = _source_key(source, self.options)
@@ -256,11 +257,14 @@ class Program:
         return P
 
     def _sources(self) -> dict[str, str]:
-        """Where each logged signal is defined (`file:line:col`), for a log's channels."""
-        spans = {n.name: n.span for n in self.ir.nodes}
-        return {label: str(spans[name]) for label, name in zip(self.log_labels, self.log_names,
-                                                                 strict=True)
-                if spans.get(name) is not None}
+        """Where each logged signal is defined (`file:line:col`), for a log's channels (made
+        once: every run of the program logs the same signals)."""
+        if self._log_sources is None:
+            spans = {n.name: n.span for n in self.ir.nodes}
+            self._log_sources = {label: str(spans[name]) for label, name
+                                 in zip(self.log_labels, self.log_names, strict=True)
+                                 if spans.get(name) is not None}
+        return self._log_sources
 
     def _provenance(self, params: Mapping[str, ParamValue]) -> dict:
         """What a run's log says it came from: every file the program was compiled from with
@@ -364,7 +368,8 @@ class Program:
                                                           extra, counters)
         result = Result(LOG[:n_log], self.log_labels, h, int(done), wall, self.ir.name,
                         units=dict(zip(self.log_labels, self.log_units, strict=True)))
-        result.sources, result.provenance = self._sources(), self._provenance(params)
+        result.sources = self._sources()
+        result.provenance_of = lambda: self._provenance(params)
         result.outputs = self._output_channels(OUT)
         result.profile = counters  # (cycles, marks) per section of a profiled kernel, else ()
         backend.finish(result, int(status))

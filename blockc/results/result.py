@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Protocol
 
@@ -62,7 +63,10 @@ class Result:
         # the unit each signal is shown in (files, plots, the summary); '' a number
         self.units = {n: (units or {}).get(n, "") for n in self.names}
         self.sources: dict[str, str] = {}  # where each signal is defined (file:line:col)
-        self.provenance: dict = {}  # what the run came from: files' hashes, parameters, seed
+        # what the run came from (files' hashes, parameters, seed), made when first asked for:
+        # a short run of a parameter study should not pay for it unless its log is written
+        self.provenance_of: Callable[[], dict] | None = None
+        self._provenance: dict | None = None
         self.frame = frame
         self.frames = frames
         self.wall_time = wall_time
@@ -71,6 +75,12 @@ class Result:
         self.outputs: dict[str, float] = {}  # the final output image (AO0, DO1, ...)
         self.run_info: RunInfo | None = None  # what the backend knows of the run
         self.profile: tuple[np.ndarray, ...] = ()  # a profiled kernel's counters (profiling.py)
+
+    @property
+    def provenance(self) -> dict:
+        if self._provenance is None:
+            self._provenance = self.provenance_of() if self.provenance_of is not None else {}
+        return self._provenance
 
     @property
     def t(self) -> np.ndarray:
