@@ -131,16 +131,28 @@ def si_unit(dim: Dim) -> str:
     """The dimension in SI base units, as a unit is written (`m^2*kg/s^2`; '' if none)."""
     num = [f"{b}^{e}" if e != 1 else b for b, e in zip(_BASES, dim.exps, strict=True) if e > 0]
     den = [f"{b}^{-e}" if e != -1 else b for b, e in zip(_BASES, dim.exps, strict=True) if e < 0]
-    if not num and not den:
-        return ""
-    return ("*".join(num) or "1") + "".join(f"/{d}" for d in den)
+    if not num:  # (a unit has no `1`: 1/s^2 is written s^-2)
+        return "*".join(f"{b}^{e}" for b, e in zip(_BASES, dim.exps, strict=True) if e < 0)
+    return "*".join(num) + "".join(f"/{d}" for d in den)
+
+
+# Units of cycles (not radians) per second: never shown for, or allowed as the unit of, a
+# quantity whose dimension differs from theirs in the angle (units.py's reason for the radian)
+_CYCLES = ("Hz", "kHz", "MHz")
 
 
 def display_unit(dim: Dim | None) -> str:
-    """The unit a signal of `dim` is shown in by default ('' for a number)."""
+    """The unit a signal of `dim` is shown in by default ('' for a number). A dimension that
+    differs from a named one only in the angle (a torque times an angular speed) is shown in
+    the named one's unit (kW), as the radian is a ratio between signals; never in Hz."""
     if dim is None or dim.is_dimensionless:
         return ""
-    return _DISPLAY.get(dim.exps) or si_unit(dim)
+    named = _DISPLAY.get(dim.exps)
+    if named is None and dim.exps[-1] != 0:
+        named = _DISPLAY.get((*dim.exps[:-1], 0))
+        if named in _CYCLES or not any(dim.exps[:-1]):
+            named = None
+    return named or si_unit(dim)
 
 
 def shown_in(label: str, unit: str, dim: Dim | None) -> str | None:
@@ -151,6 +163,12 @@ def shown_in(label: str, unit: str, dim: Dim | None) -> str | None:
     except UnitError as exc:
         return exc.message
     if dim is None or want == dim:
+        return None
+    # the radian is a ratio between signals (kW for a torque times an angular speed), except
+    # for units of cycles: an angular speed is not shown in Hz, nor a frequency in rpm
+    if want.exps[:-1] == dim.exps[:-1] and any(dim.exps[:-1]) and \
+            unit.split("/")[0].split("*")[0] not in _CYCLES and \
+            not (want.exps[-1] != 0 and dim == FREQUENCY):
         return None
     return f"'{clip(label)}' is {article(str(dim))}; it cannot be shown in {unit} " \
            f"({article(str(want))})"

@@ -106,7 +106,7 @@ class ElabContext:
         node = Node(len(self.nodes), name, block, inputs, params, statics, span, arg_spans,
                     text, anonymous=anonymous,
                     defined_in=self.defined_in if defined_in is None else defined_in,
-                    task=self.task, rep=self.rep)
+                    task=self.task, rep=self.rep, checked_dims=self.check_dims)
         if self.task is not None and self.tasks[self.task].event:
             node.after.append(self.tasks[self.task].event)  # an event's nodes follow its detector
         self.nodes.append(node)

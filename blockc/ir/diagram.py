@@ -62,6 +62,7 @@ class Node:
     rep: tuple[int, int] | None = None  # (replica, instance position) inside a for loop
     home: str = ""  # in a system, the part's prefix ("plant."): `name` without it is the
     # name within its own diagram
+    checked_dims: bool = True  # False: a block call inside `e as unit` (its dimensions unchecked)
 
     @property
     def kind(self) -> str:

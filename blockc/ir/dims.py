@@ -17,8 +17,8 @@ from typing import Protocol
 from ..errors import BlockcError, Note, Span
 from ..units import DIMENSIONLESS, Dim, article
 
-__all__ = ["D", "UNKNOWN", "WILD", "FREE", "DimQuery", "agrees", "known", "fixed", "same", "times",
-           "over", "power", "dimensionless"]
+__all__ = ["D", "UNKNOWN", "WILD", "FREE", "DimQuery", "agrees", "carries_angle", "known",
+           "fixed", "same", "times", "over", "power", "dimensionless"]
 
 
 @dataclass(frozen=True)
@@ -67,6 +67,12 @@ def agrees(a: Dim, b: Dim) -> bool:
     return a.exps[:-1] == b.exps[:-1]
 
 
+def carries_angle(a: Dim, b: Dim) -> bool:
+    """`a` says an angle that `b`, of the same dimension otherwise, does not (rad/s and 1/s):
+    the one to keep, so that an angular speed is shown in rpm, not in Hz."""
+    return a.exps[-1] != 0 and b.exps[-1] == 0
+
+
 def _mismatch(message: str, span: Span, a: D, b: D, sides: tuple[str, str]) -> BlockcError:
     notes = [n for n in (a.note(sides[0]), b.note(sides[1])) if n is not None]
     return BlockcError(message, span, notes)
@@ -86,6 +92,8 @@ def same(items: list[tuple[str, D]], span: Span, word: str) -> D:
             a_side, a = first
             raise _mismatch(f"cannot {word} {a.named()} and {d.named()}", span, a, d,
                             (a_side, side))
+        elif carries_angle(d.dim, first[1].dim):
+            first = (side, d)
     if first is not None:
         return first[1]
     if all(d.wild for _, d in items):

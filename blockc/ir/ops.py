@@ -74,6 +74,10 @@ def _quotient(dims: Dims, values: tuple | None, span: Span) -> D:
 
 
 def _power(dims: Dims, values: tuple | None, span: Span) -> D:
+    exponent = dims[1]
+    if exponent.dim is not None and any(exponent.dim.exps[:-1]):
+        raise BlockcError(f"an exponent must be a number, not {exponent.named()}", span,
+                          [n for n in (exponent.note("the exponent"),) if n is not None])
     return power(dims[0], None if values is None else values[1], span)
 
 

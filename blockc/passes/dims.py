@@ -24,8 +24,21 @@ from collections.abc import Mapping
 from dataclasses import replace
 
 from ..errors import BlockcError, CompileErrors, Note, Span
-from ..ir import DiagramIR, IExpr, Literal, Node, Par, PerInstance, Reduce, Sig, signals_in
-from ..ir.dims import FREE, UNKNOWN, WILD, D, agrees, dimensionless, known, same
+from ..ir import (
+    Bin,
+    DiagramIR,
+    Fn,
+    IExpr,
+    Literal,
+    Node,
+    Par,
+    PerInstance,
+    Reduce,
+    Sig,
+    Un,
+    signals_in,
+)
+from ..ir.dims import FREE, UNKNOWN, WILD, D, agrees, carries_angle, dimensionless, known, same
 from ..ir.ops import STATED, operator_of
 from ..units import Dim
 
@@ -162,8 +175,10 @@ class _Inference:
         return self.all_strict or (span is not None and self.files.get(span.file) == "strict")
 
     def unchecked(self, node: Node) -> bool:
-        """A node written in a file that says `units off`: its output may be anything."""
-        return not self.all_strict and self.files.get(node.span.file) == "off"
+        """A node written in a file that says `units off`, or a block called inside `e as
+        unit`: its output may be anything."""
+        return not node.checked_dims or (
+            not self.all_strict and self.files.get(node.span.file) == "off")
 
     def _literal(self, e: Literal) -> D:
         if e.dim is not None:
@@ -180,18 +195,28 @@ class _Inference:
         decl = self.ir.params.get(e.name)
         if decl is not None and decl.dim is not None:
             return known(decl.dim, decl.span, f"parameter '{e.name}'")
-        if not self.strict(decl.span if decl else e.span):
+        if not self.strict(decl.span if decl else e.span) or \
+                self.ir.param_values.get(e.name) == 0:  # (zero of any dimension, as a literal)
             return FREE
         return dimensionless(decl.span if decl else e.span,
                              f"parameter '{e.name}' has no unit, in strict mode")
 
     def _constant(self, e: IExpr) -> float | None:
-        """The value of a literal or a parameter (a power's exponent), else None."""
+        """The value of a constant expression (a power's exponent, `x ^ (n + 1)`), else None."""
         if isinstance(e, Literal):
             return float(e.value)
-        if isinstance(e, Par) and e.name in self.ir.param_values:
-            return float(self.ir.param_values[e.name])
-        return None
+        if isinstance(e, Par):
+            value = self.ir.param_values.get(e.name)
+            return None if value is None else float(value)
+        if not isinstance(e, Bin | Un | Fn):
+            return None
+        args = [self._constant(c) for c in e.children()]
+        if any(a is None for a in args):
+            return None
+        try:
+            return float(operator_of(e).fold(*args))
+        except (TypeError, ValueError, OverflowError):
+            return None
 
 
 class _Query:
@@ -241,6 +266,8 @@ class _Query:
                 raise BlockcError(f"{self.node.kind}: {a_label} is {a.named()}, but {label} "
                                   f"is {d.named()}; they must have one dimension", span,
                                   notes or [Note(f"in '{self.node.name}'", self.node.span)])
+            elif carries_angle(d.dim, first[1].dim):
+                first = (label, d)
         if not self.inference.guess and any(d.dim is None and not d.wild for _, d in named):
             return UNKNOWN
         if first is not None:

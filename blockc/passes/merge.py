@@ -105,7 +105,8 @@ def merge_parts(parts: list[tuple[str, DiagramIR]], disconnected: tuple[str, ...
             params[rn(name)] = replace(d, name=rn(name), expr=rename_expr(d.expr, rn))
         structural |= {rn(s) for s in ir.structural}
         values.update({rn(k): v for k, v in ir.param_values.items()})
-        logs += [LogItem(rn(i.name), i.span, rn(i.label) if i.label else "") for i in ir.logs]
+        logs += [replace(i, name=rn(i.name), label=rn(i.label) if i.label else "")
+                 for i in ir.logs]
         inst.update({rn(k): list(vs) for k, vs in ir.instance_outputs.items()})  # (own names)
         tasks += [replace(t, id=t.id + task0, event=rn(t.event) if t.event else None,
                           rep=rep(t.rep)) for t in ir.tasks]

@@ -69,20 +69,24 @@ def read_mdf(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str], dict]:
     except Exception as exc:  # (asammdf raises many kinds for a file that is not MDF)
         raise BlockcError(f"{path}: not a readable MDF4 log ({exc})") from None
     try:
-        columns: dict[str, np.ndarray] = {}
-        units: dict[str, str] = {"t": "s"}
-        for group_index, group in enumerate(mdf.groups):
-            for channel_index, channel in enumerate(group.channels):
-                if channel_index == 0:  # the master: the time
-                    continue
-                sig = mdf.get(channel.name, group=group_index, index=channel_index)
-                if "t" not in columns:
-                    columns["t"] = np.asarray(sig.timestamps, dtype=float)
-                columns[channel.name] = np.asarray(sig.samples, dtype=float)
-                units[channel.name] = sig.unit or ""
+        # every channel but each group's master (the time), read at once: one pass over the
+        # compressed blocks, not one per channel
+        wanted = [(channel.name, g, i) for g, group in enumerate(mdf.groups)
+                  for i, channel in enumerate(group.channels) if i != mdf.masters_db.get(g, 0)]
+        signals = mdf.select(wanted) if wanted else []
         provenance = _provenance(mdf.header.comment)
     finally:
         mdf.close()
+    if not signals:
+        raise BlockcError(f"{path}: an MDF4 log without signals")
+    names = [s.name for s in signals]
+    # the time's name, as Result.time_column: `t`, or `time` when a signal is named `t`
+    time = next(n for n in ("t", "time", "time_s", "_t") if n not in names)
+    columns = {time: np.asarray(signals[0].timestamps, dtype=float)}
+    units = {time: "s"}
+    for s in signals:
+        columns[s.name] = np.asarray(s.samples, dtype=float)
+        units[s.name] = s.unit or ""
     return columns, units, provenance
 
 

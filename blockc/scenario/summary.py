@@ -110,7 +110,7 @@ def composite(scn: Scenario, results: dict[int, Result]) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    sig = scn.plot_signal or scn.log[0]
+    sig = scn.plot_signal or scn.log[0].partition(" in ")[0].strip()  # (a log entry's unit)
     first = next(iter(results.values()))
     unit = first.units.get(sig, "")
     fig, ax = plt.subplots(figsize=(9, 5), dpi=100)

@@ -299,3 +299,41 @@ def _strict(path):
     loader = Loader()
     ir = elaborate(loader.load(path), loader, {}, units="strict")
     return ir, schedule(ir)
+
+
+# ---------------------------------------------------------------------------- found in review
+
+def test_an_angular_speed_keeps_its_angle_through_a_sum_with_a_rate() -> None:
+    """INT(10 Nm / J, ic = 800 rpm): 1/s from the integrand, rad/s from the initial value; the
+    angle is kept, so the signal is an angular speed (shown in rpm, never in Hz)."""
+    dims = dims_of("""\
+        param J = 0.14 kg*m^2, n_idle = 800 rpm
+        w = INT(10 N*m / J, ic = n_idle)
+        T = 100 N*m + 0 * w
+        P = T * w
+    """, strict=False)
+    assert dims["w"] == dim("rad/s")
+    assert dims["P"] == dim("W*rad")
+
+
+def test_a_constant_exponent_may_be_an_expression() -> None:
+    dims = dims_of("param n = 2\nx = INT(1 m/s)\ny = x ^ (n + 1) + pow(x, 2 * n) / 1 m\n",
+                   strict=False)
+    assert dims["y"] == dim("m^3")
+
+
+@pytest.mark.parametrize("line", ["y = 2 ^ x", "y = x ^ (1 m)", "y = pow(2, x)"])
+def test_an_exponent_must_be_a_number(line: str) -> None:
+    err = one_error(f"units strict\ndiagram d\n  x = INT(1 m/s)\n  {line}\nend\n")
+    assert_says(err, "an exponent must be a number, not a length")
+
+
+def test_a_strict_parameter_of_zero_is_zero_of_any_dimension() -> None:
+    ir, _ = check_text("units strict\ndiagram d\n  param x0 = 0, lo = 0\n"
+                       "  x = INT(1 m/s, ic = x0)\n  y = max(x, lo)\nend\n")
+    assert ir.dims["y"] == dim("m")
+
+
+def test_a_block_called_inside_as_is_not_checked_either() -> None:
+    ir, _ = check_text("diagram d\n  x = INT(1 kg/s)\n  h = LAG(1 m + x, 1 ms) as W\nend\n")
+    assert ir.dims["h"] == dim("W")

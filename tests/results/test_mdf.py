@@ -120,3 +120,13 @@ def test_npz_metadata_holds_sources_and_provenance(files) -> None:
         meta = json.loads(str(z["meta:log"]))
     assert meta["sources"]["p"].endswith("mdf_log.blk:4:7")
     assert meta["params"]["k"] == pytest.approx(3e5)
+
+
+def test_a_signal_named_t_keeps_its_name_and_the_time_is_time(tmp_path) -> None:
+    r = blockc.compile_string("diagram tt\n  frame 1 ms\n  t = 5 + 0 * TIME()\n  log t\nend\n",
+                              "tt.blk").run(0.01)
+    r.save(tmp_path / "tt.mf4")
+    cols = read_log(tmp_path / "tt.mf4")
+    assert list(cols) == ["time", "t"]
+    assert np.array_equal(cols["time"], r.t) and np.all(cols["t"] == 5.0)
+    assert read_units(tmp_path / "tt.mf4") == {"time": "s", "t": ""}

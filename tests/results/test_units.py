@@ -182,3 +182,53 @@ def test_the_run_summary_prints_values_in_their_units(tmp_path) -> None:
     assert out.returncode == 0, out.stderr
     line = [ln for ln in out.stdout.splitlines() if ln.startswith("at t = ")][0]
     assert "p = 1500 mbar" in line and "w = 100 rpm" in line and "a = 300 deg" in line
+
+
+def test_every_default_display_unit_can_be_read_back() -> None:
+    """A dimension without a name of its own (1/s^2, 1/m, a power times an angle) is shown in
+    a unit that parses to it (or, for the angle, to the named one)."""
+    import itertools
+
+    from blockc.units import Dim
+
+    for exps in itertools.product(range(-2, 3), repeat=3):
+        for rad in (-1, 0, 1):
+            d = Dim((exps[0], exps[1], exps[2], 0, 0, rad))
+            unit = display_unit(d)
+            if unit:
+                got = parse_unit(unit)[1]
+                assert got.exps[:-1] == d.exps[:-1] and "Hz" not in unit or got == d, (d, unit)
+
+
+def test_a_power_made_of_a_torque_and_a_speed_is_shown_in_kw() -> None:
+    text = ("diagram pw\n  frame 1 ms\n  param n = 3000 rpm\n  T = 100 N*m + 0 * TIME()\n"
+            "  w = n + 0 * TIME() / 1 s\n  P = T * w\n  log P, w\nend\n")
+    p = blockc.compile_string(text, "pw.blk")
+    assert p.log_units == ["kW", "rpm"]
+    assert blockc.compile_string(text, "pw.blk", log=["P in W", "w in rev/min"]).log_units == \
+        ["W", "rev/min"]
+    with pytest.raises(blockc.BlockcError, match="cannot be shown in Hz"):
+        blockc.compile_string(text, "pw.blk", log=["w in Hz"])
+
+
+def test_a_systems_parts_keep_their_log_units(parts) -> None:
+    from blockc.program import compile_system
+
+    plant, ctl = parts
+    text = ctl.read_text()
+    assert "log e, u, k, back" in text
+    ctl.write_text(text.replace("log e, u, k, back", "log e, u in mV, k, back"))
+    p = compile_system(plant, ctl)
+    shown = dict(zip(p.log_labels, p.log_units, strict=True))
+    assert shown.get("ctl.u") == "mV", shown
+
+
+def test_the_composite_of_a_log_entry_with_its_unit(tmp_path, monkeypatch) -> None:
+    from blockc.scenario.summary import composite
+
+    seen = _labels(monkeypatch)
+    base = blockc.compile_string(DIAGRAM, "shown.blk").run(0.01)
+    scn = SimpleNamespace(plot_signal=None, log=["p in mbar"], plot_reference=None, name="e",
+                          out_dir=tmp_path, plot="e.png")
+    composite(scn, {1: base})
+    assert seen[0][0][1] == "p [mbar]"
