@@ -195,9 +195,12 @@ class _Inference:
         decl = self.ir.params.get(e.name)
         if decl is not None and decl.dim is not None:
             return known(decl.dim, decl.span, f"parameter '{e.name}'")
-        if not self.strict(decl.span if decl else e.span) or \
-                self.ir.param_values.get(e.name) == 0:  # (zero of any dimension, as a literal)
+        if not self.strict(decl.span if decl else e.span):
             return FREE
+        if self.ir.param_values.get(e.name) == 0:
+            # zero: of any dimension where it is added or compared (a bound, an initial value),
+            # a dimensionless factor in a product (a switch: `on * flow`)
+            return WILD
         return dimensionless(decl.span if decl else e.span,
                              f"parameter '{e.name}' has no unit, in strict mode")
 

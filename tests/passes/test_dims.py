@@ -329,9 +329,12 @@ def test_an_exponent_must_be_a_number(line: str) -> None:
 
 
 def test_a_strict_parameter_of_zero_is_zero_of_any_dimension() -> None:
-    ir, _ = check_text("units strict\ndiagram d\n  param x0 = 0, lo = 0\n"
-                       "  x = INT(1 m/s, ic = x0)\n  y = max(x, lo)\nend\n")
+    """A bound or an initial value of 0 agrees with anything; a switch of 0 (`on * flow`) is a
+    number in a product, so the product keeps the flow's dimension."""
+    ir, _ = check_text("units strict\ndiagram d\n  param x0 = 0, lo = 0, on = 0\n"
+                       "  x = INT(1 m/s, ic = x0)\n  y = max(x, lo)\n  f = on * 3 g/s\nend\n")
     assert ir.dims["y"] == dim("m")
+    assert ir.dims["f"] == dim("kg/s")
 
 
 def test_a_block_called_inside_as_is_not_checked_either() -> None:
