@@ -33,7 +33,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 LOG = ["ctl.demand", "ctl.torque", "ctl.throttle", "ctl.spark", "plant.t_brake"]
-EDIT = "\n    edit_cycle_extra = 2 * torque + 1    # added by bench/edit_cycle.py\n"
+EDIT = "\n    edit_cycle_extra = 2 * torque + 1 N*m    # added by bench/edit_cycle.py\n"
 
 
 def _child(work: Path, log: list[str]) -> str:

@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from xml.etree import ElementTree
-from xml.sax.saxutils import escape
 
 import numpy as np
 
@@ -50,8 +48,9 @@ def write_mdf(path: Path, t: np.ndarray, columns: dict[str, np.ndarray], units: 
             comment=sources.get(name, "")))
     mdf = asammdf.MDF(version="4.10")
     try:
-        mdf.header.comment = ("<HDcomment><TX>" + escape(json.dumps(provenance, sort_keys=True))
-                              + "</TX></HDcomment>")
+        text = json.dumps(provenance, sort_keys=True)
+        text = text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")  # (XML)
+        mdf.header.comment = f"<HDcomment><TX>{text}</TX></HDcomment>"
         if signals:
             mdf.append(signals, acq_name=str(provenance.get("diagram", "")), common_timebase=True,
                        comment="blockc log")
@@ -92,6 +91,8 @@ def read_mdf(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str], dict]:
 
 def _provenance(comment: str) -> dict:
     """The JSON in the header comment's TX element (asammdf hands the comment back as XML)."""
+    from xml.etree import ElementTree  # (here: a warm start that writes no .mf4 skips it)
+
     try:
         text = ElementTree.fromstring(comment).findtext("TX") if comment.startswith("<") \
             else comment
