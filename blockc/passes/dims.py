@@ -233,7 +233,16 @@ class _Query:
         e = self.node.inputs.get(name)
         if e is None:
             e = self.node.params.get(name)
-        return UNKNOWN if e is None else self.inference.expr(e)
+        if e is None:
+            return UNKNOWN
+        if not self.strict and name not in self.node.arg_spans and isinstance(e, Literal) \
+                and e.dim is None:
+            # an argument not given: its default is no bare number of the user's (which may be
+            # of any dimension here), but a block's neutral value (a gain of 1: a number; a
+            # bound of 0 or inf: anything). (In a strict file every bare number is a number.)
+            value = float(e.value)
+            return FREE if value == 0 or math.isinf(value) else WILD
+        return self.inference.expr(e)
 
     def array(self, name: str) -> D:
         if name not in self.node.statics:

@@ -340,3 +340,13 @@ def test_a_strict_parameter_of_zero_is_zero_of_any_dimension() -> None:
 def test_a_block_called_inside_as_is_not_checked_either() -> None:
     ir, _ = check_text("diagram d\n  x = INT(1 kg/s)\n  h = LAG(1 m + x, 1 ms) as W\nend\n")
     assert ir.dims["h"] == dim("W")
+
+
+def test_an_argument_left_to_its_default_is_a_neutral_number() -> None:
+    """LAG's default gain (1) is a number, so the lag of a pressure is a pressure, also where
+    bare numbers are free; a bare gain the user writes may still be of any dimension."""
+    ir, _ = check_text("diagram d\n  y = LAG(1 bar, 1 ms)\n  g = LAG(1 bar, 1 ms, gain = 2)\n"
+                       "end\n")
+    assert ir.dims["y"] == dim("Pa") and ir.dims["g"] is None
+    err = one_error("diagram d\n  y = LAG(1 bar, 1 ms)\n  z = y + 1 m\nend\n")
+    assert_says(err, "cannot add a pressure and a length")
