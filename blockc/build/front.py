@@ -20,7 +20,7 @@ from ..codegen.module import GeneratedModule
 from ..codegen.part import PartModule, SystemModule
 from ..errors import BlockcError, SourceText, Span, clip, did_you_mean
 from ..ir import DiagramIR, Schedule
-from ..ir.names import expand_star
+from ..ir.names import expand_star, split_shown
 from ..limits import deep
 from ..units import Quantity, display_unit, shown_in
 from ..version import __version__, build_id
@@ -129,7 +129,7 @@ def _resolve_logs(ir: DiagramIR, request: tuple[str, ...] | None
     if request is not None:
         labels, names, units = [], [], []
         for text in request:
-            label, _, unit = (part.strip() for part in text.partition(" in "))
+            label, unit = split_shown(text)
             for one in expand_star(label, ir.signals):
                 name = ir.resolve(one)
                 if name is None:

@@ -11,6 +11,7 @@ mismatch can say why each side is what it is. The rules here are the ones every 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -78,10 +79,13 @@ def _mismatch(message: str, span: Span, a: D, b: D, sides: tuple[str, str]) -> B
     return BlockcError(message, span, notes)
 
 
-def same(items: list[tuple[str, D]], span: Span, word: str) -> D:
+def same(items: list[tuple[str, D]], span: Span, word: str,
+         mismatch: Callable[[str, D, str, D], BlockcError] | None = None) -> D:
     """The common dimension of operands that must agree (`+`, a comparison, LIMIT's u, lo and
-    hi); a located error naming both sides when two known ones differ. A wild operand agrees
-    with anything; the result is the first known one, else wild if all are wild, else unknown."""
+    hi); a located error naming both sides when two known ones differ (`mismatch` makes it, of
+    the two sides' labels and dimensions, else `cannot <word> a ... and a ...` at `span`). A
+    wild operand agrees with anything; the result is the first known one (the one with the
+    angle, if the known ones differ in it), else wild if all are wild, else unknown."""
     first: tuple[str, D] | None = None
     for side, d in items:
         if d.dim is None:
@@ -90,6 +94,8 @@ def same(items: list[tuple[str, D]], span: Span, word: str) -> D:
             first = (side, d)
         elif not agrees(d.dim, first[1].dim):
             a_side, a = first
+            if mismatch is not None:
+                raise mismatch(a_side, a, side, d)
             raise _mismatch(f"cannot {word} {a.named()} and {d.named()}", span, a, d,
                             (a_side, side))
         elif carries_angle(d.dim, first[1].dim):
@@ -115,7 +121,8 @@ def _from(dim: Dim, a: D, b: D, origin: Span | None) -> D:
     return D(dim, False, origin or source.origin, source.why)
 
 
-def times(a: D, b: D, origin: Span | None = None) -> D:
+def _factors(a: D, b: D, combine, origin: Span | None) -> D:
+    """A product's or a quotient's dimension (`combine` the Dims' operator)."""
     if a.free or b.free:
         return FREE
     if a.wild and b.wild:
@@ -123,18 +130,15 @@ def times(a: D, b: D, origin: Span | None = None) -> D:
     fa, fb = _as_factor(a), _as_factor(b)
     if fa is None or fb is None:
         return UNKNOWN
-    return _from(fa * fb, a, b, origin)
+    return _from(combine(fa, fb), a, b, origin)
+
+
+def times(a: D, b: D, origin: Span | None = None) -> D:
+    return _factors(a, b, Dim.__mul__, origin)
 
 
 def over(a: D, b: D, origin: Span | None = None) -> D:
-    if a.free or b.free:
-        return FREE
-    if a.wild and b.wild:
-        return WILD
-    fa, fb = _as_factor(a), _as_factor(b)
-    if fa is None or fb is None:
-        return UNKNOWN
-    return _from(fa / fb, a, b, origin)
+    return _factors(a, b, Dim.__truediv__, origin)
 
 
 def power(base: D, exponent: float | None, span: Span) -> D:

@@ -10,7 +10,8 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable
 
-__all__ = ["STAR", "expand_star", "matches_star", "split_part", "of_part", "with_part"]
+__all__ = ["STAR", "expand_star", "matches_star", "split_part", "of_part", "with_part",
+           "split_shown"]
 
 STAR = "[*]"
 
@@ -35,6 +36,12 @@ def expand_star(pattern: str, names: Iterable[str]) -> list[str]:
     found = sorted((tuple(int(g) for g in m.groups()), name)
                    for name in names if (m := rx.match(name)))
     return [name for _, name in found] or [pattern]
+
+
+def split_shown(entry: str) -> tuple[str, str]:
+    """(name, unit) of a log request's entry: `plant.p in bar`, or a name alone (unit '')."""
+    name, _, unit = entry.partition(" in ")
+    return name.strip(), unit.strip()
 
 
 def split_part(name: str) -> tuple[str, str]:

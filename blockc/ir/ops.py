@@ -180,6 +180,11 @@ def _function(name: str, arity: int, fold, helper: str, dims: DimRule) -> Operat
                     dims)
 
 
+def _unary(name: str, fold, helper: str, accepts: tuple[Dim, ...], gives: Dim) -> Operator:
+    """A function of one argument of `accepts` (sin of an angle or a number), giving `gives`."""
+    return _function(name, 1, fold, helper, _of(name, accepts, gives))
+
+
 _NUMBER = (DIMENSIONLESS,)
 _ANGLE_OR_NUMBER = (ANGLE, DIMENSIONLESS)
 
@@ -187,20 +192,20 @@ _ANGLE_OR_NUMBER = (ANGLE, DIMENSIONLESS)
 # how the dimensions go). A helper `math.x` is the math module's own (the generated module
 # imports math).
 FUNCTIONS: dict[str, Operator] = {f.name: f for f in (
-    _function("sin", 1, ieee.sin_, "sin_", _of("sin", _ANGLE_OR_NUMBER, DIMENSIONLESS)),
-    _function("cos", 1, ieee.cos_, "cos_", _of("cos", _ANGLE_OR_NUMBER, DIMENSIONLESS)),
-    _function("tan", 1, ieee.tan_, "tan_", _of("tan", _ANGLE_OR_NUMBER, DIMENSIONLESS)),
-    _function("asin", 1, ieee.asin_, "asin_", _of("asin", _NUMBER, ANGLE)),
-    _function("acos", 1, ieee.acos_, "acos_", _of("acos", _NUMBER, ANGLE)),
-    _function("atan", 1, math.atan, "math.atan", _of("atan", _NUMBER, ANGLE)),
+    _unary("sin", ieee.sin_, "sin_", _ANGLE_OR_NUMBER, DIMENSIONLESS),
+    _unary("cos", ieee.cos_, "cos_", _ANGLE_OR_NUMBER, DIMENSIONLESS),
+    _unary("tan", ieee.tan_, "tan_", _ANGLE_OR_NUMBER, DIMENSIONLESS),
+    _unary("asin", ieee.asin_, "asin_", _NUMBER, ANGLE),
+    _unary("acos", ieee.acos_, "acos_", _NUMBER, ANGLE),
+    _unary("atan", math.atan, "math.atan", _NUMBER, ANGLE),
     _function("atan2", 2, math.atan2, "math.atan2", _atan2),
-    _function("sinh", 1, ieee.sinh_, "sinh_", _of("sinh", _NUMBER, DIMENSIONLESS)),
-    _function("cosh", 1, ieee.cosh_, "cosh_", _of("cosh", _NUMBER, DIMENSIONLESS)),
-    _function("tanh", 1, math.tanh, "math.tanh", _of("tanh", _NUMBER, DIMENSIONLESS)),
-    _function("exp", 1, ieee.exp_, "exp_", _of("exp", _NUMBER, DIMENSIONLESS)),
-    _function("log", 1, ieee.log_, "log_", _of("log", _NUMBER, DIMENSIONLESS)),
-    _function("ln", 1, ieee.log_, "log_", _of("ln", _NUMBER, DIMENSIONLESS)),
-    _function("log10", 1, ieee.log10_, "log10_", _of("log10", _NUMBER, DIMENSIONLESS)),
+    _unary("sinh", ieee.sinh_, "sinh_", _NUMBER, DIMENSIONLESS),
+    _unary("cosh", ieee.cosh_, "cosh_", _NUMBER, DIMENSIONLESS),
+    _unary("tanh", math.tanh, "math.tanh", _NUMBER, DIMENSIONLESS),
+    _unary("exp", ieee.exp_, "exp_", _NUMBER, DIMENSIONLESS),
+    _unary("log", ieee.log_, "log_", _NUMBER, DIMENSIONLESS),
+    _unary("ln", ieee.log_, "log_", _NUMBER, DIMENSIONLESS),
+    _unary("log10", ieee.log10_, "log10_", _NUMBER, DIMENSIONLESS),
     _function("sqrt", 1, ieee.sqrt_, "sqrt_", _sqrt),
     _function("abs", 1, abs, "abs", _keep), _function("sign", 1, ieee.sign_, "sign_", _condition),
     _function("floor", 1, ieee.floor_, "floor_", _keep),

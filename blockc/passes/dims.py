@@ -38,7 +38,7 @@ from ..ir import (
     Un,
     signals_in,
 )
-from ..ir.dims import FREE, UNKNOWN, WILD, D, agrees, carries_angle, dimensionless, known, same
+from ..ir.dims import FREE, UNKNOWN, WILD, D, agrees, dimensionless, known, same
 from ..ir.ops import STATED, operator_of
 from ..units import Dim
 
@@ -260,33 +260,20 @@ class _Query:
                 where, "a table file's numbers")
         if not self.inference.strict(where):
             return FREE
-        return dimensionless(self.node.arg_spans.get(name, self.node.span),
-                             f"{name} has no unit, in strict mode")
+        return dimensionless(where, f"{name} has no unit, in strict mode")
 
     def agree(self, *items: str | tuple[str, D]) -> D:
         named = [(f"'{i}'", self.arg(i)) if isinstance(i, str) else i for i in items]
-        first = None
-        for label, d in named:
-            if d.dim is None:
-                continue
-            if first is None:
-                first = (label, d)
-            elif not agrees(d.dim, first[1].dim):
-                a_label, a = first
-                notes = [n for n in (a.note(a_label), d.note(label)) if n is not None]
-                span = self._span_of(label)
-                raise BlockcError(f"{self.node.kind}: {a_label} is {a.named()}, but {label} "
-                                  f"is {d.named()}; they must have one dimension", span,
-                                  notes or [Note(f"in '{self.node.name}'", self.node.span)])
-            elif carries_angle(d.dim, first[1].dim):
-                first = (label, d)
+        common = same(named, self.node.span, "combine", self._mismatch)
         if not self.inference.guess and any(d.dim is None and not d.wild for _, d in named):
-            return UNKNOWN
-        if first is not None:
-            return first[1]
-        if all(d.wild for _, d in named):
-            return FREE if any(d.free for _, d in named) else WILD
-        return UNKNOWN
+            return UNKNOWN  # (the known ones agree; the rest is not known yet)
+        return common
+
+    def _mismatch(self, a_label: str, a: D, label: str, d: D) -> BlockcError:
+        notes = [n for n in (a.note(a_label), d.note(label)) if n is not None]
+        return BlockcError(f"{self.node.kind}: {a_label} is {a.named()}, but {label} is "
+                           f"{d.named()}; they must have one dimension", self._span_of(label),
+                           notes or [Note(f"in '{self.node.name}'", self.node.span)])
 
     def _span_of(self, label: str):
         name = label.strip("'")

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..build.front import UnknownLogSignal
 from ..errors import BlockcError, SimulationError
-from ..ir.names import matches_star, of_part, split_part
+from ..ir.names import matches_star, of_part, split_part, split_shown
 from ..results import Result
 from ..results.plot import read_units
 from .load import Scenario, located_log_error
@@ -187,7 +187,7 @@ def _merge(ctl: Result, plant: dict[str, np.ndarray], scn: Scenario,
                               f"{len(plant[time_column])}: the run did not complete", None, ctl)
     names, columns, units = [], [ctl.t[:rows]], {}
     for n in scn.log:
-        part, own = split_part(n.partition(" in ")[0].strip())  # (the unit: in its side's log)
+        part, own = split_part(split_shown(n)[0])  # (the unit: in its side's own log)
         if part == "ctl":
             matched = [m for m in ctl.names if matches_star(own, m)]
             columns += [ctl[m][:rows] for m in matched]

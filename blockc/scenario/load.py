@@ -19,6 +19,7 @@ import yaml
 from ..backends import BACKENDS
 from ..build.front import UnknownLogSignal
 from ..errors import BlockcError, CompileErrors, Note, Span, clip, did_you_mean
+from ..ir.names import split_shown
 from ..limits import MAX_FRAMES
 from ..syntax.source import check_path
 from ..syntax.yamldoc import AnyKey, YamlDoc, node_span
@@ -237,7 +238,7 @@ def load(path: str | Path) -> Scenario:
     if not isinstance(log, list) or not log or not all(isinstance(s, str) for s in log):
         raise doc.fail(get["log"], "'log' must be a list of signal names")
     # (by the signal's name: an entry may say the unit it is shown in, `plant.p in bar`)
-    log_spans = {item.value.partition(" in ")[0].strip(): node_span(str(doc.path), item)
+    log_spans = {split_shown(item.value)[0]: node_span(str(doc.path), item)
                  for item in get["log"].value if isinstance(item, yaml.ScalarNode)}
     disconnect = doc.value(get["disconnect"]) if "disconnect" in get else []
     if not isinstance(disconnect, list) or not all(isinstance(s, str) for s in disconnect):

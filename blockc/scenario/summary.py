@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..ir.names import split_shown
 from ..results import Result
 from ..units import ENERGY, parse_unit, unit_factor
 from .load import Scenario
@@ -110,7 +111,7 @@ def composite(scn: Scenario, results: dict[int, Result]) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    sig = scn.plot_signal or scn.log[0].partition(" in ")[0].strip()  # (a log entry's unit)
+    sig = scn.plot_signal or split_shown(scn.log[0])[0]
     first = next(iter(results.values()))
     unit = first.units.get(sig, "")
     fig, ax = plt.subplots(figsize=(9, 5), dpi=100)
