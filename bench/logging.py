@@ -1,11 +1,15 @@
-"""Write time and file size of the torque ramp's log as NPZ, CSV and MDF4 (compressed and not).
+"""Write time and file size of the torque ramp's log as NPZ, CSV and MDF4 (compressed and not),
+and the run's wall time with its MDF4 log written as it goes against the run in memory.
 
-One run of the paper's system (the scenario's parameters and log list, decimation 10: 1 ms rows)
-for `--duration` simulated seconds; then its log written in each format, the formats
-interleaved over `--reps` rounds in this one process, each write timed alone. Printed: the
-median write time, the file size, and both against the NPZ's.
+One run of the paper's system (the scenario's parameters and log list, decimation 10: 1 ms rows,
+or `--decimate`) for `--duration` simulated seconds; then its log written in each format, the
+formats interleaved over `--reps` rounds in this one process, each write timed alone. Printed:
+the median write time, the file size, and both against the NPZ's. Then, interleaved over the
+same rounds, two whole runs timed from the call to the file on disk: `run()` in memory then
+`save()` as NPZ, and `run(out=...mf4)`, the MDF4 log written in stretches during the run
+(Program.run's default stretch, 2 MiB of rows, or `--chunk-rows`), compressed at its close.
 
-    python bench/logging.py [--duration 60] [--reps 3]
+    python bench/logging.py [--duration 60] [--reps 3] [--decimate 10] [--chunk-rows N]
 """
 
 from __future__ import annotations
@@ -30,6 +34,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds")
     ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--decimate", type=int, default=None, help="the scenario's (10) if not given")
+    ap.add_argument("--chunk-rows", type=int, default=None, help="rows a stretch of the run")
     args = ap.parse_args(argv)
 
     import blockc
@@ -39,8 +45,9 @@ def main(argv: list[str] | None = None) -> int:
     scn = scenario.load(ROOT / "scenarios" / "torque_ramp.yaml")
     program = blockc.compile_system(scn.plant, scn.controller, log=scn.log)
     params = {**scn.params, scn.seed_param: scn.seeds[0]}
+    decimate = args.decimate or scn.decimate
     t0 = time.perf_counter()
-    r = program.run(args.duration, params=params, decimate=scn.decimate)
+    r = program.run(args.duration, params=params, decimate=decimate)
     run_s = time.perf_counter() - t0
     rows, cols = r.data.shape
     print(f"log: {rows} rows x {cols} columns ({r.data.nbytes / 1e6:.1f} MB in memory), "
@@ -72,6 +79,31 @@ def main(argv: list[str] | None = None) -> int:
     for name in writers:
         t, s = statistics.median(times[name]), sizes[name]
         print(f"{name:18} {t:8.3f} {t / base_t:7.2f} {s / 1e6:8.2f} {s / base_s:7.2f}")
+
+    def in_memory(path: Path) -> None:
+        program.run(args.duration, params=params, decimate=decimate).save(path)
+
+    def as_it_goes(path: Path) -> None:
+        program.run(args.duration, params=params, decimate=decimate, out=path,
+                    chunk_rows=args.chunk_rows)
+
+    runs = {"run, then save .npz": (".npz", in_memory),
+            "run writing .mf4": (".mf4", as_it_goes)}
+    walls: dict[str, list[float]] = {k: [] for k in runs}
+    with tempfile.TemporaryDirectory() as tmp:
+        for rep in range(args.reps):
+            for name, (suffix, run) in runs.items():
+                path = Path(tmp) / f"run{rep}{suffix}"
+                t0 = time.perf_counter()
+                run(path)
+                walls[name].append(time.perf_counter() - t0)
+                path.unlink()
+    ratios = [b / a for a, b in zip(*walls.values(), strict=True)]
+    print(f"{'whole run':22} {'wall s (median)':>15}")
+    for name, w in walls.items():
+        print(f"{name:22} {statistics.median(w):15.3f}")
+    print(f"ratio, .mf4 as it goes / in memory + .npz: median of {len(ratios)} pairs "
+          f"{statistics.median(ratios):.3f} (each pair: {', '.join(f'{x:.3f}' for x in ratios)})")
     return 0
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
@@ -26,9 +27,10 @@ from .build.cache import (
     record_compile_time,
 )
 from .build.front import Compiled, Options, compile_front
-from .build.parts import SystemKernel
+from .build.kernel import KernelRun
+from .build.parts import SystemKernel, SystemRun
 from .build.sources import Source, SystemSource
-from .codegen.hooks import SIM_HOOKS, KernelHooks
+from .codegen.hooks import COMPLETED, SIM_HOOKS, KernelHooks
 from .codegen.image import log_addresses
 from .codegen.module import GeneratedModule
 from .codegen.part import SystemModule
@@ -38,6 +40,7 @@ from .ir import CHECK_FINITE, DiagramIR, Schedule
 from .ir.names import split_part
 from .limits import MAX_FRAMES, deep
 from .results import Result
+from .results.writers import LogWriter, open_log
 from .units import Quantity, quantity, seconds
 
 __all__ = ["Program", "Result", "compile_file", "compile_string", "compile_system"]
@@ -161,31 +164,20 @@ class Program:
 
     def _warm_up(self) -> None:
         """Compile (or load) the kernel now: a call of no frames, with arrays of its types."""
-        self.call_kernel(self._P, float(self.ir.frame), 0, 1,
-                         np.empty((1, len(self.log_names) + 1)), np.zeros(self.image_size),
-                         np.zeros(self.image_size), self.hooks.idle_args(),
-                         self._profile_arrays())
+        run = self.start_run(self._P, float(self.ir.frame), np.zeros(self.image_size),
+                             np.zeros(self.image_size), self.hooks.idle_args(),
+                             self._profile_arrays())
+        run.call(0, 0, 1, np.empty((1, len(self.log_names) + 1)))
 
-    def call_kernel(self, P: np.ndarray, h: float, n_frames: int, decimate: int,
-                    LOG: np.ndarray, IN: np.ndarray, OUT: np.ndarray, extra: tuple = (),
-                    counters: tuple = ()) -> tuple[int, int, int, np.ndarray, float]:
-        """One call of the kernel: (frames done, rows logged, status, CHK, wall time of the
-        call alone). The arguments every backend gives it are made here (KERNEL_ARGS), a
-        backend's own are `extra`."""
-        g = self.generated
+    def start_run(self, P: np.ndarray, h: float, IN: np.ndarray, OUT: np.ndarray,
+                  extra: tuple = (), counters: tuple = ()) -> KernelRun | SystemRun:
+        """A run of the kernel, which `call(k0, n_frames, decimate, LOG)` runs frames of (one
+        call, or several that resume each other). The arguments every backend gives it are
+        made here (KERNEL_ARGS), a backend's own are `extra`."""
         if self.system is not None:  # (the sim backend's only argument: its stop flag)
-            t0 = time.perf_counter()
-            done, n_log, status, CHK = self.system.call(P, h, n_frames, decimate, LOG, self._LI,
-                                                        IN, OUT, *extra)
-            return done, n_log, status, CHK, time.perf_counter() - t0
-        assert isinstance(g, GeneratedModule)
-        CHK = np.zeros(max(1, len(g.checks)))
-        SIG = np.zeros(g.image.size)  # the signal image the log reads (codegen/image.py)
-        t0 = time.perf_counter()
-        done, n_log, status = self.kernel(P, g.table_data, g.int_data, float(h),
-                                          int(n_frames), int(decimate), LOG, self._LI, SIG,
-                                          IN, OUT, CHK, *extra, *counters)
-        return done, n_log, status, CHK, time.perf_counter() - t0
+            return self.system.start(P, h, self._LI, IN, OUT, *extra)
+        assert isinstance(self.generated, GeneratedModule)
+        return KernelRun(self.kernel, self.generated, P, h, self._LI, IN, OUT, extra, counters)
 
     def _profile_arrays(self) -> tuple[np.ndarray, ...]:
         """A profiled kernel's counters (cycles and marks per section), zeroed; else none."""
@@ -325,14 +317,18 @@ class Program:
     def run(self, duration: float | str, *, frame: float | str | None = None,
             params: Mapping[str, ParamValue] | None = None, decimate: int = 1,
             inputs: Mapping[str, float | bool] | None = None,
-            link: Backend | None = None, backend: Backend | None = None) -> Result:
+            link: Backend | None = None, backend: Backend | None = None,
+            out: str | Path | None = None, chunk_rows: int | None = None) -> Result:
         """Run from t = 0 to t = duration (inclusive) at the fixed frame; log every `decimate`
         frames. `inputs` holds the input image for the run (`{"AI3": 2.5}`). `link` (an open
         I/O link of the hardware backend, for a program compiled with `hardware=True`)
         exchanges the images with an I/O unit at every frame; without it the run is on the
         sim backend; `backend` is any backend, such as a `SimBackend()` whose `stop()` another
         thread may call to end the run at a frame boundary (`result.run_info.stopped_at`).
-        Raises SimulationError (with `.result` holding the log so far) on a fault."""
+        `out` names a log file (.mf4, .csv, .npz) written as a sim run goes, `chunk_rows` rows
+        at a time (by default 2 MiB of them): the result then holds only the last of those
+        stretches, `result.rows` says how many the file has. Raises SimulationError (with
+        `.result` holding the log so far, and the file written up to there) on a fault."""
         if link is not None and backend is not None:
             raise BlockcError("give run() a link= or a backend=, not both")
         backend = backend or link or SIM
@@ -347,7 +343,7 @@ class Program:
             program = self._recompiled({**self.overrides, **params},
                                        h if h != self.ir.frame else self.options.frame)
             return program.run(duration, frame=frame, params=params, decimate=decimate,
-                               inputs=inputs, backend=backend)
+                               inputs=inputs, backend=backend, out=out, chunk_rows=chunk_rows)
         T = seconds("duration", duration, allow_zero=True)
         if isinstance(decimate, bool) or not isinstance(decimate, int) or \
                 not 1 <= decimate <= MAX_FRAMES:
@@ -359,20 +355,43 @@ class Program:
         n_frames = int(round(T / h)) + 1
         P = self._bind(params) if params else self._P
         rows = (n_frames + decimate - 1) // decimate
-        _check_log_size(rows, len(self.log_names) + 1)
-        LOG = np.empty((rows, len(self.log_names) + 1), dtype=np.float64)
+        columns = len(self.log_names) + 1
+        # a log file of a sim run is written as the run goes, a stretch of rows at a time (a
+        # hardware kernel runs in one call: its link paces every frame of it)
+        stretch = rows if out is None or self.hooks is not SIM_HOOKS else \
+            min(rows, max(1, chunk_rows or _STRETCH_BYTES // (8 * columns)))
+        if stretch == rows:
+            _check_log_size(rows, columns)
+        LOG = np.empty((max(1, stretch), columns), dtype=np.float64)
         IN, OUT = self.input_image(inputs), np.zeros(self.image_size)
-        extra = backend.kernel_args(n_frames, h, LOG)
-        counters = self._profile_arrays()
-        done, n_log, status, CHK, wall = self.call_kernel(P, h, n_frames, decimate, LOG, IN, OUT,
-                                                          extra, counters)
-        result = Result(LOG[:n_log], self.log_labels, h, int(done), wall, self.ir.name,
+        result = Result(LOG[:0], self.log_labels, h, 0, 0.0, self.ir.name,
                         units=dict(zip(self.log_labels, self.log_units, strict=True)))
         result.sources = self._sources()
         result.provenance_of = lambda: self._provenance(params)
+        log = open_log(out, result) if out is not None else None
+        try:
+            extra = backend.kernel_args(n_frames, h, LOG)
+            counters = self._profile_arrays()
+            run = self.start_run(P, h, IN, OUT, extra, counters)
+            call = _run_in_stretches(run, n_frames, decimate, LOG, stretch, log)
+        except BaseException:
+            if log is not None:  # the rows so far are kept, if the file can still be written
+                try:
+                    log.close()
+                except Exception:
+                    log.abandon()
+            raise
+        done, status, CHK = call.done, call.status, call.CHK
+        result.data, result.frames, result.wall_time = LOG[:call.rows], done, call.wall
+        result.rows = call.total_rows
         result.outputs = self._output_channels(OUT)
         result.profile = counters  # (cycles, marks) per section of a profiled kernel, else ()
-        backend.finish(result, int(status))
+        try:
+            backend.finish(result, int(status))
+        finally:  # (a hardware run's report goes beside its file, even when finish raises)
+            if log is not None:
+                log.close(result.run_info)
+                result.file = log.path
         if status >= 0:
             check = self.generated.checks[int(np.flatnonzero(~np.isfinite(CHK))[0])]
             if check.what == "output":  # (--check-finite all) its value at t_k, now logged
@@ -447,6 +466,42 @@ def listing(path: str | Path, params: Mapping[str, ParamValue] | None = None, *,
                       hooks=_hardware_hooks() if hardware else SIM_HOOKS)
     return compile_front(Path(path), {k: quantity(k, v) for k, v in (params or {}).items()},
                          options)
+
+
+_STRETCH_BYTES = 2 << 20  # the log of one call of a run that writes its file as it goes
+
+
+@dataclass(frozen=True)
+class _Ran:
+    """A run's calls, summed: the last call's, with the rows and the kernel's time of all."""
+
+    done: int
+    rows: int  # logged by the last call (in LOG)
+    total_rows: int
+    status: int
+    CHK: np.ndarray
+    wall: float
+
+
+def _run_in_stretches(run: KernelRun | SystemRun, n_frames: int, decimate: int,
+                      LOG: np.ndarray, stretch: int, log: LogWriter | None) -> _Ran:
+    """Run every frame in calls of `stretch` logged rows each (one call if that is the whole
+    log), each call's rows handed to `log` before the next overwrites them."""
+    k = total = 0
+    wall = 0.0
+    while True:
+        # a whole number of decimation periods a call: each starts on a logged frame
+        end = min(n_frames, k + stretch * decimate)
+        call = run.call(k, end, decimate, LOG)
+        wall += call.wall
+        total += call.rows
+        if log is not None:
+            log.append(LOG[:call.rows])
+        k = call.done
+        if call.status != COMPLETED or k >= n_frames:
+            return _Ran(k, call.rows, total, call.status, call.CHK, wall)
+        if not np.isnan(LOG[0, 0]):
+            LOG[:, 0] = np.nan  # (a watched run's progress reads the time column: unwritten)
 
 
 def _check_log_size(rows: int, columns: int) -> None:

@@ -47,20 +47,23 @@ class SimBackend:
         self.flag = np.zeros(1, dtype=np.int64)  # read by the kernel at each frame
         self.watched = watched  # whether `simulated()` follows the runs
         self._log: np.ndarray | None = None  # the log of the run being watched
-
+        self._seen = 0.0  # the latest time seen in it (a run in stretches rewrites the log)
 
     def simulated(self) -> float:
         """The time of the last row the watched run has logged (0 before the first)."""
         times = self._log[:, 0] if self._log is not None else np.empty(0)
         # rows are written in order: the written ones are a prefix, the first NaN ends it
         done = int(np.searchsorted(np.isnan(times), True)) if len(times) else 0
-        return float(times[done - 1]) if done else 0.0
+        if done:
+            self._seen = max(self._seen, float(times[done - 1]))
+        return self._seen
 
     def kernel_args(self, n_frames: int, frame: float, log: np.ndarray
                     ) -> tuple[np.ndarray, ...]:
         if self.watched:  # progress read from the log: its time column is NaN until written,
             log[:, 0] = np.nan  # so nothing is added to the frame
             self._log = log
+            self._seen = 0.0
         return (self.flag,)
 
     def stop(self) -> None:

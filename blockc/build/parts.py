@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -20,10 +21,10 @@ import numpy as np
 from ..codegen.part import SystemModule
 from ..runtime.part_abi import ARRAYS, CARRIED_DTYPES, CTX
 from .cache import import_generated, is_compiled, write_generated
+from .kernel import NUMPY_DTYPES, Call
 
-__all__ = ["SystemKernel"]
+__all__ = ["SystemKernel", "SystemRun"]
 
-_NUMPY = {"f8": np.float64, "i8": np.int64, "u8": np.uint64, "b1": np.bool_}
 
 # what a compiling process runs: import the module (numba compiles and caches its part)
 _COMPILE = ("import sys\n"
@@ -33,7 +34,7 @@ _COMPILE = ("import sys\n"
 
 
 class SystemKernel:
-    """The parts of a system, loaded; `call` runs them as one kernel would."""
+    """The parts of a system, loaded; a `SystemRun` of them runs as one kernel would."""
 
     def __init__(self, system: SystemModule, image_size: int):
         self.system = system
@@ -81,46 +82,66 @@ class SystemKernel:
         self.functions = np.array([import_generated(path).part.address for path in self.paths],
                                   dtype=np.int64)
 
-    def call(self, P: np.ndarray, h: float, n_frames: int, decimate: int, LOG: np.ndarray,
-             LI: list[np.ndarray], IN: np.ndarray, OUT: np.ndarray, STOP: np.ndarray
-             ) -> tuple[int, int, int, np.ndarray]:
-        """Run the parts: (frames done, rows logged, status, CHK), as a merged kernel."""
-        from ..runtime.parts import run_parts_
-
+    def start(self, P: np.ndarray, h: float, LI: list[np.ndarray], IN: np.ndarray,
+              OUT: np.ndarray, STOP: np.ndarray) -> SystemRun:
+        """A run of the parts: their memory, which `SystemRun.call` runs frames on."""
         assert self.functions is not None, "load() first"
-        system = self.system
-        CHK = np.zeros(max(1, len(system.checks)))
-        H = np.array([float(h)])
-        P = np.ascontiguousarray(P, dtype=np.float64)
-        keep: list[np.ndarray] = []  # every array a context points into, alive for the call
+        return SystemRun(self, P, h, LI, IN, OUT, STOP)
+
+
+class SystemRun:
+    """The memory of one run of a system's parts (their contexts, arrays and carried values),
+    kept from one call of the loop to the next: a run in several calls resumes where the last
+    one ended."""
+
+    def __init__(self, kernel: SystemKernel, P: np.ndarray, h: float, LI: list[np.ndarray],
+                 IN: np.ndarray, OUT: np.ndarray, STOP: np.ndarray):
+        system = kernel.system
+        self.STOP = STOP
+        self.kernel = kernel
+        self.CHK = np.zeros(max(1, len(system.checks)))
+        self.H = np.array([float(h)])
+        self.P = np.ascontiguousarray(P, dtype=np.float64)
+        self.IN, self.OUT = IN, OUT
+        self.countdown = np.zeros(1, dtype=np.int64)
+        self.keep: list[np.ndarray] = []  # every array a context points into, alive for the run
 
         def address(a: np.ndarray) -> int:
-            keep.append(a)
+            self.keep.append(a)
             return a.ctypes.data
 
-        CTXS = np.zeros((len(system.parts), self.width), dtype=np.int64)
+        self.CTXS = CTXS = np.zeros((len(system.parts), kernel.width), dtype=np.int64)
         for p, (_, module) in enumerate(system.parts):
             row = CTXS[p]
-            row[CTX["P"]] = P.ctypes.data + 8 * system.slot_offsets[p]
+            row[CTX["P"]] = self.P.ctypes.data + 8 * system.slot_offsets[p]
             row[CTX["TD"]] = address(module.table_data)
             row[CTX["TI"]] = address(module.int_data)
             row[CTX["SIG"]] = address(np.zeros(max(1, module.image.size)))
             row[CTX["IN"]], row[CTX["OUT"]] = IN.ctypes.data, OUT.ctypes.data
-            row[CTX["LOG"]] = LOG.ctypes.data
             row[CTX["LI"]] = address(LI[p])
-            row[CTX["CHK"]] = CHK.ctypes.data + 8 * system.check_offsets[p]
-            row[CTX["H"]] = H.ctypes.data
+            row[CTX["CHK"]] = self.CHK.ctypes.data + 8 * system.check_offsets[p]
+            row[CTX["H"]] = self.H.ctypes.data
             for dtype in CARRIED_DTYPES:
                 row[CTX["X" + dtype]] = address(np.zeros(max(1, module.carried[dtype]),
-                                                         dtype=_NUMPY[dtype]))
-            row[CTX["image_size"]] = self.image_size
-            row[CTX["log_rows"]], row[CTX["log_columns"]] = LOG.shape
+                                                         dtype=NUMPY_DTYPES[dtype]))
+            row[CTX["image_size"]] = kernel.image_size
             row[CTX["log_signals"]] = LI[p].shape[0]
             for j, sym in enumerate(module.arrays):
-                row[ARRAYS + j] = address(np.zeros(sym.shape, dtype=_NUMPY[sym.dtype]))
-        done, n_log, status = run_parts_(self.functions, CTXS, float(h), int(n_frames),
-                                         int(decimate), LOG, self.links, IN, OUT, STOP)
-        return done, n_log, status, CHK
+                row[ARRAYS + j] = address(np.zeros(sym.shape, dtype=NUMPY_DTYPES[sym.dtype]))
+
+    def call(self, k0: int, n_frames: int, decimate: int, LOG: np.ndarray) -> Call:
+        """Frames k0 to n_frames - 1, logged from row 0 of LOG, as a merged kernel's call."""
+        from ..runtime.parts import run_parts_
+
+        CTXS = self.CTXS
+        CTXS[:, CTX["LOG"]] = LOG.ctypes.data
+        CTXS[:, CTX["log_rows"]], CTXS[:, CTX["log_columns"]] = LOG.shape
+        t0 = time.perf_counter()
+        done, n_log, status = run_parts_(self.kernel.functions, CTXS, float(self.H[0]),
+                                         int(k0), int(n_frames), int(decimate), LOG,
+                                         self.kernel.links, self.IN, self.OUT, self.STOP,
+                                         self.countdown)
+        return Call(done, n_log, status, self.CHK, time.perf_counter() - t0)
 
 
 def _compile_process(path: Path) -> subprocess.Popen:

@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from ..errors import BlockcError, SimulationError
-from ..results.result import LOG_SUFFIXES
+from ..results.writers import LOG_SUFFIXES
 from .options import log_list, pairs, set_pairs
 
 __all__ = ["check", "run", "rig", "profile", "codegen", "dump", "plot", "blocks"]
@@ -75,9 +75,9 @@ def run(args: argparse.Namespace) -> int:
     sim = SimBackend(watched=not args.quiet)
     shown = RunProgress(program.ir.name, duration, sim.simulated) if not args.quiet else None
     try:
-        outcome = run_stoppable(
+        outcome = run_stoppable(  # (the log file written as the run goes)
             lambda: program.run(duration, frame=args.frame, decimate=args.decimate,
-                                inputs=inputs, backend=sim), sim.stop, shown)
+                                inputs=inputs, backend=sim, out=args.out), sim.stop, shown)
     finally:
         if shown is not None:
             shown.end()
@@ -85,11 +85,8 @@ def run(args: argparse.Namespace) -> int:
         result = outcome.get()
     except SimulationError as exc:
         if args.out:
-            exc.result.save(args.out)
-            print(f"wrote {args.out} ({len(exc.result)} rows up to the fault)", file=sys.stderr)
+            print(f"wrote {args.out} ({exc.result.rows} rows up to the fault)", file=sys.stderr)
         raise
-    if args.out:
-        result.save(args.out)
     if outcome.signal:
         return _stopped(args, result, outcome.signal)
     if not args.quiet:
@@ -104,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
                 for n in result.names[:8])
             print(f"at t = {result.t[-1]:g} s: {finals}")
         if args.out:
-            print(f"wrote {args.out} ({len(result)} rows, {len(result.names) + 1} columns)")
+            print(f"wrote {args.out} ({result.rows} rows, {len(result.names) + 1} columns)")
     return 0
 
 
@@ -112,7 +109,7 @@ def _stopped(args: argparse.Namespace, result, name: str) -> int:
     """A run that a signal ended at a frame boundary: what it kept, and 128 + the signal."""
     import signal
 
-    kept = f"; wrote {args.out} ({len(result)} rows)" if args.out else ""
+    kept = f"; wrote {args.out} ({result.rows} rows)" if args.out else ""
     print(f"{result.diagram}: stopped by {name} at t = {result.frames * result.frame:.9g} s "
           f"(frame {result.frames}); the log up to t = "
           f"{(result.frames - 1) * result.frame:.9g} s is kept{kept}", file=sys.stderr)

@@ -7,7 +7,9 @@ a loop over its instances (`layout.py`). See docs/semantics.md for the phases em
 
 from __future__ import annotations
 
+import ast
 import re
+import textwrap
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -16,12 +18,13 @@ import numpy as np
 from ..errors import Span
 from ..ir import DiagramIR, IExpr, Node, Schedule, render
 from ..runtime import HELPERS
+from ..runtime.part_abi import CARRIED_DTYPES
 from ..version import __version__, build_id
 from .emitter import Emitter, safe_comment
 from .exprs import IntTable, SlotTable
 from .hooks import COMPLETED, SIM_HOOKS, KernelHooks
 from .image import SignalImage
-from .layout import Layout, Loop
+from .layout import Layout, Loop, Symbol
 from .methods import ContinuousUpdate
 from .profile import PROFILE_ARGS, Profiler, Section
 
@@ -41,7 +44,11 @@ def fast_math_literal() -> str:
     return "{" + ", ".join(repr(flag) for flag in sorted(FAST_MATH)) + "}"
 
 
-KERNEL_ARGS = ("P", "TD", "TI", "h", "n_frames", "decim", "LOG", "LI", "SIG", "IN", "OUT", "CHK")
+# k0 is the first frame of the call, n_frames the frame it ends before: a run in several calls
+# (Program.run with out=, its log written as it goes) resumes at k0 > 0 from the values the
+# previous call left in the X arrays, one per dtype (`_Gen.carry`).
+KERNEL_ARGS = ("P", "TD", "TI", "h", "k0", "n_frames", "decim", "LOG", "LI", "SIG", "IN", "OUT",
+               "CHK", *(f"X{dtype}" for dtype in CARRIED_DTYPES))
 
 
 @dataclass(frozen=True)
@@ -63,6 +70,7 @@ class GeneratedModule:
     image: SignalImage  # where the log (LI) reads each signal: SIG or a row block
     checks: list[StateCheck] = field(default_factory=list)
     profile: list[Section] = field(default_factory=list)  # a profiled kernel's sections
+    carried: dict[str, int] = field(default_factory=dict)  # dtype -> length of its X array
 
 
 LinesOf = Callable[[Node], list[str]]
@@ -265,6 +273,52 @@ class _Gen:
             e("# outputs to their safe values before stopping")
             e.lines += safe.lines
 
+    # ---- the values carried from one frame to the next (a part's call; a kernel's resumption)
+    def carried(self, init: str, frame: str) -> dict[str, list[str]]:
+        """What the frame reads that the initial code set, by dtype: the values a call must load
+        at entry and store at exit, by name. (The generated frame reads nothing it neither sets
+        nor gets from the initial code: numba would not type it.)"""
+        set_before, _ = _names(init)
+        _, read = _names(frame)
+        local = {"k", "t", "status", "n_log", "log_now", "h"}
+        by_dtype: dict[str, list[str]] = {d: [] for d in CARRIED_DTYPES}
+        for name in sorted((set_before & read) - local):
+            dtype = self.layout.scalars.get(name)
+            if dtype is None:
+                raise AssertionError(f"{self.ir.name}: the carried value {name} was never "
+                                     "declared (Layout.declare)")
+            by_dtype[dtype].append(name)
+        return by_dtype
+
+    @staticmethod
+    def carry(e: Emitter, by_dtype: dict[str, list[str]], store: bool) -> None:
+        """The carried values stored into their arrays (at an exit), or loaded (at entry)."""
+        for dtype, names in by_dtype.items():
+            for j, name in enumerate(names):
+                e(f"X{dtype}[{j}] = {name}" if store else f"{name} = X{dtype}[{j}]")
+
+    def carry_arrays(self, e: Emitter, by_dtype: dict[str, list[str]], store: bool
+                     ) -> dict[str, int]:
+        """Every array the kernel owns, element by element after the carried scalars of its
+        dtype, stored (at exit) or loaded (at entry); the length of each X array."""
+        sizes = {dtype: len(names) for dtype, names in by_dtype.items()}
+        for a in self.layout.arrays():
+            if not isinstance(a, Symbol):
+                continue  # (a row of a block: carried with its block)
+            at = sizes[a.dtype]
+            x = f"X{a.dtype}"
+            if len(a.shape) == 1:
+                e(f"{x}[{at}:{at + a.shape[0]}] = {a.name}" if store else
+                  f"{a.name}[:] = {x}[{at}:{at + a.shape[0]}]")
+            else:
+                rows, cols = a.shape
+                e(f"for j in range({rows}):")
+                e(f"    for m in range({cols}):")
+                e(f"        {x}[{at} + j * {cols} + m] = {a.name}[j, m]" if store else
+                  f"        {a.name}[j, m] = {x}[{at} + j * {cols} + m]")
+            sizes[a.dtype] += int(np.prod(a.shape))
+        return sizes
+
     # ---- the module
     @staticmethod
     def banner(what: str) -> list[str]:
@@ -314,15 +368,22 @@ class _Gen:
         ints = np.array(self.ints.values or [0], dtype=np.int64)
         return GeneratedModule(head.text() + body.text(), list(self.slots.exprs), data, ints,
                                self.layout.image, self._checks,
-                               self.prof.sections if self.prof is not None else [])
+                               self.prof.sections if self.prof is not None else [],
+                               self.carried_sizes)
 
-    def init(self, e: Emitter) -> None:
+    def init(self, e: Emitter) -> Emitter:
+        """The arrays, then the initial states (returned on their own: what they set is what
+        a resumed call loads instead)."""
         self.declare_values()
         arrays = self.layout.allocations()
         if arrays:
             e("# ---- arrays: buffers, and the values of replicated subsystems (one per instance)")
             e(*arrays)
-        self.initial_states(e)
+        states = Emitter()
+        states.level = e.level
+        self.initial_states(states)
+        e.lines += states.lines
+        return states
 
     def declare_values(self) -> None:
         """The values of the tasks and of the integration method, beside the blocks' own."""
@@ -357,20 +418,33 @@ class _Gen:
                         e(f"tev{tid} = 0.0", f"tlast{tid} = 0.0", f"hev{tid} = 0.0")
 
     def loop(self, e: Emitter) -> None:
-        self.init(e)
-        e("n_log = 0", "countdown = 0", f"status = {COMPLETED}", "k = 0")
+        states = self.init(e)
+        e("countdown = 0")
+        loop = Emitter()
+        loop.level = e.level
         prof = self.prof
         if prof is not None:
-            prof.start(e)
-        e("while k < n_frames:")
-        with e.indent():
-            self.frame(e)
+            prof.start(loop)
+        loop("while k < n_frames:")
+        with loop.indent():
+            self.frame(loop)
         if self.hooks.finish:
             # however the run ended (not the warm-up call of no frames): outputs safe first
-            e(f"if k > 0 or status != {COMPLETED}:")
-            with e.indent():
-                self.safe_outputs(e)
-                e(*self.hooks.finish)
+            loop(f"if k > 0 or status != {COMPLETED}:")
+            with loop.indent():
+                self.safe_outputs(loop)
+                loop(*self.hooks.finish)
+        carried = self.carried(states.text(), loop.text())
+        carried["i8"].append("countdown")  # (the decimation goes on across calls)
+        e("if k0 > 0:  # a resumed run: every value as the previous call left it")
+        with e.indent():
+            self.carry(e, carried, store=False)
+            self.carry_arrays(e, carried, store=False)
+        e("n_log = 0", f"status = {COMPLETED}", "k = k0")
+        e.lines += loop.lines
+        e("# ---- what a resumed call starts from")
+        self.carry(e, carried, store=True)
+        self.carried_sizes = self.carry_arrays(e, carried, store=True)
         e("return k, n_log, status")
 
     def frame(self, e: Emitter) -> None:
@@ -441,6 +515,21 @@ def generate(ir: DiagramIR, sched: Schedule, hooks: KernelHooks = SIM_HOOKS,
     compiled for adds (`hooks`); `check_all` checks every real signal at the end of each
     frame, not only the states. What it logs is data (`image.log_addresses`)."""
     return _Gen(ir, sched, hooks, check_all, profile, fast_math).generate()
+
+
+def _names(code: str) -> tuple[set[str], set[str]]:
+    """The names `code` (one block of statements) assigns, and the names it reads anywhere (so
+    a value the frame sets before it reads it may be carried too: a few loads and stores more,
+    never a value lost); a loop's variable counts as neither (it is set where it is used)."""
+    stored: set[str] = set()
+    loaded: set[str] = set()
+    loop_vars: set[str] = set()
+    for node in ast.walk(ast.parse(textwrap.dedent(code))):
+        if isinstance(node, ast.For) and isinstance(node.target, ast.Name):
+            loop_vars.add(node.target.id)
+        elif isinstance(node, ast.Name):
+            (stored if isinstance(node.ctx, ast.Store) else loaded).add(node.id)
+    return stored - loop_vars, loaded - loop_vars
 
 
 def _helper_imports(body: str) -> list[str]:

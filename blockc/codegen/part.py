@@ -13,7 +13,6 @@ memory the caller allocated, given by address in the context (part_abi.py).
 
 from __future__ import annotations
 
-import ast
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,7 +20,7 @@ import numpy as np
 from ..ir import DiagramIR, IExpr, Schedule, render
 from ..ir.names import split_part, with_part
 from ..passes.merge import rename_expr
-from ..runtime.part_abi import ARRAYS, CARRIED_DTYPES, CTX, FRAME, INIT, SAFE
+from ..runtime.part_abi import ARRAYS, CTX, FRAME, INIT, SAFE
 from .emitter import Emitter, safe_comment
 from .hooks import COMPLETED, KernelHooks
 from .image import SignalImage
@@ -89,21 +88,6 @@ class SystemModule:
         return [np.array(r, dtype=np.int64).reshape(-1, 3) for r in rows]
 
 
-def _names(code: str) -> tuple[set[str], set[str]]:
-    """The names `code` (one block of statements) assigns, and the names it reads anywhere (so
-    a value the frame sets before it reads it may be carried too: a few loads and stores more,
-    never a value lost); a loop's variable counts as neither (it is set where it is used)."""
-    stored: set[str] = set()
-    loaded: set[str] = set()
-    loop_vars: set[str] = set()
-    for node in ast.walk(ast.parse(code)):
-        if isinstance(node, ast.For) and isinstance(node.target, ast.Name):
-            loop_vars.add(node.target.id)
-        elif isinstance(node, ast.Name):
-            (stored if isinstance(node.ctx, ast.Store) else loaded).add(node.id)
-    return stored - loop_vars, loaded - loop_vars
-
-
 class _PartGen(_Gen):
     # A fault ends the call (the run stops: the values it would carry are not needed).
     leave_frame = "return status"
@@ -128,10 +112,7 @@ class _PartGen(_Gen):
         self.frame(frame)
         safe = Emitter()
         self.safe_outputs(safe)
-        carried = self._carried(init.text(), frame.text() + safe.text())
-        by_dtype: dict[str, list[str]] = {d: [] for d in CARRIED_DTYPES}
-        for name in carried:
-            by_dtype[self._dtype(name)].append(name)
+        by_dtype = self.carried(init.text(), frame.text() + safe.text())
 
         e = Emitter()
         e(*self.banner(f"part '{self.ir.name}' of a system"),
@@ -157,9 +138,9 @@ class _PartGen(_Gen):
             e(f"if mode == {INIT}:")
             with e.indent():
                 e(*init.lines)
-                self._carry(e, by_dtype, store=True)
+                self.carry(e, by_dtype, store=True)
                 e(f"return {COMPLETED}")
-            self._carry(e, by_dtype, store=False)
+            self.carry(e, by_dtype, store=False)
             e(f"if mode == {SAFE}:")
             with e.indent():
                 e(*safe.lines)
@@ -167,36 +148,12 @@ class _PartGen(_Gen):
             e(f"status = {COMPLETED}", f"n_log = C[{CTX['n_log']}]",
               f"log_now = C[{CTX['log_now']}] != 0")
             e(*frame.lines)
-            self._carry(e, by_dtype, store=True)
+            self.carry(e, by_dtype, store=True)
             e("return status")
         data = np.concatenate(self.tables) if self.tables else np.zeros(1)
         ints = np.array(self.ints.values or [0], dtype=np.int64)
         return PartModule(e.text(), list(self.slots.exprs), data, ints, lay.image, self._checks,
                           arrays, {d: len(v) for d, v in by_dtype.items()})
-
-    # ---- the values carried from frame to frame
-    def _carried(self, init: str, frame: str) -> list[str]:
-        """What the frame reads that the initial code set: the values a call must load at
-        entry and store at exit, by name. (The generated frame reads nothing it neither sets
-        nor gets from the initial code: numba would not type it.)"""
-        set_before, _ = _names(init)
-        _, read = _names(frame)
-        local = {"k", "t", "status", "n_log", "log_now", "h"}
-        return sorted((set_before & read) - local)
-
-    def _dtype(self, name: str) -> str:
-        dtype = self.layout.scalars.get(name)
-        if dtype is None:
-            raise AssertionError(f"part {self.ir.name}: the carried value {name} was never "
-                                 "declared (Layout.declare)")
-        return dtype
-
-    @staticmethod
-    def _carry(e: Emitter, by_dtype: dict[str, list[str]], store: bool) -> None:
-        """The carried values stored into their arrays (at an exit), or loaded (at entry)."""
-        for dtype, names in by_dtype.items():
-            for j, name in enumerate(names):
-                e(f"X{dtype}[{j}] = {name}" if store else f"{name} = X{dtype}[{j}]")
 
     def _views(self, e: Emitter, arrays: list[Symbol], by_dtype: dict[str, list[str]]) -> None:
         """The context, and the arrays every part has, as views of the caller's memory."""

@@ -20,10 +20,11 @@ import numpy as np
 from ..errors import BlockcError
 from ..units import unit_factor
 
-__all__ = ["write_mdf", "read_mdf", "SUFFIX"]
+__all__ = ["MdfWriter", "SUFFIX", "read_mdf", "write_mdf"]
 
 SUFFIX = ".mf4"
 _COMPRESSION = 2  # transposed deflate: the best ratio for float channels
+_BLOCK_BYTES = 1 << 20  # a data block's samples (asammdf's 4 MiB cost 15 MB to close)
 
 
 def _mdf():
@@ -34,29 +35,77 @@ def _mdf():
     return asammdf
 
 
-def write_mdf(path: Path, t: np.ndarray, columns: dict[str, np.ndarray], units: dict[str, str],
-              sources: dict[str, str], provenance: dict, compress: bool = True) -> None:
-    """Write the log (`t` in s, each column SI) as an MDF 4.10 file."""
-    asammdf = _mdf()
-    signals = []
-    for name, values in columns.items():
-        unit = units.get(name, "")
-        factor = unit_factor(unit)
-        signals.append(asammdf.Signal(
-            np.ascontiguousarray(values, dtype=np.float64), t, name=name, unit=unit,
-            conversion=None if factor == 1.0 else {"a": 1.0 / factor, "b": 0.0},
-            comment=sources.get(name, "")))
-    mdf = asammdf.MDF(version="4.10")
-    try:
+class MdfWriter:
+    """An MDF 4.10 log written as the run goes: the first rows make the data group (a channel
+    per signal, in SI with its conversion to the unit it is shown in), later rows extend it.
+    asammdf keeps the samples in a temporary file, not in memory; `close` writes the file,
+    compressed, from it, a data block at a time. `path` is made at once: a file that cannot
+    be written is found before the run."""
+
+    def __init__(self, path: Path, names: list[str], units: dict[str, str],
+                 sources: dict[str, str], provenance: dict, compress: bool = True):
+        path.touch()
+        self.path = path
+        self.names = names
+        self.units = units
+        self.sources = sources
+        self.compress = compress
+        self.acquisition = str(provenance.get("diagram", ""))
+        self.started = False
+        self.mdf = _mdf().MDF(version="4.10")
+        # the close reads the samples back a data block at a time: its memory is a few blocks
+        self.mdf.configure(write_fragment_size=_BLOCK_BYTES)
         text = json.dumps(provenance, sort_keys=True)
         text = text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")  # (XML)
-        mdf.header.comment = f"<HDcomment><TX>{text}</TX></HDcomment>"
-        if signals:
-            mdf.append(signals, acq_name=str(provenance.get("diagram", "")), common_timebase=True,
-                       comment="blockc log")
-        mdf.save(path, overwrite=True, compression=_COMPRESSION if compress else 0)
-    finally:
-        mdf.close()
+        self.mdf.header.comment = f"<HDcomment><TX>{text}</TX></HDcomment>"
+
+    def append(self, t: np.ndarray, columns: list[np.ndarray]) -> None:
+        """Rows of the log: their time (s) and each signal's SI values, in `names` order."""
+        if not self.names:
+            return
+        columns = [np.ascontiguousarray(c, dtype=np.float64) for c in columns]
+        t = np.ascontiguousarray(t, dtype=np.float64)
+        if self.started:
+            self.mdf.extend(0, [(t, None), *((c, None) for c in columns)])
+            return
+        asammdf = _mdf()
+        signals = []
+        for name, values in zip(self.names, columns, strict=True):
+            unit = self.units.get(name, "")
+            factor = unit_factor(unit)
+            signals.append(asammdf.Signal(
+                values, t, name=name, unit=unit,
+                conversion=None if factor == 1.0 else {"a": 1.0 / factor, "b": 0.0},
+                comment=self.sources.get(name, "")))
+        self.mdf.append(signals, acq_name=self.acquisition, common_timebase=True,
+                        comment="blockc log")
+        self.started = True
+
+    def close(self) -> None:
+        """Write the file (a log of no rows still has its channels) and let go of the data."""
+        try:
+            if not self.started:
+                self.append(np.empty(0), [np.empty(0) for _ in self.names])
+            self.mdf.save(self.path, overwrite=True,
+                          compression=_COMPRESSION if self.compress else 0)
+        finally:
+            self.mdf.close()
+
+    def abandon(self) -> None:
+        """Let go of the data without writing the file."""
+        self.mdf.close()
+
+
+def write_mdf(path: Path, t: np.ndarray, columns: dict[str, np.ndarray], units: dict[str, str],
+              sources: dict[str, str], provenance: dict, compress: bool = True) -> None:
+    """Write a whole log (`t` in s, each column SI) as an MDF 4.10 file."""
+    writer = MdfWriter(path, list(columns), units, sources, provenance, compress)
+    try:
+        writer.append(t, list(columns.values()))
+    except BaseException:
+        writer.abandon()
+        raise
+    writer.close()
 
 
 def read_mdf(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str], dict]:

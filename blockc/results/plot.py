@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import BlockcError, did_you_mean
 from ..units import unit_factor
 from .mdf import SUFFIX, read_mdf
-from .result import LOG_SUFFIXES, META, split_header
+from .writers import LOG_SUFFIXES, META, split_header
 
 __all__ = ["read_log", "read_units", "plot_log", "broken_at_wraps"]
 

@@ -1,4 +1,4 @@
-"""Results of a run: numpy arrays by signal name, written as CSV or NPZ.
+"""Results of a run: numpy arrays by signal name, written as CSV, NPZ or MDF4 (writers.py).
 
 What a backend knows of a run beyond the log (a hardware link's counters and timing, its
 report) is one object, `Result.run_info`, which says itself what it adds to the files.
@@ -6,37 +6,17 @@ report) is one object, `Result.run_info`, which says itself what it adds to the 
 
 from __future__ import annotations
 
-import csv
-import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 
-from ..errors import BlockcError
 from ..units import unit_factor
 from ..version import __version__
-from .mdf import SUFFIX, write_mdf
+from .writers import open_log
 
-__all__ = ["Result", "RunInfo", "META", "LOG_SUFFIXES", "csv_header", "split_header"]
-
-META = "meta:log"  # the NPZ entry that describes the log (Result.metadata), as JSON text
-LOG_SUFFIXES = (".csv", ".npz", SUFFIX)
-
-
-def csv_header(name: str, unit: str) -> str:
-    """A CSV column's header: `p [bar]`, or the name alone for a number."""
-    return f"{name} [{unit}]" if unit else name
-
-
-def split_header(header: str) -> tuple[str, str]:
-    """(name, unit) of a CSV column's header (`p [bar]`)."""
-    header = header.strip()
-    if header.endswith("]") and " [" in header:
-        name, _, unit = header[:-1].rpartition(" [")
-        return name, unit
-    return header, ""
+__all__ = ["Result", "RunInfo"]
 
 
 class RunInfo(Protocol):
@@ -69,6 +49,8 @@ class Result:
         self._provenance: dict | None = None
         self.frame = frame
         self.frames = frames
+        self.rows = len(data)  # rows the run logged; more than len(data) for a run whose log
+        self.file: Path | None = None  # file was written as it went (only its last rows here)
         self.wall_time = wall_time
         self.diagram = diagram
         self._index = {n: i + 1 for i, n in enumerate(self.names)}
@@ -139,30 +121,10 @@ class Result:
     def save(self, path: str | Path) -> None:
         """Write CSV (`.csv`: a header row `t [s],p [bar],...`, values in those units), NPZ
         (`.npz`: one SI array per signal, and the metadata) or MDF4 (`.mf4`: results/mdf.py)."""
-        p = Path(path)
-        suffix = p.suffix.lower()
-        if suffix not in LOG_SUFFIXES:
-            raise BlockcError(f"output file must end in .csv, .npz or .mf4, got '{p.name}'")
+        log = open_log(path, self)
         try:
-            info = self.run_info
-            if suffix == SUFFIX:
-                write_mdf(p, self.t, {n: self[n] for n in self.names}, self.units, self.sources,
-                          {k: v for k, v in self.metadata().items()
-                           if k not in ("units", "sources", "time")})
-            elif suffix == ".npz":
-                np.savez(p, **self.as_dict(), **(info.to_arrays() if info else {}),
-                         **{META: np.array(json.dumps(self.metadata()))})
-            else:
-                factors = np.array([1.0] + [unit_factor(self.units.get(n, ""))
-                                            for n in self.names])
-                with p.open("w", newline="", encoding="utf-8") as f:
-                    w = csv.writer(f)
-                    w.writerow([csv_header(self.time_column, "s"),
-                                *(csv_header(n, self.units.get(n, "")) for n in self.names)])
-                    for row in self.data / factors:
-                        w.writerow([repr(float(v)) for v in row])
-                report = info.to_json() if info else None
-                if report is not None:
-                    p.with_suffix(".report.json").write_text(json.dumps(report, indent=1))
-        except OSError as exc:
-            raise BlockcError(f"cannot write {p}: {exc.strerror}") from None
+            log.append(self.data)
+        except BaseException:
+            log.abandon()
+            raise
+        log.close(self.run_info)

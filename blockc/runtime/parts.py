@@ -59,18 +59,22 @@ _N_LOG, _LOG_NOW = CTX["n_log"], CTX["log_now"]
 
 
 @jit
-def run_parts_(FN, CTXS, h, n_frames, decim, LOG, LINKS, IN, OUT, STOP):
-    """Run n_frames frames of the parts at the addresses FN, part p with the context in row p
-    of CTXS; return (frames done, rows logged, status), as a merged kernel does."""
+def run_parts_(FN, CTXS, h, k0, n_frames, decim, LOG, LINKS, IN, OUT, STOP, COUNTDOWN):
+    """Run frames k0 to n_frames - 1 of the parts at the addresses FN, part p with the context
+    in row p of CTXS; return (frames done, rows logged, status), as a merged kernel does. A call
+    from k0 > 0 resumes a run: the parts' values are in their memory as the last call left
+    them, the decimation's countdown in COUNTDOWN."""
     n = FN.shape[0]
     base = CTXS.ctypes.data
     row = CTXS.shape[1] * 8
-    for p in range(n):
-        call_part_(FN[p], 0, base + p * row, INIT)
+    if k0 == 0:
+        for p in range(n):
+            call_part_(FN[p], 0, base + p * row, INIT)
+        COUNTDOWN[0] = 0
     n_log = 0
-    countdown = 0
+    countdown = COUNTDOWN[0]
     status = COMPLETED
-    k = 0
+    k = k0
     while k < n_frames:
         if STOP[0] != 0:  # a stop request (Ctrl-C): end at this frame boundary
             status = STOPPED
@@ -98,4 +102,5 @@ def run_parts_(FN, CTXS, h, n_frames, decim, LOG, LINKS, IN, OUT, STOP):
             for p in range(n):
                 call_part_(FN[p], k, base + p * row, SAFE)
             break
+    COUNTDOWN[0] = countdown
     return k, n_log, status

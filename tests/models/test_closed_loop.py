@@ -147,3 +147,16 @@ def test_the_parts_compute_what_the_merged_kernel_computes_as_plain_python(syste
     assert done.returncode == 0, done.stderr
     np.testing.assert_array_equal(parts.data, np.load(tmp_path / "plain.npy"))
     assert parts.data.shape[0] == 101
+
+
+def test_the_paper_system_run_in_stretches_is_the_run_in_one_call(system, tmp_path) -> None:
+    """Every value the engine and the controller carry from frame to frame survives the calls
+    of a run whose log is written as it goes: every signal of both, frame for frame."""
+    every = blockc.compile_system(PLANT, CONTROLLER, log=system.signals)
+    whole = every.run(0.03, params=SHORT)
+    stretched = every.run(0.03, params=SHORT, out=tmp_path / "all.npz", chunk_rows=7)
+    assert stretched.rows == len(whole) == 301 == 43 * 7 and len(stretched) == 7
+    with np.load(tmp_path / "all.npz") as z:
+        for j, name in enumerate(whole.names, start=1):
+            np.testing.assert_array_equal(z[name], whole.data[:, j], err_msg=name)
+    np.testing.assert_array_equal(stretched.data, whole.data[-len(stretched):])

@@ -12,7 +12,7 @@ import pytest
 
 import blockc
 from blockc.results.plot import plot_log, read_log, read_units
-from blockc.results.result import META
+from blockc.results.writers import META
 from blockc.units import display_unit, parse_unit
 from tests.cli.test_cli import blockc_cli
 from tests.test_errors import assert_at, assert_says, one_error

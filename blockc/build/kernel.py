@@ -1,0 +1,59 @@
+"""One run of a compiled kernel, in one call or in several.
+
+A run in several calls (Program.run with `out=`: its log written as it goes, in memory of a
+bounded size) calls the kernel once per stretch of frames. The kernel's values live in its
+locals within a call; at its end it stores every value the next frame reads into the X arrays
+(one per dtype, codegen/module.py's `carry`), and a call from k0 > 0 loads them instead of
+setting the initial states. So the run computes what one call computes, bit for bit (tests
+compare them).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..codegen.module import GeneratedModule
+from ..runtime.part_abi import CARRIED_DTYPES
+
+__all__ = ["Call", "KernelRun", "NUMPY_DTYPES"]
+
+NUMPY_DTYPES = {"f8": np.float64, "i8": np.int64, "u8": np.uint64, "b1": np.bool_}
+
+
+@dataclass(frozen=True)
+class Call:
+    """What one call of a kernel did."""
+
+    done: int  # the first frame not run (the run's frames so far)
+    rows: int  # rows logged by this call, from row 0 of its LOG
+    status: int  # COMPLETED, a state check's index (a fault), or a backend's reason to stop
+    CHK: np.ndarray  # the checked values, where a fault is found
+    wall: float  # s, the call alone
+
+
+class KernelRun:
+    """The memory of one run of a kernel: its arguments, and the values carried from one call
+    to the next."""
+
+    def __init__(self, kernel: Callable, generated: GeneratedModule, P: np.ndarray, h: float,
+                 LI: np.ndarray, IN: np.ndarray, OUT: np.ndarray, extra: tuple = (),
+                 counters: tuple = ()):
+        g = generated
+        self.kernel = kernel
+        self.head = (P, g.table_data, g.int_data, float(h))
+        self.CHK = np.zeros(max(1, len(g.checks)))
+        SIG = np.zeros(g.image.size)  # the signal image the log reads (codegen/image.py)
+        X = tuple(np.zeros(max(1, g.carried.get(d, 0)), dtype=NUMPY_DTYPES[d])
+                  for d in CARRIED_DTYPES)
+        self.tail = (LI, SIG, IN, OUT, self.CHK, *X, *extra, *counters)
+
+    def call(self, k0: int, n_frames: int, decimate: int, LOG: np.ndarray) -> Call:
+        """Frames k0 to n_frames - 1, logged from row 0 of LOG."""
+        t0 = time.perf_counter()
+        done, n_log, status = self.kernel(*self.head, int(k0), int(n_frames), int(decimate),
+                                          LOG, *self.tail)
+        return Call(int(done), int(n_log), int(status), self.CHK, time.perf_counter() - t0)
