@@ -41,7 +41,7 @@ from .ir.names import split_part
 from .limits import MAX_FRAMES, deep
 from .results import Result
 from .results.writers import LogWriter, open_log
-from .units import Quantity, quantity, seconds
+from .units import Quantity, quantity, seconds, unit_factor
 
 __all__ = ["Program", "Result", "compile_file", "compile_string", "compile_system"]
 
@@ -226,6 +226,12 @@ class Program:
         return dict(self.ir.param_values)
 
     @property
+    def param_units(self) -> dict[str, str]:
+        """The unit each parameter is shown in (`in bar`, else its value's written unit, else
+        its dimension's default; '' a number); `params` holds the SI values."""
+        return {name: self.ir.param_unit(name) for name in self.ir.params}
+
+    @property
     def signals(self) -> list[str]:
         return [n.name for n in self.ir.nodes]
 
@@ -267,7 +273,8 @@ class Program:
         for name in self.ir.params:
             value = ev.param(name)[0]
             values[name] = value if isinstance(value, bool) else float(value)
-        return {"files": {path: digest for path, digest in self._front.deps}, "params": values}
+        return {"files": {path: digest for path, digest in self._front.deps}, "params": values,
+                "param_units": {n: u for n, u in self.param_units.items() if u}}
 
     def check_params(self, params: Mapping[str, ParamValue]) -> None:
         """Raise BlockcError for a parameter the program does not have or a value it rejects."""
@@ -446,8 +453,8 @@ class Program:
 def dump_text(ir: DiagramIR, sched: Schedule, log_labels: list[str]) -> str:
     """The dump of `blockc dump` and `Program.dump`."""
     lines = [f"diagram {ir.name}", f"frame {ir.frame!r} s", f"method {ir.method}", "params:"]
-    lines += [f"  {n} = {ir.param_values[n]!r}" + ("  (structural)" if n in ir.structural
-                                                   else "") for n in ir.params]
+    lines += [f"  {n} = {ir.param_values[n]!r}" + _shown_value(ir, n)
+              + ("  (structural)" if n in ir.structural else "") for n in ir.params]
     lines.append("order:")
     path = {n.id for n in sched.path}
     for n in sched.order:
@@ -455,6 +462,14 @@ def dump_text(ir: DiagramIR, sched: Schedule, log_labels: list[str]) -> str:
         lines.append(f"  {n.name}: {n.kind} -> {sched.types[n.name]}{flags}    # {n.text}")
     lines.append(f"log: {', '.join(log_labels)}")
     return "\n".join(lines) + "\n"
+
+
+def _shown_value(ir: DiagramIR, name: str) -> str:
+    """` (1500 rpm)`: a parameter's value in the unit it is shown in, if it has one."""
+    unit, value = ir.param_unit(name), ir.param_values[name]
+    if not unit or isinstance(value, bool):
+        return ""
+    return f" ({value / unit_factor(unit):.10g} {unit})"
 
 
 def listing(path: str | Path, params: Mapping[str, ParamValue] | None = None, *,

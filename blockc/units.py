@@ -155,9 +155,10 @@ def display_unit(dim: Dim | None) -> str:
     return named or si_unit(dim)
 
 
-def shown_in(label: str, unit: str, dim: Dim | None) -> str | None:
-    """A message if `label`, of `dim`, cannot be shown in `unit` (its dimension exactly: rpm is
-    not Hz); None if it can. A signal whose dimension is not known may be shown in any unit."""
+def shown_in(label: str, unit: str, dim: Dim | None, kind: str = "") -> str | None:
+    """A message if `label` (a `kind`, as "parameter "), of `dim`, cannot be shown in `unit`
+    (its dimension exactly: rpm is not Hz); None if it can. A signal whose dimension is not
+    known may be shown in any unit."""
     try:
         _, want = parse_unit(unit)
     except UnitError as exc:
@@ -170,7 +171,7 @@ def shown_in(label: str, unit: str, dim: Dim | None) -> str | None:
             unit.split("/")[0].split("*")[0] not in _CYCLES and \
             not (want.exps[-1] != 0 and dim == FREQUENCY):
         return None
-    return f"'{clip(label)}' is {article(str(dim))}; it cannot be shown in {unit} " \
+    return f"{kind}'{clip(label)}' is {article(str(dim))}; it cannot be shown in {unit} " \
            f"({article(str(want))})"
 
 

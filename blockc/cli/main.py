@@ -55,7 +55,8 @@ def _parser() -> argparse.ArgumentParser:
                          "repeatable")
     sp.add_argument("--decimate", type=int, default=1, metavar="N",
                     help="log every N-th frame (default 1)")
-    sp.add_argument("--out", metavar="FILE", help="write the log as .csv, .npz or .mf4 (MDF4)")
+    sp.add_argument("--out", metavar="FILE", help="write the log as .csv, .npz or .mf4 (MDF4); "
+                    "a .csv or .mf4 is written as the run goes, in bounded memory")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
     sp.add_argument("--fast-math", action="store_true",
                     help="compile the kernel with looser floating-point rules (reassociation, "

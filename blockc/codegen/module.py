@@ -300,23 +300,29 @@ class _Gen:
     def carry_arrays(self, e: Emitter, by_dtype: dict[str, list[str]], store: bool
                      ) -> dict[str, int]:
         """Every array the kernel owns, element by element after the carried scalars of its
-        dtype, stored (at exit) or loaded (at entry); the length of each X array."""
+        dtype, stored (at exit) or loaded (at entry); the length of each X array. The arrays of
+        one shape share one loop (numba's slice assignment, or a loop per array, made the
+        engine's compile 40% and 10% slower)."""
         sizes = {dtype: len(names) for dtype, names in by_dtype.items()}
+        by_shape: dict[tuple[int, ...], list[str]] = {}
         for a in self.layout.arrays():
             if not isinstance(a, Symbol):
                 continue  # (a row of a block: carried with its block)
-            at = sizes[a.dtype]
-            x = f"X{a.dtype}"
+            at, x = sizes[a.dtype], f"X{a.dtype}"
             if len(a.shape) == 1:
-                e(f"{x}[{at}:{at + a.shape[0]}] = {a.name}" if store else
-                  f"{a.name}[:] = {x}[{at}:{at + a.shape[0]}]")
+                element, index = f"{a.name}[j]", f"{x}[{at} + j]"
             else:
-                rows, cols = a.shape
-                e(f"for j in range({rows}):")
-                e(f"    for m in range({cols}):")
-                e(f"        {x}[{at} + j * {cols} + m] = {a.name}[j, m]" if store else
-                  f"        {a.name}[j, m] = {x}[{at} + j * {cols} + m]")
+                element, index = f"{a.name}[j, m]", f"{x}[{at} + j * {a.shape[1]} + m]"
+            by_shape.setdefault(a.shape, []).append(f"{index} = {element}" if store else
+                                                    f"{element} = {index}")
             sizes[a.dtype] += int(np.prod(a.shape))
+        for shape, lines in by_shape.items():
+            e(f"for j in range({shape[0]}):")
+            if len(shape) == 1:
+                e(*(f"    {line}" for line in lines))
+            else:
+                e(f"    for m in range({shape[1]}):")
+                e(*(f"        {line}" for line in lines))
         return sizes
 
     # ---- the module
@@ -372,17 +378,16 @@ class _Gen:
                                self.carried_sizes)
 
     def init(self, e: Emitter) -> Emitter:
-        """The arrays, then the initial states (returned on their own: what they set is what
-        a resumed call loads instead)."""
+        """The arrays (into `e`), and the initial states (returned: the kernel sets them only
+        for a run's first call)."""
         self.declare_values()
         arrays = self.layout.allocations()
         if arrays:
             e("# ---- arrays: buffers, and the values of replicated subsystems (one per instance)")
             e(*arrays)
         states = Emitter()
-        states.level = e.level
+        states.level = e.level + 1
         self.initial_states(states)
-        e.lines += states.lines
         return states
 
     def declare_values(self) -> None:
@@ -419,7 +424,7 @@ class _Gen:
 
     def loop(self, e: Emitter) -> None:
         states = self.init(e)
-        e("countdown = 0")
+        states("countdown = 0")
         loop = Emitter()
         loop.level = e.level
         prof = self.prof
@@ -434,12 +439,22 @@ class _Gen:
             with loop.indent():
                 self.safe_outputs(loop)
                 loop(*self.hooks.finish)
+        self.layout.declare("countdown", "i8", ())  # (the decimation goes on across calls)
         carried = self.carried(states.text(), loop.text())
-        carried["i8"].append("countdown")  # (the decimation goes on across calls)
-        e("if k0 > 0:  # a resumed run: every value as the previous call left it")
+        # A run's first call sets the initial states and stores them; every call then loads
+        # what it starts from. (Loaded in one place, each value has one definition before the
+        # loop: a branch that either sets or loads them made the engine's compile 36% slower.)
+        e("if k0 == 0:")
+        e.lines += states.lines
         with e.indent():
-            self.carry(e, carried, store=False)
-            self.carry_arrays(e, carried, store=False)
+            self.carry(e, carried, store=True)
+        self.carry(e, carried, store=False)
+        arrays = Emitter()
+        arrays.level = e.level + 1
+        self.carry_arrays(arrays, carried, store=False)
+        if arrays.lines:
+            e("if k0 > 0:  # a resumed run: the arrays as the previous call left them")
+            e.lines += arrays.lines
         e("n_log = 0", f"status = {COMPLETED}", "k = k0")
         e.lines += loop.lines
         e("# ---- what a resumed call starts from")

@@ -90,6 +90,8 @@ def elaborate(files: FileScope, loader: Loader, overrides: Mapping[str, Quantity
     errors = [BlockcError(msg, item.unit_span) for item in logs if item.unit
               if (msg := shown_in(item.label or item.name, item.unit,
                                   ir.dims.get(item.name))) is not None]
+    errors += [BlockcError(msg, d.unit_span) for d in ctx.params.values() if d.unit_span
+               if (msg := shown_in(d.name, d.unit, d.dim, "parameter ")) is not None]
     if errors:
         raise CompileErrors(errors)
     return ir

@@ -50,7 +50,8 @@ def instantiate(ctx: ElabContext, definition: ast.Definition, prefix: str,
                 except BlockcError as exc:
                     ctx.report(exc)
                     expr = Literal(d.span, 0.0)
-            ctx.params[full] = ParamDecl(full, expr, d.span)
+            shown, shown_at = d.unit if d.unit is not None else (written_unit(d.value), None)
+            ctx.params[full] = ParamDecl(full, expr, d.span, unit=shown, unit_span=shown_at)
         expand_loops(ctx, scope)
         for name, _span in ports_of(definition, "input"):
             if name not in input_args:  # a diagram with inputs: reported by _declare
@@ -210,3 +211,11 @@ def _instance(ctx: ElabContext, stmt: ast.Assign, scope: Scope, stack: tuple[str
     with ctx.at(chain=(*ctx.chain, (sub.name, call.func_span))):
         instantiate(ctx, sub, inst.prefix, param_args, input_args, (*stack, sub.name),
                     ctx.loader.scope_of(sub))
+
+
+def written_unit(value: ast.Expr) -> str:
+    """The unit a parameter's value is written in (`1500 rpm`, `-2 bar`), the unit it is shown
+    in unless it says another; '' for any other expression."""
+    while isinstance(value, ast.UnaryOp) and value.op in "+-":
+        value = value.operand
+    return value.unit or "" if isinstance(value, ast.Number) else ""

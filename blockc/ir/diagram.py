@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import Span
-from ..units import Dim
+from ..units import Dim, display_unit
 from .exprs import REAL, IExpr
 
 __all__ = ["CHECK_FINITE", "METHODS", "ParamDecl", "Node", "Task", "Replica", "LogItem",
@@ -38,6 +38,10 @@ class ParamDecl:
     expr: IExpr  # over other parameters, already in their full names
     span: Span
     dim: Dim | None = None
+    # the unit it is shown in: its `in bar`, else the unit its value is written in (`1500 rpm`),
+    # else '' (its dimension's default: `DiagramIR.param_unit`)
+    unit: str = ""
+    unit_span: Span | None = None  # where `in bar` is written
 
 
 @dataclass
@@ -133,6 +137,11 @@ class DiagramIR:
 
     def resolve(self, path: str) -> str | None:
         return resolve_path(path, self.instance_outputs, self.signals)
+
+    def param_unit(self, name: str) -> str:
+        """The unit parameter `name` is shown in ('' for a number)."""
+        decl = self.params[name]
+        return decl.unit or display_unit(decl.dim)
 
 
 @dataclass

@@ -8,27 +8,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 
 from ..units import unit_factor
 from ..version import __version__
-from .writers import open_log
+from .writers import RunInfo, open_log
 
 __all__ = ["Result", "RunInfo"]
-
-
-class RunInfo(Protocol):
-    """What a backend hands back about a run, beside the log."""
-
-    def to_json(self) -> dict | None:
-        """A report for people and tools (written beside a CSV log, inside an NPZ), or None."""
-        ...
-
-    def to_arrays(self) -> dict[str, np.ndarray]:
-        """Arrays kept in an NPZ log, under names no signal can have (`rt:...`)."""
-        ...
 
 
 class Result:

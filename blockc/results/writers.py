@@ -14,7 +14,7 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol
 
 import numpy as np
 
@@ -22,10 +22,8 @@ from ..errors import BlockcError
 from ..units import unit_factor
 from .mdf import SUFFIX, MdfWriter
 
-if TYPE_CHECKING:
-    from .result import Result, RunInfo
-
-__all__ = ["LOG_SUFFIXES", "LogWriter", "META", "csv_header", "open_log", "split_header"]
+__all__ = ["LOG_SUFFIXES", "LogWriter", "Described", "META", "RunInfo", "csv_header",
+           "open_log", "split_header"]
 
 META = "meta:log"  # the NPZ entry that describes the log (Result.metadata), as JSON text
 LOG_SUFFIXES = (".csv", ".npz", SUFFIX)
@@ -43,6 +41,31 @@ def split_header(header: str) -> tuple[str, str]:
         name, _, unit = header[:-1].rpartition(" [")
         return name, unit
     return header, ""
+
+
+class RunInfo(Protocol):
+    """What a backend hands back about a run, beside the log."""
+
+    def to_json(self) -> dict | None:
+        """A report for people and tools (written beside a CSV log, inside an NPZ), or None."""
+        ...
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Arrays kept in an NPZ log, under names no signal can have (`rt:...`)."""
+        ...
+
+
+class Described(Protocol):
+    """What a log file says of itself (a `Result`'s, before or after its run)."""
+
+    names: list[str]
+    units: dict[str, str]
+    sources: dict[str, str]
+
+    @property
+    def time_column(self) -> str: ...
+
+    def metadata(self) -> dict: ...
 
 
 class LogWriter(Protocol):
@@ -63,7 +86,7 @@ class LogWriter(Protocol):
         ...
 
 
-def open_log(path: str | Path, result: Result) -> LogWriter:
+def open_log(path: str | Path, result: Described) -> LogWriter:
     """A writer of `result`'s log (its names, units, sources and provenance; its rows come
     with `append`) to `path`, by the file's suffix. Raises BlockcError for another suffix or
     a file that cannot be written."""
@@ -97,7 +120,7 @@ class _writing:
 class _CsvLog:
     """A header row `t [s],p [bar],...`; each row's values in those units."""
 
-    def __init__(self, path: Path, result: Result):
+    def __init__(self, path: Path, result: Described):
         self.path = path
         self.file = path.open("w", newline="", encoding="utf-8")
         self.writer = csv.writer(self.file)
@@ -126,7 +149,7 @@ class _CsvLog:
 class _NpzLog:
     """One SI array per signal and the metadata (whole arrays: the rows stay in memory)."""
 
-    def __init__(self, path: Path, result: Result):
+    def __init__(self, path: Path, result: Described):
         self.path = path
         self.result = result
         self.parts: list[np.ndarray] = []
@@ -152,7 +175,7 @@ class _NpzLog:
 class _MdfLog:
     """A channel per signal, with its unit and source (results/mdf.py)."""
 
-    def __init__(self, path: Path, result: Result):
+    def __init__(self, path: Path, result: Described):
         self.path = path
         header = {k: v for k, v in result.metadata().items()
                   if k not in ("units", "sources", "time")}

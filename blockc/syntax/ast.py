@@ -127,6 +127,7 @@ class ParamDef:
     name: str
     value: Expr
     span: Span
+    unit: tuple[str, Span] | None = None  # `in bar`: the unit it is shown in, and its place
 
 
 @dataclass(frozen=True)

@@ -274,8 +274,9 @@ class _ToAst(Transformer):
         return ast.MethodStmt(self._s(meta), tok.value, _tspan(self.file, tok))
 
     def param_def(self, meta, children):
-        name, value = children
-        return ast.ParamDef(name.value, value, _tspan(self.file, name))
+        name, value, unit = (*children, None)[:3]
+        return ast.ParamDef(name.value, value, _tspan(self.file, name),
+                            None if unit is None else (unit.value, _tspan(self.file, unit)))
 
     def param_stmt(self, meta, children):
         return ast.ParamStmt(self._s(meta), tuple(children))

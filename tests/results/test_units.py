@@ -232,3 +232,52 @@ def test_the_composite_of_a_log_entry_with_its_unit(tmp_path, monkeypatch) -> No
                           out_dir=tmp_path, plot="e.png")
     composite(scn, {1: base})
     assert seen[0][0][1] == "p [mbar]"
+
+
+PARAMS = """\
+diagram tuned
+  frame 1 ms
+  param speed = 1500 rpm, p_max = 50e5 Pa in bar, gain = 3, m = 2 kg
+  param twice = 2 * p_max, lean = -2 kPa, torque = 12 ft*lbf in N*m
+  y = INT(gain * speed * 1 s - y) + 0 * twice / p_max + m / m + lean / torque * 0
+end
+"""
+
+
+def test_a_parameter_is_shown_in_its_stated_unit_else_its_written_one_else_its_default(
+        tmp_path) -> None:
+    program = blockc.compile_string(PARAMS, "tuned.blk")
+    assert program.param_units == {"speed": "rpm", "p_max": "bar", "gain": "", "m": "kg",
+                                   "twice": "bar", "lean": "kPa", "torque": "N*m"}
+    assert program.params["p_max"] == 5e6 and program.params["speed"] == pytest.approx(157.0796)
+    # the values a log's provenance keeps stay SI; it says each one's unit beside them
+    program.run(0.01).save(tmp_path / "run.npz")
+    with np.load(tmp_path / "run.npz") as data:
+        meta = json.loads(str(data[META]))
+    assert meta["params"]["p_max"] == 5e6 and meta["param_units"]["p_max"] == "bar"
+    assert "gain" not in meta["param_units"]
+
+
+def test_the_dump_shows_each_parameter_in_its_unit(tmp_path) -> None:
+    (tmp_path / "tuned.blk").write_text(PARAMS)
+    out = blockc_cli("dump", str(tmp_path / "tuned.blk"))
+    assert out.returncode == 0, out.stderr
+    assert "  p_max = 5000000.0 (50 bar)\n" in out.stdout
+    assert "  speed = 157.07963267948966 (1500 rpm)\n" in out.stdout
+    assert "  gain = 3.0\n" in out.stdout
+    # 12 ft*lbf: 12 * 0.3048 m * 4.4482216152605 N (the international foot and pound-force)
+    line = next(x for x in out.stdout.splitlines() if x.startswith("  torque = "))
+    si, shown, unit = line.removeprefix("  torque = ").replace("(", "").replace(")", "").split()
+    assert float(si) == pytest.approx(12 * 0.3048 * 4.4482216152605, rel=1e-12)
+    assert float(shown) == pytest.approx(float(si), rel=1e-9) and unit == "N*m"
+
+
+@pytest.mark.parametrize(("text", "col", "words"), [
+    ("param m = 2 kg in bar", 21, "parameter 'm' is a mass; it cannot be shown in bar"),
+    ("param w = 100 rad/s in Hz", 26, "cannot be shown in Hz"),
+    ("param p = 1 bar in furlong", 22, "furlong"),
+])
+def test_a_parameters_unit_of_another_dimension_is_a_located_error(text, col, words) -> None:
+    err = one_error(f"diagram d\n  {text}\n  x = INT(1 bar/s)\nend\n")
+    assert_at(err, 2, col)
+    assert_says(err, words)
