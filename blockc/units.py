@@ -273,7 +273,9 @@ def parse_quantity(text: str) -> Quantity:
 
 
 def article(noun: str) -> str:
-    """'a time', 'an angular speed', 'a quantity in m^2/s^2/K'."""
+    """'a time', 'an angular speed', 'a quantity in m^2/s^2/K', 'a number' (dimensionless)."""
+    if noun == "dimensionless":
+        return "a number"
     if any(ch in noun for ch in "^*/") or noun in [b for b in _BASES]:
         return f"a quantity in {noun}"
     return f"{'an' if noun[:1].lower() in 'aeiou' else 'a'} {noun}"

@@ -137,7 +137,8 @@ def _resolve_logs(ir: DiagramIR, request: tuple[str, ...] | None
                 if one in labels:
                     continue
                 if unit and (msg := shown_in(one, unit, ir.dims.get(name))) is not None:
-                    raise UnknownLogSignal(one, "", message=f"log: {msg}")
+                    # (the request's own text, `cyl[*].p`: where a scenario writes it)
+                    raise UnknownLogSignal(label, "", message=f"log: {msg}")
                 labels.append(one)
                 names.append(name)
                 units.append(unit or display_unit(ir.dims.get(name)))

@@ -234,6 +234,9 @@ class _ToAst(Transformer):
                 if seen is not None:
                     raise BlockcError("a file says how its units are checked once (`units "
                                       f"{seen.mode}` is above)", it.span)
+                if sf.imports or sf.definitions:  # (it is the file's, not what follows it)
+                    raise BlockcError(f"`units {it.mode}` goes above the file's imports and "
+                                      "definitions", it.span)
                 seen, sf.units = it, it.mode
                 continue
             (sf.imports if isinstance(it, ast.Import) else sf.definitions).append(it)

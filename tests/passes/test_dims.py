@@ -152,8 +152,8 @@ def test_a_mismatch_names_both_sides_with_notes_where_they_came_from() -> None:
     ("y = TAB1(x, x = [0 s, 1 s], y = [0, 1])", 7, "'u' is a length, but the x list is a time"),
     ("y = x ^ 0.8", 7, "can only be raised to a whole, constant power"),
     ("y = sqrt(x)", 7, "sqrt() of a length"),
-    ("y = sin(x)", 7, "sin() takes an angle or a dimensionless, not a length"),
-    ("y = exp(x / 1 s)", 7, "exp() takes a dimensionless"),
+    ("y = sin(x)", 7, "sin() takes an angle or a number, not a length"),
+    ("y = exp(x / 1 s)", 7, "exp() takes a number"),
     ("y = max(x, 1 kg)", 7, "cannot take the maximum of a length and a mass"),
     ("y = DAC(x, ch = 0, scale = 1 bar/V)", 7, "'value' is a length, but scale times volts"),
 ])
@@ -198,7 +198,7 @@ def test_bare_numbers_are_free_without_units_strict() -> None:
 def test_strict_numbers_are_dimensionless_but_zero_and_infinity() -> None:
     err = one_error("units strict\ndiagram d\n  x = INT(1 m/s)\n  y = x + 1\nend\n")
     assert_at(err, 4, 7)
-    assert_says(err, "cannot add a length and a dimensionless")
+    assert_says(err, "cannot add a length and a number")
     assert any("a number without a unit" in n.message for n in err.notes)
     dims = dims_of("x = INT(1 m/s, lower = 0)\ny = max(x, 0) + x * 2\n")
     assert dims["y"] == dim("m")
@@ -219,7 +219,7 @@ def test_strict_is_a_property_of_the_file_that_writes_the_number(tmp_path) -> No
                                       "  a = x + 1\n  b = s(u = x)\nend\n")
     with pytest.raises(blockc.BlockcError) as info:
         blockc.compile_file(tmp_path / "top.blk")
-    assert "lib.blk:5:7" in str(info.value.span) and "dimensionless" in info.value.message
+    assert "lib.blk:5:7" in str(info.value.span) and "a length and a number" in info.value.message
 
 
 def test_units_off_checks_nothing_in_its_file() -> None:
@@ -230,6 +230,7 @@ def test_units_off_checks_nothing_in_its_file() -> None:
 @pytest.mark.parametrize(("text", "line", "col", "words"), [
     ("units strikt\ndiagram d\nend\n", 1, 7, "units must be one of check, strict, off"),
     ("units strict\nunits off\ndiagram d\nend\n", 2, 7, "once"),
+    ("diagram d\nend\nunits strict\n", 3, 7, "`units strict` goes above the file's imports"),
 ])
 def test_a_bad_units_statement_is_a_located_error(text, line, col, words) -> None:
     err = one_error(text)

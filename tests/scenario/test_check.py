@@ -37,6 +37,8 @@ def _mutated(tmp_path, old: str, new: str):
 @pytest.mark.parametrize("old, new, where, message", [
     ("ctl.torque, ctl.throttle", "ctl.torqe, ctl.throttle", "22:19",
      "log: unknown signal 'ctl.torqe' (did you mean 'ctl.torque'"),
+    ('"plant.cyl[*].phi"]', '"plant.cyl[*].phi in bar"]', "24:7",
+     "log: 'plant.cyl[0].phi' is a number; it cannot be shown in bar (a pressure)"),
     ("seed_param: plant.seed", "seed_param: plant.sead", "21:13",
      "seed_param: unknown parameter 'plant.sead' (did you mean 'plant.seed'"),
     ("plot_signal: ctl.torque", "plot_signal: ctl.torq", "29:16",
