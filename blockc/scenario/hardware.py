@@ -11,6 +11,7 @@ tick (the ends' frames differ by the ticks each skipped).
 
 from __future__ import annotations
 
+import json
 import multiprocessing
 import tempfile
 from collections.abc import Callable
@@ -24,6 +25,7 @@ from ..errors import BlockcError, SimulationError
 from ..ir.names import matches_star, of_part, split_part, split_shown
 from ..results import Result
 from ..results.plot import read_units
+from ..results.writers import META
 from .load import Scenario, located_log_error
 
 __all__ = ["HardwareRuns", "RigJob", "on_controller_ticks", "serve_rig"]
@@ -150,13 +152,32 @@ class HardwareRuns:
                 plant = {n: np.asarray(plant_log[n]) for n in plant_log.files
                          if not n.startswith(("rt:", "meta:"))}
                 plant_ticks = np.asarray(plant_log["rt:tick_ns"])
+                plant_meta = json.loads(str(plant_log[META])) if META in plant_log.files else {}
             plant_units = read_units(job.out)
         ctl = session.result
         if opts["realtime"]:
             plant = on_controller_ticks(plant, plant_ticks, ctl, scn.decimate)
         merged = _merge(ctl, plant, scn, plant_units)
         merged.run_info = ctl.run_info  # the controller's report and frame timing
+        _describe(merged, ctl, plant_meta)
         return merged
+
+
+def _describe(merged: Result, ctl: Result, plant_meta: dict) -> None:
+    """Where each merged signal is defined and what the run came from, both sides' (the
+    plant's from its rig's log): the files of both, every parameter under its part's name."""
+    sides = {"ctl": (ctl.sources, ctl.provenance), "plant": (plant_meta.get("sources", {}),
+                                                            plant_meta)}
+    files: dict[str, str] = {}
+    values: dict[str, object] = {}
+    units: dict[str, str] = {}
+    for part, (sources, provenance) in sides.items():
+        merged.sources |= {f"{part}.{n}": where for n, where in sources.items()
+                           if f"{part}.{n}" in merged}
+        files |= provenance.get("files", {})
+        values |= {f"{part}.{k}": v for k, v in provenance.get("params", {}).items()}
+        units |= {f"{part}.{k}": u for k, u in provenance.get("param_units", {}).items()}
+    merged.provenance_of = lambda: {"files": files, "params": values, "param_units": units}
 
 
 def _of_part(params: dict[str, object], part: str) -> dict[str, object]:

@@ -63,6 +63,13 @@ def test_the_scenario_on_the_udp_backend_is_the_sim_backend_bit_for_bit(tmp_path
     for name in hw.names:
         np.testing.assert_array_equal(hw[name], sim[name], err_msg=name)
     assert hw.run_info.counts["lost"] == 0 and hw.run_info.counts["timeout"] == 0
+    # what the merged log says of itself is the sim run's: each signal's source, every file
+    # of both parts with its hash, both parts' parameters (the plant's from its rig's log)
+    assert hw.sources == {n: sim.sources[n] for n in hw.names}
+    assert any(n.startswith("plant.") for n in hw.sources)
+    assert hw.provenance["files"] == sim.provenance["files"]
+    assert hw.provenance["params"] == sim.provenance["params"]
+    assert hw.provenance["param_units"] == sim.provenance["param_units"]
 
 
 def test_the_scenario_runs_free_running_in_real_time(tmp_path) -> None:

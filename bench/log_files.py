@@ -9,24 +9,22 @@ same rounds, two whole runs timed from the call to the file on disk: `run()` in 
 `save()` as NPZ, and `run(out=...mf4)`, the MDF4 log written in stretches during the run
 (Program.run's default stretch, 2 MiB of rows, or `--chunk-rows`), compressed at its close.
 
-    python bench/logging.py [--duration 60] [--reps 3] [--decimate 10] [--chunk-rows N]
+    python bench/log_files.py [--duration 60] [--reps 3] [--decimate 10] [--chunk-rows N]
+
+(Issue 15 calls it bench/logging.py: under that name it shadowed the standard library's
+`logging`, which numba imports, for every script of this directory run as `python bench/X.py`.)
 """
 
 from __future__ import annotations
 
+import argparse
+import statistics
 import sys
+import tempfile
+import time
 from pathlib import Path
 
-# This file's name is the issue's; its directory must not shadow the standard library's
-# `logging` (numba imports it) when it is run as a script.
 HERE = Path(__file__).resolve().parent
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != HERE]
-
-import argparse  # noqa: E402
-import statistics  # noqa: E402
-import tempfile  # noqa: E402
-import time  # noqa: E402
-
 ROOT = HERE.parent
 
 
