@@ -26,7 +26,7 @@ DOT = ROOT / "docs" / "img" / "architecture.dot"
 LAYERS: list[tuple[str, ...]] = [
     ("errors", "limits", "units", "version"),
     ("syntax",),
-    ("ir",),
+    ("ir", "fmi"),
     ("blocks", "runtime"),
     ("elab", "passes"),
     ("codegen",),
@@ -41,7 +41,8 @@ LAYERS: list[tuple[str, ...]] = [
 # What each part of the pipeline is, for the picture.
 ROLES = {
     "errors": "spans, errors", "units": "physical units", "version": "version, code hash",
-    "syntax": "text -> AST", "ir": "the IR and its operators", "blocks": "the block library",
+    "syntax": "text -> AST", "ir": "the IR and its operators", "fmi": "FMUs read (fmpy)",
+    "blocks": "the block library",
     "runtime": "what kernels call (numba)", "elab": "AST -> IR", "passes": "IR -> IR",
     "codegen": "IR -> Python module", "build": "source -> loaded kernel, caches",
     "results": "logs, files, plots", "backends": "where a kernel runs",

@@ -1,0 +1,124 @@
+"""What an FMU says of itself, read and checked through fmpy before anything is compiled.
+
+`read_fmu(path, where)` opens the FMU (a zip), reads its model description and checks what a
+diagram needs of it: that it is FMI 2.0 or 3.0, that it has the interface asked for
+(co-simulation or model exchange) and a binary for this machine. `FmuModel.variable(name,
+causality)` finds a variable by name for an FMU block's input, output or parameter. Each
+mistake is one message at `where` (the FMU block's path argument, or the argument naming the
+variable), with "did you mean" where a name is close to one the FMU has.
+
+fmpy is imported here, and only here and where an FMU runs: a diagram without an FMU does not
+pay for its import (about 0.12 s).
+"""
+
+from __future__ import annotations
+
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import BlockcError, Span, clip, did_you_mean
+
+__all__ = ["CO_SIMULATION", "FmuModel", "FmuVariable", "MODEL_EXCHANGE", "read_fmu"]
+
+CO_SIMULATION = "co-simulation"
+MODEL_EXCHANGE = "model exchange"
+VERSIONS = ("2.0", "3.0")
+# the types of variable an FMU block reads and writes, by FMI version's name for them
+REAL_TYPES = ("Real", "Float64")
+
+
+@dataclass(frozen=True)
+class FmuVariable:
+    name: str
+    value_reference: int
+    causality: str  # input | output | parameter | calculatedParameter | local | independent
+    variability: str  # constant | fixed | tunable | discrete | continuous
+    type: str  # Real (FMI 2), Float64 (FMI 3), Integer, Boolean, ...
+    start: str | None  # as the description writes it
+    unit: str | None
+
+
+@dataclass
+class FmuModel:
+    """An FMU's model description, as a diagram uses it."""
+
+    path: Path
+    name: str  # the model's name
+    fmi_version: str  # "2.0" | "3.0"
+    guid: str  # FMI 2's guid, FMI 3's instantiationToken
+    interfaces: dict[str, str]  # co-simulation / model exchange -> its model identifier
+    variables: dict[str, FmuVariable] = field(default_factory=dict)
+    step_size: float | None = None  # the default experiment's, if it says one
+    variable_step: bool = True  # co-simulation: whether it takes a step other than its default
+    where: Span | None = None  # the block argument that named the file
+
+    def variable(self, name: str, causality: tuple[str, ...], what: str,
+                 where: Span | None) -> FmuVariable:
+        """The variable `name`, which must be of one of `causality` (`what` says it, as "an
+        input") and a real number; else a message at `where`."""
+        v = self.variables.get(name)
+        if v is None:
+            of_kind = [n for n, x in self.variables.items() if x.causality in causality]
+            raise BlockcError(f"FMU '{self.name}' has no variable '{clip(name)}'"
+                              f"{did_you_mean(name, of_kind or self.variables)}", where)
+        if v.causality not in causality:
+            raise BlockcError(f"'{clip(name)}' is {_article(v.causality)} of FMU '{self.name}', "
+                              f"not {what}", where)
+        if v.type not in REAL_TYPES:
+            raise BlockcError(f"'{clip(name)}' of FMU '{self.name}' is of type {v.type}: an FMU "
+                              "block reads and writes real variables only", where)
+        return v
+
+
+def _article(causality: str) -> str:
+    return {"input": "an input", "output": "an output", "parameter": "a parameter",
+            "calculatedParameter": "a calculated parameter", "independent": "the independent "
+            "variable", "local": "a local variable"}.get(causality, f"a {causality} variable")
+
+
+def read_fmu(path: Path, where: Span | None, interface: str = CO_SIMULATION) -> FmuModel:
+    """The FMU at `path`, checked to offer `interface` with a binary for this machine."""
+    if not path.is_file():
+        raise BlockcError(f"FMU file not found: {path}", where)
+    if not zipfile.is_zipfile(path):
+        raise BlockcError(f"{path} is not an FMU (an FMU is a zip archive)", where)
+    import fmpy
+    from fmpy.model_description import read_model_description
+
+    try:
+        md = read_model_description(str(path), validate=True)
+    except KeyError:
+        raise BlockcError(f"{path} is not an FMU: it has no modelDescription.xml", where) from None
+    except Exception as exc:  # (fmpy raises its own kinds, and lxml's, for a bad description)
+        text = " ".join(str(exc).split())
+        raise BlockcError(f"{path}: the model description is not valid: {clip(text, 200)}",
+                          where) from None
+    if md.fmiVersion not in VERSIONS:
+        raise BlockcError(f"{path} is an FMI {md.fmiVersion} FMU; blockc runs FMI 2.0 and 3.0",
+                          where)
+    interfaces = {kind: element.modelIdentifier for kind, element in
+                  ((CO_SIMULATION, md.coSimulation), (MODEL_EXCHANGE, md.modelExchange))
+                  if element is not None}
+    if interface not in interfaces:
+        offered = " and ".join(interfaces) or "no interface"
+        raise BlockcError(f"FMU '{md.modelName}' offers {offered}, not {interface}", where)
+    platform = fmpy.platform if md.fmiVersion == "2.0" else fmpy.platform_tuple
+    platforms = fmpy.supported_platforms(str(path))
+    if platform not in platforms:
+        has = f"it has {', '.join(platforms)}" if platforms else "it has none"
+        raise BlockcError(f"FMU '{md.modelName}' has no binary for this machine "
+                          f"(binaries/{platform}); {has}", where)
+    model = FmuModel(path, md.modelName, md.fmiVersion,
+                     md.guid if md.fmiVersion == "2.0" else md.instantiationToken, interfaces,
+                     where=where)
+    for v in md.modelVariables:
+        model.variables[v.name] = FmuVariable(v.name, int(v.valueReference), v.causality,
+                                              v.variability, v.type, v.start,
+                                              getattr(v, "unit", None))
+    experiment = md.defaultExperiment
+    if experiment is not None and experiment.stepSize is not None:
+        model.step_size = float(experiment.stepSize)
+    if md.coSimulation is not None:
+        model.variable_step = bool(md.coSimulation.canHandleVariableCommunicationStepSize)
+    return model

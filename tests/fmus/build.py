@@ -1,0 +1,50 @@
+"""The test suite's own FMUs, built from the C sources beside this file (nothing downloaded).
+
+Each model is `NAME.c` (the FMI functions) and `NAME.xml` (its model description). `build(name,
+folder)` compiles the C file with gcc against the FMI headers that fmpy ships, and zips the
+shared library and the description as `folder/NAME.fmu`, laid out as the standard says
+(`modelDescription.xml`, `binaries/<platform>/<modelIdentifier>.so`).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import xml.etree.ElementTree as ElementTree
+import zipfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+# the folder of a binary for this machine, by FMI version (the standard's names)
+PLATFORM = {"2.0": "linux64", "3.0": "x86_64-linux"}
+
+
+def headers() -> Path:
+    """The FMI 2 and 3 headers fmpy ships."""
+    import fmpy
+
+    return Path(fmpy.__file__).resolve().parent / "c-code"
+
+
+def build(name: str, folder: Path, *, binary: bool = True) -> Path:
+    """`folder/NAME.fmu`, compiled from tests/fmus/NAME.c and NAME.xml; without `binary`, an FMU
+    whose binaries folder has no library for this platform."""
+    description = (HERE / f"{name}.xml").read_text()
+    root = ElementTree.fromstring(description)
+    version = root.get("fmiVersion", "")
+    kind = root.find("CoSimulation")
+    if kind is None:
+        kind = root.find("ModelExchange")
+    assert kind is not None, f"{name}.xml has no CoSimulation or ModelExchange element"
+    identifier = kind.get("modelIdentifier")
+    folder.mkdir(parents=True, exist_ok=True)
+    library = folder / f"{name}.so"
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Werror", f"-I{headers()}",
+                    "-o", str(library), str(HERE / f"{name}.c"), "-lm"],
+                   check=True, capture_output=True, text=True)
+    fmu = folder / f"{name}.fmu"
+    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("modelDescription.xml", description)
+        if binary:
+            z.write(library, f"binaries/{PLATFORM[version]}/{identifier}.so")
+    return fmu

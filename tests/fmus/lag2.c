@@ -1,0 +1,172 @@
+/* A first-order lag as an FMI 2.0 co-simulation FMU, for blockc's tests (tests/fmus/build.py).
+
+   dy/dt = (u - y) / T, stepped exactly for an input held over the step:
+   y(t + h) = u + (y(t) - u) * exp(-h / T).
+   Value references: 0 u (input), 1 y (output), 2 T (parameter, s), 3 y0 (parameter). A
+   negative T is refused at initialization (fmi2Error, with a log message), a step with
+   h <= 0 too. */
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+enum { VR_U, VR_Y, VR_T, VR_Y0, N_VARS };
+
+typedef struct {
+    double v[N_VARS];
+    double time;
+    fmi2CallbackFunctions cb;
+    fmi2String name;
+    int initialized;
+} Lag;
+
+static void say(Lag *m, fmi2Status status, const char *text) {
+    if (m->cb.logger) m->cb.logger(m->cb.componentEnvironment, m->name, status, "log", text);
+}
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
+    (void)c; (void)on; (void)n; (void)cats;
+    return fmi2OK;
+}
+
+fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String location,
+                              const fmi2CallbackFunctions *cb, fmi2Boolean visible,
+                              fmi2Boolean logging) {
+    (void)guid; (void)location; (void)visible; (void)logging;
+    if (type != fmi2CoSimulation) return NULL;
+    Lag *m = calloc(1, sizeof(Lag));
+    if (!m) return NULL;
+    m->cb = *cb;
+    m->name = name;
+    m->v[VR_U] = 1.0;
+    m->v[VR_T] = 0.1;
+    m->v[VR_Y0] = 0.0;
+    return m;
+}
+
+void fmi2FreeInstance(fmi2Component c) { free(c); }
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real tol,
+                               fmi2Real start, fmi2Boolean stopDefined, fmi2Real stop) {
+    (void)tolDefined; (void)tol; (void)stopDefined; (void)stop;
+    ((Lag *)c)->time = start;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    Lag *m = c;
+    if (!(m->v[VR_T] > 0.0)) {
+        say(m, fmi2Error, "T must be positive");
+        return fmi2Error;
+    }
+    m->v[VR_Y] = m->v[VR_Y0];
+    m->initialized = 1;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2Reset(fmi2Component c) { (void)c; return fmi2Error; }
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real value[]) {
+    Lag *m = c;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] >= N_VARS) return fmi2Error;
+        value[i] = m->v[vr[i]];
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                       const fmi2Real value[]) {
+    Lag *m = c;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] >= N_VARS || vr[i] == VR_Y) return fmi2Error;
+        m->v[vr[i]] = value[i];
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noPrior) {
+    Lag *m = c;
+    (void)noPrior;
+    if (!(h > 0.0)) {
+        say(m, fmi2Error, "the step must be positive");
+        return fmi2Error;
+    }
+    double u = m->v[VR_U];
+    m->v[VR_Y] = u + (m->v[VR_Y] - u) * exp(-h / m->v[VR_T]);
+    m->time = t + h;
+    return fmi2OK;
+}
+
+/* What this model does not have. */
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
+    (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK;
+}
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
+    (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK;
+}
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
+    (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK;
+}
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                          const fmi2Integer v[]) {
+    (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK;
+}
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                          const fmi2Boolean v[]) {
+    (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK;
+}
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                         const fmi2String v[]) {
+    (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK;
+}
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)c; (void)s; return fmi2Error; }
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)c; (void)s; return fmi2Error; }
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)c; (void)s; return fmi2Error; }
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) {
+    (void)c; (void)s; (void)n; return fmi2Error;
+}
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) {
+    (void)c; (void)s; (void)b; (void)n; return fmi2Error;
+}
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s) {
+    (void)c; (void)b; (void)n; (void)s; return fmi2Error;
+}
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
+                                        const fmi2ValueReference z[], size_t nz,
+                                        const fmi2Real dv[], fmi2Real dz[]) {
+    (void)c; (void)u; (void)nu; (void)z; (void)nz; (void)dv; (void)dz; return fmi2Error;
+}
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                       const fmi2Integer order[], const fmi2Real v[]) {
+    (void)c; (void)vr; (void)n; (void)order; (void)v; return fmi2Error;
+}
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                        const fmi2Integer order[], fmi2Real v[]) {
+    (void)c; (void)vr; (void)n; (void)order; (void)v; return fmi2Error;
+}
+fmi2Status fmi2CancelStep(fmi2Component c) { (void)c; return fmi2Error; }
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v) {
+    (void)c; (void)k; (void)v; return fmi2Error;
+}
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
+    (void)c; (void)k; (void)v; return fmi2Error;
+}
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) {
+    (void)c; (void)k; (void)v; return fmi2Error;
+}
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) {
+    (void)c; (void)k; (void)v; return fmi2Error;
+}
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) {
+    (void)c; (void)k; (void)v; return fmi2Error;
+}
