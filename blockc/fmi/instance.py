@@ -1,0 +1,113 @@
+"""One instance of a co-simulation FMU (FMI 2.0), from its extraction to its free.
+
+fmpy extracts the FMU, loads its library and calls its life-cycle functions (instantiate, set
+up, initialize, terminate, free): Python's pace is enough for what happens once a run. What
+happens every frame (set the inputs, step, get the outputs) is the compiled kernel's, through
+the addresses `addresses` holds (runtime/fmi_calls.py). Each run and each thread gets an
+instance of its own; `free` ends it, unloads the library (fmpy's freeInstance does) and removes
+the extracted folder (fmpy's extract leaves one per call), after which the addresses are zeroed:
+a freed instance's functions are never called again.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import BlockcError
+from .description import CO_SIMULATION, FmuModel
+
+__all__ = ["ADDRESSES", "Fmu2Instance"]
+
+# what `addresses` holds, in this order: the instance's pointer, then its functions'
+ADDRESSES = ("component", "fmi2SetReal", "fmi2GetReal", "fmi2DoStep")
+
+
+class Fmu2Instance:
+    """A co-simulation FMU instantiated, its start values and parameters set, initialized at
+    `start_time`; its log messages in `messages`."""
+
+    def __init__(self, model: FmuModel, name: str, values: dict[str, float] | None = None,
+                 start_time: float = 0.0):
+        from fmpy import extract
+        from fmpy.fmi2 import (
+            FMU2Slave,
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+        )
+
+        self.model = model
+        self.name = name
+        self.messages: list[str] = []
+        self.addresses = np.zeros(len(ADDRESSES), dtype=np.int64)
+        self._slave = None
+        self._folder = Path(tempfile.mkdtemp(prefix="blockc-fmu-"))
+        try:
+            extract(str(model.path), unzipdir=str(self._folder))
+            slave = FMU2Slave(guid=model.guid, unzipDirectory=str(self._folder),
+                              modelIdentifier=model.interfaces[CO_SIMULATION],
+                              instanceName=name)
+            callbacks = fmi2CallbackFunctions()
+            callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+            callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc().calloc)
+            callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc().free)
+            self._callbacks = callbacks  # (alive as long as the instance: C keeps its pointer)
+            with contextlib.suppress(Exception):  # (a platform without fmpy's proxy)
+                from fmpy.logging import addLoggerProxy  # formats a message's printf arguments
+
+                addLoggerProxy(ctypes.byref(callbacks))
+            self._call("instantiate", slave.instantiate, callbacks=callbacks, loggingOn=True)
+            self._slave = slave
+            self._call("set up", slave.setupExperiment, startTime=start_time)
+            self._call("initialize", slave.enterInitializationMode)
+            for variable, value in (values or {}).items():
+                vr = model.variables[variable].value_reference
+                self._call(f"set {variable}", slave.setReal, [vr], [float(value)])
+            self._call("initialize", slave.exitInitializationMode)
+        except BaseException:
+            self.free()
+            raise
+        self.addresses[0] = ctypes.cast(slave.component, ctypes.c_void_p).value or 0
+        for j, function in enumerate(ADDRESSES[1:], start=1):
+            self.addresses[j] = ctypes.cast(getattr(slave.dll, function), ctypes.c_void_p).value
+
+    def _log(self, environment, instance, status, category, message) -> None:
+        text = message.decode("utf-8", "replace") if message else ""
+        self.messages.append(text)
+
+    def _call(self, what: str, function, *args, **kwargs) -> None:
+        try:
+            function(*args, **kwargs)
+        except Exception as exc:
+            said = f": {'; '.join(self.messages)}" if self.messages else ""
+            raise BlockcError(f"FMU '{self.model.name}' ({self.name}) failed to {what} "
+                              f"({str(exc).rstrip('.')}){said}", self.model.where) from None
+
+    def free(self) -> None:
+        """Terminate and free the instance, unload its library, remove its folder (again: a
+        no-op)."""
+        self.addresses[:] = 0
+        slave, self._slave = self._slave, None
+        if slave is not None:
+            # (an instance that failed may refuse to terminate; it is freed all the same)
+            with contextlib.suppress(Exception):
+                slave.terminate()
+            slave.freeInstance()
+        shutil.rmtree(self._folder, ignore_errors=True)
+
+    def __enter__(self) -> Fmu2Instance:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.free()
+
+
+def _libc() -> ctypes.CDLL:
+    return ctypes.CDLL(None)

@@ -1,0 +1,53 @@
+"""An FMU's own C functions, called from compiled code by address.
+
+The addresses (the FMU instance's pointer and its functions', blockc/fmi/instance.py) are data
+the kernel is given at run time, so its machine code stays cacheable (`cache=True`): each
+call is an LLVM `inttoptr` of the address and an indirect call, as the system's loop calls a
+part (runtime/parts.py). fmpy's Python wrappers are not on the per-frame path: they cost
+8-13 us a step, a call here well under one. Arrays go as the addresses of their data
+(`a.ctypes.data`), as the C functions take pointers.
+
+FMI 2.0's signatures, with its types on this platform (fmi2TypesPlatform.h): fmi2Status and
+fmi2Boolean are C ints, fmi2ValueReference an unsigned int, size_t 64 bits, pointers 64.
+"""
+
+from __future__ import annotations
+
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+__all__ = ["fmi2_do_step_", "fmi2_reals_"]
+
+_I32 = ir.IntType(32)
+_I64 = ir.IntType(64)
+_F64 = ir.DoubleType()
+_PTR = ir.IntType(8).as_pointer()
+
+
+@intrinsic
+def fmi2_do_step_(typingctx, function, component, t, h, no_prior):
+    """fmi2DoStep(component, t, h, noSetFMUStatePriorToCurrentPoint): its fmi2Status."""
+    def codegen(context, builder, signature, args):
+        fn, c, t_, h_, flag = args
+        fnty = ir.FunctionType(_I32, [_PTR, _F64, _F64, _I32])
+        status = builder.call(builder.inttoptr(fn, fnty.as_pointer()),
+                              [builder.inttoptr(c, _PTR), t_, h_, builder.trunc(flag, _I32)])
+        return builder.sext(status, _I64)
+    return (types.int64(types.int64, types.int64, types.float64, types.float64, types.int64),
+            codegen)
+
+
+@intrinsic
+def fmi2_reals_(typingctx, function, component, refs, n, values):
+    """fmi2SetReal or fmi2GetReal (one signature: component, vr[], nvr, value[]), the arrays
+    by the addresses of their data: its fmi2Status."""
+    def codegen(context, builder, signature, args):
+        fn, c, vr, count, vals = args
+        fnty = ir.FunctionType(_I32, [_PTR, _PTR, _I64, _PTR])
+        status = builder.call(builder.inttoptr(fn, fnty.as_pointer()),
+                              [builder.inttoptr(c, _PTR), builder.inttoptr(vr, _PTR), count,
+                               builder.inttoptr(vals, _PTR)])
+        return builder.sext(status, _I64)
+    return (types.int64(types.int64, types.int64, types.int64, types.int64, types.int64),
+            codegen)
