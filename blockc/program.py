@@ -170,14 +170,17 @@ class Program:
         run.call(0, 0, 1, np.empty((1, len(self.log_names) + 1)))
 
     def start_run(self, P: np.ndarray, h: float, IN: np.ndarray, OUT: np.ndarray,
-                  extra: tuple = (), counters: tuple = ()) -> KernelRun | SystemRun:
+                  extra: tuple = (), counters: tuple = (),
+                  fmu_values: Mapping[str, float] | None = None) -> KernelRun | SystemRun:
         """A run of the kernel, which `call(k0, n_frames, decimate, LOG)` runs frames of (one
-        call, or several that resume each other). The arguments every backend gives it are
-        made here (KERNEL_ARGS), a backend's own are `extra`."""
+        call, or several that resume each other), then `close()`. The arguments every backend
+        gives it are made here (KERNEL_ARGS), a backend's own are `extra`; the run's FMU
+        instances are made with their parameters' `fmu_values`."""
         if self.system is not None:  # (the sim backend's only argument: its stop flag)
             return self.system.start(P, h, self._LI, IN, OUT, *extra)
         assert isinstance(self.generated, GeneratedModule)
-        return KernelRun(self.kernel, self.generated, P, h, self._LI, IN, OUT, extra, counters)
+        return KernelRun(self.kernel, self.generated, P, h, self._LI, IN, OUT, extra, counters,
+                         fmu_values)
 
     def _profile_arrays(self) -> tuple[np.ndarray, ...]:
         """A profiled kernel's counters (cycles and marks per section), zeroed; else none."""
@@ -253,6 +256,15 @@ class Program:
                 node.block.check_values(node, {k: float(ev.value(e))
                                                for k, e in node.params.items()})
         return P
+
+    def _fmu_values(self, params: Mapping[str, ParamValue]) -> dict[str, float]:
+        """The value in this run of each parameter an FMU is instantiated with."""
+        slots = getattr(self.generated, "fmus", [])
+        if not slots:
+            return {}
+        ev = ParamEvaluator(self.ir.params, {**self.overrides,
+                                             **{k: quantity(k, v) for k, v in params.items()}})
+        return {param: float(ev.param(param)[0]) for slot in slots for _, param in slot.params}
 
     def _sources(self) -> dict[str, str]:
         """Where each logged signal is defined (`file:line:col`), for a log's channels (made
@@ -376,11 +388,13 @@ class Program:
         result.sources = self._sources()
         result.provenance_of = lambda: self._provenance(params)
         log = open_log(out, result) if out is not None else None
+        run: KernelRun | SystemRun | None = None
         try:
             extra = backend.kernel_args(n_frames, h, LOG)
             counters = self._profile_arrays()
-            run = self.start_run(P, h, IN, OUT, extra, counters)
+            run = self.start_run(P, h, IN, OUT, extra, counters, self._fmu_values(params))
             call = _run_in_stretches(run, n_frames, decimate, LOG, stretch, log)
+            fmu_messages = _fmu_messages(run)
         except BaseException:
             if log is not None:  # the rows so far are kept, if the file can still be written
                 try:
@@ -388,6 +402,9 @@ class Program:
                 except Exception:
                     log.abandon()
             raise
+        finally:
+            if run is not None:
+                run.close()  # (the run's FMU instances freed)
         done, status, CHK = call.done, call.status, call.CHK
         result.data, result.frames, result.wall_time = LOG[:call.rows], done, call.wall
         result.rows = call.total_rows
@@ -401,6 +418,12 @@ class Program:
                 result.file = log.path
         if status >= 0:
             check = self.generated.checks[int(np.flatnonzero(~np.isfinite(CHK))[0])]
+            if check.kind == "FMU":  # its step from t_k failed (blocks/fmu.py)
+                said = "; ".join(fmu_messages.get(check.node, [])) or "no message"
+                raise SimulationError(
+                    f"FMU '{check.node}' failed its step from t = {(done - 1) * h:.9g} s "
+                    f"(frame {done - 1}): {said}; the log up to t = {(done - 1) * h:.9g} s is "
+                    "kept", check.span, result)
             if check.what == "output":  # (--check-finite all) its value at t_k, now logged
                 raise SimulationError(
                     f"the output of {check.kind} '{check.node}' became non-finite at "
@@ -481,6 +504,11 @@ def listing(path: str | Path, params: Mapping[str, ParamValue] | None = None, *,
                       hooks=_hardware_hooks() if hardware else SIM_HOOKS)
     return compile_front(Path(path), {k: quantity(k, v) for k, v in (params or {}).items()},
                          options)
+
+
+def _fmu_messages(run: KernelRun | SystemRun) -> dict[str, list[str]]:
+    """What each FMU instance of the run logged, by its node (read before they are freed)."""
+    return {fmu.name: list(fmu.messages) for fmu in getattr(run, "fmus", [])}
 
 
 _STRETCH_BYTES = 2 << 20  # the log of one call of a run that writes its file as it goes

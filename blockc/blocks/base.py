@@ -196,11 +196,13 @@ class Block:
                 return a
         raise KeyError(name)
 
-    def ports(self) -> list[ArgSpec]:
+    def ports(self, node: Node | None = None) -> list[ArgSpec]:
+        """The input ports: the declared ones (a block whose ports depend on what it is given,
+        an FMU's, says them for `node`)."""
         return [a for a in self.args if a.kind == "port"]
 
     def feedthrough_ports(self, node: Node) -> list[str]:
-        return [a.name for a in self.ports() if a.feedthrough]
+        return [a.name for a in self.ports(node) if a.feedthrough]
 
     def states(self, node: Node) -> list[StateSpec]:
         return []

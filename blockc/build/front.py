@@ -29,7 +29,7 @@ from .sources import Source, SystemSource, digest, file_digest, identity, split_
 
 __all__ = ["Compiled", "Options", "UnknownLogSignal", "compile_front", "elaborate_source"]
 
-_FORMAT = 8  # bump when the pickled layout changes
+_FORMAT = 9  # bump when the pickled layout changes
 
 
 @dataclass(frozen=True)
@@ -192,9 +192,14 @@ def _build(source: Source, overrides: Mapping[str, Quantity], options: Options) 
     from ..passes.schedule import schedule
 
     if options.parts and isinstance(source, SystemSource):
+        from ..codegen.part import PartsUnsupported
+
         # (a part has no hooks and no instrumentation: Program asks for parts only without)
         assert options.hooks is SIM_HOOKS and not options.profile, "parts of a sim system only"
-        return _build_parts(source, overrides, options)
+        try:
+            return _build_parts(source, overrides, options)
+        except PartsUnsupported:  # (a part holds an FMU: the system runs as one kernel)
+            pass
     ir, loader = elaborate_source(source, overrides, options.frame)
     _method(options, ir)
     sched = schedule(ir, options.loops)
@@ -264,6 +269,7 @@ def _deps(loader, ir: DiagramIR) -> list[tuple[str, str]]:
     """(path, digest) of every file a compile read: the diagrams and the table files."""
     read = list(loader.files_read())
     read += [n.statics["table_path"] for n in ir.nodes if n.statics.get("table_path")]
+    read += [n.statics["fmu_path"] for n in ir.nodes if n.statics.get("fmu_path")]
     return [(p, d) for p in dict.fromkeys(read) if (d := file_digest(p)) is not None]
 
 

@@ -11,15 +11,18 @@ compare them).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from ..codegen.module import GeneratedModule
+from ..fmi import read_fmu
+from ..fmi.instance import ADDRESSES, Fmu2Instance
 from ..runtime.part_abi import CARRIED_DTYPES
 
-__all__ = ["Call", "KernelRun", "NUMPY_DTYPES"]
+__all__ = ["Call", "KernelRun", "NUMPY_DTYPES", "open_fmus"]
 
 NUMPY_DTYPES = {"f8": np.float64, "i8": np.int64, "u8": np.uint64, "b1": np.bool_}
 
@@ -36,12 +39,13 @@ class Call:
 
 
 class KernelRun:
-    """The memory of one run of a kernel: its arguments, and the values carried from one call
-    to the next."""
+    """The memory of one run of a kernel: its arguments, the values carried from one call to
+    the next, and the run's own FMU instances (`fmu_values`: each FMU parameter's value by
+    the diagram's name for it; None: no instances); `close` frees them."""
 
     def __init__(self, kernel: Callable, generated: GeneratedModule, P: np.ndarray, h: float,
                  LI: np.ndarray, IN: np.ndarray, OUT: np.ndarray, extra: tuple = (),
-                 counters: tuple = ()):
+                 counters: tuple = (), fmu_values: Mapping[str, float] | None = None):
         g = generated
         self.kernel = kernel
         self.head = (P, g.table_data, g.int_data, float(h))
@@ -49,7 +53,17 @@ class KernelRun:
         SIG = np.zeros(g.image.size)  # the signal image the log reads (codegen/image.py)
         X = tuple(np.zeros(max(1, g.carried.get(d, 0)), dtype=NUMPY_DTYPES[d])
                   for d in CARRIED_DTYPES)
-        self.tail = (LI, SIG, IN, OUT, self.CHK, *X, *extra, *counters)
+        FMA = np.zeros((max(1, len(g.fmus)), len(ADDRESSES)), dtype=np.int64)
+        FMV = np.zeros(len(g.fmu_refs))
+        # (none for a call that runs no frame: the warm-up that compiles or loads the kernel)
+        self.fmus = open_fmus(g, fmu_values, FMA, FMV) if g.fmus and fmu_values is not None \
+            else []
+        self.tail = (LI, SIG, IN, OUT, self.CHK, *X, FMA, FMV, g.fmu_refs, *extra, *counters)
+
+    def close(self) -> None:
+        """Free the run's FMU instances (their addresses are not called again)."""
+        for fmu in self.fmus:
+            fmu.free()
 
     def call(self, k0: int, n_frames: int, decimate: int, LOG: np.ndarray) -> Call:
         """Frames k0 to n_frames - 1, logged from row 0 of LOG."""
@@ -57,3 +71,25 @@ class KernelRun:
         done, n_log, status = self.kernel(*self.head, int(k0), int(n_frames), int(decimate),
                                           LOG, *self.tail)
         return Call(int(done), int(n_log), int(status), self.CHK, time.perf_counter() - t0)
+
+
+def open_fmus(g: GeneratedModule, values: Mapping[str, float], FMA: np.ndarray,
+              FMV: np.ndarray) -> list[Fmu2Instance]:
+    """An instance of each of the kernel's FMUs for one run, initialized with its parameters'
+    `values`: its addresses in its row of FMA, its initial outputs in FMV (what frame 0 reads).
+    On an error the ones made so far are freed."""
+    instances: list[Fmu2Instance] = []
+    try:
+        for slot in g.fmus:
+            model = read_fmu(Path(slot.path), slot.span)
+            fmu = Fmu2Instance(model, slot.node, {var: values[param] for var, param
+                                                  in slot.params})
+            instances.append(fmu)
+            FMA[slot.row] = fmu.addresses
+            refs = [int(r) for r in g.fmu_refs[slot.out_at:slot.out_at + slot.n_out]]
+            FMV[slot.out_at:slot.out_at + slot.n_out] = fmu.get_reals(refs)
+    except BaseException:
+        for fmu in instances:
+            fmu.free()
+        raise
+    return instances

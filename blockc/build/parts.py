@@ -143,6 +143,9 @@ class SystemRun:
                                          self.countdown)
         return Call(done, n_log, status, self.CHK, time.perf_counter() - t0)
 
+    def close(self) -> None:
+        """(A system of parts holds no FMU: a system with one runs as one merged kernel.)"""
+
 
 def _compile_process(path: Path) -> subprocess.Popen:
     """A process that compiles the part at `path` into the cache, and says nothing."""

@@ -208,7 +208,7 @@ class Layout:
         # just before the block's lines, when the block reads it (`EmitContext.prelude`).
         inputs: dict[str, str | Callable[[], str]] = {}
         prelude: list[str] = []
-        for p in node.block.ports():
+        for p in node.block.ports(node):
             code, height = self.exprs.measured(node.inputs[p.name], p.type)
             inputs[p.name] = code if height < HOIST_HEIGHT else self._hoisted(node, p, prelude)
         params = {name: self.exprs.real(e) for name, e in node.params.items()}

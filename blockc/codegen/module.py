@@ -28,8 +28,8 @@ from .layout import Layout, Loop, Symbol
 from .methods import ContinuousUpdate
 from .profile import PROFILE_ARGS, Profiler, Section
 
-__all__ = ["FAST_MATH", "GeneratedModule", "KERNEL_ARGS", "StateCheck", "fast_math_literal",
-           "generate"]
+__all__ = ["FAST_MATH", "FmuSlot", "GeneratedModule", "KERNEL_ARGS", "StateCheck",
+           "fast_math_literal", "generate"]
 
 # The kernel's parameters every backend gives it (a backend's own come after: KernelHooks.args).
 # An opt-in kernel of looser arithmetic (docs/semantics.md, "Fast math"): the compiler may
@@ -47,8 +47,26 @@ def fast_math_literal() -> str:
 # k0 is the first frame of the call, n_frames the frame it ends before: a run in several calls
 # (Program.run with out=, its log written as it goes) resumes at k0 > 0 from the values the
 # previous call left in the X arrays, one per dtype (`_Gen.carry`).
+# FMA, FMV and FMR are the FMU instances' addresses (a row each), values and value references
+# (blocks/fmu.py; one element each in a kernel without FMUs).
 KERNEL_ARGS = ("P", "TD", "TI", "h", "k0", "n_frames", "decim", "LOG", "LI", "SIG", "IN", "OUT",
-               "CHK", *(f"X{dtype}" for dtype in CARRIED_DTYPES))
+               "CHK", *(f"X{dtype}" for dtype in CARRIED_DTYPES), "FMA", "FMV", "FMR")
+
+
+@dataclass(frozen=True)
+class FmuSlot:
+    """One FMU instance of a kernel: its row of FMA, where its inputs and outputs lie in FMV
+    (and their value references in FMR), and the parameters it is instantiated with."""
+
+    node: str
+    path: str
+    row: int
+    in_at: int
+    n_in: int
+    out_at: int
+    n_out: int
+    params: tuple[tuple[str, str], ...]  # (the FMU's variable, the diagram's parameter)
+    span: Span
 
 
 @dataclass(frozen=True)
@@ -71,6 +89,8 @@ class GeneratedModule:
     checks: list[StateCheck] = field(default_factory=list)
     profile: list[Section] = field(default_factory=list)  # a profiled kernel's sections
     carried: dict[str, int] = field(default_factory=dict)  # dtype -> length of its X array
+    fmus: list[FmuSlot] = field(default_factory=list)
+    fmu_refs: np.ndarray = field(default_factory=lambda: np.zeros(1, dtype=np.uint32))  # FMR
 
 
 LinesOf = Callable[[Node], list[str]]
@@ -107,6 +127,30 @@ class _Gen:
                 for arr in table:
                     self.tables.append(np.asarray(arr, dtype=np.float64))
                     self.table_len += len(arr)
+
+    def _place_fmus(self) -> None:
+        """Each FMU instance's row, and its inputs' then outputs' places in FMV and FMR."""
+        self.fmus: list[FmuSlot] = []
+        refs: list[int] = []
+        out_at: dict[str, int] = {}
+        for node in self.ir.nodes:
+            if node.kind != "FMU":
+                continue
+            st = node.statics
+            n_in, n_out = len(st["fmu_inputs"]), len(st["fmu_outputs"])
+            st["fmu_row"], st["fmu_in_at"], st["fmu_out_at"] = (len(self.fmus), len(refs),
+                                                                len(refs) + n_in)
+            refs += st["fmu_in_refs"] + st["fmu_out_refs"]
+            out_at[node.name] = st["fmu_out_at"]
+            self.fmus.append(FmuSlot(node.name, st["fmu_path"], st["fmu_row"], st["fmu_in_at"],
+                                     n_in, st["fmu_out_at"], n_out,
+                                     tuple((v, f"{node.name}.{v}") for v in st["fmu_params"]),
+                                     node.span))
+        for node in self.ir.nodes:
+            if node.kind == "FMU_OUT":  # (`<instance>.<output>`: its instance's node)
+                instance = node.name.rpartition(".")[0]
+                node.statics["fmu_at"] = out_at[instance] + node.statics["fmu_output"]
+        self.fmu_refs = np.array(refs or [0], dtype=np.uint32)
 
     # ---- emission of node code, phase by phase
     def comment(self, e: Emitter, node: Node) -> None:
@@ -344,6 +388,7 @@ class _Gen:
 
     def generate(self) -> GeneratedModule:
         self._place_tables()
+        self._place_fmus()
         body = Emitter()
         with body.indent():
             self.loop(body)
@@ -375,7 +420,7 @@ class _Gen:
         return GeneratedModule(head.text() + body.text(), list(self.slots.exprs), data, ints,
                                self.layout.image, self._checks,
                                self.prof.sections if self.prof is not None else [],
-                               self.carried_sizes)
+                               self.carried_sizes, self.fmus, self.fmu_refs)
 
     def init(self, e: Emitter) -> Emitter:
         """The arrays (into `e`), and the initial states (returned: the kernel sets them only

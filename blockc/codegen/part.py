@@ -27,7 +27,7 @@ from .image import SignalImage
 from .layout import Symbol
 from .module import StateCheck, _Gen, _helper_imports
 
-__all__ = ["PartModule", "SystemModule", "generate_part"]
+__all__ = ["PartModule", "PartsUnsupported", "SystemModule", "generate_part"]
 
 # A part has no hooks: the system's loop tests the stop flag (runtime/parts.py).
 _PART_HOOKS = KernelHooks(backend="sim")
@@ -189,7 +189,13 @@ class _PartGen(_Gen):
                 e(a)
 
 
+class PartsUnsupported(Exception):
+    """A part this generator cannot make on its own (an FMU's): the system is one kernel."""
+
+
 def generate_part(ir: DiagramIR, sched: Schedule, check_all: bool = False,
                   fast_math: bool = False) -> PartModule:
     """The module of one part of a system (its I/O blocks already on its own bus)."""
+    if any(n.kind == "FMU" for n in ir.nodes):
+        raise PartsUnsupported(f"part '{ir.name}' holds an FMU")
     return _PartGen(ir, sched, _PART_HOOKS, check_all, False, fast_math).generate_part()

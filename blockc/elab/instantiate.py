@@ -16,6 +16,7 @@ from ..syntax import ast
 from .blockcall import block_node, match_args
 from .consteval import require_const
 from .context import ElabContext, chain_text
+from .fmu import declare_fmu, elaborate_fmu, fmu_called
 from .lowering import log_paths, lower
 from .replication import declare_loop, elaborate_loop, expand_loops
 from .scope import Instance, Scope, params_of, ports_of, statements, subsystem_called
@@ -122,7 +123,9 @@ def _declare(ctx: ElabContext, scope: Scope) -> None:
                     scope.signals[name] = prefix + name
         elif isinstance(stmt, ast.Assign) and declare(stmt.target, stmt.target_span):
             sub = subsystem_called(stmt.value, scope)
-            if sub is not None:
+            if fmu_called(stmt.value):  # (a bad FMU ends the compile: one message, not a cascade)
+                scope.instances[stmt.target] = declare_fmu(scope, stmt.target, stmt.value)
+            elif sub is not None:
                 outs = [n for n, _ in ports_of(sub, "output")]
                 scope.instances[stmt.target] = Instance(f"{prefix}{stmt.target}.", sub, outs)
             else:
@@ -167,7 +170,10 @@ def _statement(ctx: ElabContext, stmt: ast.Stmt, scope: Scope, stack: tuple[str,
     if not isinstance(stmt, ast.Assign) or scope.declared.get(stmt.target) != stmt.target_span:
         return  # (not declared, or a second definition: reported by _declare)
     if stmt.target in scope.instances:
-        _instance(ctx, stmt, scope, stack)
+        if scope.instances[stmt.target].fmu is not None:
+            elaborate_fmu(ctx, stmt, scope)
+        else:
+            _instance(ctx, stmt, scope, stack)
         return
     full = scope.signals.get(stmt.target)
     if full is None:

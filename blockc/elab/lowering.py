@@ -169,8 +169,9 @@ def _member(ctx: ElabContext, e: ast.Member, scope: Scope, key: str | None = Non
                           "names nothing", e.span)
     if e.attr not in inst.outputs:
         raise BlockcError(
-            f"'{e.attr}' is not an output of instance '{key}' (subsystem "
-            f"'{inst.definition.name}'); outputs: {', '.join(inst.outputs) or '(none)'}"
+            f"'{e.attr}' is not an output of instance '{key}' ("
+            f"{'FMU' if inst.fmu is not None else 'subsystem'} '{inst.definition.name}'); "
+            f"outputs: {', '.join(inst.outputs) or '(none)'}"
             f"{did_you_mean(e.attr, inst.outputs)}", e.span)
     return Sig(e.span, inst.prefix + e.attr)
 
@@ -234,6 +235,10 @@ def _call(ctx: ElabContext, e: ast.Call, scope: Scope, owner: str | None) -> IEx
         raise BlockcError(f"a subsystem instance needs a name: write 'name = {e.func}(...)' "
                           "on a line of its own", e.span)
     known = list(REGISTRY) + list(FUNCTIONS) + list(scope.files.subsystems)
+    if e.func == "FMU":
+        raise BlockcError('an FMU is instantiated by a statement of its own, as '
+                          'gb = FMU("gearbox.fmu", u = x); its outputs are gb.<output>',
+                          e.func_span)
     raise BlockcError(f"unknown block or function '{e.func}'{did_you_mean(e.func, known)}",
                       e.func_span)
 

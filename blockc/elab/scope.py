@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 from ..blocks import EXPR, REGISTRY
 from ..errors import Span
+from ..fmi import FmuModel
 from ..ir.ops import FUNCTIONS
 from ..syntax import ast
 
@@ -28,8 +29,9 @@ class Instance:
     """A subsystem instance of a scope (`ctl = pi(...)`): its names begin with `prefix`."""
 
     prefix: str  # "ctl."
-    definition: ast.Definition
+    definition: ast.Definition  # (an FMU's: kind "FMU", named as its model)
     outputs: list[str]
+    fmu: FmuModel | None = None  # the FMU an FMU instance runs (elab/fmu.py)
 
 
 @dataclass

@@ -78,6 +78,12 @@ class Fmu2Instance:
         for j, function in enumerate(ADDRESSES[1:], start=1):
             self.addresses[j] = ctypes.cast(getattr(slave.dll, function), ctypes.c_void_p).value
 
+    def get_reals(self, refs: list[int]) -> list[float]:
+        """The values of the real variables `refs` (value references), now."""
+        values: list[float] = []
+        self._call("get its outputs", lambda: values.extend(self._slave.getReal(list(refs))))
+        return values
+
     def _log(self, environment, instance, status, category, message) -> None:
         text = message.decode("utf-8", "replace") if message else ""
         self.messages.append(text)

@@ -68,7 +68,7 @@ def _continuous_path(ir: DiagramIR, g: nx.DiGraph, order: list[Node]) -> list[No
         if any(s.kind == "cont" for s in n.block.states(n)):
             # every input of a continuous block may enter its derivative (DERIV and LEADLAG
             # read their feedthrough input there too)
-            for port in n.block.ports():
+            for port in n.block.ports(n):
                 for sig in signals_in(n.inputs[port.name]):
                     src = ir.signals[sig]
                     needed.add(src)
@@ -135,7 +135,7 @@ def _types(ir: DiagramIR, order: list[Node]) -> dict[str, str]:
     errors: list[BlockcError] = []
     for node in order:
         in_types = {}
-        for port in node.block.ports():
+        for port in node.block.ports(node):
             if port.feedthrough:
                 try:
                     in_types[port.name] = typer.type_of(node.inputs[port.name])
@@ -148,7 +148,7 @@ def _types(ir: DiagramIR, order: list[Node]) -> dict[str, str]:
             errors.append(exc)
             typer.types[node.name] = REAL
     for node in order:
-        for port in node.block.ports():
+        for port in node.block.ports(node):
             try:
                 t = typer.type_of(node.inputs[port.name])
             except BlockcError as exc:

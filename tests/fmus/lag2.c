@@ -4,7 +4,7 @@
    y(t + h) = u + (y(t) - u) * exp(-h / T).
    Value references: 0 u (input), 1 y (output), 2 T (parameter, s), 3 y0 (parameter). A
    negative T is refused at initialization (fmi2Error, with a log message), a step with
-   h <= 0 too. */
+   h <= 0 or an input that is not a number too. */
 
 #include <math.h>
 #include <stdio.h>
@@ -102,6 +102,10 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noPri
         return fmi2Error;
     }
     double u = m->v[VR_U];
+    if (isnan(u)) {
+        say(m, fmi2Error, "the input u is not a number");
+        return fmi2Error;
+    }
     m->v[VR_Y] = u + (m->v[VR_Y] - u) * exp(-h / m->v[VR_T]);
     m->time = t + h;
     return fmi2OK;

@@ -1,0 +1,108 @@
+"""`gb = FMU("gearbox.fmu", u = x, T = 0.2 s)`: an FMU instance, elaborated.
+
+The statement names an instance, as a subsystem's does: its outputs are `gb.<output>` for each
+real output of the FMU whose name is an identifier. The first argument is the file (relative to
+the file that says it); the others name the FMU's inputs (any expression) and parameters
+(constant expressions) by the FMU's own names. Every real parameter of the FMU becomes a
+parameter of the diagram, `gb.<name>`, its default the value given here or the FMU's start
+value, so `--set gb.T=0.3` reaches it like any other. An input not given keeps the FMU's start
+value. The model description is read here (fmi/description.py): a wrong name is a located
+error with "did you mean".
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..blocks.fmu import FMU, FMU_OUT
+from ..errors import BlockcError, Span
+from ..fmi import FmuModel, read_fmu
+from ..fmi.description import REAL_TYPES
+from ..ir import Literal, ParamDecl
+from ..syntax import ast
+from .consteval import require_const
+from .context import ElabContext
+from .lowering import lower
+from .scope import Instance, Scope
+
+__all__ = ["declare_fmu", "elaborate_fmu", "fmu_called"]
+
+FMU_CALL = "FMU"
+_PARAMETER_VARIABILITY = ("fixed", "tunable")
+
+
+def fmu_called(value: ast.Expr) -> bool:
+    """Whether a statement's value instantiates an FMU."""
+    return isinstance(value, ast.Call) and value.func == FMU_CALL
+
+
+def _file(call: ast.Call) -> tuple[Path, Span]:
+    first = call.args[0] if call.args else None
+    if first is None or first.name is not None or not isinstance(first.value, ast.String):
+        raise BlockcError('FMU takes its file first, as a string: FMU("gearbox.fmu", u = x)',
+                          first.span if first is not None else call.span)
+    path = Path(first.value.value)
+    if not path.is_absolute():
+        path = Path(call.span.file).parent / path
+    return path, first.value.span
+
+
+def declare_fmu(scope: Scope, target: str, call: ast.Call) -> Instance:
+    """The instance `target` names: the FMU read, its outputs known."""
+    path, where = _file(call)
+    model = read_fmu(path, where)
+    outputs = [name for name, v in model.variables.items()
+               if v.causality == "output" and v.type in REAL_TYPES and name.isidentifier()]
+    definition = ast.Definition("FMU", model.name, where, (), call.span, str(path))
+    return Instance(f"{scope.prefix}{target}.", definition, outputs, model)
+
+
+def elaborate_fmu(ctx: ElabContext, stmt: ast.Assign, scope: Scope) -> None:
+    """The instance's nodes: the one that steps it, one per output; its parameters."""
+    inst = scope.instances[stmt.target]
+    model: FmuModel = inst.fmu
+    call = stmt.value
+    assert isinstance(call, ast.Call)
+    inputs, given, arg_spans = {}, {}, {}
+    for arg in call.args[1:]:
+        if arg.name is None:
+            raise BlockcError("FMU takes its file first, then the FMU's inputs and parameters "
+                              "by name (u = x)", arg.span)
+        name_span = Span(arg.span.file, arg.span.line, arg.span.col, arg.span.line,
+                         arg.span.col + len(arg.name))
+        if arg.name in inputs or arg.name in given:
+            raise BlockcError(f"argument '{arg.name}' is given twice", arg.span)
+        v = model.variable(arg.name, ("input", "parameter"), "an input or a parameter",
+                           name_span)
+        value = lower(ctx, arg.value, scope)
+        arg_spans[arg.name] = arg.value.span
+        if v.causality == "input":
+            inputs[arg.name] = value
+        else:
+            require_const(value, f"parameter '{arg.name}' of FMU '{model.name}'")
+            given[arg.name] = value
+    prefix = inst.prefix
+    params = []
+    for name, v in model.variables.items():
+        if v.causality != "parameter" or v.type not in REAL_TYPES or \
+                v.variability not in _PARAMETER_VARIABILITY:
+            continue
+        full = prefix + name
+        default = given.get(name)
+        if default is None:
+            default = Literal(call.span, float(v.start) if v.start is not None else 0.0)
+        ctx.params[full] = ParamDecl(full, default, arg_spans.get(name, call.span))
+        params.append(name)
+    node = prefix[:-1]
+    # (no names of nodes or parameters in the statics: a system's merge renames those; the
+    # instance's are its node's name, its outputs' `<node>.<output>`, its parameters likewise)
+    statics = {"fmu_path": str(model.path), "fmu_inputs": list(inputs),
+               "fmu_outputs": list(inst.outputs), "fmu_params": params,
+               "fmu_in_refs": [model.variables[n].value_reference for n in inputs],
+               "fmu_out_refs": [model.variables[n].value_reference for n in inst.outputs]}
+    ctx.add_node(node, FMU, inputs, {}, statics, stmt.span, arg_spans,
+                 f"{node} = {ast.render(call)}", anonymous=True)
+    for j, output in enumerate(inst.outputs):
+        ctx.add_node(prefix + output, FMU_OUT, {}, {}, {"fmu_output": j},
+                     stmt.span, {}, f"{prefix}{output} = output {output} of FMU {model.name}")
+    ctx.instance_outputs[node] = list(inst.outputs)

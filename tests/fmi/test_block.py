@@ -1,0 +1,143 @@
+"""An FMU in a diagram (`lag = FMU("lag2.fmu", u = u, T = 0.05)`, blocks/fmu.py, elab/fmu.py):
+stepped once a frame from the compiled kernel, its outputs one frame behind its inputs, its
+parameters the diagram's, two instances apart, a feedback through it without an algebraic
+loop, a failed step a located stop with the FMU's message and the log kept, every instance
+freed; each mistake in the statement one located message."""
+
+from __future__ import annotations
+
+import glob
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import blockc
+from tests.fmus.build import build
+from tests.test_errors import assert_at, assert_says
+
+
+@pytest.fixture(scope="module")
+def lag(tmp_path_factory) -> Path:
+    return build("lag2", tmp_path_factory.mktemp("fmus"))
+
+
+def _diagram(lag: Path, body: str) -> str:
+    return f'diagram d\n  frame 1 ms\n  {body}\nend\n'.replace("LAG", str(lag))
+
+
+def _held(u: np.ndarray, T: float, h: float, y0: float = 0.0) -> np.ndarray:
+    """The lag's exact solution for an input held over each frame, one frame behind it:
+    y[0] = y0, y[k + 1] = u[k] + (y[k] - u[k]) exp(-h / T) (written here, not read from the
+    FMU)."""
+    y = np.empty(len(u))
+    y[0] = y0
+    for k in range(len(u) - 1):
+        y[k + 1] = u[k] + (y[k] - u[k]) * np.exp(-h / T)
+    return y
+
+
+@pytest.fixture(scope="module")
+def stepped(lag) -> blockc.Program:
+    return blockc.compile_string(_diagram(lag, 'u = STEP(at = 0.1 s, to = 2)\n'
+                                               '  g = FMU("LAG", u = u, T = 0.05)\n'
+                                               '  y = g.y\n  log u, y'), "d.blk")
+
+
+def test_an_fmu_is_stepped_each_frame_one_frame_behind_its_input(stepped) -> None:
+    r = stepped.run(0.5)
+    assert len(r) == 501 and r["u"][100] == 2.0 and r["u"][99] == 0.0
+    np.testing.assert_array_equal(r["y"], _held(r["u"], 0.05, 1e-3))
+    assert r["y"][100] == 0.0 and r["y"][101] > 0.0  # the step at t = 0.1 s is seen at 0.101
+
+
+def test_an_fmus_parameters_are_the_diagrams(stepped) -> None:
+    assert stepped.params == {"g.T": 0.05, "g.y0": 0.0}  # given, and the FMU's start value
+    r = stepped.run(0.3, params={"g.T": 0.2, "g.y0": 1.5})
+    np.testing.assert_array_equal(r["y"], _held(r["u"], 0.2, 1e-3, y0=1.5))
+
+
+def test_two_instances_of_an_fmu_and_a_feedback_through_one(lag) -> None:
+    """`fast` follows its own output fed back (u = 1 - y: no algebraic loop, the FMU's step
+    delays it), `slow` a constant; each keeps its own state."""
+    program = blockc.compile_string(_diagram(
+        lag, 'fast = FMU("LAG", u = 1 - fast.y, T = 0.01)\n'
+             '  slow = FMU("LAG", u = 1, T = 1)\n'
+             '  a = fast.y\n  b = slow.y\n  log a, b'), "d.blk")
+    r = program.run(0.2)
+    a = np.zeros(len(r))
+    for k in range(len(r) - 1):
+        u = 1.0 - a[k]
+        a[k + 1] = u + (a[k] - u) * np.exp(-1e-3 / 0.01)
+    np.testing.assert_array_equal(r["a"], a)
+    np.testing.assert_array_equal(r["b"], _held(np.ones(len(r)), 1.0, 1e-3))
+
+
+def _folders() -> set[str]:
+    return set(glob.glob(str(Path(tempfile.gettempdir()) / "blockc-fmu-*")))
+
+
+def test_a_failed_step_stops_the_run_with_the_fmus_message_and_keeps_the_log(lag) -> None:
+    program = blockc.compile_string(_diagram(
+        lag, 'u = sqrt(0.0505 - TIME())\n  g = FMU("LAG", u = u, T = 0.05)\n'
+             '  y = g.y\n  log u, y'), "d.blk")
+    before = _folders()
+    with pytest.raises(blockc.SimulationError) as info:
+        program.run(0.2)
+    assert info.value.message == (
+        "FMU 'g' failed its step from t = 0.051 s (frame 51): the input u is not a number; "
+        "the log up to t = 0.051 s is kept")
+    assert_at(info.value, 4, 3, "d.blk")
+    kept = info.value.result
+    assert len(kept) == 52 and kept.t[-1] == 51 * 1e-3 and np.isnan(kept["u"][-1])
+    np.testing.assert_array_equal(kept["y"][:51], _held(kept["u"][:51], 0.05, 1e-3))
+    assert _folders() == before  # the instance freed, its folder removed
+
+
+def test_a_failed_initialization_is_one_message(stepped) -> None:
+    with pytest.raises(blockc.BlockcError) as info:
+        stepped.run(0.1, params={"g.T": -1.0})
+    assert_says(info.value, "FMU 'lag' (g) failed to initialize", "T must be positive")
+
+
+@pytest.mark.parametrize(("body", "line", "at", "words"), [
+    ('y = 2 * FMU("LAG", u = 1)', 3, "FMU", "an FMU is instantiated by a statement of its own"),
+    ('g = FMU("LAG", uu = 1)\n  y = g.y', 3, "uu", "FMU 'lag' has no variable 'uu' (did you "
+                                                  "mean 'u'?)"),
+    ('g = FMU("LAG", y = 1)\n  x = g.y', 3, "y = 1", "'y' is an output of FMU 'lag', not an "
+                                                    "input"),
+    ('g = FMU("LAG", 1)\n  y = g.y', 3, "1)", "FMU takes its file first, then the FMU's inputs"),
+    ('g = FMU(u = 1)\n  y = g.y', 3, "u = 1", "FMU takes its file first, as a string"),
+    ('g = FMU("nope.fmu", u = 1)\n  y = g.y', 3, '"nope', "FMU file not found: nope.fmu"),
+    ('g = FMU("LAG", u = 1)\n  y = g.z', 4, "g.z", "'z' is not an output of instance 'g' (FMU "
+                                                  "'lag'); outputs: y"),
+    ('g = FMU("LAG", u = 1, T = TIME())\n  y = g.y', 3, "TIME()", "parameter 'T' of FMU 'lag' "
+                                                                 "must be a constant"),
+])
+def test_each_mistake_in_an_fmu_statement_is_one_located_message(lag, body, line, at,
+                                                                 words) -> None:
+    text = _diagram(lag, body)
+    with pytest.raises(blockc.BlockcError) as info:
+        blockc.compile_string(text, "d.blk")
+    errors = getattr(info.value, "errors", [info.value])
+    assert len(errors) == 1, [str(e) for e in errors]
+    assert_at(errors[0], line, text.splitlines()[line - 1].index(at) + 1, "d.blk")
+    assert_says(errors[0], words)
+
+
+def test_a_system_whose_plant_holds_an_fmu_runs_as_one_kernel(lag, tmp_path) -> None:
+    """Its parts are not compiled on their own (a part with an FMU falls back to the merged
+    kernel): the controller reads the FMU's output through the bus, one frame later."""
+    (tmp_path / "plant.blk").write_text(
+        f'diagram plant\n  frame 1 ms\n  g = FMU("{lag}", u = 1, T = 0.05)\n'
+        '  out = DAC(g.y, ch = 0, bits = 0)\nend\n')
+    (tmp_path / "ctl.blk").write_text('diagram ctl\n  frame 1 ms\n  x = ADC(ch = 0, bits = 0)\n'
+                                      '  log x\nend\n')
+    program = blockc.compile_system(tmp_path / "plant.blk", tmp_path / "ctl.blk",
+                                    log=["plant.g.y", "ctl.x"])
+    assert program.system is None
+    r = program.run(0.1)
+    y = _held(np.ones(len(r)), 0.05, 1e-3)
+    np.testing.assert_array_equal(r["plant.g.y"], y)
+    np.testing.assert_array_equal(r["ctl.x"][1:], y[:-1])
