@@ -141,3 +141,62 @@ def test_a_system_whose_plant_holds_an_fmu_runs_as_one_kernel(lag, tmp_path) -> 
     y = _held(np.ones(len(r)), 0.05, 1e-3)
     np.testing.assert_array_equal(r["plant.g.y"], y)
     np.testing.assert_array_equal(r["ctl.x"][1:], y[:-1])
+
+
+def test_runs_in_threads_have_their_own_instances(stepped) -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    values = [0.02, 0.05, 0.1, 0.2]
+    alone = [stepped.run(0.3, params={"g.T": T}).data for T in values]
+    with ThreadPoolExecutor(4) as pool:
+        together = list(pool.map(lambda T: stepped.run(0.3, params={"g.T": T}).data, values))
+    for a, b in zip(alone, together, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_an_edited_fmu_is_read_again(lag, tmp_path) -> None:
+    """The compile's cache knows the FMU's content: a new start value of T is seen."""
+    import zipfile
+
+    fmu = tmp_path / "lag.fmu"
+    fmu.write_bytes(lag.read_bytes())
+    (tmp_path / "d.blk").write_text('diagram d\n  frame 1 ms\n  g = FMU("lag.fmu", u = 1)\n'
+                                    '  y = g.y\nend\n')
+    assert blockc.compile_file(tmp_path / "d.blk").params["g.T"] == 0.1
+    with zipfile.ZipFile(lag) as src:
+        items = {name: src.read(name) for name in src.namelist()}
+    items["modelDescription.xml"] = items["modelDescription.xml"].replace(
+        b'start="0.1" unit="s"', b'start="0.3" unit="s"')
+    with zipfile.ZipFile(fmu, "w") as dst:
+        for name, data in items.items():
+            dst.writestr(name, data)
+    assert blockc.compile_file(tmp_path / "d.blk").params["g.T"] == 0.3
+
+
+def test_an_fmu_plant_behind_the_rig_is_the_sim_backend_bit_for_bit(lag, tmp_path) -> None:
+    """`backend: udp`: the plant with its FMU in the rig emulator's process, the controller
+    here on a hardware kernel, lock-step over loopback; every logged signal is the sim
+    backend's (where the system runs as one merged kernel)."""
+    from blockc.scenario import load as scenario
+    from blockc.scenario import run as experiment
+
+    (tmp_path / "plant.blk").write_text(
+        f'diagram plant\n  frame 1 ms\n  drive = ADC(ch = 1, bits = 0)\n'
+        f'  g = FMU("{lag}", u = drive, T = 0.05)\n  out = DAC(g.y, ch = 0, bits = 0)\nend\n')
+    (tmp_path / "ctl.blk").write_text(
+        'diagram ctl\n  frame 1 ms\n  x = ADC(ch = 0, bits = 0)\n'
+        '  u = DAC(1 - 0.5 * x, ch = 1, bits = 0)\nend\n')
+    (tmp_path / "s.yaml").write_text(
+        "name: fmu_rig\nplant: plant.blk\ncontroller: ctl.blk\nduration: 0.2 s\n"
+        "log: [ctl.x, ctl.u, plant.g.y]\noutputs:\n  dir: out\n")
+    runs = {}
+    for backend in ("sim", "udp"):
+        scn = scenario.load(tmp_path / "s.yaml")
+        scn.backend, scn.out_dir = backend, tmp_path / backend
+        scn.link["timeout"] = 10.0  # (a loaded CI machine)
+        runs[backend] = experiment.run(scn, runs=1, progress=False).results[0]
+    sim, hw = runs["sim"], runs["udp"]
+    assert len(hw) == len(sim) == 201 and set(hw.names) == set(sim.names)
+    for name in hw.names:
+        np.testing.assert_array_equal(hw[name], sim[name], err_msg=name)
+    assert np.ptp(sim["plant.g.y"]) > 0.1  # (the loop did something)
