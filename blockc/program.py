@@ -37,7 +37,7 @@ from .codegen.part import SystemModule
 from .elab.consteval import ParamEvaluator
 from .errors import BlockcError, SimulationError, clip, unknown_parameter
 from .ir import CHECK_FINITE, DiagramIR, Schedule
-from .ir.names import split_part
+from .ir.names import split_part, with_part
 from .limits import MAX_FRAMES, deep
 from .results import Result
 from .results.writers import LogWriter, open_log
@@ -177,7 +177,7 @@ class Program:
         gives it are made here (KERNEL_ARGS), a backend's own are `extra`; the run's FMU
         instances are made with their parameters' `fmu_values`."""
         if self.system is not None:  # (the sim backend's only argument: its stop flag)
-            return self.system.start(P, h, self._LI, IN, OUT, *extra)
+            return self.system.start(P, h, self._LI, IN, OUT, *extra, fmu_values=fmu_values)
         assert isinstance(self.generated, GeneratedModule)
         return KernelRun(self.kernel, self.generated, P, h, self._LI, IN, OUT, extra, counters,
                          fmu_values)
@@ -259,12 +259,15 @@ class Program:
 
     def _fmu_values(self, params: Mapping[str, ParamValue]) -> dict[str, float]:
         """The value in this run of each parameter an FMU is instantiated with."""
-        slots = getattr(self.generated, "fmus", [])
-        if not slots:
+        g = self.generated
+        modules = g.parts if isinstance(g, SystemModule) else [("", g)]
+        names = [with_part(prefix, param) if prefix else param for prefix, module in modules
+                 for slot in module.fmus for _, param in slot.params]
+        if not names:
             return {}
         ev = ParamEvaluator(self.ir.params, {**self.overrides,
                                              **{k: quantity(k, v) for k, v in params.items()}})
-        return {param: float(ev.param(param)[0]) for slot in slots for _, param in slot.params}
+        return {name: float(ev.param(name)[0]) for name in names}
 
     def _sources(self) -> dict[str, str]:
         """Where each logged signal is defined (`file:line:col`), for a log's channels (made

@@ -192,14 +192,9 @@ def _build(source: Source, overrides: Mapping[str, Quantity], options: Options) 
     from ..passes.schedule import schedule
 
     if options.parts and isinstance(source, SystemSource):
-        from ..codegen.part import PartsUnsupported
-
         # (a part has no hooks and no instrumentation: Program asks for parts only without)
         assert options.hooks is SIM_HOOKS and not options.profile, "parts of a sim system only"
-        try:
-            return _build_parts(source, overrides, options)
-        except PartsUnsupported:  # (a part holds an FMU: the system runs as one kernel)
-            pass
+        return _build_parts(source, overrides, options)
     ir, loader = elaborate_source(source, overrides, options.frame)
     _method(options, ir)
     sched = schedule(ir, options.loops)

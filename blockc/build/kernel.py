@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..codegen.module import GeneratedModule
+from ..codegen.part import PartModule
 from ..fmi import read_fmu
 from ..fmi.instance import ADDRESSES, Fmu2Instance
 from ..runtime.part_abi import CARRIED_DTYPES
@@ -73,17 +74,18 @@ class KernelRun:
         return Call(int(done), int(n_log), int(status), self.CHK, time.perf_counter() - t0)
 
 
-def open_fmus(g: GeneratedModule, values: Mapping[str, float], FMA: np.ndarray,
-              FMV: np.ndarray) -> list[Fmu2Instance]:
-    """An instance of each of the kernel's FMUs for one run, initialized with its parameters'
-    `values`: its addresses in its row of FMA, its initial outputs in FMV (what frame 0 reads).
-    On an error the ones made so far are freed."""
+def open_fmus(g: GeneratedModule | PartModule, values: Mapping[str, float], FMA: np.ndarray,
+              FMV: np.ndarray, prefix: str = "") -> list[Fmu2Instance]:
+    """An instance of each of the kernel's (or a part's) FMUs for one run, initialized with
+    its parameters' `values`, named by its node (after the part's `prefix`): its addresses in
+    its row of FMA, its initial outputs in FMV (what frame 0 reads). On an error the ones made
+    so far are freed."""
     instances: list[Fmu2Instance] = []
     try:
         for slot in g.fmus:
             model = read_fmu(Path(slot.path), slot.span)
-            fmu = Fmu2Instance(model, slot.node, {var: values[param] for var, param
-                                                  in slot.params})
+            fmu = Fmu2Instance(model, prefix + slot.node, {var: values[param] for var, param
+                                                           in slot.params})
             instances.append(fmu)
             FMA[slot.row] = fmu.addresses
             refs = [int(r) for r in g.fmu_refs[slot.out_at:slot.out_at + slot.n_out]]

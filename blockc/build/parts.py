@@ -14,14 +14,17 @@ import os
 import subprocess
 import sys
 import time
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
 from ..codegen.part import SystemModule
+from ..fmi.instance import ADDRESSES, Fmu2Instance
+from ..ir.names import with_part
 from ..runtime.part_abi import ARRAYS, CARRIED_DTYPES, CTX
 from .cache import import_generated, is_compiled, write_generated
-from .kernel import NUMPY_DTYPES, Call
+from .kernel import NUMPY_DTYPES, Call, open_fmus
 
 __all__ = ["SystemKernel", "SystemRun"]
 
@@ -83,10 +86,13 @@ class SystemKernel:
                                   dtype=np.int64)
 
     def start(self, P: np.ndarray, h: float, LI: list[np.ndarray], IN: np.ndarray,
-              OUT: np.ndarray, STOP: np.ndarray) -> SystemRun:
-        """A run of the parts: their memory, which `SystemRun.call` runs frames on."""
+              OUT: np.ndarray, STOP: np.ndarray,
+              fmu_values: Mapping[str, float] | None = None) -> SystemRun:
+        """A run of the parts: their memory, which `SystemRun.call` runs frames on; the parts'
+        FMU instances made with their parameters' `fmu_values` (the system's names; None: no
+        instances, for a call of no frames)."""
         assert self.functions is not None, "load() first"
-        return SystemRun(self, P, h, LI, IN, OUT, STOP)
+        return SystemRun(self, P, h, LI, IN, OUT, STOP, fmu_values)
 
 
 class SystemRun:
@@ -95,9 +101,11 @@ class SystemRun:
     one ended."""
 
     def __init__(self, kernel: SystemKernel, P: np.ndarray, h: float, LI: list[np.ndarray],
-                 IN: np.ndarray, OUT: np.ndarray, STOP: np.ndarray):
+                 IN: np.ndarray, OUT: np.ndarray, STOP: np.ndarray,
+                 fmu_values: Mapping[str, float] | None = None):
         system = kernel.system
         self.STOP = STOP
+        self.fmus: list[Fmu2Instance] = []
         self.kernel = kernel
         self.CHK = np.zeros(max(1, len(system.checks)))
         self.H = np.array([float(h)])
@@ -111,7 +119,7 @@ class SystemRun:
             return a.ctypes.data
 
         self.CTXS = CTXS = np.zeros((len(system.parts), kernel.width), dtype=np.int64)
-        for p, (_, module) in enumerate(system.parts):
+        for p, (prefix, module) in enumerate(system.parts):
             row = CTXS[p]
             row[CTX["P"]] = self.P.ctypes.data + 8 * system.slot_offsets[p]
             row[CTX["TD"]] = address(module.table_data)
@@ -128,6 +136,19 @@ class SystemRun:
             row[CTX["log_signals"]] = LI[p].shape[0]
             for j, sym in enumerate(module.arrays):
                 row[ARRAYS + j] = address(np.zeros(sym.shape, dtype=NUMPY_DTYPES[sym.dtype]))
+            FMA = np.zeros((max(1, len(module.fmus)), len(ADDRESSES)), dtype=np.int64)
+            FMV = np.zeros(len(module.fmu_refs))
+            row[CTX["FMA"]], row[CTX["FMV"]] = address(FMA), address(FMV)
+            row[CTX["FMR"]] = address(module.fmu_refs)
+            if module.fmus and fmu_values is not None:
+                try:
+                    self.fmus += open_fmus(module, {
+                        param: fmu_values[with_part(prefix, param)]
+                        for slot in module.fmus for _, param in slot.params}, FMA, FMV,
+                        prefix=f"{prefix}.")
+                except BaseException:
+                    self.close()
+                    raise
 
     def call(self, k0: int, n_frames: int, decimate: int, LOG: np.ndarray) -> Call:
         """Frames k0 to n_frames - 1, logged from row 0 of LOG, as a merged kernel's call."""
@@ -144,7 +165,9 @@ class SystemRun:
         return Call(done, n_log, status, self.CHK, time.perf_counter() - t0)
 
     def close(self) -> None:
-        """(A system of parts holds no FMU: a system with one runs as one merged kernel.)"""
+        """Free the parts' FMU instances (their addresses are not called again)."""
+        for fmu in self.fmus:
+            fmu.free()
 
 
 def _compile_process(path: Path) -> subprocess.Popen:

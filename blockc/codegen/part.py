@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..fmi.instance import ADDRESSES
 from ..ir import DiagramIR, IExpr, Schedule, render
 from ..ir.names import split_part, with_part
 from ..passes.merge import rename_expr
@@ -25,9 +26,9 @@ from .emitter import Emitter, safe_comment
 from .hooks import COMPLETED, KernelHooks
 from .image import SignalImage
 from .layout import Symbol
-from .module import StateCheck, _Gen, _helper_imports
+from .module import FmuSlot, StateCheck, _Gen, _helper_imports
 
-__all__ = ["PartModule", "PartsUnsupported", "SystemModule", "generate_part"]
+__all__ = ["PartModule", "SystemModule", "generate_part"]
 
 # A part has no hooks: the system's loop tests the stop flag (runtime/parts.py).
 _PART_HOOKS = KernelHooks(backend="sim")
@@ -47,6 +48,8 @@ class PartModule:
     checks: list[StateCheck]
     arrays: list[Symbol]  # the part's own arrays, in the order of their addresses in ctx
     carried: dict[str, int] = field(default_factory=dict)  # dtype -> values carried
+    fmus: list[FmuSlot] = field(default_factory=list)  # (as a kernel's: codegen/module.py)
+    fmu_refs: np.ndarray = field(default_factory=lambda: np.zeros(1, dtype=np.uint32))
 
 
 @dataclass
@@ -103,6 +106,7 @@ class _PartGen(_Gen):
     def generate_part(self) -> PartModule:
         self.slots.read_in_place = True
         self._place_tables()
+        self._place_fmus()
         lay = self.layout
         self.declare_values()
         arrays = [a for a in lay.arrays() if isinstance(a, Symbol)]
@@ -118,7 +122,7 @@ class _PartGen(_Gen):
         e(*self.banner(f"part '{self.ir.name}' of a system"),
           "import math", "", "import numpy as np", "from numba import carray, cfunc, types", "",
           *_helper_imports(init.text() + frame.text() + safe.text()),
-          "from blockc.runtime.parts import b1ptr_, f8ptr_, i8ptr_, u8ptr_",
+          "from blockc.runtime.parts import b1ptr_, f8ptr_, i8ptr_, u4ptr_, u8ptr_",
           "from blockc.runtime.pipeline import KernelPipeline", "", "",
           "@cfunc(types.int64(types.int64, types.int64, types.int64), cache=True, "
           + self.compiler_options(),
@@ -153,7 +157,8 @@ class _PartGen(_Gen):
         data = np.concatenate(self.tables) if self.tables else np.zeros(1)
         ints = np.array(self.ints.values or [0], dtype=np.int64)
         return PartModule(e.text(), list(self.slots.exprs), data, ints, lay.image, self._checks,
-                          arrays, {d: len(v) for d, v in by_dtype.items()})
+                          arrays, {d: len(v) for d, v in by_dtype.items()}, self.fmus,
+                          self.fmu_refs)
 
     def _views(self, e: Emitter, arrays: list[Symbol], by_dtype: dict[str, list[str]]) -> None:
         """The context, and the arrays every part has, as views of the caller's memory."""
@@ -171,6 +176,10 @@ class _PartGen(_Gen):
           f"LI = carray(i8ptr_({at('LI')}), ({at('log_signals')}, 3))",
           f"CHK = carray(f8ptr_({at('CHK')}), ({n_checks},))",
           f"h = carray(f8ptr_({at('H')}), (1,))[0]")
+        if self.fmus:  # (the FMU instances of this part: blocks/fmu.py)
+            e(f"FMA = carray(i8ptr_({at('FMA')}), ({len(self.fmus)}, {len(ADDRESSES)}))",
+              f"FMV = carray(f8ptr_({at('FMV')}), ({len(self.fmu_refs)},))",
+              f"FMR = carray(u4ptr_({at('FMR')}), ({len(self.fmu_refs)},))")
         for dtype, names in by_dtype.items():
             if names:
                 e(f"X{dtype} = carray({_POINTER[dtype]}({at('X' + dtype)}), ({len(names)},))")
@@ -189,13 +198,7 @@ class _PartGen(_Gen):
                 e(a)
 
 
-class PartsUnsupported(Exception):
-    """A part this generator cannot make on its own (an FMU's): the system is one kernel."""
-
-
 def generate_part(ir: DiagramIR, sched: Schedule, check_all: bool = False,
                   fast_math: bool = False) -> PartModule:
     """The module of one part of a system (its I/O blocks already on its own bus)."""
-    if any(n.kind == "FMU" for n in ir.nodes):
-        raise PartsUnsupported(f"part '{ir.name}' holds an FMU")
     return _PartGen(ir, sched, _PART_HOOKS, check_all, False, fast_math).generate_part()

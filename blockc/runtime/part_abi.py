@@ -24,6 +24,7 @@ CARRIED_DTYPES = ("f8", "i8", "u8", "b1")
 CTX = {name: i for i, name in enumerate((
     "P", "TD", "TI", "SIG", "IN", "OUT", "LOG", "LI", "CHK", "H",  # addresses
     *(f"X{dtype}" for dtype in CARRIED_DTYPES),  # addresses of the carried values, by dtype
+    "FMA", "FMV", "FMR",  # addresses of the FMU instances' addresses, values, references
     "image_size", "log_rows", "log_columns", "log_signals",  # sizes known at run time
     "n_log", "log_now",  # set by the loop before each frame: the log's row, whether it logs
 ))}

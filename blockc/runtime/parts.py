@@ -22,7 +22,7 @@ from numba.extending import intrinsic
 from ._jit import jit
 from .part_abi import CTX, FRAME, INIT, SAFE
 
-__all__ = ["b1ptr_", "call_part_", "f8ptr_", "i8ptr_", "run_parts_", "u8ptr_"]
+__all__ = ["b1ptr_", "call_part_", "f8ptr_", "i8ptr_", "run_parts_", "u4ptr_", "u8ptr_"]
 
 # (the values of codegen/hooks.py, which this layer cannot import: a test keeps them equal)
 COMPLETED = -1
@@ -42,6 +42,7 @@ def _pointer(dtype: types.Type):
 f8ptr_ = _pointer(types.float64)
 i8ptr_ = _pointer(types.int64)
 u8ptr_ = _pointer(types.uint64)
+u4ptr_ = _pointer(types.uint32)  # (an FMU's value references)
 b1ptr_ = _pointer(types.boolean)
 
 

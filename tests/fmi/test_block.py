@@ -126,21 +126,24 @@ def test_each_mistake_in_an_fmu_statement_is_one_located_message(lag, body, line
     assert_says(errors[0], words)
 
 
-def test_a_system_whose_plant_holds_an_fmu_runs_as_one_kernel(lag, tmp_path) -> None:
-    """Its parts are not compiled on their own (a part with an FMU falls back to the merged
-    kernel): the controller reads the FMU's output through the bus, one frame later."""
+def test_a_system_whose_plant_holds_an_fmu_runs_part_by_part(lag, tmp_path) -> None:
+    """The plant's part steps its FMU (its instance made by the system's run), the controller
+    reads the FMU's output through the bus one frame later; the merged kernel computes the
+    same, bit for bit."""
     (tmp_path / "plant.blk").write_text(
         f'diagram plant\n  frame 1 ms\n  g = FMU("{lag}", u = 1, T = 0.05)\n'
         '  out = DAC(g.y, ch = 0, bits = 0)\nend\n')
     (tmp_path / "ctl.blk").write_text('diagram ctl\n  frame 1 ms\n  x = ADC(ch = 0, bits = 0)\n'
                                       '  log x\nend\n')
-    program = blockc.compile_system(tmp_path / "plant.blk", tmp_path / "ctl.blk",
-                                    log=["plant.g.y", "ctl.x"])
-    assert program.system is None
-    r = program.run(0.1)
-    y = _held(np.ones(len(r)), 0.05, 1e-3)
+    program, merged = (blockc.compile_system(tmp_path / "plant.blk", tmp_path / "ctl.blk",
+                                             log=["plant.g.y", "ctl.x"], parts=parts)
+                       for parts in (True, False))
+    assert program.system is not None and merged.system is None
+    r = program.run(0.1, params={"plant.g.T": 0.04})
+    y = _held(np.ones(len(r)), 0.04, 1e-3)
     np.testing.assert_array_equal(r["plant.g.y"], y)
     np.testing.assert_array_equal(r["ctl.x"][1:], y[:-1])
+    np.testing.assert_array_equal(merged.run(0.1, params={"plant.g.T": 0.04}).data, r.data)
 
 
 def test_runs_in_threads_have_their_own_instances(stepped) -> None:
@@ -200,3 +203,20 @@ def test_an_fmu_plant_behind_the_rig_is_the_sim_backend_bit_for_bit(lag, tmp_pat
     for name in hw.names:
         np.testing.assert_array_equal(hw[name], sim[name], err_msg=name)
     assert np.ptp(sim["plant.g.y"]) > 0.1  # (the loop did something)
+
+
+def test_a_failed_step_in_a_systems_part_stops_the_system(lag, tmp_path) -> None:
+    (tmp_path / "plant.blk").write_text(
+        f'diagram plant\n  frame 1 ms\n  g = FMU("{lag}", u = sqrt(0.0505 - TIME()))\n'
+        '  out = DAC(g.y, ch = 0, bits = 0)\nend\n')
+    (tmp_path / "ctl.blk").write_text('diagram ctl\n  frame 1 ms\n  x = ADC(ch = 0, bits = 0)\n'
+                                      '  log x\nend\n')
+    program = blockc.compile_system(tmp_path / "plant.blk", tmp_path / "ctl.blk")
+    assert program.system is not None
+    before = _folders()
+    with pytest.raises(blockc.SimulationError) as info:
+        program.run(0.2)
+    assert info.value.message.startswith(
+        "FMU 'plant.g' failed its step from t = 0.051 s (frame 51): the input u is not a "
+        "number")
+    assert len(info.value.result) == 52 and _folders() == before
