@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
 
     import blockc
     from blockc.fmi import read_fmu
-    from blockc.fmi.instance import Fmu2Instance
+    from blockc.fmi.instance import FmuInstance
     from blockc.runtime.fmi_calls import fmi2_do_step_, fmi2_reals_
     from tests.fmus.build import build
 
@@ -78,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
         duration = (n - 1) * h
         U = program.run(duration)["u"]  # (the loops step the diagram's own input)
         refs_in, refs_out = np.array([0], dtype=np.uint32), np.array([1], dtype=np.uint32)
-        with Fmu2Instance(model, "warm") as fmu:  # (numba compiles the loop)
+        with FmuInstance(model, "warm") as fmu:  # (numba compiles the loop)
             by_address(fmu.addresses, U[:2], h, np.empty(2), refs_in, refs_out, np.zeros(1),
                        np.empty((2, 3)))
         names = ("the diagram (FMU block)", "a numba loop by address", "fmpy's Python loop")
@@ -88,12 +88,12 @@ def main(argv: list[str] | None = None) -> int:
             r = program.run(duration)
             times[names[0]].append(r.wall_time)
             a, b = np.empty(n), np.empty(n)
-            with Fmu2Instance(model, "a", {"T": 0.05}) as fmu:
+            with FmuInstance(model, "a", {"T": 0.05}) as fmu:
                 t0 = time.perf_counter()
                 by_address(fmu.addresses, U, h, a, refs_in, refs_out, np.zeros(1),
                            np.empty((n, 3)))
                 times[names[1]].append(time.perf_counter() - t0)
-            with Fmu2Instance(model, "b", {"T": 0.05}) as fmu:
+            with FmuInstance(model, "b", {"T": 0.05}) as fmu:
                 t0 = time.perf_counter()
                 by_fmpy(fmu._slave, U, h, b)
                 times[names[2]].append(time.perf_counter() - t0)

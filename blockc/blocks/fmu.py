@@ -48,18 +48,23 @@ class FmuStep(Block):
     def emit_update(self, node: Node, c: EmitContext) -> list[str]:
         row, at_in, at_out = (node.statics[k] for k in ("fmu_row", "fmu_in_at", "fmu_out_at"))
         n_in, n_out = len(node.statics["fmu_inputs"]), len(node.statics["fmu_outputs"])
+        # FMI 2.0's and 3.0's calls: the same order, their own signatures (runtime/fmi_calls)
+        v3 = node.statics["fmi_version"] == "3.0"
+        values = "fmi3_floats_" if v3 else "fmi2_reals_"
+        step = (f"fmi3_do_step_(FMA[{row}, 3], FMA[{row}, 0], {c.t}, {c.h}, "
+                f"FMV.ctypes.data + {8 * (at_out + n_out)})" if v3 else
+                f"fmi2_do_step_(FMA[{row}, 3], FMA[{row}, 0], {c.t}, {c.h}, 1)")
         st = c.local("status")
         lines = [f"FMV[{at_in + j}] = {c.inp(name)}"
                  for j, name in enumerate(node.statics["fmu_inputs"])]
         lines.append(f"{st} = 0")
         if n_in:
-            lines.append(f"{st} = fmi2_reals_(FMA[{row}, 1], FMA[{row}, 0], FMR.ctypes.data + "
+            lines.append(f"{st} = {values}(FMA[{row}, 1], FMA[{row}, 0], FMR.ctypes.data + "
                          f"{4 * at_in}, {n_in}, FMV.ctypes.data + {8 * at_in})")
-        lines += [f"if {st} == 0:",
-                  f"    {st} = fmi2_do_step_(FMA[{row}, 3], FMA[{row}, 0], {c.t}, {c.h}, 1)"]
+        lines += [f"if {st} == 0:", f"    {st} = {step}"]
         if n_out:
             lines += [f"if {st} == 0:",
-                      f"    {st} = fmi2_reals_(FMA[{row}, 2], FMA[{row}, 0], FMR.ctypes.data "
+                      f"    {st} = {values}(FMA[{row}, 2], FMA[{row}, 0], FMR.ctypes.data "
                       f"+ {4 * at_out}, {n_out}, FMV.ctypes.data + {8 * at_out})"]
         lines.append(f"{c.state('fault')} = 0.0 if {st} == 0 else math.nan")
         return lines

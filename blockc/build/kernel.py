@@ -20,7 +20,7 @@ import numpy as np
 from ..codegen.module import GeneratedModule
 from ..codegen.part import PartModule
 from ..fmi import read_fmu
-from ..fmi.instance import ADDRESSES, Fmu2Instance
+from ..fmi.instance import ADDRESSES, FmuInstance
 from ..runtime.part_abi import CARRIED_DTYPES
 
 __all__ = ["Call", "KernelRun", "NUMPY_DTYPES", "open_fmus"]
@@ -75,16 +75,16 @@ class KernelRun:
 
 
 def open_fmus(g: GeneratedModule | PartModule, values: Mapping[str, float], FMA: np.ndarray,
-              FMV: np.ndarray, prefix: str = "") -> list[Fmu2Instance]:
+              FMV: np.ndarray, prefix: str = "") -> list[FmuInstance]:
     """An instance of each of the kernel's (or a part's) FMUs for one run, initialized with
     its parameters' `values`, named by its node (after the part's `prefix`): its addresses in
     its row of FMA, its initial outputs in FMV (what frame 0 reads). On an error the ones made
     so far are freed."""
-    instances: list[Fmu2Instance] = []
+    instances: list[FmuInstance] = []
     try:
         for slot in g.fmus:
             model = read_fmu(Path(slot.path), slot.span)
-            fmu = Fmu2Instance(model, prefix + slot.node, {var: values[param] for var, param
+            fmu = FmuInstance(model, prefix + slot.node, {var: values[param] for var, param
                                                            in slot.params})
             instances.append(fmu)
             FMA[slot.row] = fmu.addresses

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..codegen.part import SystemModule
-from ..fmi.instance import ADDRESSES, Fmu2Instance
+from ..fmi.instance import ADDRESSES, FmuInstance
 from ..ir.names import with_part
 from ..runtime.part_abi import ARRAYS, CARRIED_DTYPES, CTX
 from .cache import import_generated, is_compiled, write_generated
@@ -105,7 +105,7 @@ class SystemRun:
                  fmu_values: Mapping[str, float] | None = None):
         system = kernel.system
         self.STOP = STOP
-        self.fmus: list[Fmu2Instance] = []
+        self.fmus: list[FmuInstance] = []
         self.kernel = kernel
         self.CHK = np.zeros(max(1, len(system.checks)))
         self.H = np.array([float(h)])

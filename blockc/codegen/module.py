@@ -141,6 +141,8 @@ class _Gen:
             st["fmu_row"], st["fmu_in_at"], st["fmu_out_at"] = (len(self.fmus), len(refs),
                                                                 len(refs) + n_in)
             refs += st["fmu_in_refs"] + st["fmu_out_refs"]
+            if st["fmi_version"] == "3.0":  # (two slots of FMV for what fmi3DoStep reports)
+                refs += [0, 0]
             out_at[node.name] = st["fmu_out_at"]
             self.fmus.append(FmuSlot(node.name, st["fmu_path"], st["fmu_row"], st["fmu_in_at"],
                                      n_in, st["fmu_out_at"], n_out,

@@ -96,7 +96,8 @@ def elaborate_fmu(ctx: ElabContext, stmt: ast.Assign, scope: Scope) -> None:
     node = prefix[:-1]
     # (no names of nodes or parameters in the statics: a system's merge renames those; the
     # instance's are its node's name, its outputs' `<node>.<output>`, its parameters likewise)
-    statics = {"fmu_path": str(model.path), "fmu_inputs": list(inputs),
+    statics = {"fmu_path": str(model.path), "fmi_version": model.fmi_version,
+               "fmu_inputs": list(inputs),
                "fmu_outputs": list(inst.outputs), "fmu_params": params,
                "fmu_in_refs": [model.variables[n].value_reference for n in inputs],
                "fmu_out_refs": [model.variables[n].value_reference for n in inst.outputs]}

@@ -103,12 +103,13 @@ def read_fmu(path: Path, where: Span | None, interface: str = CO_SIMULATION) -> 
     if interface not in interfaces:
         offered = " and ".join(interfaces) or "no interface"
         raise BlockcError(f"FMU '{md.modelName}' offers {offered}, not {interface}", where)
-    platform = fmpy.platform if md.fmiVersion == "2.0" else fmpy.platform_tuple
+    # (fmpy names a platform as FMI 2.0 does, linux64, whichever folder the FMU uses)
     platforms = fmpy.supported_platforms(str(path))
-    if platform not in platforms:
+    if fmpy.platform not in platforms:
+        folder = fmpy.platform if md.fmiVersion == "2.0" else fmpy.platform_tuple
         has = f"it has {', '.join(platforms)}" if platforms else "it has none"
         raise BlockcError(f"FMU '{md.modelName}' has no binary for this machine "
-                          f"(binaries/{platform}); {has}", where)
+                          f"(binaries/{folder}); {has}", where)
     model = FmuModel(path, md.modelName, md.fmiVersion,
                      md.guid if md.fmiVersion == "2.0" else md.instantiationToken, interfaces,
                      where=where)

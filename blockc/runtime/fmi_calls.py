@@ -9,6 +9,8 @@ part (runtime/parts.py). fmpy's Python wrappers are not on the per-frame path: t
 
 FMI 2.0's signatures, with its types on this platform (fmi2TypesPlatform.h): fmi2Status and
 fmi2Boolean are C ints, fmi2ValueReference an unsigned int, size_t 64 bits, pointers 64.
+FMI 3.0's (fmi3PlatformTypes.h): fmi3Status an enum (a C int), fmi3Boolean a C bool (one
+byte), fmi3ValueReference a uint32.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
-__all__ = ["fmi2_do_step_", "fmi2_reals_"]
+__all__ = ["fmi2_do_step_", "fmi2_reals_", "fmi3_do_step_", "fmi3_floats_"]
 
 _I32 = ir.IntType(32)
 _I64 = ir.IntType(64)
@@ -50,4 +52,40 @@ def fmi2_reals_(typingctx, function, component, refs, n, values):
                                builder.inttoptr(vals, _PTR)])
         return builder.sext(status, _I64)
     return (types.int64(types.int64, types.int64, types.int64, types.int64, types.int64),
+            codegen)
+
+
+@intrinsic
+def fmi3_floats_(typingctx, function, instance, refs, n, values):
+    """fmi3SetFloat64 or fmi3GetFloat64 (instance, vr[], nvr, values[], nValues), one value
+    per reference, the arrays by the addresses of their data: its fmi3Status."""
+    def codegen(context, builder, signature, args):
+        fn, c, vr, count, vals = args
+        fnty = ir.FunctionType(_I32, [_PTR, _PTR, _I64, _PTR, _I64])
+        status = builder.call(builder.inttoptr(fn, fnty.as_pointer()),
+                              [builder.inttoptr(c, _PTR), builder.inttoptr(vr, _PTR), count,
+                               builder.inttoptr(vals, _PTR), count])
+        return builder.sext(status, _I64)
+    return (types.int64(types.int64, types.int64, types.int64, types.int64, types.int64),
+            codegen)
+
+
+@intrinsic
+def fmi3_do_step_(typingctx, function, instance, t, h, scratch):
+    """fmi3DoStep(instance, t, h, noSetFMUStatePriorToCurrentPoint = true, the three flags it
+    sets at the bytes of `scratch` (an address), lastSuccessfulTime at scratch + 8): its
+    fmi3Status."""
+    def codegen(context, builder, signature, args):
+        fn, c, t_, h_, at = args
+        i8 = ir.IntType(8)
+        fnty = ir.FunctionType(_I32, [_PTR, _F64, _F64, i8, _PTR, _PTR, _PTR,
+                                      _F64.as_pointer()])
+        flags = [builder.inttoptr(builder.add(at, ir.Constant(_I64, j)), _PTR)
+                 for j in range(3)]
+        last = builder.inttoptr(builder.add(at, ir.Constant(_I64, 8)), _F64.as_pointer())
+        status = builder.call(builder.inttoptr(fn, fnty.as_pointer()),
+                              [builder.inttoptr(c, _PTR), t_, h_, ir.Constant(i8, 1), *flags,
+                               last])
+        return builder.sext(status, _I64)
+    return (types.int64(types.int64, types.int64, types.float64, types.float64, types.int64),
             codegen)

@@ -1,4 +1,5 @@
-"""An FMU in a diagram (`lag = FMU("lag2.fmu", u = u, T = 0.05)`, blocks/fmu.py, elab/fmu.py):
+"""An FMU in a diagram (`lag = FMU("lag2.fmu", u = u, T = 0.05)`, blocks/fmu.py, elab/fmu.py),
+FMI 2.0 and 3.0:
 stepped once a frame from the compiled kernel, its outputs one frame behind its inputs, its
 parameters the diagram's, two instances apart, a feedback through it without an algebraic
 loop, a failed step a located stop with the FMU's message and the log kept, every instance
@@ -18,9 +19,10 @@ from tests.fmus.build import build
 from tests.test_errors import assert_at, assert_says
 
 
-@pytest.fixture(scope="module")
-def lag(tmp_path_factory) -> Path:
-    return build("lag2", tmp_path_factory.mktemp("fmus"))
+@pytest.fixture(scope="module", params=["lag2", "lag3"])
+def lag(request, tmp_path_factory) -> Path:
+    """The lag FMU of FMI 2.0, then of FMI 3.0: every test here runs with each."""
+    return build(request.param, tmp_path_factory.mktemp("fmus"))
 
 
 def _diagram(lag: Path, body: str) -> str:
@@ -168,8 +170,9 @@ def test_an_edited_fmu_is_read_again(lag, tmp_path) -> None:
     assert blockc.compile_file(tmp_path / "d.blk").params["g.T"] == 0.1
     with zipfile.ZipFile(lag) as src:
         items = {name: src.read(name) for name in src.namelist()}
-    items["modelDescription.xml"] = items["modelDescription.xml"].replace(
-        b'start="0.1" unit="s"', b'start="0.3" unit="s"')
+    assert items["modelDescription.xml"].count(b'start="0.1"') == 1  # (T's, the only one)
+    items["modelDescription.xml"] = items["modelDescription.xml"].replace(b'start="0.1"',
+                                                                          b'start="0.3"')
     with zipfile.ZipFile(fmu, "w") as dst:
         for name, data in items.items():
             dst.writestr(name, data)

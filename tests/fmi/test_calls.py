@@ -15,7 +15,7 @@ import pytest
 
 from blockc.errors import BlockcError, Span
 from blockc.fmi import read_fmu
-from blockc.fmi.instance import ADDRESSES, Fmu2Instance
+from blockc.fmi.instance import ADDRESSES, FmuInstance
 from blockc.runtime.fmi_calls import fmi2_do_step_, fmi2_reals_
 from tests.fmus.build import build
 
@@ -52,9 +52,9 @@ def test_steps_by_address_are_fmpys_steps_bit_for_bit(lag) -> None:
     n, h = 5000, 1e-3
     U = np.sin(np.arange(n) * 0.01)
     Y = np.empty(n)
-    with Fmu2Instance(lag, "compiled", {"T": 0.05, "y0": 0.3}) as fmu:
+    with FmuInstance(lag, "compiled", {"T": 0.05, "y0": 0.3}) as fmu:
         assert _steps(fmu.addresses, U, h, Y, _refs(0), _refs(1), np.zeros(1)) == (n, 0)
-    with Fmu2Instance(lag, "fmpy", {"T": 0.05, "y0": 0.3}) as fmu:
+    with FmuInstance(lag, "fmpy", {"T": 0.05, "y0": 0.3}) as fmu:
         slave = fmu._slave
         by_fmpy = np.empty(n)
         for k in range(n):
@@ -68,8 +68,8 @@ def test_steps_by_address_are_fmpys_steps_bit_for_bit(lag) -> None:
 
 def test_two_instances_of_one_fmu_keep_their_own_state(lag) -> None:
     U = np.ones(100)
-    with Fmu2Instance(lag, "fast", {"T": 0.01}) as fast, \
-            Fmu2Instance(lag, "slow", {"T": 1.0}) as slow:
+    with FmuInstance(lag, "fast", {"T": 0.01}) as fast, \
+            FmuInstance(lag, "slow", {"T": 1.0}) as slow:
         a, b = np.empty(100), np.empty(100)
         for k in range(100):  # interleaved, step by step
             _steps(fast.addresses, U[k:k + 1], 1e-3, a[k:k + 1], _refs(0), _refs(1), np.zeros(1))
@@ -79,7 +79,7 @@ def test_two_instances_of_one_fmu_keep_their_own_state(lag) -> None:
 
 
 def test_a_failed_step_is_its_status_and_the_fmus_message(lag) -> None:
-    with Fmu2Instance(lag, "bad", {"T": 0.05}) as fmu:
+    with FmuInstance(lag, "bad", {"T": 0.05}) as fmu:
         done = _steps(fmu.addresses, np.ones(3), -1.0, np.empty(3), _refs(0), _refs(1),
                       np.zeros(1))
         assert done == (0, 3)  # fmi2Error at the first step
@@ -89,7 +89,7 @@ def test_a_failed_step_is_its_status_and_the_fmus_message(lag) -> None:
 def test_a_failed_initialization_is_one_message_and_frees_the_instance(lag) -> None:
     before = set(glob.glob(str(Path(tempfile.gettempdir()) / "blockc-fmu-*")))
     with pytest.raises(BlockcError) as info:
-        Fmu2Instance(lag, "neg", {"T": -1.0})
+        FmuInstance(lag, "neg", {"T": -1.0})
     assert info.value.message == ("FMU 'lag' (neg) failed to initialize (fmi2ExitInitialization"
                                   "Mode failed with status 3 (error)): T must be positive")
     assert info.value.span == lag.where
@@ -97,7 +97,7 @@ def test_a_failed_initialization_is_one_message_and_frees_the_instance(lag) -> N
 
 
 def test_a_freed_instance_has_no_addresses_and_no_folder(lag) -> None:
-    fmu = Fmu2Instance(lag, "once")
+    fmu = FmuInstance(lag, "once")
     folder = fmu._folder
     assert folder.is_dir() and np.all(fmu.addresses != 0)
     fmu.free()

@@ -22,17 +22,19 @@ def lag(tmp_path_factory) -> Path:
     return build("lag2", tmp_path_factory.mktemp("fmus"))
 
 
-def test_the_suites_lag_fmu_is_valid(lag) -> None:
+@pytest.mark.parametrize("name", ["lag2", "lag3"])
+def test_the_suites_lag_fmus_are_valid(name, tmp_path) -> None:
     from fmpy.validation import validate_fmu
 
-    assert validate_fmu(str(lag)) == []
+    assert validate_fmu(str(build(name, tmp_path))) == []
 
 
-def test_the_suites_lag_fmu_is_the_exact_solution_of_its_model(lag) -> None:
-    """Run by fmpy alone: y(t) = u + (y0 - u) exp(-t / T) for a held input."""
+@pytest.mark.parametrize("name", ["lag2", "lag3"])
+def test_the_suites_lag_fmus_are_the_exact_solution_of_their_model(name, tmp_path) -> None:
+    """Run by fmpy alone, FMI 2.0 and 3.0: y(t) = u + (y0 - u) exp(-t / T) for a held input."""
     import fmpy
 
-    r = fmpy.simulate_fmu(str(lag), stop_time=1.0, output_interval=0.01,
+    r = fmpy.simulate_fmu(str(build(name, tmp_path)), stop_time=1.0, output_interval=0.01,
                           start_values={"T": 0.2, "u": 2.0, "y0": 0.5})
     exact = 2.0 + (0.5 - 2.0) * np.exp(-r["time"] / 0.2)
     assert len(r) == 101
@@ -97,6 +99,14 @@ def test_each_bad_fmu_is_one_located_message(lag, tmp_path) -> None:
             read_fmu(path, WHERE)
         assert message in str(info.value), (path, str(info.value))
         assert info.value.span == WHERE and "\n" not in str(info.value)
+
+
+def test_an_fmi3_description_is_read_too(tmp_path) -> None:
+    model = read_fmu(build("lag3", tmp_path), WHERE)
+    assert (model.fmi_version, model.guid, model.interfaces) == (
+        "3.0", "{6f3b1c2e-blockc-lag3}", {CO_SIMULATION: "lag3"})
+    assert model.variable("T", ("parameter",), "a parameter", WHERE).type == "Float64"
+    assert model.variable("y", ("output",), "an output", WHERE).value_reference == 1
 
 
 def test_an_interface_the_fmu_does_not_offer_is_refused(lag) -> None:
