@@ -29,7 +29,7 @@ from .sources import Source, SystemSource, digest, file_digest, identity, split_
 
 __all__ = ["Compiled", "Options", "UnknownLogSignal", "compile_front", "elaborate_source"]
 
-_FORMAT = 9  # bump when the pickled layout changes
+_FORMAT = 10  # bump when the pickled layout changes
 
 
 @dataclass(frozen=True)

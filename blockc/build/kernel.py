@@ -20,6 +20,7 @@ import numpy as np
 from ..codegen.module import GeneratedModule
 from ..codegen.part import PartModule
 from ..fmi import read_fmu
+from ..fmi.description import check_step
 from ..fmi.instance import ADDRESSES, FmuInstance
 from ..runtime.part_abi import CARRIED_DTYPES
 
@@ -57,7 +58,7 @@ class KernelRun:
         FMA = np.zeros((max(1, len(g.fmus)), len(ADDRESSES)), dtype=np.int64)
         FMV = np.zeros(len(g.fmu_refs))
         # (none for a call that runs no frame: the warm-up that compiles or loads the kernel)
-        self.fmus = open_fmus(g, fmu_values, FMA, FMV) if g.fmus and fmu_values is not None \
+        self.fmus = open_fmus(g, fmu_values, FMA, FMV, h) if g.fmus and fmu_values is not None \
             else []
         self.tail = (LI, SIG, IN, OUT, self.CHK, *X, FMA, FMV, g.fmu_refs, *extra, *counters)
 
@@ -75,7 +76,7 @@ class KernelRun:
 
 
 def open_fmus(g: GeneratedModule | PartModule, values: Mapping[str, float], FMA: np.ndarray,
-              FMV: np.ndarray, prefix: str = "") -> list[FmuInstance]:
+              FMV: np.ndarray, h: float, prefix: str = "") -> list[FmuInstance]:
     """An instance of each of the kernel's (or a part's) FMUs for one run, initialized with
     its parameters' `values`, named by its node (after the part's `prefix`): its addresses in
     its row of FMA, its initial outputs in FMV (what frame 0 reads). On an error the ones made
@@ -84,6 +85,7 @@ def open_fmus(g: GeneratedModule | PartModule, values: Mapping[str, float], FMA:
     try:
         for slot in g.fmus:
             model = read_fmu(Path(slot.path), slot.span)
+            check_step(model.name, slot.fixed_step, h, slot.span)  # (a run at another frame)
             fmu = FmuInstance(model, prefix + slot.node, {var: values[param] for var, param
                                                            in slot.params})
             instances.append(fmu)

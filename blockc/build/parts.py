@@ -145,7 +145,7 @@ class SystemRun:
                     self.fmus += open_fmus(module, {
                         param: fmu_values[with_part(prefix, param)]
                         for slot in module.fmus for _, param in slot.params}, FMA, FMV,
-                        prefix=f"{prefix}.")
+                        h, prefix=f"{prefix}.")
                 except BaseException:
                     self.close()
                     raise

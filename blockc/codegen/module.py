@@ -67,6 +67,7 @@ class FmuSlot:
     n_out: int
     params: tuple[tuple[str, str], ...]  # (the FMU's variable, the diagram's parameter)
     span: Span
+    fixed_step: float | None = None  # FMI 3.0's fixedInternalStepSize
 
 
 @dataclass(frozen=True)
@@ -147,7 +148,7 @@ class _Gen:
             self.fmus.append(FmuSlot(node.name, st["fmu_path"], st["fmu_row"], st["fmu_in_at"],
                                      n_in, st["fmu_out_at"], n_out,
                                      tuple((v, f"{node.name}.{v}") for v in st["fmu_params"]),
-                                     node.span))
+                                     node.span, st["fmu_fixed_step"]))
         for node in self.ir.nodes:
             if node.kind == "FMU_OUT":  # (`<instance>.<output>`: its instance's node)
                 instance = node.name.rpartition(".")[0]

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 from ..blocks.io import check_channels
 from ..errors import BlockcError, CompileErrors, Note, Span, did_you_mean, unknown_parameter
+from ..fmi.description import check_step
 from ..ir import METHODS, DiagramIR, LogItem, resolve_path
 from ..passes.dims import infer_dims
 from ..syntax import ast
@@ -73,6 +74,13 @@ def elaborate(files: FileScope, loader: Loader, overrides: Mapping[str, Quantity
     if ctx.frame_override is not None:
         frame_value = ctx.frame_override
     resolve_periods(ctx, frame_value)
+    for node in ctx.nodes:  # (an FMU that steps internally by a fixed step: the frame's too)
+        if node.kind == "FMU":
+            try:
+                check_step(node.statics["fmu_name"], node.statics["fmu_fixed_step"],
+                           frame_value, node.span)
+            except BlockcError as exc:
+                ctx.report(exc)
     ctx.errors += check_channels(ctx.nodes)
     for name in ctx.params:
         try:

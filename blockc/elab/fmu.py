@@ -97,6 +97,7 @@ def elaborate_fmu(ctx: ElabContext, stmt: ast.Assign, scope: Scope) -> None:
     # (no names of nodes or parameters in the statics: a system's merge renames those; the
     # instance's are its node's name, its outputs' `<node>.<output>`, its parameters likewise)
     statics = {"fmu_path": str(model.path), "fmi_version": model.fmi_version,
+               "fmu_name": model.name, "fmu_fixed_step": model.fixed_step,
                "fmu_inputs": list(inputs),
                "fmu_outputs": list(inst.outputs), "fmu_params": params,
                "fmu_in_refs": [model.variables[n].value_reference for n in inputs],

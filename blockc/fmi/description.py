@@ -19,7 +19,7 @@ from pathlib import Path
 
 from ..errors import BlockcError, Span, clip, did_you_mean
 
-__all__ = ["CO_SIMULATION", "FmuModel", "FmuVariable", "MODEL_EXCHANGE", "read_fmu"]
+__all__ = ["CO_SIMULATION", "FmuModel", "FmuVariable", "MODEL_EXCHANGE", "check_step", "read_fmu"]
 
 CO_SIMULATION = "co-simulation"
 MODEL_EXCHANGE = "model exchange"
@@ -51,6 +51,7 @@ class FmuModel:
     variables: dict[str, FmuVariable] = field(default_factory=dict)
     step_size: float | None = None  # the default experiment's, if it says one
     variable_step: bool = True  # co-simulation: whether it takes a step other than its default
+    fixed_step: float | None = None  # FMI 3.0's fixedInternalStepSize: a frame is a multiple
     where: Span | None = None  # the block argument that named the file
 
     def variable(self, name: str, causality: tuple[str, ...], what: str,
@@ -122,4 +123,16 @@ def read_fmu(path: Path, where: Span | None, interface: str = CO_SIMULATION) -> 
         model.step_size = float(experiment.stepSize)
     if md.coSimulation is not None:
         model.variable_step = bool(md.coSimulation.canHandleVariableCommunicationStepSize)
+        fixed = getattr(md.coSimulation, "fixedInternalStepSize", None)
+        model.fixed_step = float(fixed) if fixed else None
     return model
+
+
+def check_step(name: str, fixed: float | None, frame: float, where: Span | None) -> None:
+    """A frame an FMU that steps internally by `fixed` s cannot take: not a whole multiple."""
+    if fixed is None:
+        return
+    n = round(frame / fixed)
+    if n < 1 or abs(n * fixed - frame) > 1e-9 * frame:
+        raise BlockcError(f"FMU '{name}' steps internally by {fixed:g} s: the frame "
+                          f"({frame:g} s) must be a whole multiple of it", where)

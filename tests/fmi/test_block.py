@@ -223,3 +223,31 @@ def test_a_failed_step_in_a_systems_part_stops_the_system(lag, tmp_path) -> None
         "FMU 'plant.g' failed its step from t = 0.051 s (frame 51): the input u is not a "
         "number")
     assert len(info.value.result) == 52 and _folders() == before
+
+
+def test_a_frame_an_fmu_cannot_step_at_is_a_located_error(tmp_path) -> None:
+    """An FMI 3.0 FMU that steps internally by 3 ms: a frame of 1 ms is refused at the compile,
+    a run at 1 ms of a program compiled at 6 ms before it starts; 6 ms is stepped."""
+    import zipfile
+
+    built = build("lag3", tmp_path / "built")
+    fmu = tmp_path / "fixed.fmu"
+    with zipfile.ZipFile(built) as src, zipfile.ZipFile(fmu, "w") as dst:
+        for name in src.namelist():
+            data = src.read(name)
+            if name == "modelDescription.xml":
+                data = data.replace(b'modelIdentifier="lag3"',
+                                    b'modelIdentifier="lag3" fixedInternalStepSize="0.003"')
+            dst.writestr(name, data)
+    text = f'diagram d\n  frame FRAME\n  g = FMU("{fmu}", u = 1)\n  y = g.y\nend\n'
+    with pytest.raises(blockc.BlockcError) as info:
+        blockc.compile_string(text.replace("FRAME", "1 ms"), "d.blk")
+    errors = getattr(info.value, "errors", [info.value])
+    assert len(errors) == 1
+    assert_at(errors[0], 3, 3, "d.blk")
+    assert errors[0].message == ("FMU 'lag' steps internally by 0.003 s: the frame (0.001 s) "
+                                 "must be a whole multiple of it")
+    program = blockc.compile_string(text.replace("FRAME", "6 ms"), "d.blk")
+    assert program.run(0.06)["y"][-1] > 0.0
+    with pytest.raises(blockc.BlockcError, match="the frame \\(0.001 s\\) must be a whole"):
+        program.run(0.06, frame="1 ms")
