@@ -251,3 +251,29 @@ def test_a_frame_an_fmu_cannot_step_at_is_a_located_error(tmp_path) -> None:
     assert program.run(0.06)["y"][-1] > 0.0
     with pytest.raises(blockc.BlockcError, match="the frame \\(0.001 s\\) must be a whole"):
         program.run(0.06, frame="1 ms")
+
+
+def test_an_fmu_of_two_states_and_two_outputs_follows_its_exact_solution(tmp_path) -> None:
+    """The suite's mass-spring-damper (FMI 2.0, RK4 within each step) in a diagram, its
+    stiffness set by the diagram: x and v against the exact discrete solution of the linear
+    system with the force held over each frame (scipy's matrix exponential)."""
+    from scipy.linalg import expm
+
+    osc = build("osc2", tmp_path)
+    program = blockc.compile_string(
+        f'diagram d\n  frame 1 ms\n  f = STEP(at = 0.1 s, to = 2)\n'
+        f'  osc = FMU("{osc}", f = f, k = 50)\n  x = osc.x\n  v = osc.v\n  log f, x, v\nend\n',
+        "d.blk")
+    assert program.params == {"osc.k": 50.0, "osc.c": 0.5, "osc.m": 1.0, "osc.x0": 0.0}
+    r = program.run(2.0, params={"osc.x0": 0.01})
+    h, k, c = 1e-3, 50.0, 0.5
+    # d/dt [x, v, f] = [[0, 1, 0], [-k, -c, 1], [0, 0, 0]] [x, v, f]: f held over the frame
+    step = expm(np.array([[0.0, 1.0, 0.0], [-k, -c, 1.0], [0.0, 0.0, 0.0]]) * h)
+    state = np.array([0.01, 0.0])
+    exact = np.empty((len(r), 2))
+    for j in range(len(r)):
+        exact[j] = state
+        state = (step @ np.array([*state, r["f"][j]]))[:2]
+    np.testing.assert_allclose(r["x"], exact[:, 0], rtol=0, atol=1e-11)
+    np.testing.assert_allclose(r["v"], exact[:, 1], rtol=0, atol=1e-10)
+    assert np.ptp(r["x"]) > 0.05  # (it swung: the step of 2 N on 50 N/m)
