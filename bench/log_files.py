@@ -22,6 +22,7 @@ import statistics
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -61,17 +62,7 @@ def main(argv: list[str] | None = None) -> int:
         "mf4 compressed": (".mf4", lambda p: mdf(p, True)),
         "mf4 uncompressed": (".mf4", lambda p: mdf(p, False)),
     }
-    times: dict[str, list[float]] = {k: [] for k in writers}
-    sizes: dict[str, int] = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for rep in range(args.reps):
-            for name, (suffix, write) in writers.items():
-                path = Path(tmp) / f"{name.replace(' ', '_')}{rep}{suffix}"
-                t0 = time.perf_counter()
-                write(path)
-                times[name].append(time.perf_counter() - t0)
-                sizes[name] = path.stat().st_size
-                path.unlink()
+    times, sizes = _interleaved(writers, args.reps)
     base_t, base_s = statistics.median(times["npz"]), sizes["npz"]
     print(f"{'format':18} {'write s':>8} {'vs npz':>7} {'MB':>8} {'vs npz':>7}")
     for name in writers:
@@ -87,15 +78,7 @@ def main(argv: list[str] | None = None) -> int:
 
     runs = {"run, then save .npz": (".npz", in_memory),
             "run writing .mf4": (".mf4", as_it_goes)}
-    walls: dict[str, list[float]] = {k: [] for k in runs}
-    with tempfile.TemporaryDirectory() as tmp:
-        for rep in range(args.reps):
-            for name, (suffix, run) in runs.items():
-                path = Path(tmp) / f"run{rep}{suffix}"
-                t0 = time.perf_counter()
-                run(path)
-                walls[name].append(time.perf_counter() - t0)
-                path.unlink()
+    walls, _ = _interleaved(runs, args.reps)
     ratios = [b / a for a, b in zip(*walls.values(), strict=True)]
     print(f"{'whole run':22} {'wall s (median)':>15}")
     for name, w in walls.items():
@@ -103,6 +86,24 @@ def main(argv: list[str] | None = None) -> int:
     print(f"ratio, .mf4 as it goes / in memory + .npz: median of {len(ratios)} pairs "
           f"{statistics.median(ratios):.3f} (each pair: {', '.join(f'{x:.3f}' for x in ratios)})")
     return 0
+
+
+def _interleaved(jobs: dict[str, tuple[str, Callable[[Path], None]]], reps: int
+                 ) -> tuple[dict[str, list[float]], dict[str, int]]:
+    """Each job (a name: the suffix of its file, what writes it) timed alone, the jobs in turn
+    over `reps` rounds: the times of each, and the size of each one's file."""
+    times: dict[str, list[float]] = {name: [] for name in jobs}
+    sizes: dict[str, int] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for rep in range(reps):
+            for name, (suffix, job) in jobs.items():
+                path = Path(tmp) / f"{name.replace(' ', '_').replace(',', '')}{rep}{suffix}"
+                t0 = time.perf_counter()
+                job(path)
+                times[name].append(time.perf_counter() - t0)
+                sizes[name] = path.stat().st_size
+                path.unlink()
+    return times, sizes
 
 
 if __name__ == "__main__":

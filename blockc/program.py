@@ -511,7 +511,7 @@ def listing(path: str | Path, params: Mapping[str, ParamValue] | None = None, *,
 
 def _fmu_messages(run: KernelRun | SystemRun) -> dict[str, list[str]]:
     """What each FMU instance of the run logged, by its node (read before they are freed)."""
-    return {fmu.name: list(fmu.messages) for fmu in getattr(run, "fmus", [])}
+    return {fmu.name: list(fmu.messages) for fmu in run.fmus}
 
 
 _STRETCH_BYTES = 2 << 20  # the log of one call of a run that writes its file as it goes

@@ -13,8 +13,9 @@ pay for its import (about 0.12 s).
 
 from __future__ import annotations
 
+import functools
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..errors import BlockcError, Span, clip, did_you_mean
@@ -79,41 +80,58 @@ def _article(causality: str) -> str:
 
 
 def read_fmu(path: Path, where: Span | None, interface: str = CO_SIMULATION) -> FmuModel:
-    """The FMU at `path`, checked to offer `interface` with a binary for this machine."""
+    """The FMU at `path`, checked to offer `interface` with a binary for this machine. Read
+    once for each content of the file (by its size and time of change): the compile and each
+    run that instantiates it share what it says (2 ms of fmpy's parsing, beside an
+    instantiation's 6)."""
     if not path.is_file():
         raise BlockcError(f"FMU file not found: {path}", where)
+    stat = path.stat()
+    try:
+        model = _described(path.resolve(), path, stat.st_size, stat.st_mtime_ns, interface)
+    except BlockcError as exc:  # (made at no place: it is at this call's)
+        raise BlockcError(exc.message, where) from None
+    return replace(model, where=where)
+
+
+@functools.lru_cache(maxsize=64)
+def _described(key: Path, path: Path, size: int, mtime_ns: int, interface: str) -> FmuModel:
+    """The model of the file `key` with that size and time of change (`path`, as the diagram
+    names it, is what its messages say)."""
+    return _read(path, interface)
+
+
+def _read(path: Path, interface: str) -> FmuModel:
     if not zipfile.is_zipfile(path):
-        raise BlockcError(f"{path} is not an FMU (an FMU is a zip archive)", where)
+        raise BlockcError(f"{path} is not an FMU (an FMU is a zip archive)")
     import fmpy
     from fmpy.model_description import read_model_description
 
     try:
         md = read_model_description(str(path), validate=True)
     except KeyError:
-        raise BlockcError(f"{path} is not an FMU: it has no modelDescription.xml", where) from None
+        raise BlockcError(f"{path} is not an FMU: it has no modelDescription.xml") from None
     except Exception as exc:  # (fmpy raises its own kinds, and lxml's, for a bad description)
         text = " ".join(str(exc).split())
-        raise BlockcError(f"{path}: the model description is not valid: {clip(text, 200)}",
-                          where) from None
+        raise BlockcError(f"{path}: the model description is not valid: "
+                          f"{clip(text, 200)}") from None
     if md.fmiVersion not in VERSIONS:
-        raise BlockcError(f"{path} is an FMI {md.fmiVersion} FMU; blockc runs FMI 2.0 and 3.0",
-                          where)
+        raise BlockcError(f"{path} is an FMI {md.fmiVersion} FMU; blockc runs FMI 2.0 and 3.0")
     interfaces = {kind: element.modelIdentifier for kind, element in
                   ((CO_SIMULATION, md.coSimulation), (MODEL_EXCHANGE, md.modelExchange))
                   if element is not None}
     if interface not in interfaces:
         offered = " and ".join(interfaces) or "no interface"
-        raise BlockcError(f"FMU '{md.modelName}' offers {offered}, not {interface}", where)
+        raise BlockcError(f"FMU '{md.modelName}' offers {offered}, not {interface}")
     # (fmpy names a platform as FMI 2.0 does, linux64, whichever folder the FMU uses)
     platforms = fmpy.supported_platforms(str(path))
     if fmpy.platform not in platforms:
         folder = fmpy.platform if md.fmiVersion == "2.0" else fmpy.platform_tuple
         has = f"it has {', '.join(platforms)}" if platforms else "it has none"
         raise BlockcError(f"FMU '{md.modelName}' has no binary for this machine "
-                          f"(binaries/{folder}); {has}", where)
+                          f"(binaries/{folder}); {has}")
     model = FmuModel(path, md.modelName, md.fmiVersion,
-                     md.guid if md.fmiVersion == "2.0" else md.instantiationToken, interfaces,
-                     where=where)
+                     md.guid if md.fmiVersion == "2.0" else md.instantiationToken, interfaces)
     for v in md.modelVariables:
         model.variables[v.name] = FmuVariable(v.name, int(v.valueReference), v.causality,
                                               v.variability, v.type, v.start,

@@ -80,7 +80,7 @@ class FmuInstance:
                           modelIdentifier=model.interfaces[CO_SIMULATION],
                           instanceName=self.name)
         callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(self._log2)
+        callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc().calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc().free)
         self._callbacks = callbacks  # (alive as long as the instance: C keeps its pointer)
@@ -98,7 +98,7 @@ class FmuInstance:
         slave = FMU3Slave(guid=model.guid, unzipDirectory=str(self._folder),
                           modelIdentifier=model.interfaces[CO_SIMULATION],
                           instanceName=self.name)
-        self._call("instantiate", slave.instantiate, loggingOn=True, logMessage=self._log3)
+        self._call("instantiate", slave.instantiate, loggingOn=True, logMessage=self._log)
         return slave
 
     def get_reals(self, refs: list[int]) -> list[float]:
@@ -109,10 +109,9 @@ class FmuInstance:
         self._call("get its outputs", lambda: values.extend(get(list(refs))))
         return values
 
-    def _log2(self, environment, instance, status, category, message) -> None:
-        self.messages.append(message.decode("utf-8", "replace") if message else "")
-
-    def _log3(self, environment, status, category, message) -> None:
+    def _log(self, *args) -> None:
+        """The FMU's logger (FMI 2.0's and 3.0's: the message comes last): keep its text."""
+        message = args[-1]
         self.messages.append(message.decode("utf-8", "replace") if message else "")
 
     def _call(self, what: str, function, *args, **kwargs) -> None:

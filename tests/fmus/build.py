@@ -1,7 +1,8 @@
 """The test suite's own FMUs, built from the C sources beside this file (nothing downloaded).
 
-Each model is `NAME.c` (the FMI functions; `NAME_stubs.c`, if there is one, the ones it does
-not implement) and `NAME.xml` (its model description). `build(name,
+Each model is `NAME.c` (the FMI functions it implements; `fmi2_unsupported.c` or
+`fmi3_unsupported.c`, by its version, the others) and `NAME.xml` (its model description).
+`build(name,
 folder)` compiles the C file with gcc against the FMI headers that fmpy ships, and zips the
 shared library and the description as `folder/NAME.fmu`, laid out as the standard says
 (`modelDescription.xml`, `binaries/<platform>/<modelIdentifier>.so`).
@@ -40,9 +41,9 @@ def build(name: str, folder: Path, *, binary: bool = True) -> Path:
     identifier = kind.get("modelIdentifier")
     folder.mkdir(parents=True, exist_ok=True)
     library = folder / f"{name}.so"
-    sources = [str(HERE / f"{name}.c")]
-    if (HERE / f"{name}_stubs.c").exists():  # (the functions a model does not implement)
-        sources.append(str(HERE / f"{name}_stubs.c"))
+    # (the functions of the standard a model does not implement, shared by the models of its
+    # version)
+    sources = [str(HERE / f"{name}.c"), str(HERE / f"fmi{version[0]}_unsupported.c")]
     subprocess.run(["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Werror", f"-I{headers()}",
                     "-o", str(library), *sources, "-lm"],
                    check=True, capture_output=True, text=True)

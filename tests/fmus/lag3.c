@@ -3,7 +3,7 @@
    dy/dt = (u - y) / T, stepped exactly for an input held over the step. Value references:
    0 u (input), 1 y (output), 2 T (parameter, s), 3 y0 (parameter). A T that is not positive
    is refused at initialization, an input that is not a number at a step (fmi3Error, with a
-   log message). What this model does not do is in lag3_stubs.c. */
+   log message). What this model does not do is in fmi3_unsupported.c. */
 
 #include <math.h>
 #include <stdlib.h>

@@ -1,4 +1,5 @@
-/* The FMI 3.0 functions lag3.c does not implement: each returns fmi3Error (3).
+/* The FMI 3.0 functions the suite's FMI 3.0 models (lag3.c) do not implement: each returns
+   fmi3Error (3).
 
    fmpy binds every function of the standard when it loads an FMU, so each must exist. They
    are defined here without the standard's prototypes (this file does not include its
