@@ -18,6 +18,8 @@ import numpy as np
 
 from .backends.base import Backend
 from .backends.sim import SIM
+from .blocks.fmu_exchange import EVENT_ITERATIONS, WHY_FAILED, WHY_ITERATIONS, WHY_TERMINATE
+from .blocks.fmu_exchange import FAILED as FMU_EVALUATION
 from .blocks.io import IMAGE_SIZE, N_ANALOG, N_DIGITAL, channel_name, image_slot, input_slot
 from .build.cache import (
     content_hash,
@@ -422,10 +424,23 @@ class Program:
         if status >= 0:
             check = self.generated.checks[int(np.flatnonzero(~np.isfinite(CHK))[0])]
             if check.kind == "FMU":  # its step from t_k failed (blocks/fmu.py)
-                said = "; ".join(fmu_messages.get(check.node, [])) or "no message"
+                said = "; ".join(fmu_messages.get(check.node, ([], 0))[0]) or "no message"
                 raise SimulationError(
                     f"FMU '{check.node}' failed its step from t = {(done - 1) * h:.9g} s "
                     f"(frame {done - 1}): {said}; the log up to t = {(done - 1) * h:.9g} s is "
+                    "kept", check.span, result)
+            if check.what == FMU_EVALUATION:  # a model-exchange FMU (blocks/fmu_exchange.py)
+                messages, why = fmu_messages.get(check.node, ([], WHY_FAILED))
+                said = "; ".join(messages) or "no message"
+                t0, t1 = (done - 1) * h, done * h
+                stopped = (f"asked to end the simulation at t = {t0:.9g} s (frame {done - 1})"
+                           if why == WHY_TERMINATE else
+                           f"did not settle its discrete states at t = {t0:.9g} s (frame "
+                           f"{done - 1}) in {EVENT_ITERATIONS} updates" if why == WHY_ITERATIONS
+                           else f"failed in frame {done - 1}, between t = {t0:.9g} s and "
+                           f"{t1:.9g} s")
+                raise SimulationError(
+                    f"FMU '{check.node}' {stopped}: {said}; the log up to t = {t0:.9g} s is "
                     "kept", check.span, result)
             if check.what == "output":  # (--check-finite all) its value at t_k, now logged
                 raise SimulationError(
@@ -509,9 +524,10 @@ def listing(path: str | Path, params: Mapping[str, ParamValue] | None = None, *,
                          options)
 
 
-def _fmu_messages(run: KernelRun | SystemRun) -> dict[str, list[str]]:
-    """What each FMU instance of the run logged, by its node (read before they are freed)."""
-    return {fmu.name: list(fmu.messages) for fmu in run.fmus}
+def _fmu_messages(run: KernelRun | SystemRun) -> dict[str, tuple[list[str], int]]:
+    """What each FMU instance of the run logged, and why the kernel stopped calling it (0: it
+    did not), by its node (read before they are freed)."""
+    return {fmu.name: (list(fmu.messages), fmu.why) for fmu in run.fmus}
 
 
 _STRETCH_BYTES = 2 << 20  # the log of one call of a run that writes its file as it goes

@@ -266,7 +266,8 @@ class Block:
         """Lines that write the block's safe output (run on a fault, before the run stops)."""
         return []
 
-    def finite_checks(self, node: Node, c: EmitContext) -> list[str]:
-        """Expressions that must stay finite after the update phase (default: scalar states)."""
+    def finite_checks(self, node: Node, c: EmitContext) -> list[str | tuple[str, str]]:
+        """Expressions that must stay finite after the update phase (default: scalar states),
+        each on its own or with what it guards for a message (else the first state's what)."""
         return [c.state(s.key) for s in self.states(node) if s.checked]
 

@@ -30,6 +30,21 @@ class LoopReport:
     emitted: str  # "one loop in the generated code", or why its instances are emitted one by one
 
 
+@dataclass(frozen=True)
+class FmuReport:
+    """An FMU instance of the diagram: what it is and how the diagram uses it."""
+
+    span: Span
+    name: str  # the instance's
+    model: str  # the FMU's model name
+    fmi_version: str
+    interface: str
+    inputs: int
+    outputs: int
+    params: int
+    states: int  # model exchange: its continuous states
+
+
 @dataclass
 class CheckReport:
     """What a checked file holds. A library (subsystems only) is checked by instantiating each
@@ -45,6 +60,7 @@ class CheckReport:
     subsystems: list[str] = field(default_factory=list)  # of a library
     dimensioned: int = 0  # signals whose dimension is known (passes/dims.py)
     strict: bool = False  # every file read says `units strict`
+    fmus: list[FmuReport] = field(default_factory=list)
 
     @property
     def is_library(self) -> bool:
@@ -62,7 +78,16 @@ class CheckReport:
                  + (" (units strict)" if self.strict else "")]
         lines += [f"  {r.span}: for {r.var} in {r.first}..{r.last}: {r.instances} instances, "
                   f"{r.emitted}" for r in self.loops]
+        lines += [f"  {f.span}: FMU {f.name}: '{f.model}', FMI {f.fmi_version} {f.interface}, "
+                  f"{_count(f.inputs, 'input')}, {_count(f.outputs, 'output')}, "
+                  f"{_count(f.params, 'parameter')}"
+                  + (f", {_count(f.states, 'continuous state')}" if f.states else "")
+                  for f in self.fmus]
         return "\n".join(lines) + "\n"
+
+
+def _count(n: int, what: str) -> str:
+    return f"{n} {what}{'' if n == 1 else 's'}"
 
 
 def _inputs(definition) -> list[tuple[str, Span]]:
@@ -167,6 +192,11 @@ def _check(path: Path, params: Mapping[str, float | str | Quantity] | None,
                                 len(rep.indices), how))
     dimensioned = sum(1 for n in ir.nodes if ir.dims.get(n.name) is not None)
     strict = all(f.source.units == "strict" for f in loader.scopes())
+    fmus = [FmuReport(n.span, n.name, n.statics["fmu_name"], n.statics["fmi_version"],
+                      n.statics["fmu_interface"], len(n.statics["fmu_inputs"]),
+                      len(n.statics["fmu_outputs"]), len(n.statics["fmu_params"]),
+                      n.statics.get("fmu_nx", 0))
+            for n in ir.nodes if n.kind in ("FMU", "FMU_ME")]
     return CheckReport(str(path), ir.name, len(ir.nodes), states, len(ir.params),
                        len(sched.path), loops, list(files.own) if library else [],
-                       dimensioned, strict)
+                       dimensioned, strict, fmus)

@@ -79,12 +79,13 @@ def open_fmus(g: GeneratedModule | PartModule, values: Mapping[str, float], FMA:
               FMV: np.ndarray, h: float, prefix: str = "") -> list[FmuInstance]:
     """An instance of each of the kernel's (or a part's) FMUs for one run, initialized with
     its parameters' `values`, named by its node (after the part's `prefix`): its addresses in
-    its row of FMA, its initial outputs in FMV (what frame 0 reads). On an error the ones made
-    so far are freed."""
+    its row of FMA, its initial outputs in FMV (what frame 0 reads; a model-exchange FMU's
+    initial states, event indicators and next time event too). On an error the ones made so
+    far are freed."""
     instances: list[FmuInstance] = []
     try:
         for slot in g.fmus:
-            model = read_fmu(Path(slot.path), slot.span)
+            model = read_fmu(Path(slot.path), slot.span, slot.interface)
             check_step(model.name, slot.fixed_step, h, slot.span)  # (a run at another frame)
             fmu = FmuInstance(model, prefix + slot.node, {var: values[param] for var, param
                                                            in slot.params})
@@ -92,6 +93,13 @@ def open_fmus(g: GeneratedModule | PartModule, values: Mapping[str, float], FMA:
             FMA[slot.row] = fmu.addresses
             refs = [int(r) for r in g.fmu_refs[slot.out_at:slot.out_at + slot.n_out]]
             FMV[slot.out_at:slot.out_at + slot.n_out] = fmu.get_reals(refs)
+            if slot.why_at >= 0:  # (model exchange: blocks/fmu_exchange.py)
+                FMV[slot.x_at:slot.x_at + slot.nx] = fmu.states
+                FMV[slot.z_at:slot.z_at + slot.nz] = fmu.indicators
+                FMV[slot.z_at + slot.nz:slot.z_at + 2 * slot.nz] = fmu.indicators
+                FMV[slot.info_at + 4] = fmu.next_event
+                FMV[slot.why_at] = 0.0
+                fmu.watch(FMV, slot.why_at)
     except BaseException:
         for fmu in instances:
             fmu.free()

@@ -68,6 +68,15 @@ class FmuSlot:
     params: tuple[tuple[str, str], ...]  # (the FMU's variable, the diagram's parameter)
     span: Span
     fixed_step: float | None = None  # FMI 3.0's fixedInternalStepSize
+    interface: str = "co-simulation"
+    # model exchange: where its states, event indicators (now, then at the previous frame
+    # time), its scratch and next time event (blocks/fmu_exchange.py) and why it failed lie
+    x_at: int = -1
+    nx: int = 0
+    z_at: int = -1
+    nz: int = 0
+    info_at: int = -1
+    why_at: int = -1
 
 
 @dataclass(frozen=True)
@@ -130,29 +139,45 @@ class _Gen:
                     self.table_len += len(arr)
 
     def _place_fmus(self) -> None:
-        """Each FMU instance's row, and its inputs' then outputs' places in FMV and FMR."""
+        """Each FMU instance's row, and its inputs' then outputs' places in FMV and FMR (then a
+        model-exchange FMU's states, derivatives, event indicators, scratch and why)."""
         self.fmus: list[FmuSlot] = []
         refs: list[int] = []
         out_at: dict[str, int] = {}
+        placed: dict[str, dict] = {}
         for node in self.ir.nodes:
-            if node.kind != "FMU":
+            if node.kind not in ("FMU", "FMU_ME"):
                 continue
             st = node.statics
             n_in, n_out = len(st["fmu_inputs"]), len(st["fmu_outputs"])
-            st["fmu_row"], st["fmu_in_at"], st["fmu_out_at"] = (len(self.fmus), len(refs),
-                                                                len(refs) + n_in)
+            at = {"fmu_row": len(self.fmus), "fmu_in_at": len(refs),
+                  "fmu_out_at": len(refs) + n_in}
             refs += st["fmu_in_refs"] + st["fmu_out_refs"]
-            if st["fmi_version"] == "3.0":  # (two slots of FMV for what fmi3DoStep reports)
-                refs += [0, 0]
+            if node.kind == "FMU":
+                if st["fmi_version"] == "3.0":  # (two slots of FMV for what fmi3DoStep says)
+                    refs += [0, 0]
+            else:
+                nx, nz = st["fmu_nx"], st["fmu_nz"]
+                for key, size in (("x", nx), ("dx", nx), ("z", 2 * nz), ("info", 6),
+                                  ("why", 1)):
+                    at[f"fmu_{key}_at"] = len(refs)
+                    refs += [0] * size
+            st |= at
+            placed[node.name] = at
             out_at[node.name] = st["fmu_out_at"]
-            self.fmus.append(FmuSlot(node.name, st["fmu_path"], st["fmu_row"], st["fmu_in_at"],
-                                     n_in, st["fmu_out_at"], n_out,
-                                     tuple((v, f"{node.name}.{v}") for v in st["fmu_params"]),
-                                     node.span, st["fmu_fixed_step"]))
+            self.fmus.append(FmuSlot(
+                node.name, st["fmu_path"], st["fmu_row"], st["fmu_in_at"], n_in,
+                st["fmu_out_at"], n_out,
+                tuple((v, f"{node.name}.{v}") for v in st["fmu_params"]), node.span,
+                st["fmu_fixed_step"], st["fmu_interface"],
+                *((at["fmu_x_at"], st["fmu_nx"], at["fmu_z_at"], st["fmu_nz"],
+                   at["fmu_info_at"], at["fmu_why_at"]) if node.kind == "FMU_ME" else ())))
         for node in self.ir.nodes:
-            if node.kind == "FMU_OUT":  # (`<instance>.<output>`: its instance's node)
-                instance = node.name.rpartition(".")[0]
+            instance = node.name.rpartition(".")[0]  # (`<instance>.<output>`, its node's)
+            if node.kind in ("FMU_OUT", "FMU_ME_OUT"):
                 node.statics["fmu_at"] = out_at[instance] + node.statics["fmu_output"]
+            elif node.kind == "FMU_ME_IN":
+                node.statics |= placed[instance]
         self.fmu_refs = np.array(refs or [0], dtype=np.uint32)
 
     # ---- emission of node code, phase by phase
@@ -255,7 +280,12 @@ class _Gen:
                 states = node.block.states(node)
                 what = states[0].what if states else "state"
                 c = lay.ctx(node)
-                exprs = node.block.finite_checks(node, c)
+                exprs = []
+                for check in node.block.finite_checks(node, c):  # (an expression, or one
+                    if isinstance(check, tuple):  # with what it guards)
+                        exprs_of.append((node, check[1], [check[0]]))
+                    else:
+                        exprs.append(check)
                 assert not c.prelude, f"{node.kind}: a finiteness check reads a deep input"
                 exprs_of.append((node, what, exprs))
                 if self.check_all and self.sched.types[node.name] == "real":

@@ -17,6 +17,7 @@ from ..ir import Replica
 from ..limits import MAX_INSTANCES
 from ..syntax import ast
 from .context import ElabContext
+from .fmu import fmu_called
 from .lowering import lower
 from .scope import Instance, Replicated, Scope, ports_of, subsystem_called
 
@@ -42,6 +43,11 @@ def declare_loop(ctx: ElabContext, scope: Scope, stmt: ast.ForStmt,
             ctx.errors.append(BlockcError(
                 f"a definition in a for loop is replicated: write {inner.target}[{stmt.var}] = "
                 "...", inner.target_span))
+        elif fmu_called(inner.value):
+            ctx.errors.append(BlockcError(
+                "an FMU is not replicated by a for loop directly: put it in a subsystem and "
+                "replicate that (each instance then has an FMU of its own)", inner.value.span,
+                [Note("in this loop", stmt.span)]))
         elif not (isinstance(inner.index, ast.Name) and inner.index.id == stmt.var):
             ctx.errors.append(BlockcError(
                 f"the index of a replicated definition must be the loop variable: write "

@@ -49,11 +49,18 @@ class FmuModel:
     fmi_version: str  # "2.0" | "3.0"
     guid: str  # FMI 2's guid, FMI 3's instantiationToken
     interfaces: dict[str, str]  # co-simulation / model exchange -> its model identifier
+    interface: str = CO_SIMULATION  # the one a diagram uses
     variables: dict[str, FmuVariable] = field(default_factory=dict)
     step_size: float | None = None  # the default experiment's, if it says one
     variable_step: bool = True  # co-simulation: whether it takes a step other than its default
     fixed_step: float | None = None  # FMI 3.0's fixedInternalStepSize: a frame is a multiple
     where: Span | None = None  # the block argument that named the file
+    # model exchange: its continuous states (their variables' names, in the order of its
+    # derivatives), how many event indicators it has, and what each output depends on (the
+    # names of the variables; None: on every one, as the standard reads a missing list)
+    states: list[str] = field(default_factory=list)
+    n_indicators: int = 0
+    dependencies: dict[str, tuple[str, ...] | None] = field(default_factory=dict)
 
     def variable(self, name: str, causality: tuple[str, ...], what: str,
                  where: Span | None) -> FmuVariable:
@@ -79,8 +86,9 @@ def _article(causality: str) -> str:
             "variable", "local": "a local variable"}.get(causality, f"a {causality} variable")
 
 
-def read_fmu(path: Path, where: Span | None, interface: str = CO_SIMULATION) -> FmuModel:
-    """The FMU at `path`, checked to offer `interface` with a binary for this machine. Read
+def read_fmu(path: Path, where: Span | None, interface: str | None = None) -> FmuModel:
+    """The FMU at `path`, checked to offer `interface` (None: co-simulation if it offers it,
+    else model exchange) with a binary for this machine. Read
     once for each content of the file (by its size and time of change): the compile and each
     run that instantiates it share what it says (2 ms of fmpy's parsing, beside an
     instantiation's 6)."""
@@ -95,13 +103,14 @@ def read_fmu(path: Path, where: Span | None, interface: str = CO_SIMULATION) -> 
 
 
 @functools.lru_cache(maxsize=64)
-def _described(key: Path, path: Path, size: int, mtime_ns: int, interface: str) -> FmuModel:
+def _described(key: Path, path: Path, size: int, mtime_ns: int,
+               interface: str | None) -> FmuModel:
     """The model of the file `key` with that size and time of change (`path`, as the diagram
     names it, is what its messages say)."""
     return _read(path, interface)
 
 
-def _read(path: Path, interface: str) -> FmuModel:
+def _read(path: Path, interface: str | None) -> FmuModel:
     if not zipfile.is_zipfile(path):
         raise BlockcError(f"{path} is not an FMU (an FMU is a zip archive)")
     import fmpy
@@ -120,6 +129,8 @@ def _read(path: Path, interface: str) -> FmuModel:
     interfaces = {kind: element.modelIdentifier for kind, element in
                   ((CO_SIMULATION, md.coSimulation), (MODEL_EXCHANGE, md.modelExchange))
                   if element is not None}
+    if interface is None:
+        interface = CO_SIMULATION if CO_SIMULATION in interfaces else MODEL_EXCHANGE
     if interface not in interfaces:
         offered = " and ".join(interfaces) or "no interface"
         raise BlockcError(f"FMU '{md.modelName}' offers {offered}, not {interface}")
@@ -131,7 +142,8 @@ def _read(path: Path, interface: str) -> FmuModel:
         raise BlockcError(f"FMU '{md.modelName}' has no binary for this machine "
                           f"(binaries/{folder}); {has}")
     model = FmuModel(path, md.modelName, md.fmiVersion,
-                     md.guid if md.fmiVersion == "2.0" else md.instantiationToken, interfaces)
+                     md.guid if md.fmiVersion == "2.0" else md.instantiationToken, interfaces,
+                     interface=interface)
     for v in md.modelVariables:
         model.variables[v.name] = FmuVariable(v.name, int(v.valueReference), v.causality,
                                               v.variability, v.type, v.start,
@@ -143,6 +155,12 @@ def _read(path: Path, interface: str) -> FmuModel:
         model.variable_step = bool(md.coSimulation.canHandleVariableCommunicationStepSize)
         fixed = getattr(md.coSimulation, "fixedInternalStepSize", None)
         model.fixed_step = float(fixed) if fixed else None
+    if interface == MODEL_EXCHANGE:
+        model.states = [d.variable.derivative.name for d in md.derivatives]
+        model.n_indicators = int(md.numberOfEventIndicators)
+        model.dependencies = {
+            o.variable.name: None if o.dependencies is None else
+            tuple(v.name for v in o.dependencies) for o in md.outputs}
     return model
 
 

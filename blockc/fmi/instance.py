@@ -1,9 +1,13 @@
-"""One instance of a co-simulation FMU (FMI 2.0 or 3.0), from its extraction to its free.
+"""One instance of an FMU (FMI 2.0 or 3.0, co-simulation or model exchange), from its
+extraction to its free.
 
 fmpy extracts the FMU, loads its library and calls its life-cycle functions (instantiate, set
-up, initialize, terminate, free): Python's pace is enough for what happens once a run. What
-happens every frame (set the inputs, step, get the outputs) is the compiled kernel's, through
-the addresses `addresses` holds (runtime/fmi_calls.py). Each run and each thread gets an
+up, initialize, terminate, free): Python's pace is enough for what happens once a run. A
+model-exchange FMU's initialization ends here too: its events at the start time handled, its
+continuous-time mode entered, its initial states and event indicators read (`states`,
+`indicators`, `next_event`). What happens every frame (set the inputs, step or evaluate, get the
+outputs, events) is the compiled kernel's, through the addresses `addresses` holds
+(runtime/fmi_calls.py, runtime/fmi_exchange.py). Each run and each thread gets an
 instance of its own; `free` ends it, unloads the library (fmpy's freeInstance does) and removes
 the extracted folder (fmpy's extract leaves one per call), after which the addresses are zeroed:
 a freed instance's functions are never called again.
@@ -20,19 +24,36 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BlockcError
-from .description import CO_SIMULATION, FmuModel
+from .description import CO_SIMULATION, MODEL_EXCHANGE, FmuModel
 
 __all__ = ["ADDRESSES", "FmuInstance"]
 
-# what `addresses` holds, in this order: the instance's pointer, then its functions'
-ADDRESSES = ("instance", "set reals", "get reals", "do step")
-FUNCTIONS = {"2.0": ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep"),
-             "3.0": ("fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep")}
+# what `addresses` holds, in this order: the instance's pointer, then its functions' (those of
+# the other interface 0)
+ADDRESSES = ("instance", "set reals", "get reals", "do step", "set time",
+             "set continuous states", "get derivatives", "get event indicators",
+             "get continuous states", "completed integrator step", "enter event mode",
+             "update discrete states", "enter continuous time mode")
+FUNCTIONS = {("2.0", CO_SIMULATION): ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep"),
+             ("3.0", CO_SIMULATION): ("fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep"),
+             ("2.0", MODEL_EXCHANGE): (
+                 "fmi2SetReal", "fmi2GetReal", None, "fmi2SetTime", "fmi2SetContinuousStates",
+                 "fmi2GetDerivatives", "fmi2GetEventIndicators", "fmi2GetContinuousStates",
+                 "fmi2CompletedIntegratorStep", "fmi2EnterEventMode", "fmi2NewDiscreteStates",
+                 "fmi2EnterContinuousTimeMode"),
+             ("3.0", MODEL_EXCHANGE): (
+                 "fmi3SetFloat64", "fmi3GetFloat64", None, "fmi3SetTime",
+                 "fmi3SetContinuousStates", "fmi3GetContinuousStateDerivatives",
+                 "fmi3GetEventIndicators", "fmi3GetContinuousStates",
+                 "fmi3CompletedIntegratorStep", "fmi3EnterEventMode",
+                 "fmi3UpdateDiscreteStates", "fmi3EnterContinuousTimeMode")}
+# updates of the discrete states at the start time before they must have settled
+_EVENT_ITERATIONS = 100
 
 
 class FmuInstance:
-    """A co-simulation FMU instantiated, its start values and parameters set, initialized at
-    `start_time`; its log messages in `messages`."""
+    """An FMU instantiated for the interface its model says (`model.interface`), its start
+    values and parameters set, initialized at `start_time`; its log messages in `messages`."""
 
     def __init__(self, model: FmuModel, name: str, values: dict[str, float] | None = None,
                  start_time: float = 0.0):
@@ -42,6 +63,11 @@ class FmuInstance:
         self.name = name
         self.messages: list[str] = []
         self.addresses = np.zeros(len(ADDRESSES), dtype=np.int64)
+        exchange = model.interface == MODEL_EXCHANGE
+        self.states = np.zeros(len(model.states))  # (model exchange: its initial states,
+        self.indicators = np.zeros(model.n_indicators)  # event indicators and next time event)
+        self.next_event = np.inf
+        self._why: tuple[np.ndarray, int] | None = None
         self._slave = None
         self._folder = Path(tempfile.mkdtemp(prefix="blockc-fmu-"))
         v3 = model.fmi_version == "3.0"
@@ -59,15 +85,58 @@ class FmuInstance:
                 self._call(f"set {variable}", slave.setFloat64 if v3 else slave.setReal, [vr],
                            [float(value)])
             self._call("initialize", slave.exitInitializationMode)
+            if exchange:
+                self._start_continuous_time(slave)
         except BaseException:
             self.free()
             raise
         self.addresses[0] = ctypes.cast(slave.component, ctypes.c_void_p).value or 0
-        for j, function in enumerate(FUNCTIONS[model.fmi_version], start=1):
-            self.addresses[j] = ctypes.cast(getattr(slave.dll, function), ctypes.c_void_p).value
+        for j, function in enumerate(FUNCTIONS[model.fmi_version, model.interface], start=1):
+            if function is not None:
+                self.addresses[j] = ctypes.cast(getattr(slave.dll, function),
+                                                ctypes.c_void_p).value
+
+    def _start_continuous_time(self, slave) -> None:
+        """Model exchange, after its initialization (in event mode): its discrete states
+        updated until they settle, continuous-time mode, its states and event indicators read."""
+        update = slave.updateDiscreteStates if self.model.fmi_version == "3.0" else \
+            slave.newDiscreteStates
+        reported: list = []
+        for _ in range(_EVENT_ITERATIONS):
+            reported.clear()
+            self._call("update its discrete states at the start",
+                       lambda: reported.extend(update()))
+            needed, terminate, _, _, defined, next_time = reported
+            if terminate:
+                raise BlockcError(f"FMU '{self.model.name}' ({self.name}) asked to end the "
+                                  "simulation at its start", self.model.where)
+            if not needed:
+                break
+        else:
+            raise BlockcError(f"FMU '{self.model.name}' ({self.name}): its discrete states did "
+                              f"not settle at the start in {_EVENT_ITERATIONS} updates",
+                              self.model.where)
+        self.next_event = float(next_time) if defined else np.inf
+        self._call("enter continuous-time mode", slave.enterContinuousTimeMode)
+        for array, get in ((self.states, slave.getContinuousStates),
+                           (self.indicators, slave.getEventIndicators)):
+            if array.size:
+                self._call("get its states and event indicators", get,
+                           array.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), array.size)
+
+    def watch(self, cells: np.ndarray, at: int) -> None:
+        """Where the kernel says why this instance failed (model exchange: runtime/
+        fmi_exchange.WHY_*), read by `why`."""
+        self._why = (cells, at)
+
+    @property
+    def why(self) -> int:
+        """Why the kernel stopped calling this instance (0: it did not)."""
+        return int(self._why[0][self._why[1]]) if self._why is not None else 0
 
     def _instantiate2(self):
         from fmpy.fmi2 import (
+            FMU2Model,
             FMU2Slave,
             fmi2CallbackAllocateMemoryTYPE,
             fmi2CallbackFreeMemoryTYPE,
@@ -76,9 +145,9 @@ class FmuInstance:
         )
 
         model = self.model
-        slave = FMU2Slave(guid=model.guid, unzipDirectory=str(self._folder),
-                          modelIdentifier=model.interfaces[CO_SIMULATION],
-                          instanceName=self.name)
+        kind = FMU2Model if model.interface == MODEL_EXCHANGE else FMU2Slave
+        slave = kind(guid=model.guid, unzipDirectory=str(self._folder),
+                     modelIdentifier=model.interfaces[model.interface], instanceName=self.name)
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc().calloc)
@@ -92,12 +161,12 @@ class FmuInstance:
         return slave
 
     def _instantiate3(self):
-        from fmpy.fmi3 import FMU3Slave
+        from fmpy.fmi3 import FMU3Model, FMU3Slave
 
         model = self.model
-        slave = FMU3Slave(guid=model.guid, unzipDirectory=str(self._folder),
-                          modelIdentifier=model.interfaces[CO_SIMULATION],
-                          instanceName=self.name)
+        kind = FMU3Model if model.interface == MODEL_EXCHANGE else FMU3Slave
+        slave = kind(guid=model.guid, unzipDirectory=str(self._folder),
+                     modelIdentifier=model.interfaces[model.interface], instanceName=self.name)
         self._call("instantiate", slave.instantiate, loggingOn=True, logMessage=self._log)
         return slave
 

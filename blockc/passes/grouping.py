@@ -122,6 +122,8 @@ def _form(ir: DiagramIR, rid: int) -> Group:
     merger = _Merger(ir, n, by_pos)
     for j, first in enumerate(by_pos[0]):
         nodes = [by_pos[p][j] for p in range(n)]
+        if first.block.family == "FMU":  # (its own row of addresses, its own values in FMV)
+            raise _NotCopies("each instance has an FMU of its own")
         for other in nodes[1:]:
             if type(other.block) is not type(first.block):
                 raise _NotCopies("the instances have different blocks")

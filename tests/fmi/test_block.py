@@ -109,7 +109,8 @@ def test_a_failed_initialization_is_one_message(stepped) -> None:
                                                   "mean 'u'?)"),
     ('g = FMU("LAG", y = 1)\n  x = g.y', 3, "y = 1", "'y' is an output of FMU 'lag', not an "
                                                     "input"),
-    ('g = FMU("LAG", 1)\n  y = g.y', 3, "1)", "FMU takes its file first, then the FMU's inputs"),
+    ('g = FMU("LAG", 1)\n  y = g.y', 3, "1)", "FMU takes its file first, then its interface "
+                                              "if it chooses one, then the FMU's inputs"),
     ('g = FMU(u = 1)\n  y = g.y', 3, "u = 1", "FMU takes its file first, as a string"),
     ('g = FMU("nope.fmu", u = 1)\n  y = g.y', 3, '"nope', "FMU file not found: nope.fmu"),
     ('g = FMU("LAG", u = 1)\n  y = g.z', 4, "g.z", "'z' is not an output of instance 'g' (FMU "
@@ -179,7 +180,9 @@ def test_an_edited_fmu_is_read_again(lag, tmp_path) -> None:
     assert blockc.compile_file(tmp_path / "d.blk").params["g.T"] == 0.3
 
 
-def test_an_fmu_plant_behind_the_rig_is_the_sim_backend_bit_for_bit(lag, tmp_path) -> None:
+@pytest.mark.parametrize("interface", ["co-simulation", "model exchange"])
+def test_an_fmu_plant_behind_the_rig_is_the_sim_backend_bit_for_bit(lag, interface,
+                                                                      tmp_path) -> None:
     """`backend: udp`: the plant with its FMU in the rig emulator's process, the controller
     here on a hardware kernel, lock-step over loopback; every logged signal is the sim
     backend's (where the system runs as one merged kernel)."""
@@ -188,7 +191,8 @@ def test_an_fmu_plant_behind_the_rig_is_the_sim_backend_bit_for_bit(lag, tmp_pat
 
     (tmp_path / "plant.blk").write_text(
         f'diagram plant\n  frame 1 ms\n  drive = ADC(ch = 1, bits = 0)\n'
-        f'  g = FMU("{lag}", u = drive, T = 0.05)\n  out = DAC(g.y, ch = 0, bits = 0)\nend\n')
+        f'  g = FMU("{lag}", "{interface}", u = drive, T = 0.05)\n'
+        '  out = DAC(g.y, ch = 0, bits = 0)\nend\n')
     (tmp_path / "ctl.blk").write_text(
         'diagram ctl\n  frame 1 ms\n  x = ADC(ch = 0, bits = 0)\n'
         '  u = DAC(1 - 0.5 * x, ch = 1, bits = 0)\nend\n')

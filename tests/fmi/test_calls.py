@@ -19,7 +19,7 @@ from blockc.fmi.instance import ADDRESSES, FmuInstance
 from blockc.runtime.fmi_calls import fmi2_do_step_, fmi2_reals_
 from tests.fmus.build import build
 
-COMPONENT, SET_REAL, GET_REAL, DO_STEP = (ADDRESSES.index(n) for n in ADDRESSES)
+COMPONENT, SET_REAL, GET_REAL, DO_STEP = (ADDRESSES.index(n) for n in ADDRESSES[:4])
 
 
 @numba.njit(nogil=True)
@@ -99,7 +99,7 @@ def test_a_failed_initialization_is_one_message_and_frees_the_instance(lag) -> N
 def test_a_freed_instance_has_no_addresses_and_no_folder(lag) -> None:
     fmu = FmuInstance(lag, "once")
     folder = fmu._folder
-    assert folder.is_dir() and np.all(fmu.addresses != 0)
+    assert folder.is_dir() and np.all(fmu.addresses[:4] != 0)  # (co-simulation's)
     fmu.free()
     assert not folder.exists() and np.all(fmu.addresses == 0)
     fmu.free()  # (again: nothing)

@@ -22,8 +22,8 @@ def lag(tmp_path_factory) -> Path:
     return build("lag2", tmp_path_factory.mktemp("fmus"))
 
 
-@pytest.mark.parametrize("name", ["lag2", "lag3"])
-def test_the_suites_lag_fmus_are_valid(name, tmp_path) -> None:
+@pytest.mark.parametrize("name", ["lag2", "lag3", "osc2", "ball2", "ball3"])
+def test_the_suites_fmus_are_valid(name, tmp_path) -> None:
     from fmpy.validation import validate_fmu
 
     assert validate_fmu(str(build(name, tmp_path))) == []
@@ -43,8 +43,8 @@ def test_the_suites_lag_fmus_are_the_exact_solution_of_their_model(name, tmp_pat
 
 def test_an_fmus_description_is_read_by_name(lag) -> None:
     model = read_fmu(lag, WHERE)
-    assert (model.name, model.fmi_version, model.interfaces) == ("lag", "2.0",
-                                                                 {CO_SIMULATION: "lag"})
+    assert (model.name, model.fmi_version, model.interfaces, model.interface) == (
+        "lag", "2.0", {CO_SIMULATION: "lag", MODEL_EXCHANGE: "lag"}, CO_SIMULATION)
     assert model.step_size == 0.001 and model.variable_step
     u = model.variable("u", ("input",), "an input", WHERE)
     t = model.variable("T", ("parameter",), "a parameter", WHERE)
@@ -104,12 +104,22 @@ def test_each_bad_fmu_is_one_located_message(lag, tmp_path) -> None:
 def test_an_fmi3_description_is_read_too(tmp_path) -> None:
     model = read_fmu(build("lag3", tmp_path), WHERE)
     assert (model.fmi_version, model.guid, model.interfaces) == (
-        "3.0", "{6f3b1c2e-blockc-lag3}", {CO_SIMULATION: "lag3"})
+        "3.0", "{6f3b1c2e-blockc-lag3}", {CO_SIMULATION: "lag3", MODEL_EXCHANGE: "lag3"})
     assert model.variable("T", ("parameter",), "a parameter", WHERE).type == "Float64"
     assert model.variable("y", ("output",), "an output", WHERE).value_reference == 1
 
 
-def test_an_interface_the_fmu_does_not_offer_is_refused(lag) -> None:
+@pytest.mark.parametrize("ball", ["ball2", "ball3"])
+def test_an_interface_the_fmu_does_not_offer_is_refused(ball, tmp_path) -> None:
+    path = build(ball, tmp_path)
     with pytest.raises(BlockcError) as info:
-        read_fmu(lag, WHERE, interface=MODEL_EXCHANGE)
-    assert info.value.message == "FMU 'lag' offers co-simulation, not model exchange"
+        read_fmu(path, WHERE, interface=CO_SIMULATION)
+    assert info.value.message == "FMU 'ball' offers model exchange, not co-simulation"
+    assert info.value.span == WHERE
+    assert read_fmu(path, WHERE).interface == MODEL_EXCHANGE  # (the one it offers)
+
+
+def test_a_model_exchange_description_says_its_states_and_dependencies(lag) -> None:
+    model = read_fmu(lag, WHERE, interface=MODEL_EXCHANGE)
+    assert (model.interface, model.states, model.n_indicators) == (MODEL_EXCHANGE, ["y"], 0)
+    assert model.dependencies == {"y": ("y",), "e": ("u", "y")}

@@ -34,18 +34,21 @@ def build(name: str, folder: Path, *, binary: bool = True) -> Path:
     description = (HERE / f"{name}.xml").read_text()
     root = ElementTree.fromstring(description)
     version = root.get("fmiVersion", "")
-    kind = root.find("CoSimulation")
-    if kind is None:
-        kind = root.find("ModelExchange")
-    assert kind is not None, f"{name}.xml has no CoSimulation or ModelExchange element"
+    kinds = [k for k in (root.find("CoSimulation"), root.find("ModelExchange")) if k is not None]
+    assert kinds, f"{name}.xml has no CoSimulation or ModelExchange element"
+    kind = kinds[0]  # (both interfaces of a model name one library)
     identifier = kind.get("modelIdentifier")
     folder.mkdir(parents=True, exist_ok=True)
     library = folder / f"{name}.so"
     # (the functions of the standard a model does not implement, shared by the models of its
     # version)
     sources = [str(HERE / f"{name}.c"), str(HERE / f"fmi{version[0]}_unsupported.c")]
+    # (the interfaces a model implements, said to the file of the functions it does not)
+    exchange = [f"-DWITH_{macro}" for macro, element in (("MODEL_EXCHANGE", "ModelExchange"),
+                                                          ("CO_SIMULATION", "CoSimulation"))
+                if root.find(element) is not None]
     subprocess.run(["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Werror", f"-I{headers()}",
-                    "-o", str(library), *sources, "-lm"],
+                    *exchange, "-o", str(library), *sources, "-lm"],
                    check=True, capture_output=True, text=True)
     fmu = folder / f"{name}.fmu"
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:

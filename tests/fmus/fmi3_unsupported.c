@@ -1,4 +1,4 @@
-/* The FMI 3.0 functions the suite's FMI 3.0 models (lag3.c) do not implement: each returns
+/* The FMI 3.0 functions the suite's FMI 3.0 models (lag3.c, ball3.c) do not implement: each returns
    fmi3Error (3).
 
    fmpy binds every function of the standard when it loads an FMU, so each must exist. They
@@ -8,9 +8,7 @@
 
 #define STUB(name) int name(void) { return 3; }
 
-STUB(fmi3InstantiateModelExchange)
 STUB(fmi3InstantiateScheduledExecution)
-STUB(fmi3EnterEventMode)
 STUB(fmi3Reset)
 STUB(fmi3GetFloat32)
 STUB(fmi3GetInt8)
@@ -59,6 +57,19 @@ STUB(fmi3SetIntervalFraction)
 STUB(fmi3SetShiftDecimal)
 STUB(fmi3SetShiftFraction)
 STUB(fmi3EvaluateDiscreteStates)
+STUB(fmi3EnterStepMode)
+STUB(fmi3GetOutputDerivatives)
+STUB(fmi3ActivateModelPartition)
+
+/* each interface's, for a model that does not implement it (build.py defines
+   WITH_MODEL_EXCHANGE and WITH_CO_SIMULATION for one that does) */
+#ifndef WITH_CO_SIMULATION
+STUB(fmi3InstantiateCoSimulation)
+STUB(fmi3DoStep)
+#endif
+#ifndef WITH_MODEL_EXCHANGE
+STUB(fmi3InstantiateModelExchange)
+STUB(fmi3EnterEventMode)
 STUB(fmi3UpdateDiscreteStates)
 STUB(fmi3EnterContinuousTimeMode)
 STUB(fmi3CompletedIntegratorStep)
@@ -70,6 +81,4 @@ STUB(fmi3GetContinuousStates)
 STUB(fmi3GetNominalsOfContinuousStates)
 STUB(fmi3GetNumberOfEventIndicators)
 STUB(fmi3GetNumberOfContinuousStates)
-STUB(fmi3EnterStepMode)
-STUB(fmi3GetOutputDerivatives)
-STUB(fmi3ActivateModelPartition)
+#endif

@@ -1,11 +1,13 @@
-/* A first-order lag as an FMI 2.0 co-simulation FMU, for blockc's tests (tests/fmus/build.py).
+/* A first-order lag as an FMI 2.0 FMU, co-simulation and model exchange, for blockc's tests
+   (tests/fmus/build.py).
 
-   dy/dt = (u - y) / T, stepped exactly for an input held over the step:
-   y(t + h) = u + (y(t) - u) * exp(-h / T).
-   Value references: 0 u (input), 1 y (output), 2 T (parameter, s), 3 y0 (parameter). A
-   negative T is refused at initialization (fmi2Error, with a log message), a step with
-   h <= 0 or an input that is not a number too. The functions it does not implement are in
-   fmi2_unsupported.c. */
+   dy/dt = (u - y) / T. Co-simulation steps it exactly for an input held over the step:
+   y(t + h) = u + (y(t) - u) * exp(-h / T). Model exchange gives y as its one continuous state
+   and (u - y) / T as its derivative. Value references: 0 u (input), 1 y (output, the state),
+   2 T (parameter, s), 3 y0 (parameter), 4 e = u - y (an output that depends on the input: a
+   direct feedthrough), 5 der(y). A negative T is refused at initialization (fmi2Error, with a
+   log message), a step with h <= 0 or an input that is not a number too. The functions it
+   does not implement are in fmi2_unsupported.c. */
 
 #include <math.h>
 #include <stdio.h>
@@ -14,7 +16,7 @@
 
 #include "fmi2Functions.h"
 
-enum { VR_U, VR_Y, VR_T, VR_Y0, N_VARS };
+enum { VR_U, VR_Y, VR_T, VR_Y0, VR_E, VR_DER, N_VARS };
 
 typedef struct {
     double v[N_VARS];
@@ -40,7 +42,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible,
                               fmi2Boolean logging) {
     (void)guid; (void)location; (void)visible; (void)logging;
-    if (type != fmi2CoSimulation) return NULL;
+    (void)type;
     Lag *m = calloc(1, sizeof(Lag));
     if (!m) return NULL;
     m->cb = *cb;
@@ -80,7 +82,8 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     Lag *m = c;
     for (size_t i = 0; i < n; i++) {
         if (vr[i] >= N_VARS) return fmi2Error;
-        value[i] = m->v[vr[i]];
+        value[i] = vr[i] == VR_E ? m->v[VR_U] - m->v[VR_Y]
+                 : vr[i] == VR_DER ? (m->v[VR_U] - m->v[VR_Y]) / m->v[VR_T] : m->v[vr[i]];
     }
     return fmi2OK;
 }
@@ -89,7 +92,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                        const fmi2Real value[]) {
     Lag *m = c;
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] >= N_VARS || vr[i] == VR_Y) return fmi2Error;
+        if (vr[i] >= N_VARS || vr[i] == VR_Y || vr[i] >= VR_E) return fmi2Error;
         m->v[vr[i]] = value[i];
     }
     return fmi2OK;
@@ -109,5 +112,61 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noPri
     }
     m->v[VR_Y] = u + (m->v[VR_Y] - u) * exp(-h / m->v[VR_T]);
     m->time = t + h;
+    return fmi2OK;
+}
+
+/* ---- model exchange: y the state, no events */
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) { ((Lag *)c)->time = t; return fmi2OK; }
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    if (nx != 1) return fmi2Error;
+    ((Lag *)c)->v[VR_Y] = x[0];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    if (nx != 1) return fmi2Error;
+    x[0] = ((Lag *)c)->v[VR_Y];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
+    Lag *m = c;
+    if (nx != 1) return fmi2Error;
+    if (isnan(m->v[VR_U])) {
+        say(m, fmi2Error, "the input u is not a number");
+        return fmi2Error;
+    }
+    dx[0] = (m->v[VR_U] - m->v[VR_Y]) / m->v[VR_T];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    (void)c;
+    for (size_t i = 0; i < nx; i++) x[i] = 1.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) {
+    (void)c; (void)z;
+    return nz ? fmi2Error : fmi2OK;
+}
+
+fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
+    (void)c;
+    memset(info, 0, sizeof *info);
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { (void)c; return fmi2OK; }
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noPrior,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminate) {
+    (void)c; (void)noPrior;
+    *enterEventMode = fmi2False;
+    *terminate = fmi2False;
     return fmi2OK;
 }

@@ -1,16 +1,19 @@
-/* The first-order lag of lag2.c as an FMI 3.0 co-simulation FMU, for blockc's tests.
+/* The first-order lag of lag2.c as an FMI 3.0 FMU, co-simulation and model exchange, for
+   blockc's tests.
 
-   dy/dt = (u - y) / T, stepped exactly for an input held over the step. Value references:
-   0 u (input), 1 y (output), 2 T (parameter, s), 3 y0 (parameter). A T that is not positive
-   is refused at initialization, an input that is not a number at a step (fmi3Error, with a
-   log message). What this model does not do is in fmi3_unsupported.c. */
+   dy/dt = (u - y) / T, stepped exactly for an input held over the step (co-simulation), or y
+   the one continuous state (model exchange). Value references: 0 u (input), 1 y (output),
+   2 T (parameter, s), 3 y0 (parameter), 4 time, 5 e = u - y (an output that depends on the
+   input), 6 der(y). A T that is not positive is refused at initialization, an input that is
+   not a number at a step or a derivative (fmi3Error, with a log message). What this model
+   does not do is in fmi3_unsupported.c. */
 
 #include <math.h>
 #include <stdlib.h>
 
 #include "fmi3Functions.h"
 
-enum { VR_U, VR_Y, VR_T, VR_Y0, N_VARS };
+enum { VR_U, VR_Y, VR_T, VR_Y0, VR_TIME, VR_E, VR_DER, N_VARS };
 
 typedef struct {
     double v[N_VARS];
@@ -20,6 +23,16 @@ typedef struct {
 
 static void say(Lag *m, fmi3Status status, const char *text) {
     if (m->log) m->log(m->env, status, "log", text);
+}
+
+static Lag *new_lag(fmi3InstanceEnvironment env, fmi3LogMessageCallback log) {
+    Lag *m = calloc(1, sizeof(Lag));
+    if (!m) return NULL;
+    m->env = env;
+    m->log = log;
+    m->v[VR_U] = 1.0;
+    m->v[VR_T] = 0.1;
+    return m;
 }
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
@@ -37,13 +50,14 @@ fmi3Instance fmi3InstantiateCoSimulation(
     fmi3LogMessageCallback log, fmi3IntermediateUpdateCallback update) {
     (void)name; (void)token; (void)resources; (void)visible; (void)logging; (void)eventMode;
     (void)earlyReturn; (void)required; (void)nRequired; (void)update;
-    Lag *m = calloc(1, sizeof(Lag));
-    if (!m) return NULL;
-    m->env = env;
-    m->log = log;
-    m->v[VR_U] = 1.0;
-    m->v[VR_T] = 0.1;
-    return m;
+    return new_lag(env, log);
+}
+
+fmi3Instance fmi3InstantiateModelExchange(
+    fmi3String name, fmi3String token, fmi3String resources, fmi3Boolean visible,
+    fmi3Boolean logging, fmi3InstanceEnvironment env, fmi3LogMessageCallback log) {
+    (void)name; (void)token; (void)resources; (void)visible; (void)logging;
+    return new_lag(env, log);
 }
 
 void fmi3FreeInstance(fmi3Instance c) { free(c); }
@@ -73,7 +87,8 @@ fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t 
     if (nValues != nvr) return fmi3Error;
     for (size_t i = 0; i < nvr; i++) {
         if (vr[i] >= N_VARS) return fmi3Error;
-        values[i] = m->v[vr[i]];
+        values[i] = vr[i] == VR_E ? m->v[VR_U] - m->v[VR_Y]
+                  : vr[i] == VR_DER ? (m->v[VR_U] - m->v[VR_Y]) / m->v[VR_T] : m->v[vr[i]];
     }
     return fmi3OK;
 }
@@ -83,7 +98,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t 
     Lag *m = c;
     if (nValues != nvr) return fmi3Error;
     for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] >= N_VARS || vr[i] == VR_Y) return fmi3Error;
+        if (vr[i] >= N_VARS || vr[i] == VR_Y || vr[i] >= VR_TIME) return fmi3Error;
         m->v[vr[i]] = values[i];
     }
     return fmi3OK;
@@ -109,5 +124,76 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     }
     m->v[VR_Y] = u + (m->v[VR_Y] - u) * exp(-h / m->v[VR_T]);
     *lastSuccessfulTime = t + h;
+    return fmi3OK;
+}
+
+/* ---- model exchange: y the state, no events */
+
+fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 t) { ((Lag *)c)->v[VR_TIME] = t; return fmi3OK; }
+
+fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t nx) {
+    if (nx != 1) return fmi3Error;
+    ((Lag *)c)->v[VR_Y] = x[0];
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t nx) {
+    if (nx != 1) return fmi3Error;
+    x[0] = ((Lag *)c)->v[VR_Y];
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 dx[], size_t nx) {
+    Lag *m = c;
+    if (nx != 1) return fmi3Error;
+    if (isnan(m->v[VR_U])) {
+        say(m, fmi3Error, "the input u is not a number");
+        return fmi3Error;
+    }
+    dx[0] = (m->v[VR_U] - m->v[VR_Y]) / m->v[VR_T];
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t nx) {
+    (void)c;
+    for (size_t i = 0; i < nx; i++) x[i] = 1.0;
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 z[], size_t nz) {
+    (void)c; (void)z;
+    return nz ? fmi3Error : fmi3OK;
+}
+
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *n) {
+    (void)c;
+    *n = 0;
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *n) {
+    (void)c;
+    *n = 1;
+    return fmi3OK;
+}
+
+fmi3Status fmi3EnterEventMode(fmi3Instance c) { (void)c; return fmi3OK; }
+
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *update, fmi3Boolean *terminate,
+                                    fmi3Boolean *nominalsChanged, fmi3Boolean *valuesChanged,
+                                    fmi3Boolean *timeDefined, fmi3Float64 *nextTime) {
+    (void)c;
+    *update = *terminate = *nominalsChanged = *valuesChanged = *timeDefined = fmi3False;
+    *nextTime = 0.0;
+    return fmi3OK;
+}
+
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) { (void)c; return fmi3OK; }
+
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean noPrior,
+                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminate) {
+    (void)c; (void)noPrior;
+    *enterEventMode = fmi3False;
+    *terminate = fmi3False;
     return fmi3OK;
 }

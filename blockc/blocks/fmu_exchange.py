@@ -1,0 +1,162 @@
+"""A model-exchange FMU in a diagram (`b = FMU("ball.fmu", "model exchange")`): its continuous
+states integrated by the diagram's own method, beside the diagram's.
+
+Three kinds of node make one instance, so that the schedule sees what depends on what in a
+frame (docs/semantics.md, "FMUs"):
+
+- `FMU_ME` (the instance's own node, `b`) holds the FMU's continuous states. At each time it is
+  evaluated (a frame time t_k, and each Runge-Kutta stage on the continuous path) it sets the
+  FMU's time and states and gets the outputs that depend on no input the diagram gives (the
+  model description's dependencies). At a frame time it also completes the integrator step and
+  handles an event if one is due (runtime/fmi_exchange.py): events are found and handled at
+  frame boundaries only. Its derivatives are what `FMU_ME_IN` got.
+- `FMU_ME_IN` (`b.(inputs)`) follows it: it sets the inputs, gets the derivatives and the
+  outputs that depend on an input. Its inputs are feedthrough: an output that depends on an
+  input closes an algebraic loop if the diagram feeds it back, as any direct feedthrough does.
+- `FMU_ME_OUT` (`b.h`) reads one output after the node that got it.
+
+A failed call (a status other than OK), or the FMU's wish to end the simulation, is kept in
+FMV (why it failed, runtime/fmi_exchange.WHY_*): no further call is made to the FMU, and the
+frame's finiteness check stops the run, its message naming the FMU.
+"""
+
+from __future__ import annotations
+
+from ..ir import Node
+from ..ir.dims import UNKNOWN, D, DimQuery
+from .base import ArgSpec, Block, EmitContext, StateSpec, port
+
+__all__ = ["AFTER_STATES", "DERIVATIVES", "EVENT_ITERATIONS", "FAILED", "WHY_FAILED",
+           "WHY_ITERATIONS", "WHY_TERMINATE", "FMU_ME", "FMU_ME_IN", "FMU_ME_OUT", "FmuExchange",
+           "FmuExchangeInputs", "FmuExchangeOutput", "GOT_BY"]
+
+# the ports that order an instance's nodes (not identifiers: no input of the FMU is named so)
+DERIVATIVES = "(derivatives)"  # FMU_ME's, from FMU_ME_IN: not feedthrough (INT's u)
+AFTER_STATES = "(states)"  # FMU_ME_IN's, from FMU_ME: after the time and states are set
+GOT_BY = "(value)"  # FMU_ME_OUT's, from the node that got its value
+FAILED = "evaluation of the FMU"  # what its finiteness check guards: the FMU's calls
+# why the kernel stopped calling an FMU (runtime/fmi_exchange.py's, which cannot import this
+# layer: a test keeps them equal)
+WHY_FAILED, WHY_TERMINATE, WHY_ITERATIONS = 1, 2, 3
+EVENT_ITERATIONS = 100
+
+
+def _at(node: Node, key: str) -> int:
+    return node.statics[f"fmu_{key}_at"]
+
+
+def _get_outputs(node: Node, status: str, first: int, n: int) -> list[str]:
+    """Get outputs first .. first + n - 1 of the instance (in FMV's order) if all went well."""
+    if n == 0:
+        return []
+    row, at = node.statics["fmu_row"], _at(node, "out") + first
+    values = "fmi3_floats_" if node.statics["fmi_version"] == "3.0" else "fmi2_reals_"
+    return [f"if {status} == 0:",
+            f"    {status} = {values}(FMA[{row}, 2], FMA[{row}, 0], FMR.ctypes.data + "
+            f"{4 * at}, {n}, FMV.ctypes.data + {8 * at})"]
+
+
+class FmuExchange(Block):
+    name = "FMU_ME"
+    family = "FMU"
+    summary = ("a model-exchange FMU: its states integrated by the diagram's method, events at "
+               "frame times")
+    time_source = True  # (its outputs depend on time)
+
+    def ports(self, node: Node | None = None) -> list[ArgSpec]:
+        # its derivatives, which its inputs' node got: feedback through a state, as INT's u
+        return [port(DERIVATIVES, feedthrough=False)]
+
+    def states(self, node: Node) -> list[StateSpec]:
+        return [StateSpec(f"x{i}", "cont", f"continuous state '{name}' of the FMU")
+                for i, name in enumerate(node.statics["fmu_state_names"])]
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return UNKNOWN
+
+    def emit_init(self, node: Node, c: EmitContext) -> list[str]:
+        x = _at(node, "x")  # (the FMU's initial states, which its initialization computed)
+        return [f"{c.state(f'x{i}')} = FMV[{x + i}]" for i in range(node.statics["fmu_nx"])]
+
+    def emit_output(self, node: Node, c: EmitContext) -> list[str]:
+        st = node.statics
+        row, nx, x, why = st["fmu_row"], st["fmu_nx"], _at(node, "x"), _at(node, "why")
+        w = c.local("why")
+        states = [c.state(f"x{i}") for i in range(nx)]
+        lines = [f"{c.out} = 0.0", f"if FMV[{why}] == 0.0:"]
+        body = [f"FMV[{x + i}] = {s}" for i, s in enumerate(states)]
+        if c.stage:  # a Runge-Kutta stage: the time and states of the stage, no events
+            body.append(f"{w} = fmi_states_(FMA, {row}, FMV, {x}, {nx}, {c.t})")
+        else:
+            body.append(f"{w} = fmi_boundary_(FMA, {row}, FMV, {x}, {nx}, {_at(node, 'z')}, "
+                        f"{st['fmu_nz']}, {_at(node, 'info')}, {c.t}, {c.k}, "
+                        f"{st['fmi_version'] == '3.0'})")
+            body += [f"{s} = FMV[{x + i}]" for i, s in enumerate(states)]  # (an event's)
+        body += _get_outputs(node, w, 0, st["fmu_n_free"])
+        body.append(f"FMV[{why}] = float({w})")
+        return lines + ["    " + line for line in body]
+
+    def derivatives(self, node: Node, c: EmitContext) -> dict[str, str]:
+        dx = _at(node, "dx")
+        return {f"x{i}": f"FMV[{dx + i}]" for i in range(node.statics["fmu_nx"])}
+
+    def finite_checks(self, node: Node, c: EmitContext) -> list[str | tuple[str, str]]:
+        # (the FMU's failure first: a failed FMU's states are whatever it left)
+        return [(f"(0.0 if FMV[{_at(node, 'why')}] == 0.0 else math.nan)", FAILED),
+                *((c.state(f"x{i}"), f"continuous state '{name}'")
+                  for i, name in enumerate(node.statics["fmu_state_names"]))]
+
+
+class FmuExchangeInputs(Block):
+    name = "FMU_ME_IN"
+    family = "FMU"
+    summary = "a model-exchange FMU's inputs set, its derivatives and feedthrough outputs got"
+
+    def ports(self, node: Node | None = None) -> list[ArgSpec]:
+        if node is None:
+            return []
+        return [port(AFTER_STATES), *(port(name) for name in node.statics["fmu_inputs"])]
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return UNKNOWN
+
+    def emit_output(self, node: Node, c: EmitContext) -> list[str]:
+        st = node.statics
+        row, at_in, why = st["fmu_row"], _at(node, "in"), _at(node, "why")
+        n_in, nx = len(st["fmu_inputs"]), st["fmu_nx"]
+        v3 = st["fmi_version"] == "3.0"
+        s = c.local("status")
+        body = [f"FMV[{at_in + j}] = {c.inp(name)}" for j, name in enumerate(st["fmu_inputs"])]
+        body.append(f"{s} = 0")
+        if n_in:
+            values = "fmi3_floats_" if v3 else "fmi2_reals_"
+            body.append(f"{s} = {values}(FMA[{row}, 1], FMA[{row}, 0], FMR.ctypes.data + "
+                        f"{4 * at_in}, {n_in}, FMV.ctypes.data + {8 * at_in})")
+        if nx:
+            body += [f"if {s} == 0:",
+                     f"    {s} = fmi_array_(FMA[{row}, 6], FMA[{row}, 0], FMV.ctypes.data + "
+                     f"{8 * _at(node, 'dx')}, {nx})"]
+        n_free = st["fmu_n_free"]
+        body += _get_outputs(node, s, n_free, len(st["fmu_outputs"]) - n_free)
+        body.append(f"FMV[{why}] = 0.0 if {s} == 0 else 1.0")
+        return [f"{c.out} = 0.0", f"if FMV[{why}] == 0.0:", *("    " + b for b in body)]
+
+
+class FmuExchangeOutput(Block):
+    name = "FMU_ME_OUT"
+    family = "FMU"
+    summary = "an output of a model-exchange FMU, at the time it was evaluated at"
+
+    def ports(self, node: Node | None = None) -> list[ArgSpec]:
+        return [port(GOT_BY)]
+
+    def output_dim(self, node: Node, q: DimQuery) -> D:
+        return UNKNOWN
+
+    def emit_output(self, node: Node, c: EmitContext) -> list[str]:
+        return [f"{c.out} = FMV[{node.statics['fmu_at']}]"]
+
+
+FMU_ME = FmuExchange()
+FMU_ME_IN = FmuExchangeInputs()
+FMU_ME_OUT = FmuExchangeOutput()
