@@ -241,3 +241,29 @@ def test_check_lists_a_model_exchange_fmu_with_its_states(ball, tmp_path) -> Non
     version = "2.0" if ball.stem == "ball2" else "3.0"
     assert f"{path}:4:3: FMU b: 'ball', FMI {version} model exchange, 0 inputs, 2 outputs, " \
            "7 parameters, 2 continuous states" in check(path).summary()
+
+
+def test_an_oscillator_of_two_states_is_integrated_as_the_diagrams_own(tmp_path) -> None:
+    """The mass-spring-damper FMU in model exchange, its stiffness the diagram's: x and v are
+    an INT pair's of the same equations bit for bit, and near the exact solution (the matrix
+    exponential, the force's step at 0.1 s where it happens, not held over a frame)."""
+    from scipy.linalg import expm
+
+    osc = build("osc2", tmp_path)
+    program = blockc.compile_string(_diagram(
+        osc, 'f = STEP(at = 0.1 s, to = 2)\n'
+             '  osc = FMU("FMU_FILE", "model exchange", f = f, k = 50)\n'
+             '  x = osc.x\n  v = osc.v\n'
+             '  xx = INT(vv, ic = 0.01)\n  vv = INT((f - 0.5 * vv - 50 * xx) / 1)\n'
+             '  log f, x, v, xx, vv'), "d.blk")
+    r = program.run(2.0, params={"osc.x0": 0.01})
+    np.testing.assert_array_equal(r["x"], r["xx"])
+    np.testing.assert_array_equal(r["v"], r["vv"])
+    k, c = 50.0, 0.5
+    system = np.array([[0.0, 1.0, 0.0], [-k, -c, 1.0], [0.0, 0.0, 0.0]])
+    before = np.array([expm(system * t) @ [0.01, 0.0, 0.0] for t in r.t])
+    at_step = expm(system * 0.1) @ [0.01, 0.0, 0.0]
+    after = np.array([expm(system * (t - 0.1)) @ [at_step[0], at_step[1], 2.0] for t in r.t])
+    exact = np.where((r.t < 0.1 - 1e-12)[:, None], before, after)
+    np.testing.assert_allclose(r["x"], exact[:, 0], rtol=0, atol=2e-11)  # (RK4's: 5e-12)
+    assert np.ptp(r["x"]) > 0.05

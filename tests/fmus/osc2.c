@@ -1,9 +1,10 @@
-/* A mass-spring-damper as an FMI 2.0 co-simulation FMU, for blockc's tests: two states, two
-   outputs, parameters.
+/* A mass-spring-damper as an FMI 2.0 FMU, co-simulation and model exchange, for blockc's
+   tests: two states, two outputs, parameters.
 
-   x' = v, v' = (f - c v - k x) / m, the force f held over a step, integrated by ten steps of
-   the classical Runge-Kutta method within it. Value references: 0 f (input), 1 x, 2 v
-   (outputs), 3 k, 4 c, 5 m, 6 x0 (parameters). A mass that is not positive is refused at
+   x' = v, v' = (f - c v - k x) / m. Co-simulation holds the force f over a step and integrates
+   it by ten steps of the classical Runge-Kutta method within it; model exchange gives x and v
+   as its states. Value references: 0 f (input), 1 x, 2 v (outputs, the states), 3 k, 4 c,
+   5 m, 6 x0 (parameters), 7 der(x), 8 der(v). A mass that is not positive is refused at
    initialization, a step with h <= 0 or a force that is not a number too. The functions it
    does not implement are in fmi2_unsupported.c. */
 
@@ -14,7 +15,7 @@
 
 #include "fmi2Functions.h"
 
-enum { VR_F, VR_X, VR_V, VR_K, VR_C, VR_M, VR_X0, N_VARS };
+enum { VR_F, VR_X, VR_V, VR_K, VR_C, VR_M, VR_X0, VR_DX, VR_DV, N_VARS };
 
 typedef struct {
     double v[N_VARS];
@@ -40,7 +41,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible,
                               fmi2Boolean logging) {
     (void)guid; (void)location; (void)visible; (void)logging;
-    if (type != fmi2CoSimulation) return NULL;
+    (void)type;
     Osc *m = calloc(1, sizeof(Osc));
     if (!m) return NULL;
     m->cb = *cb;
@@ -77,11 +78,16 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
 fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
 fmi2Status fmi2Reset(fmi2Component c) { (void)c; return fmi2Error; }
 
+static double acceleration(const Osc *m) {
+    return (m->v[VR_F] - m->v[VR_C] * m->v[VR_V] - m->v[VR_K] * m->v[VR_X]) / m->v[VR_M];
+}
+
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real value[]) {
     Osc *m = c;
     for (size_t i = 0; i < n; i++) {
         if (vr[i] >= N_VARS) return fmi2Error;
-        value[i] = m->v[vr[i]];
+        value[i] = vr[i] == VR_DX ? m->v[VR_V] : vr[i] == VR_DV ? acceleration(m)
+                 : m->v[vr[i]];
     }
     return fmi2OK;
 }
@@ -90,7 +96,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                        const fmi2Real value[]) {
     Osc *m = c;
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] >= N_VARS || vr[i] == VR_X || vr[i] == VR_V) return fmi2Error;
+        if (vr[i] >= VR_DX || vr[i] == VR_X || vr[i] == VR_V) return fmi2Error;
         m->v[vr[i]] = value[i];
     }
     return fmi2OK;
@@ -123,5 +129,66 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noPri
     m->v[VR_X] = x;
     m->v[VR_V] = v;
     m->time = t + h;
+    return fmi2OK;
+}
+
+/* ---- model exchange: x and v the states, no events */
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) { ((Osc *)c)->time = t; return fmi2OK; }
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    Osc *m = c;
+    if (nx != 2) return fmi2Error;
+    m->v[VR_X] = x[0];
+    m->v[VR_V] = x[1];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    Osc *m = c;
+    if (nx != 2) return fmi2Error;
+    x[0] = m->v[VR_X];
+    x[1] = m->v[VR_V];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
+    Osc *m = c;
+    if (nx != 2) return fmi2Error;
+    if (isnan(m->v[VR_F])) {
+        say(m, fmi2Error, "the force f is not a number");
+        return fmi2Error;
+    }
+    dx[0] = m->v[VR_V];
+    dx[1] = acceleration(m);
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    (void)c;
+    for (size_t i = 0; i < nx; i++) x[i] = 1.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) {
+    (void)c; (void)z;
+    return nz ? fmi2Error : fmi2OK;
+}
+
+fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
+    (void)c;
+    memset(info, 0, sizeof *info);
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { (void)c; return fmi2OK; }
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noPrior,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminate) {
+    (void)c; (void)noPrior;
+    *enterEventMode = fmi2False;
+    *terminate = fmi2False;
     return fmi2OK;
 }
