@@ -18,6 +18,7 @@ import numpy as np
 
 from .backends.base import Backend
 from .backends.sim import SIM
+from .blocks.fmu import WHY_INTEGER
 from .blocks.fmu_exchange import EVENT_ITERATIONS, WHY_FAILED, WHY_ITERATIONS, WHY_TERMINATE
 from .blocks.fmu_exchange import FAILED as FMU_EVALUATION
 from .blocks.io import IMAGE_SIZE, N_ANALOG, N_DIGITAL, channel_name, image_slot, input_slot
@@ -424,14 +425,14 @@ class Program:
         if status >= 0:
             check = self.generated.checks[int(np.flatnonzero(~np.isfinite(CHK))[0])]
             if check.kind == "FMU":  # its step from t_k failed (blocks/fmu.py)
-                said = "; ".join(fmu_messages.get(check.node, ([], 0))[0]) or "no message"
+                said = _fmu_said(*fmu_messages.get(check.node, ([], 0)))
                 raise SimulationError(
                     f"FMU '{check.node}' failed its step from t = {(done - 1) * h:.9g} s "
                     f"(frame {done - 1}): {said}; the log up to t = {(done - 1) * h:.9g} s is "
                     "kept", check.span, result)
             if check.what == FMU_EVALUATION:  # a model-exchange FMU (blocks/fmu_exchange.py)
                 messages, why = fmu_messages.get(check.node, ([], WHY_FAILED))
-                said = "; ".join(messages) or "no message"
+                said = _fmu_said(messages, why)
                 t0, t1 = (done - 1) * h, done * h
                 stopped = (f"asked to end the simulation at t = {t0:.9g} s (frame {done - 1})"
                            if why == WHY_TERMINATE else
@@ -522,6 +523,16 @@ def listing(path: str | Path, params: Mapping[str, ParamValue] | None = None, *,
                       hooks=_hardware_hooks() if hardware else SIM_HOOKS)
     return compile_front(Path(path), {k: quantity(k, v) for k, v in (params or {}).items()},
                          options)
+
+
+def _fmu_said(messages: list[str], why: int) -> str:
+    """What a failed FMU's message says after its name and time: its own log text, and an
+    integer input's fault, which is blockc's."""
+    said = list(messages)
+    if why == WHY_INTEGER:
+        said.insert(0, "an input of an integer variable was not a finite number within a C "
+                       "int's range")
+    return "; ".join(said) or "no message"
 
 
 def _fmu_messages(run: KernelRun | SystemRun) -> dict[str, tuple[list[str], int]]:

@@ -14,15 +14,87 @@ Where each instance's values and references lie (its row, the offsets of its inp
 outputs in FMV and FMR) the code generator places (codegen/module.py, like table data); a
 failed call (a status other than OK) makes the node's `fault` state NaN, which the frame's
 finiteness check turns into the run's stop, its message naming the FMU.
+
+Real, integer and boolean variables (fmi/description.KINDS): the reals of an instance's inputs
+come first and go in one call, as do its outputs'; each integer or boolean goes in a call of
+its own, its value in its slot of FMV as the C type (an integer input rounded to the nearest
+whole number, halves away from zero; one that is not finite or beyond a C int stops the run).
 """
 
 from __future__ import annotations
 
-from ..ir import Node
+from collections.abc import Callable
+
+from ..ir import BOOL, REAL, Node
 from ..ir.dims import UNKNOWN, D, DimQuery
 from .base import ArgSpec, Block, EmitContext, StateSpec, port
 
-__all__ = ["FMU", "FMU_OUT", "FmuOutput", "FmuStep"]
+__all__ = ["FMU", "FMU_OUT", "FmuOutput", "FmuStep", "WHY_INTEGER", "transfer"]
+
+# FMA's columns of the calls that set and get values, by kind (fmi/instance.py's ADDRESSES:
+# a test keeps them equal)
+SET_COLUMN = {"real": 1, "integer": 13, "boolean": 15}
+GET_COLUMN = {"real": 2, "integer": 14, "boolean": 16}
+WHY_INTEGER = 4  # why the kernel stopped: an integer input not finite or beyond a C int
+INT32_LIMIT = 2147483647.5  # (runtime/fmi_calls.py's)
+
+
+def transfer(node: Node, status: str, direction: str, first: int, n: int,
+             value_of: Callable[[str], str] | None = None) -> list[str]:
+    """Lines that set (direction "set": inputs `first` .. `first + n - 1`, their values
+    `value_of(name)`) or get (outputs) an instance's variables, each call made only while
+    `status` is 0: the reals in one call, the others one call each."""
+    st = node.statics
+    row, v3 = st["fmu_row"], st["fmi_version"] == "3.0"
+    names, kinds = (st["fmu_inputs"], st["fmu_in_kinds"]) if direction == "set" else \
+        (st["fmu_outputs"], st["fmu_out_kinds"])
+    base = st["fmu_in_at"] if direction == "set" else st["fmu_out_at"]
+    columns = SET_COLUMN if direction == "set" else GET_COLUMN
+    call = "fmi3_floats_" if v3 else "fmi2_reals_"
+
+    def one(kind: str, at: int, count: int) -> str:
+        return (f"{status} = {call}(FMA[{row}, {columns[kind]}], FMA[{row}, 0], FMR.ctypes.data "
+                f"+ {4 * at}, {count}, FMV.ctypes.data + {8 * at})")
+
+    lines: list[str] = []
+    reals = [j for j in range(first, first + n) if kinds[j] == "real"]
+    if reals:  # (contiguous: the reals come first)
+        at = base + reals[0]
+        if value_of is not None:
+            lines += [f"FMV[{base + j}] = {value_of(names[j])}" for j in reals]
+        lines += [f"if {status} == 0:", f"    {one('real', at, len(reals))}"]
+    for j in range(first, first + n):
+        kind, at = kinds[j], base + j
+        if kind == "real":
+            continue
+        address = f"FMV.ctypes.data + {8 * at}"
+        lines.append(f"if {status} == 0:")
+        if value_of is not None and kind == "integer":
+            value = f"{status}_v{j}"
+            lines += [f"    {value} = {value_of(names[j])}",
+                      f"    if abs({value}) < {INT32_LIMIT}:",
+                      f"        store_int32_({address}, fmi_round_({value}))",
+                      f"        {one(kind, at, 1)}",
+                      "    else:",
+                      f"        {status} = -{WHY_INTEGER}"]
+        elif value_of is not None:
+            store = "store_byte_" if v3 else "store_int32_"
+            lines += [f"    {store}({address}, 1 if {value_of(names[j])} else 0)",
+                      f"    {one(kind, at, 1)}"]
+        else:
+            lines.append(f"    {one(kind, at, 1)}")
+    return lines
+
+
+def output_value(node: Node, at: int, kind: str) -> str:
+    """An output's value from its slot of FMV, as the diagram sees it."""
+    address = f"FMV.ctypes.data + {8 * at}"
+    if kind == "integer":
+        return f"float(int32_at_({address}))"
+    if kind == "boolean":
+        v3 = node.statics["fmi_version"] == "3.0"
+        return f"{'byte_at_' if v3 else 'int32_at_'}({address}) != 0"
+    return f"FMV[{at}]"
 
 
 class FmuStep(Block):
@@ -34,7 +106,7 @@ class FmuStep(Block):
     def ports(self, node: Node | None = None) -> list[ArgSpec]:
         if node is None:
             return []
-        return [port(name, feedthrough=False) for name in node.statics["fmu_inputs"]]
+        return input_ports(node, feedthrough=False)
 
     def states(self, node: Node) -> list[StateSpec]:
         return [StateSpec("fault", "disc", "step of the FMU")]
@@ -46,27 +118,20 @@ class FmuStep(Block):
         return [f"{c.out} = 0.0"]  # (its value is its outputs', `gb.y`)
 
     def emit_update(self, node: Node, c: EmitContext) -> list[str]:
-        row, at_in, at_out = (node.statics[k] for k in ("fmu_row", "fmu_in_at", "fmu_out_at"))
-        n_in, n_out = len(node.statics["fmu_inputs"]), len(node.statics["fmu_outputs"])
+        st = node.statics
+        row, at_out, why = st["fmu_row"], st["fmu_out_at"], st["fmu_why_at"]
+        n_in, n_out = len(st["fmu_inputs"]), len(st["fmu_outputs"])
         # FMI 2.0's and 3.0's calls: the same order, their own signatures (runtime/fmi_calls)
-        v3 = node.statics["fmi_version"] == "3.0"
-        values = "fmi3_floats_" if v3 else "fmi2_reals_"
+        v3 = st["fmi_version"] == "3.0"
         step = (f"fmi3_do_step_(FMA[{row}, 3], FMA[{row}, 0], {c.t}, {c.h}, "
                 f"FMV.ctypes.data + {8 * (at_out + n_out)})" if v3 else
                 f"fmi2_do_step_(FMA[{row}, 3], FMA[{row}, 0], {c.t}, {c.h}, 1)")
-        st = c.local("status")
-        lines = [f"FMV[{at_in + j}] = {c.inp(name)}"
-                 for j, name in enumerate(node.statics["fmu_inputs"])]
-        lines.append(f"{st} = 0")
-        if n_in:
-            lines.append(f"{st} = {values}(FMA[{row}, 1], FMA[{row}, 0], FMR.ctypes.data + "
-                         f"{4 * at_in}, {n_in}, FMV.ctypes.data + {8 * at_in})")
-        lines += [f"if {st} == 0:", f"    {st} = {step}"]
-        if n_out:
-            lines += [f"if {st} == 0:",
-                      f"    {st} = {values}(FMA[{row}, 2], FMA[{row}, 0], FMR.ctypes.data "
-                      f"+ {4 * at_out}, {n_out}, FMV.ctypes.data + {8 * at_out})"]
-        lines.append(f"{c.state('fault')} = 0.0 if {st} == 0 else math.nan")
+        s = c.local("status")
+        lines = [f"{s} = 0", *transfer(node, s, "set", 0, n_in, c.inp),
+                 f"if {s} == 0:", f"    {s} = {step}", *transfer(node, s, "get", 0, n_out),
+                 f"{c.state('fault')} = 0.0 if {s} == 0 else math.nan",
+                 f"if {s} != 0:",  # (why, for the message: an integer input's range, or 1)
+                 f"    FMV[{why}] = {WHY_INTEGER}.0 if {s} == -{WHY_INTEGER} else 1.0"]
         return lines
 
 
@@ -79,8 +144,22 @@ class FmuOutput(Block):
     def output_dim(self, node: Node, q: DimQuery) -> D:
         return UNKNOWN
 
+    def out_type(self, node: Node, in_types: dict[str, str]) -> str:
+        return output_type(node)
+
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
-        return [f"{c.out} = FMV[{node.statics['fmu_at']}]"]
+        return [f"{c.out} = {output_value(node, node.statics['fmu_at'], node.statics['fmu_kind'])}"]
+
+
+def input_ports(node: Node, feedthrough: bool) -> list[ArgSpec]:
+    """An instance's inputs as ports: a boolean variable's a condition."""
+    return [port(name, feedthrough=feedthrough, type=BOOL if kind == "boolean" else REAL)
+            for name, kind in zip(node.statics["fmu_inputs"], node.statics["fmu_in_kinds"],
+                                  strict=True)]
+
+
+def output_type(node: Node) -> str:
+    return BOOL if node.statics["fmu_kind"] == "boolean" else REAL
 
 
 FMU = FmuStep()

@@ -25,6 +25,7 @@ from __future__ import annotations
 from ..ir import Node
 from ..ir.dims import UNKNOWN, D, DimQuery
 from .base import ArgSpec, Block, EmitContext, StateSpec, port
+from .fmu import WHY_INTEGER, input_ports, output_type, output_value, transfer
 
 __all__ = ["AFTER_STATES", "DERIVATIVES", "EVENT_ITERATIONS", "FAILED", "WHY_FAILED",
            "WHY_ITERATIONS", "WHY_TERMINATE", "FMU_ME", "FMU_ME_IN", "FMU_ME_OUT", "FmuExchange",
@@ -43,17 +44,6 @@ EVENT_ITERATIONS = 100
 
 def _at(node: Node, key: str) -> int:
     return node.statics[f"fmu_{key}_at"]
-
-
-def _get_outputs(node: Node, status: str, first: int, n: int) -> list[str]:
-    """Get outputs first .. first + n - 1 of the instance (in FMV's order) if all went well."""
-    if n == 0:
-        return []
-    row, at = node.statics["fmu_row"], _at(node, "out") + first
-    values = "fmi3_floats_" if node.statics["fmi_version"] == "3.0" else "fmi2_reals_"
-    return [f"if {status} == 0:",
-            f"    {status} = {values}(FMA[{row}, 2], FMA[{row}, 0], FMR.ctypes.data + "
-            f"{4 * at}, {n}, FMV.ctypes.data + {8 * at})"]
 
 
 class FmuExchange(Block):
@@ -92,8 +82,12 @@ class FmuExchange(Block):
                         f"{st['fmu_nz']}, {_at(node, 'info')}, {c.t}, {c.k}, "
                         f"{st['fmi_version'] == '3.0'})")
             body += [f"{s} = FMV[{x + i}]" for i, s in enumerate(states)]  # (an event's)
-        body += _get_outputs(node, w, 0, st["fmu_n_free"])
-        body.append(f"FMV[{why}] = float({w})")
+        # (the outputs' calls report FMI statuses, not why: a failed one is WHY_FAILED)
+        status = c.local("status")
+        body += [f"{status} = {w}", *transfer(node, status, "get", 0, st["fmu_n_free"]),
+                 f"if {w} == 0 and {status} != 0:",
+                 f"    {w} = {WHY_FAILED}",
+                 f"FMV[{why}] = float({w})"]
         return lines + ["    " + line for line in body]
 
     def derivatives(self, node: Node, c: EmitContext) -> dict[str, str]:
@@ -115,30 +109,25 @@ class FmuExchangeInputs(Block):
     def ports(self, node: Node | None = None) -> list[ArgSpec]:
         if node is None:
             return []
-        return [port(AFTER_STATES), *(port(name) for name in node.statics["fmu_inputs"])]
+        return [port(AFTER_STATES), *input_ports(node, feedthrough=True)]
 
     def output_dim(self, node: Node, q: DimQuery) -> D:
         return UNKNOWN
 
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
         st = node.statics
-        row, at_in, why = st["fmu_row"], _at(node, "in"), _at(node, "why")
+        row, why = st["fmu_row"], _at(node, "why")
         n_in, nx = len(st["fmu_inputs"]), st["fmu_nx"]
-        v3 = st["fmi_version"] == "3.0"
         s = c.local("status")
-        body = [f"FMV[{at_in + j}] = {c.inp(name)}" for j, name in enumerate(st["fmu_inputs"])]
-        body.append(f"{s} = 0")
-        if n_in:
-            values = "fmi3_floats_" if v3 else "fmi2_reals_"
-            body.append(f"{s} = {values}(FMA[{row}, 1], FMA[{row}, 0], FMR.ctypes.data + "
-                        f"{4 * at_in}, {n_in}, FMV.ctypes.data + {8 * at_in})")
+        body = [f"{s} = 0", *transfer(node, s, "set", 0, n_in, c.inp)]
         if nx:
             body += [f"if {s} == 0:",
                      f"    {s} = fmi_array_(FMA[{row}, 6], FMA[{row}, 0], FMV.ctypes.data + "
                      f"{8 * _at(node, 'dx')}, {nx})"]
         n_free = st["fmu_n_free"]
-        body += _get_outputs(node, s, n_free, len(st["fmu_outputs"]) - n_free)
-        body.append(f"FMV[{why}] = 0.0 if {s} == 0 else 1.0")
+        body += transfer(node, s, "get", n_free, len(st["fmu_outputs"]) - n_free)
+        body.append(f"FMV[{why}] = 0.0 if {s} == 0 else {WHY_INTEGER}.0 if {s} == "
+                    f"-{WHY_INTEGER} else 1.0")
         return [f"{c.out} = 0.0", f"if FMV[{why}] == 0.0:", *("    " + b for b in body)]
 
 
@@ -153,8 +142,11 @@ class FmuExchangeOutput(Block):
     def output_dim(self, node: Node, q: DimQuery) -> D:
         return UNKNOWN
 
+    def out_type(self, node: Node, in_types: dict[str, str]) -> str:
+        return output_type(node)
+
     def emit_output(self, node: Node, c: EmitContext) -> list[str]:
-        return [f"{c.out} = FMV[{node.statics['fmu_at']}]"]
+        return [f"{c.out} = {output_value(node, node.statics['fmu_at'], node.statics['fmu_kind'])}"]
 
 
 FMU_ME = FmuExchange()

@@ -91,15 +91,14 @@ def open_fmus(g: GeneratedModule | PartModule, values: Mapping[str, float], FMA:
                                                            in slot.params})
             instances.append(fmu)
             FMA[slot.row] = fmu.addresses
-            refs = [int(r) for r in g.fmu_refs[slot.out_at:slot.out_at + slot.n_out]]
-            FMV[slot.out_at:slot.out_at + slot.n_out] = fmu.get_reals(refs)
-            if slot.why_at >= 0:  # (model exchange: blocks/fmu_exchange.py)
+            fmu.get_outputs(FMV, slot.out_at, list(slot.outputs), list(slot.out_kinds))
+            FMV[slot.why_at] = 0.0
+            fmu.watch(FMV, slot.why_at)
+            if slot.x_at >= 0:  # (model exchange: blocks/fmu_exchange.py)
                 FMV[slot.x_at:slot.x_at + slot.nx] = fmu.states
                 FMV[slot.z_at:slot.z_at + slot.nz] = fmu.indicators
                 FMV[slot.z_at + slot.nz:slot.z_at + 2 * slot.nz] = fmu.indicators
                 FMV[slot.info_at + 4] = fmu.next_event
-                FMV[slot.why_at] = 0.0
-                fmu.watch(FMV, slot.why_at)
     except BaseException:
         for fmu in instances:
             fmu.free()

@@ -76,7 +76,9 @@ class FmuSlot:
     z_at: int = -1
     nz: int = 0
     info_at: int = -1
-    why_at: int = -1
+    why_at: int = -1  # (why the kernel stopped calling it: blocks/fmu.py, fmu_exchange.py)
+    outputs: tuple[str, ...] = ()  # the FMU's variables, in FMV's order
+    out_kinds: tuple[str, ...] = ()  # real, integer, boolean: each of `outputs`'
 
 
 @dataclass(frozen=True)
@@ -156,6 +158,8 @@ class _Gen:
             if node.kind == "FMU":
                 if st["fmi_version"] == "3.0":  # (two slots of FMV for what fmi3DoStep says)
                     refs += [0, 0]
+                at["fmu_why_at"] = len(refs)
+                refs.append(0)
             else:
                 nx, nz = st["fmu_nx"], st["fmu_nz"]
                 for key, size in (("x", nx), ("dx", nx), ("z", 2 * nz), ("info", 6),
@@ -171,7 +175,8 @@ class _Gen:
                 tuple((v, f"{node.name}.{v}") for v in st["fmu_params"]), node.span,
                 st["fmu_fixed_step"], st["fmu_interface"],
                 *((at["fmu_x_at"], st["fmu_nx"], at["fmu_z_at"], st["fmu_nz"],
-                   at["fmu_info_at"], at["fmu_why_at"]) if node.kind == "FMU_ME" else ())))
+                   at["fmu_info_at"]) if node.kind == "FMU_ME" else (-1, 0, -1, 0, -1)),
+                at["fmu_why_at"], tuple(st["fmu_outputs"]), tuple(st["fmu_out_kinds"])))
         for node in self.ir.nodes:
             instance = node.name.rpartition(".")[0]  # (`<instance>.<output>`, its node's)
             if node.kind in ("FMU_OUT", "FMU_ME_OUT"):

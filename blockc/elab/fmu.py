@@ -20,7 +20,7 @@ from ..blocks.fmu import FMU, FMU_OUT
 from ..blocks.fmu_exchange import AFTER_STATES, DERIVATIVES, FMU_ME, FMU_ME_IN, FMU_ME_OUT, GOT_BY
 from ..errors import BlockcError, Span, did_you_mean
 from ..fmi import FmuModel, read_fmu
-from ..fmi.description import CO_SIMULATION, MODEL_EXCHANGE, REAL_TYPES
+from ..fmi.description import CO_SIMULATION, MODEL_EXCHANGE
 from ..ir import IExpr, Literal, ParamDecl, Sig
 from ..syntax import ast
 from .consteval import require_const
@@ -70,7 +70,7 @@ def declare_fmu(scope: Scope, target: str, call: ast.Call) -> Instance:
     path, where = _file(call)
     model = read_fmu(path, where, _interface(call))
     outputs = [name for name, v in model.variables.items()
-               if v.causality == "output" and v.type in REAL_TYPES and name.isidentifier()]
+               if v.causality == "output" and model.kind(v) and name.isidentifier()]
     definition = ast.Definition("FMU", model.name, where, (), call.span, str(path))
     return Instance(f"{scope.prefix}{target}.", definition, outputs, model)
 
@@ -103,26 +103,30 @@ def elaborate_fmu(ctx: ElabContext, stmt: ast.Assign, scope: Scope) -> None:
     prefix = inst.prefix
     params = []
     for name, v in model.variables.items():
-        if v.causality != "parameter" or v.type not in REAL_TYPES or \
+        if v.causality != "parameter" or model.kind(v) is None or \
                 v.variability not in _PARAMETER_VARIABILITY:
             continue
         full = prefix + name
         default = given.get(name)
         if default is None:
-            default = Literal(call.span, float(v.start) if v.start is not None else 0.0)
+            default = Literal(call.span, _start(v.start))
         ctx.params[full] = ParamDecl(full, default, arg_spans.get(name, call.span))
         params.append(name)
     node = prefix[:-1]
-    outputs = list(inst.outputs)
     exchange = model.interface == MODEL_EXCHANGE
-    if exchange:  # (those that depend on no input the diagram gives first: FmuExchange's)
-        outputs.sort(key=lambda name: _feedthrough(model, name, inputs))
+    # reals first (one call gets or sets them all: blocks/fmu.py), and for model exchange
+    # the outputs that depend on no input the diagram gives before the others (FmuExchange's)
+    inputs = dict(sorted(inputs.items(), key=lambda item: _KIND_ORDER[_kind(model, item[0])]))
+    outputs = sorted(inst.outputs, key=lambda name: (
+        exchange and _feedthrough(model, name, inputs), _KIND_ORDER[_kind(model, name)]))
     # (no names of nodes or parameters in the statics: a system's merge renames those; the
     # instance's are its node's name, its outputs' `<node>.<output>`, its parameters likewise)
     statics = {"fmu_path": str(model.path), "fmi_version": model.fmi_version,
                "fmu_name": model.name, "fmu_fixed_step": model.fixed_step,
                "fmu_interface": model.interface,
                "fmu_inputs": list(inputs), "fmu_outputs": outputs, "fmu_params": params,
+               "fmu_in_kinds": [_kind(model, n) for n in inputs],
+               "fmu_out_kinds": [_kind(model, n) for n in outputs],
                "fmu_in_refs": [model.variables[n].value_reference for n in inputs],
                "fmu_out_refs": [model.variables[n].value_reference for n in outputs]}
     text = f"{node} = {ast.render(call)}"
@@ -144,9 +148,28 @@ def elaborate_fmu(ctx: ElabContext, stmt: ast.Assign, scope: Scope) -> None:
               for j, name in enumerate(outputs)}
     for j, output in enumerate(outputs):
         ctx.add_node(prefix + output, FMU_ME_OUT if exchange else FMU_OUT, of[output], {},
-                     {"fmu_output": j}, stmt.span, {},
+                     {"fmu_output": j, "fmu_kind": _kind(model, output),
+                      "fmi_version": model.fmi_version}, stmt.span, {},
                      f"{prefix}{output} = output {output} of FMU {model.name}")
     ctx.instance_outputs[node] = list(inst.outputs)
+
+
+_KIND_ORDER = {"real": 0, "integer": 1, "boolean": 2}
+
+
+def _kind(model: FmuModel, name: str) -> str:
+    kind = model.kind(model.variables[name])
+    assert kind is not None
+    return kind
+
+
+def _start(start: str | None) -> float:
+    """A parameter's default from its start value: a number, or a boolean's true/false as
+    1/0 (0 without one)."""
+    if start is None:
+        return 0.0
+    said = start.strip().lower()
+    return 1.0 if said == "true" else 0.0 if said == "false" else float(start)
 
 
 def _feedthrough(model: FmuModel, output: str, inputs: dict[str, IExpr]) -> bool:

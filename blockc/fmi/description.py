@@ -25,8 +25,12 @@ __all__ = ["CO_SIMULATION", "FmuModel", "FmuVariable", "MODEL_EXCHANGE", "check_
 CO_SIMULATION = "co-simulation"
 MODEL_EXCHANGE = "model exchange"
 VERSIONS = ("2.0", "3.0")
-# the types of variable an FMU block reads and writes, by FMI version's name for them
-REAL_TYPES = ("Real", "Float64")
+# the kinds of variable an FMU block reads and writes (real, integer, boolean), by each FMI
+# version's names of the types it maps to them: FMI 2.0's Integer and Enumeration are C ints,
+# FMI 3.0's Int32 a C int (its Enumeration is an Int64, not read)
+KINDS = {"2.0": {"Real": "real", "Integer": "integer", "Enumeration": "integer",
+                 "Boolean": "boolean"},
+         "3.0": {"Float64": "real", "Int32": "integer", "Boolean": "boolean"}}
 
 
 @dataclass(frozen=True)
@@ -62,10 +66,14 @@ class FmuModel:
     n_indicators: int = 0
     dependencies: dict[str, tuple[str, ...] | None] = field(default_factory=dict)
 
+    def kind(self, v: FmuVariable) -> str | None:
+        """real, integer or boolean: how a diagram sees `v` (None: a type it does not read)."""
+        return KINDS[self.fmi_version].get(v.type)
+
     def variable(self, name: str, causality: tuple[str, ...], what: str,
                  where: Span | None) -> FmuVariable:
         """The variable `name`, which must be of one of `causality` (`what` says it, as "an
-        input") and a real number; else a message at `where`."""
+        input") and of a type a diagram reads (`kind`); else a message at `where`."""
         v = self.variables.get(name)
         if v is None:
             of_kind = [n for n, x in self.variables.items() if x.causality in causality]
@@ -74,9 +82,11 @@ class FmuModel:
         if v.causality not in causality:
             raise BlockcError(f"'{clip(name)}' is {_article(v.causality)} of FMU '{self.name}', "
                               f"not {what}", where)
-        if v.type not in REAL_TYPES:
+        if self.kind(v) is None:
+            types = ", ".join(KINDS[self.fmi_version])
             raise BlockcError(f"'{clip(name)}' of FMU '{self.name}' is of type {v.type}: an FMU "
-                              "block reads and writes real variables only", where)
+                              f"block reads and writes FMI {self.fmi_version}'s {types} "
+                              "variables only", where)
         return v
 
 

@@ -33,7 +33,8 @@ __all__ = ["ADDRESSES", "FmuInstance"]
 ADDRESSES = ("instance", "set reals", "get reals", "do step", "set time",
              "set continuous states", "get derivatives", "get event indicators",
              "get continuous states", "completed integrator step", "enter event mode",
-             "update discrete states", "enter continuous time mode")
+             "update discrete states", "enter continuous time mode", "set integers",
+             "get integers", "set booleans", "get booleans")
 FUNCTIONS = {("2.0", CO_SIMULATION): ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep"),
              ("3.0", CO_SIMULATION): ("fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep"),
              ("2.0", MODEL_EXCHANGE): (
@@ -47,6 +48,15 @@ FUNCTIONS = {("2.0", CO_SIMULATION): ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep"
                  "fmi3GetEventIndicators", "fmi3GetContinuousStates",
                  "fmi3CompletedIntegratorStep", "fmi3EnterEventMode",
                  "fmi3UpdateDiscreteStates", "fmi3EnterContinuousTimeMode")}
+# the set and get functions of integer and boolean variables, after each row of FUNCTIONS
+VALUE_FUNCTIONS = {"2.0": ("fmi2SetInteger", "fmi2GetInteger", "fmi2SetBoolean",
+                           "fmi2GetBoolean"),
+                   "3.0": ("fmi3SetInt32", "fmi3GetInt32", "fmi3SetBoolean", "fmi3GetBoolean")}
+# fmpy's methods that set and get a kind of variable (fmi/description.KINDS), by FMI version
+_SETTERS = {"2.0": {"real": "setReal", "integer": "setInteger", "boolean": "setBoolean"},
+            "3.0": {"real": "setFloat64", "integer": "setInt32", "boolean": "setBoolean"}}
+_GETTERS = {"2.0": {"real": "getReal", "integer": "getInteger", "boolean": "getBoolean"},
+            "3.0": {"real": "getFloat64", "integer": "getInt32", "boolean": "getBoolean"}}
 # updates of the discrete states at the start time before they must have settled
 _EVENT_ITERATIONS = 100
 
@@ -81,9 +91,7 @@ class FmuInstance:
                 self._call("set up", slave.setupExperiment, startTime=start_time)
                 self._call("initialize", slave.enterInitializationMode)
             for variable, value in (values or {}).items():
-                vr = model.variables[variable].value_reference
-                self._call(f"set {variable}", slave.setFloat64 if v3 else slave.setReal, [vr],
-                           [float(value)])
+                self._set(variable, value)
             self._call("initialize", slave.exitInitializationMode)
             if exchange:
                 self._start_continuous_time(slave)
@@ -91,10 +99,32 @@ class FmuInstance:
             self.free()
             raise
         self.addresses[0] = ctypes.cast(slave.component, ctypes.c_void_p).value or 0
-        for j, function in enumerate(FUNCTIONS[model.fmi_version, model.interface], start=1):
+        functions = (*FUNCTIONS[model.fmi_version, model.interface],
+                     *[None] * (ADDRESSES.index("set integers") - 1 -
+                                len(FUNCTIONS[model.fmi_version, model.interface])),
+                     *VALUE_FUNCTIONS[model.fmi_version])
+        for j, function in enumerate(functions, start=1):
             if function is not None:
                 self.addresses[j] = ctypes.cast(getattr(slave.dll, function),
                                                 ctypes.c_void_p).value
+
+    def _set(self, variable: str, value: float) -> None:
+        """A parameter's (or start) value, by its kind: an integer's must be whole, a
+        boolean's 0 or 1."""
+        model = self.model
+        v = model.variables[variable]
+        kind = model.kind(v)
+        if kind == "integer" and not (float(value).is_integer() and abs(value) < 2 ** 31):
+            raise BlockcError(f"FMU '{model.name}' ({self.name}): '{variable}' is an integer "
+                              f"parameter; {value:g} is not a whole number a C int holds",
+                              model.where)
+        if kind == "boolean" and value not in (0, 1):
+            raise BlockcError(f"FMU '{model.name}' ({self.name}): '{variable}' is a boolean "
+                              f"parameter, 0 or 1; got {value:g}", model.where)
+        said = float(value) if kind == "real" else int(value) if kind == "integer" else \
+            bool(value)
+        self._call(f"set {variable}", getattr(self._slave, _SETTERS[model.fmi_version][kind]),
+                   [v.value_reference], [said])
 
     def _start_continuous_time(self, slave) -> None:
         """Model exchange, after its initialization (in event mode): its discrete states
@@ -170,13 +200,24 @@ class FmuInstance:
         self._call("instantiate", slave.instantiate, loggingOn=True, logMessage=self._log)
         return slave
 
-    def get_reals(self, refs: list[int]) -> list[float]:
-        """The values of the real variables `refs` (value references), now."""
-        values: list[float] = []
-        get = self._slave.getFloat64 if self.model.fmi_version == "3.0" else \
-            self._slave.getReal
-        self._call("get its outputs", lambda: values.extend(get(list(refs))))
-        return values
+    def get_outputs(self, cells: np.ndarray, at: int, names: list[str],
+                    kinds: list[str]) -> None:
+        """The values of the variables `names` now, into `cells[at:]` as the kernel keeps them
+        (one slot each: a real as itself, an integer as a C int, a boolean as a C int in FMI
+        2.0 and a C bool in 3.0: blocks/fmu.py)."""
+        model = self.model
+        for j, (name, kind) in enumerate(zip(names, kinds, strict=True)):
+            got: list = []
+            get = getattr(self._slave, _GETTERS[model.fmi_version][kind])
+            vr = model.variables[name].value_reference
+            self._call("get its outputs", lambda g=get, r=vr, into=got: into.extend(g([r])))
+            slot = cells[at + j:at + j + 1]
+            if kind == "real":
+                slot[0] = got[0]
+            elif kind == "integer" or model.fmi_version == "2.0":
+                slot.view(np.int32)[0] = int(got[0])
+            else:
+                slot.view(np.uint8)[0] = int(bool(got[0]))
 
     def _log(self, *args) -> None:
         """The FMU's logger (FMI 2.0's and 3.0's: the message comes last): keep its text."""

@@ -11,15 +11,27 @@ FMI 2.0's signatures, with its types on this platform (fmi2TypesPlatform.h): fmi
 fmi2Boolean are C ints, fmi2ValueReference an unsigned int, size_t 64 bits, pointers 64.
 FMI 3.0's (fmi3PlatformTypes.h): fmi3Status an enum (a C int), fmi3Boolean a C bool (one
 byte), fmi3ValueReference a uint32.
+
+Integer and boolean variables use the same calls' shapes (fmi2SetInteger is fmi2SetReal's with
+C ints, fmi3SetBoolean fmi3SetFloat64's with C bools): their values go through one slot of
+FMV each, written and read as the C type (`store_int32_`, `int32_at_`, ...).
 """
 
 from __future__ import annotations
+
+import math
 
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
-__all__ = ["fmi2_do_step_", "fmi2_reals_", "fmi3_do_step_", "fmi3_floats_"]
+from ._jit import jit
+
+__all__ = ["INT32_LIMIT", "byte_at_", "fmi2_do_step_", "fmi2_reals_", "fmi3_do_step_",
+           "fmi3_floats_", "fmi_round_", "int32_at_", "store_byte_", "store_int32_"]
+
+# a real input for an integer variable must be below this in magnitude (then it is rounded)
+INT32_LIMIT = 2147483647.5
 
 _I32 = ir.IntType(32)
 _I64 = ir.IntType(64)
@@ -89,3 +101,44 @@ def fmi3_do_step_(typingctx, function, instance, t, h, scratch):
         return builder.sext(status, _I64)
     return (types.int64(types.int64, types.int64, types.float64, types.float64, types.int64),
             codegen)
+
+
+@intrinsic
+def int32_at_(typingctx, address):
+    """The C int at `address` (what an FMI function reported, an integer variable's value)."""
+    def codegen(context, builder, signature, args):
+        return builder.sext(builder.load(builder.inttoptr(args[0], _I32.as_pointer())), _I64)
+    return types.int64(types.int64), codegen
+
+
+@intrinsic
+def byte_at_(typingctx, address):
+    """The byte at `address` (a C bool an FMI 3.0 function reported)."""
+    def codegen(context, builder, signature, args):
+        return builder.zext(builder.load(builder.inttoptr(args[0], _PTR)), _I64)
+    return types.int64(types.int64), codegen
+
+
+@intrinsic
+def store_int32_(typingctx, address, value):
+    """Write `value` as a C int at `address` (an integer or an FMI 2.0 boolean variable's)."""
+    def codegen(context, builder, signature, args):
+        builder.store(builder.trunc(args[1], _I32), builder.inttoptr(args[0], _I32.as_pointer()))
+        return ir.Constant(_I64, 0)
+    return types.int64(types.int64, types.int64), codegen
+
+
+@intrinsic
+def store_byte_(typingctx, address, value):
+    """Write `value` as one byte at `address` (an FMI 3.0 boolean variable's C bool)."""
+    def codegen(context, builder, signature, args):
+        builder.store(builder.trunc(args[1], ir.IntType(8)), builder.inttoptr(args[0], _PTR))
+        return ir.Constant(_I64, 0)
+    return types.int64(types.int64, types.int64), codegen
+
+
+@jit
+def fmi_round_(value: float) -> int:
+    """The integer nearest `value`, halves away from zero (the caller checks it is within
+    INT32_LIMIT)."""
+    return int(math.floor(abs(value) + 0.5)) * (1 if value >= 0.0 else -1)

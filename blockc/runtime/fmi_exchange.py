@@ -24,6 +24,7 @@ from numba import types
 from numba.extending import intrinsic
 
 from ._jit import jit
+from .fmi_calls import byte_at_, int32_at_
 
 __all__ = ["EVENT_ITERATIONS", "WHY_FAILED", "WHY_ITERATIONS", "WHY_TERMINATE", "fmi_array_",
            "fmi_boundary_", "fmi_states_"]
@@ -131,22 +132,6 @@ def fmi3_update_discrete_(typingctx, function, instance, address):
         return _status(builder, builder.call(builder.inttoptr(fn, fnty.as_pointer()),
                                              [builder.inttoptr(c, _PTR), *flags, last]))
     return types.int64(types.int64, types.int64, types.int64), codegen
-
-
-@intrinsic
-def int32_at_(typingctx, address):
-    """The C int at `address` (what an FMI 2.0 function reported)."""
-    def codegen(context, builder, signature, args):
-        return builder.sext(builder.load(builder.inttoptr(args[0], _I32.as_pointer())), _I64)
-    return types.int64(types.int64), codegen
-
-
-@intrinsic
-def byte_at_(typingctx, address):
-    """The byte at `address` (a C bool an FMI 3.0 function reported)."""
-    def codegen(context, builder, signature, args):
-        return builder.zext(builder.load(builder.inttoptr(args[0], _PTR)), _I64)
-    return types.int64(types.int64), codegen
 
 
 @jit

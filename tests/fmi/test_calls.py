@@ -103,3 +103,26 @@ def test_a_freed_instance_has_no_addresses_and_no_folder(lag) -> None:
     fmu.free()
     assert not folder.exists() and np.all(fmu.addresses == 0)
     fmu.free()  # (again: nothing)
+
+
+def test_the_kernels_columns_of_fma_are_the_instances_addresses() -> None:
+    """The code generator's and the runtime's columns of FMA (which cannot import fmi/) are
+    where fmi/instance.py puts each function's address."""
+    from blockc.blocks import fmu
+    from blockc.runtime import fmi_calls, fmi_exchange
+
+    for kind in ("real", "integer", "boolean"):
+        plural = "reals" if kind == "real" else f"{kind}s"
+        assert ADDRESSES[fmu.SET_COLUMN[kind]] == f"set {plural}"
+        assert ADDRESSES[fmu.GET_COLUMN[kind]] == f"get {plural}"
+    for name, column in (("instance", fmi_exchange._C), ("set time", fmi_exchange._SET_TIME),
+                         ("set continuous states", fmi_exchange._SET_STATES),
+                         ("get derivatives", fmi_exchange._DERIVATIVES),
+                         ("get event indicators", fmi_exchange._INDICATORS),
+                         ("get continuous states", fmi_exchange._GET_STATES),
+                         ("completed integrator step", fmi_exchange._COMPLETED),
+                         ("enter event mode", fmi_exchange._ENTER_EVENT),
+                         ("update discrete states", fmi_exchange._DISCRETE),
+                         ("enter continuous time mode", fmi_exchange._ENTER_CONTINUOUS)):
+        assert ADDRESSES.index(name) == column, name
+    assert fmu.INT32_LIMIT == fmi_calls.INT32_LIMIT == 2 ** 31 - 0.5

@@ -1,25 +1,26 @@
-/* The FMI 2.0 functions the suite's FMI 2.0 models (lag2.c, osc2.c) do not implement, shared by
-   them (tests/fmus/build.py compiles it into each): each returns fmi2Error, or fmi2OK for a
-   call of no values. */
+/* The FMI 2.0 functions the suite's FMI 2.0 models (lag2.c, osc2.c, ball2.c, gear2.c) do not
+   implement, shared by them (tests/fmus/build.py compiles it into each): each returns
+   fmi2Error, or fmi2OK for a call of no values. Those of integer and boolean variables are
+   weak: a model that has such variables (gear2.c) defines its own. */
 
 #include <stddef.h>
 
 #include "fmi2Functions.h"
 
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
+__attribute__((weak)) fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
     (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK;
 }
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
+__attribute__((weak)) fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
     (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK;
 }
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
     (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK;
 }
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+__attribute__((weak)) fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                           const fmi2Integer v[]) {
     (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK;
 }
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+__attribute__((weak)) fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                           const fmi2Boolean v[]) {
     (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK;
 }

@@ -1,12 +1,14 @@
-/* The FMI 3.0 functions the suite's FMI 3.0 models (lag3.c, ball3.c) do not implement: each returns
-   fmi3Error (3).
+/* The FMI 3.0 functions the suite's FMI 3.0 models (lag3.c, ball3.c, gear3.c) do not
+   implement: each returns fmi3Error (3).
 
    fmpy binds every function of the standard when it loads an FMU, so each must exist. They
    are defined here without the standard's prototypes (this file does not include its
    headers): none is called, and on this platform's C calling convention a function that
    ignores its arguments may be defined without them. */
 
-#define STUB(name) int name(void) { return 3; }
+/* (weak: a model that implements one, as gear3.c its Int32 and Boolean functions, defines
+   its own) */
+#define STUB(name) __attribute__((weak)) int name(void) { return 3; }
 
 STUB(fmi3InstantiateScheduledExecution)
 STUB(fmi3Reset)
