@@ -25,7 +25,7 @@ from __future__ import annotations
 from ..ir import Node
 from ..ir.dims import UNKNOWN, D, DimQuery
 from .base import ArgSpec, Block, EmitContext, StateSpec, port
-from .fmu import WHY_INTEGER, input_ports, output_type, output_value, transfer
+from .fmu import WHY_INTEGER, FmuOutput, input_ports, transfer
 
 __all__ = ["AFTER_STATES", "DERIVATIVES", "EVENT_ITERATIONS", "FAILED", "WHY_FAILED",
            "WHY_ITERATIONS", "WHY_TERMINATE", "FMU_ME", "FMU_ME_IN", "FMU_ME_OUT", "FmuExchange",
@@ -131,22 +131,16 @@ class FmuExchangeInputs(Block):
         return [f"{c.out} = 0.0", f"if FMV[{why}] == 0.0:", *("    " + b for b in body)]
 
 
-class FmuExchangeOutput(Block):
+class FmuExchangeOutput(FmuOutput):
+    """FMU_OUT's reading, but of the time it was evaluated at (not a sample held over the
+    frame), after the node that got it."""
+
     name = "FMU_ME_OUT"
-    family = "FMU"
     summary = "an output of a model-exchange FMU, at the time it was evaluated at"
+    sampled = False
 
     def ports(self, node: Node | None = None) -> list[ArgSpec]:
         return [port(GOT_BY)]
-
-    def output_dim(self, node: Node, q: DimQuery) -> D:
-        return UNKNOWN
-
-    def out_type(self, node: Node, in_types: dict[str, str]) -> str:
-        return output_type(node)
-
-    def emit_output(self, node: Node, c: EmitContext) -> list[str]:
-        return [f"{c.out} = {output_value(node, node.statics['fmu_at'], node.statics['fmu_kind'])}"]
 
 
 FMU_ME = FmuExchange()

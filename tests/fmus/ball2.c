@@ -6,7 +6,7 @@
    kicked upwards (v = v + kick); at t = t_end (a time event) it asks the simulation to end.
    Value references: 0 h (output, a state), 1 der(h), 2 v (output, a state), 3 der(v), 4 g,
    5 e, 6 h0, 7 v0, 8 t_kick, 9 kick, 10 t_end (parameters). The functions it does not
-   implement are in fmi2_unsupported.c. */
+   implement are in fmi2_unsupported.c and fmi2_exchange.c. */
 
 #include <math.h>
 #include <stdlib.h>
@@ -124,19 +124,11 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
     return fmi2OK;
 }
 
-fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
-    (void)c;
-    for (size_t i = 0; i < nx; i++) x[i] = 1.0;
-    return fmi2OK;
-}
-
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) {
     if (nz != 1) return fmi2Error;
     z[0] = ((Ball *)c)->v[VR_H];
     return fmi2OK;
 }
-
-fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
     Ball *m = c;
@@ -157,15 +149,5 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
     }
     info->nextEventTimeDefined = fmi2True;
     info->nextEventTime = m->kicked ? m->v[VR_TEND] : fmin(m->v[VR_TKICK], m->v[VR_TEND]);
-    return fmi2OK;
-}
-
-fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { (void)c; return fmi2OK; }
-
-fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noPrior,
-                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminate) {
-    (void)c; (void)noPrior;
-    *enterEventMode = fmi2False;
-    *terminate = fmi2False;
     return fmi2OK;
 }

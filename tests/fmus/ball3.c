@@ -5,7 +5,7 @@
    the ball falls, it bounces (h = 0, v = -e v); at t = t_kick it is kicked (v = v + kick); at
    t = t_end it asks the simulation to end. Value references: 0 h, 2 v (outputs, the states),
    1 der(h), 3 der(v), 4 g, 5 e, 6 h0, 7 v0, 8 t_kick, 9 kick, 10 t_end (parameters), 11 time.
-   What it does not do is in fmi3_unsupported.c. */
+   What it does not do is in fmi3_unsupported.c and fmi3_exchange.c. */
 
 #include <math.h>
 #include <stdlib.h>
@@ -122,12 +122,6 @@ fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 dx[], s
     return fmi3OK;
 }
 
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t nx) {
-    (void)c;
-    for (size_t i = 0; i < nx; i++) x[i] = 1.0;
-    return fmi3OK;
-}
-
 fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 z[], size_t nz) {
     if (nz != 1) return fmi3Error;
     z[0] = ((Ball *)c)->v[VR_H];
@@ -145,8 +139,6 @@ fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *n) {
     *n = 2;
     return fmi3OK;
 }
-
-fmi3Status fmi3EnterEventMode(fmi3Instance c) { (void)c; return fmi3OK; }
 
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *update, fmi3Boolean *terminate,
                                     fmi3Boolean *nominalsChanged, fmi3Boolean *valuesChanged,
@@ -169,15 +161,5 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *update, fmi3Boo
     }
     *timeDefined = fmi3True;
     *nextTime = m->kicked ? m->v[VR_TEND] : fmin(m->v[VR_TKICK], m->v[VR_TEND]);
-    return fmi3OK;
-}
-
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) { (void)c; return fmi3OK; }
-
-fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean noPrior,
-                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminate) {
-    (void)c; (void)noPrior;
-    *enterEventMode = fmi3False;
-    *terminate = fmi3False;
     return fmi3OK;
 }

@@ -1,11 +1,11 @@
 """The test suite's own FMUs, built from the C sources beside this file (nothing downloaded).
 
 Each model is `NAME.c` (the FMI functions it implements; `fmi2_unsupported.c` or
-`fmi3_unsupported.c`, by its version, the others) and `NAME.xml` (its model description).
-`build(name,
-folder)` compiles the C file with gcc against the FMI headers that fmpy ships, and zips the
-shared library and the description as `folder/NAME.fmu`, laid out as the standard says
-(`modelDescription.xml`, `binaries/<platform>/<modelIdentifier>.so`).
+`fmi3_unsupported.c`, by its version, the others, and `fmi2_exchange.c` or `fmi3_exchange.c`
+the model-exchange functions of a model without events) and `NAME.xml` (its model
+description). `build(name, folder)` compiles the C files with gcc against the FMI headers
+that fmpy ships, and zips the shared library and the description as `folder/NAME.fmu`, laid
+out as the standard says (`modelDescription.xml`, `binaries/<platform>/<modelIdentifier>.so`).
 """
 
 from __future__ import annotations
@@ -41,8 +41,10 @@ def build(name: str, folder: Path, *, binary: bool = True) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     library = folder / f"{name}.so"
     # (the functions of the standard a model does not implement, shared by the models of its
-    # version)
+    # version; the model-exchange functions of a model without events likewise)
     sources = [str(HERE / f"{name}.c"), str(HERE / f"fmi{version[0]}_unsupported.c")]
+    if root.find("ModelExchange") is not None:
+        sources.append(str(HERE / f"fmi{version[0]}_exchange.c"))
     # (the interfaces a model implements, said to the file of the functions it does not)
     exchange = [f"-DWITH_{macro}" for macro, element in (("MODEL_EXCHANGE", "ModelExchange"),
                                                           ("CO_SIMULATION", "CoSimulation"))

@@ -8,7 +8,7 @@
    references, by type (FMI 2.0 numbers each type's apart, so they overlap): Real 0 w_in,
    1 w_out, 2 r1, 3 q; Integer 0 gear, 1 gear_seen, 2 n_gears; Boolean 0 clutch, 1 engaged,
    2 direct (a parameter: drive whatever the clutch). The functions it does not implement are
-   in fmi2_unsupported.c. */
+   in fmi2_unsupported.c and fmi2_exchange.c. */
 
 #include <math.h>
 #include <stdlib.h>
@@ -179,32 +179,4 @@ fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
     (void)c; (void)dx;
     return nx ? fmi2Error : fmi2OK;
-}
-
-fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
-    (void)c; (void)x;
-    return nx ? fmi2Error : fmi2OK;
-}
-
-fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) {
-    (void)c; (void)z;
-    return nz ? fmi2Error : fmi2OK;
-}
-
-fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }
-
-fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
-    (void)c;
-    memset(info, 0, sizeof *info);
-    return fmi2OK;
-}
-
-fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { (void)c; return fmi2OK; }
-
-fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noPrior,
-                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminate) {
-    (void)c; (void)noPrior;
-    *enterEventMode = fmi2False;
-    *terminate = fmi2False;
-    return fmi2OK;
 }

@@ -5,7 +5,7 @@
    else 0, ratio(g) = r1 * q^(g - 1); engaged says whether it drives; gear_seen is the gear
    clipped to [0, n_gears]. Value references: Float64 0 w_in, 1 w_out, 2 r1, 3 q; Int32 4 gear,
    5 gear_seen, 6 n_gears; Boolean 7 clutch, 8 engaged, 9 direct; 10 time. What it does not
-   do is in fmi3_unsupported.c. */
+   do is in fmi3_unsupported.c and fmi3_exchange.c. */
 
 #include <math.h>
 #include <stdlib.h>
@@ -194,45 +194,8 @@ fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 dx[], s
     return nx ? fmi3Error : fmi3OK;
 }
 
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t nx) {
-    (void)c; (void)x;
-    return nx ? fmi3Error : fmi3OK;
-}
-
-fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 z[], size_t nz) {
-    (void)c; (void)z;
-    return nz ? fmi3Error : fmi3OK;
-}
-
-fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *n) {
-    (void)c;
-    *n = 0;
-    return fmi3OK;
-}
-
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *n) {
     (void)c;
     *n = 0;
-    return fmi3OK;
-}
-
-fmi3Status fmi3EnterEventMode(fmi3Instance c) { (void)c; return fmi3OK; }
-
-fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *update, fmi3Boolean *terminate,
-                                    fmi3Boolean *nominalsChanged, fmi3Boolean *valuesChanged,
-                                    fmi3Boolean *timeDefined, fmi3Float64 *nextTime) {
-    (void)c;
-    *update = *terminate = *nominalsChanged = *valuesChanged = *timeDefined = fmi3False;
-    *nextTime = 0.0;
-    return fmi3OK;
-}
-
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) { (void)c; return fmi3OK; }
-
-fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean noPrior,
-                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminate) {
-    (void)c; (void)noPrior;
-    *enterEventMode = fmi3False;
-    *terminate = fmi3False;
     return fmi3OK;
 }

@@ -7,7 +7,7 @@
    2 T (parameter, s), 3 y0 (parameter), 4 e = u - y (an output that depends on the input: a
    direct feedthrough), 5 der(y). A negative T is refused at initialization (fmi2Error, with a
    log message), a step with h <= 0 or an input that is not a number too. The functions it
-   does not implement are in fmi2_unsupported.c. */
+   does not implement are in fmi2_unsupported.c and fmi2_exchange.c. */
 
 #include <math.h>
 #include <stdio.h>
@@ -139,34 +139,5 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
         return fmi2Error;
     }
     dx[0] = (m->v[VR_U] - m->v[VR_Y]) / m->v[VR_T];
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
-    (void)c;
-    for (size_t i = 0; i < nx; i++) x[i] = 1.0;
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) {
-    (void)c; (void)z;
-    return nz ? fmi2Error : fmi2OK;
-}
-
-fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }
-
-fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
-    (void)c;
-    memset(info, 0, sizeof *info);
-    return fmi2OK;
-}
-
-fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { (void)c; return fmi2OK; }
-
-fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noPrior,
-                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminate) {
-    (void)c; (void)noPrior;
-    *enterEventMode = fmi2False;
-    *terminate = fmi2False;
     return fmi2OK;
 }

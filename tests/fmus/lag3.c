@@ -6,7 +6,7 @@
    2 T (parameter, s), 3 y0 (parameter), 4 time, 5 e = u - y (an output that depends on the
    input), 6 der(y). A T that is not positive is refused at initialization, an input that is
    not a number at a step or a derivative (fmi3Error, with a log message). What this model
-   does not do is in fmi3_unsupported.c. */
+   does not do is in fmi3_unsupported.c and fmi3_exchange.c. */
 
 #include <math.h>
 #include <stdlib.h>
@@ -154,46 +154,8 @@ fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 dx[], s
     return fmi3OK;
 }
 
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t nx) {
-    (void)c;
-    for (size_t i = 0; i < nx; i++) x[i] = 1.0;
-    return fmi3OK;
-}
-
-fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 z[], size_t nz) {
-    (void)c; (void)z;
-    return nz ? fmi3Error : fmi3OK;
-}
-
-fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *n) {
-    (void)c;
-    *n = 0;
-    return fmi3OK;
-}
-
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *n) {
     (void)c;
     *n = 1;
-    return fmi3OK;
-}
-
-fmi3Status fmi3EnterEventMode(fmi3Instance c) { (void)c; return fmi3OK; }
-
-fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *update, fmi3Boolean *terminate,
-                                    fmi3Boolean *nominalsChanged, fmi3Boolean *valuesChanged,
-                                    fmi3Boolean *timeDefined, fmi3Float64 *nextTime) {
-    (void)c;
-    *update = *terminate = *nominalsChanged = *valuesChanged = *timeDefined = fmi3False;
-    *nextTime = 0.0;
-    return fmi3OK;
-}
-
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) { (void)c; return fmi3OK; }
-
-fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean noPrior,
-                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminate) {
-    (void)c; (void)noPrior;
-    *enterEventMode = fmi3False;
-    *terminate = fmi3False;
     return fmi3OK;
 }

@@ -6,7 +6,7 @@
    as its states. Value references: 0 f (input), 1 x, 2 v (outputs, the states), 3 k, 4 c,
    5 m, 6 x0 (parameters), 7 der(x), 8 der(v). A mass that is not positive is refused at
    initialization, a step with h <= 0 or a force that is not a number too. The functions it
-   does not implement are in fmi2_unsupported.c. */
+   does not implement are in fmi2_unsupported.c and fmi2_exchange.c. */
 
 #include <math.h>
 #include <stdio.h>
@@ -161,34 +161,5 @@ fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
     }
     dx[0] = m->v[VR_V];
     dx[1] = acceleration(m);
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
-    (void)c;
-    for (size_t i = 0; i < nx; i++) x[i] = 1.0;
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) {
-    (void)c; (void)z;
-    return nz ? fmi2Error : fmi2OK;
-}
-
-fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }
-
-fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
-    (void)c;
-    memset(info, 0, sizeof *info);
-    return fmi2OK;
-}
-
-fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { (void)c; return fmi2OK; }
-
-fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noPrior,
-                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminate) {
-    (void)c; (void)noPrior;
-    *enterEventMode = fmi2False;
-    *terminate = fmi2False;
     return fmi2OK;
 }
