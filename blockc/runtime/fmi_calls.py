@@ -12,6 +12,9 @@ fmi2Boolean are C ints, fmi2ValueReference an unsigned int, size_t 64 bits, poin
 FMI 3.0's (fmi3PlatformTypes.h): fmi3Status an enum (a C int), fmi3Boolean a C bool (one
 byte), fmi3ValueReference a uint32.
 
+As plain Python (NUMBA_DISABLE_JIT=1) the same calls are made through ctypes (`_PLAIN`): the
+numbers are the FMU's own either way.
+
 Integer and boolean variables use the same calls' shapes (fmi2SetInteger is fmi2SetReal's with
 C ints, fmi3SetBoolean fmi3SetFloat64's with C bools): their values go through one slot of
 FMV each, written and read as the C type (`store_int32_`, `int32_at_`, ...).
@@ -19,16 +22,19 @@ FMV each, written and read as the C type (`store_int32_`, `int32_at_`, ...).
 
 from __future__ import annotations
 
+import ctypes
 import math
 
+import numba
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
 from ._jit import jit
 
-__all__ = ["INT32_LIMIT", "byte_at_", "fmi2_do_step_", "fmi2_reals_", "fmi3_do_step_",
-           "fmi3_floats_", "fmi_round_", "int32_at_", "store_byte_", "store_int32_"]
+__all__ = ["INT32_LIMIT", "PYTHON_IMPLS", "byte_at_", "c_call", "fmi2_do_step_",
+           "fmi2_reals_", "fmi3_do_step_", "fmi3_floats_", "fmi_round_", "int32_at_",
+           "store_byte_", "store_int32_"]
 
 # a real input for an integer variable must be below this in magnitude (then it is rounded)
 INT32_LIMIT = 2147483647.5
@@ -142,3 +148,48 @@ def fmi_round_(value: float) -> int:
     """The integer nearest `value`, halves away from zero (the caller checks it is within
     INT32_LIMIT)."""
     return int(math.floor(abs(value) + 0.5)) * (1 if value >= 0.0 else -1)
+
+
+# ---- the same calls as plain Python (NUMBA_DISABLE_JIT=1), through ctypes
+
+_P, _INT, _DBL, _SIZE = ctypes.c_void_p, ctypes.c_int, ctypes.c_double, ctypes.c_size_t
+
+
+def c_call(result, *arguments):
+    """A plain-Python caller of a C function of this signature at a given address (its
+    address first, then its arguments, as the intrinsics take them)."""
+    prototype = ctypes.CFUNCTYPE(result, *arguments)
+    return lambda address, *args: prototype(int(address))(*(
+        int(a) if kind is _P else a for a, kind in zip(args, arguments, strict=True)))
+
+
+_reals = c_call(_INT, _P, _P, _SIZE, _P)
+_floats = c_call(_INT, _P, _P, _SIZE, _P, _SIZE)
+_step2 = c_call(_INT, _P, _DBL, _DBL, _INT)
+_step3 = c_call(_INT, _P, _DBL, _DBL, ctypes.c_bool, _P, _P, _P, _P)
+
+
+def _store(ctype):
+    def store(address: int, value: int) -> int:
+        ctype.from_address(int(address)).value = int(value)
+        return 0
+    return store
+
+
+_PLAIN = {
+    "fmi2_reals_": lambda fn, c, refs, n, values: _reals(fn, c, refs, n, values),
+    "fmi3_floats_": lambda fn, c, refs, n, values: _floats(fn, c, refs, n, values, n),
+    "fmi2_do_step_": lambda fn, c, t, h, flag: _step2(fn, c, t, h, flag),
+    "fmi3_do_step_": lambda fn, c, t, h, at: _step3(fn, c, t, h, True, at, at + 1, at + 2,
+                                                    at + 8),
+    "int32_at_": lambda address: ctypes.c_int32.from_address(int(address)).value,
+    "byte_at_": lambda address: ctypes.c_uint8.from_address(int(address)).value,
+    "store_int32_": _store(ctypes.c_int32),
+    "store_byte_": _store(ctypes.c_uint8),
+}
+PYTHON_IMPLS: dict = dict(_PLAIN)
+if numba.config.DISABLE_JIT:  # (an intrinsic cannot run as Python: generated code imports these)
+    fmi2_reals_, fmi3_floats_ = _PLAIN["fmi2_reals_"], _PLAIN["fmi3_floats_"]
+    fmi2_do_step_, fmi3_do_step_ = _PLAIN["fmi2_do_step_"], _PLAIN["fmi3_do_step_"]
+    int32_at_, byte_at_ = _PLAIN["int32_at_"], _PLAIN["byte_at_"]
+    store_int32_, store_byte_ = _PLAIN["store_int32_"], _PLAIN["store_byte_"]

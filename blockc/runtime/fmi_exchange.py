@@ -18,16 +18,20 @@ ADDRESSES.
 
 from __future__ import annotations
 
+import ctypes
+
+import numba
 import numpy as np
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
+from . import fmi_calls
 from ._jit import jit
-from .fmi_calls import byte_at_, int32_at_
+from .fmi_calls import c_call
 
-__all__ = ["EVENT_ITERATIONS", "WHY_FAILED", "WHY_ITERATIONS", "WHY_TERMINATE", "fmi_array_",
-           "fmi_boundary_", "fmi_states_"]
+__all__ = ["EVENT_ITERATIONS", "PYTHON_IMPLS", "WHY_FAILED", "WHY_ITERATIONS", "WHY_TERMINATE",
+           "fmi_array_", "fmi_boundary_", "fmi_states_"]
 
 _I8 = ir.IntType(8)
 _I32 = ir.IntType(32)
@@ -132,6 +136,29 @@ def fmi3_update_discrete_(typingctx, function, instance, address):
         return _status(builder, builder.call(builder.inttoptr(fn, fnty.as_pointer()),
                                              [builder.inttoptr(c, _PTR), *flags, last]))
     return types.int64(types.int64, types.int64, types.int64), codegen
+
+
+# ---- the same calls as plain Python (NUMBA_DISABLE_JIT=1), through ctypes
+_P, _INT = ctypes.c_void_p, ctypes.c_int
+_completed2 = c_call(_INT, _P, _INT, _P, _P)
+_completed3 = c_call(_INT, _P, ctypes.c_bool, _P, _P)
+_update3 = c_call(_INT, _P, _P, _P, _P, _P, _P, _P)
+PYTHON_IMPLS: dict = {
+    "fmi_call_": c_call(_INT, _P),
+    "fmi_pointer_": c_call(_INT, _P, _P),
+    "fmi_time_": c_call(_INT, _P, ctypes.c_double),
+    "fmi_array_": c_call(_INT, _P, _P, ctypes.c_size_t),
+    "fmi_completed_": lambda fn, c, at, v3: (_completed3(fn, c, True, at, at + 1) if v3 else
+                                             _completed2(fn, c, 1, at, at + 4)),
+    "fmi3_update_discrete_": lambda fn, c, at: _update3(fn, c, at, at + 1, at + 2, at + 3,
+                                                        at + 4, at + 8),
+}
+if numba.config.DISABLE_JIT:  # (an intrinsic cannot run as Python)
+    fmi_call_, fmi_pointer_ = PYTHON_IMPLS["fmi_call_"], PYTHON_IMPLS["fmi_pointer_"]
+    fmi_time_, fmi_array_ = PYTHON_IMPLS["fmi_time_"], PYTHON_IMPLS["fmi_array_"]
+    fmi_completed_ = PYTHON_IMPLS["fmi_completed_"]
+    fmi3_update_discrete_ = PYTHON_IMPLS["fmi3_update_discrete_"]
+int32_at_, byte_at_ = fmi_calls.int32_at_, fmi_calls.byte_at_
 
 
 @jit

@@ -267,3 +267,19 @@ def test_an_oscillator_of_two_states_is_integrated_as_the_diagrams_own(tmp_path)
     exact = np.where((r.t < 0.1 - 1e-12)[:, None], before, after)
     np.testing.assert_allclose(r["x"], exact[:, 0], rtol=0, atol=2e-11)  # (RK4's: 5e-12)
     assert np.ptp(r["x"]) > 0.05
+
+
+def test_model_exchange_runs_in_threads_have_their_own_instances(ball) -> None:
+    """Four runs at once, each its own restitution: each is the run made alone (an instance
+    shared by two threads would mix their states and events)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    program = blockc.compile_string(_diagram(ball, 'b = FMU("FMU_FILE")\n  h = b.h\n  log h'),
+                                    "d.blk")
+    values = [0.5, 0.6, 0.7, 0.9]
+    alone = [program.run(1.5, params={"b.e": e}).data for e in values]
+    with ThreadPoolExecutor(4) as pool:
+        together = list(pool.map(lambda e: program.run(1.5, params={"b.e": e}).data, values))
+    for a, b in zip(alone, together, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(alone[0], alone[-1])

@@ -127,3 +127,35 @@ def test_a_variable_of_a_type_the_block_does_not_read_is_a_located_error(tmp_pat
     # (not named, it is no parameter of the diagram)
     program = blockc.compile_string(text.replace(", label = 1", ""), "g.blk")
     assert "gb.label" not in program.params
+
+
+_PLAIN = """
+import sys, numpy as np, blockc
+np.save(sys.argv[3], blockc.compile_file(sys.argv[1]).run(float(sys.argv[2])).data)
+"""
+
+
+@pytest.mark.parametrize("interface", ["co-simulation", "model exchange"])
+def test_plain_python_runs_an_fmu_as_the_kernel_does(gear, interface, tmp_path) -> None:
+    """NUMBA_DISABLE_JIT=1: the same generated module as plain Python calls the FMU's
+    functions through ctypes (runtime/fmi_calls.py, fmi_exchange.py) and gives the compiled
+    numbers bit for bit: the gearbox's integers and booleans, and a bouncing ball's events."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    ball = build("ball2" if gear.stem == "gear2" else "ball3", tmp_path / "ball")
+    text = _diagram(gear, interface).replace(
+        "  log w,", f'  b = FMU("{ball}")\n  h = b.h\n  log h, w,')
+    path = tmp_path / "g.blk"
+    path.write_text(text)
+    compiled = blockc.compile_file(path).run(1.0).data
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1", "BLOCKC_CACHE_DIR": str(tmp_path / "cache")}
+    root = Path(__file__).resolve().parents[2]
+    out = subprocess.run([sys.executable, "-c", _PLAIN, str(path), "1.0",
+                          str(tmp_path / "py.npy")], env=env, capture_output=True, text=True,
+                         timeout=300, cwd=root)
+    assert out.returncode == 0, out.stderr
+    np.testing.assert_array_equal(np.load(tmp_path / "py.npy"), compiled)
+    assert np.ptp(compiled[:, 1]) > 0.5  # (the ball bounced and was kicked)
