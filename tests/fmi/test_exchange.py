@@ -283,3 +283,17 @@ def test_model_exchange_runs_in_threads_have_their_own_instances(ball) -> None:
     for a, b in zip(alone, together, strict=True):
         np.testing.assert_array_equal(a, b)
     assert not np.array_equal(alone[0], alone[-1])
+
+
+def test_a_model_exchange_run_in_stretches_is_the_run_in_one_call(ball, tmp_path) -> None:
+    """A run whose log is written as it goes calls the kernel once per stretch: the FMU's
+    states, event indicators and next time event carry across the calls (bounces and the kick
+    fall inside stretches and on their boundaries)."""
+    program = blockc.compile_string(_diagram(ball, 'b = FMU("FMU_FILE")\n  h = b.h\n  v = b.v\n'
+                                                   '  log h, v'), "d.blk")
+    whole = program.run(1.5)
+    stretched = program.run(1.5, out=tmp_path / "b.npz", chunk_rows=50)
+    assert stretched.rows == len(whole) == 1501
+    with np.load(tmp_path / "b.npz") as z:
+        for name in ("h", "v"):
+            np.testing.assert_array_equal(z[name], whole[name], err_msg=name)
