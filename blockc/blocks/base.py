@@ -262,6 +262,12 @@ class Block:
         """Discrete state update, once per frame, from inputs at t_k."""
         return []
 
+    def restarts(self, node: Node, c: EmitContext) -> str | None:
+        """An expression true in a frame whose continuous states something other than the
+        integration set (an FMU's event): a multistep method (ab2) starts its states again
+        from one step, as at frame 0. None: never."""
+        return None
+
     def emit_safe(self, node: Node, c: EmitContext) -> list[str]:
         """Lines that write the block's safe output (run on a fault, before the run stops)."""
         return []

@@ -23,7 +23,7 @@ whole number, halves away from zero; one that is not finite or beyond a C int st
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
 from ..ir import BOOL, REAL, Node
 from ..ir.dims import UNKNOWN, D, DimQuery
@@ -36,53 +36,61 @@ __all__ = ["FMU", "FMU_OUT", "FmuOutput", "FmuStep", "WHY_INTEGER", "transfer"]
 SET_COLUMN = {"real": 1, "integer": 13, "boolean": 15}
 GET_COLUMN = {"real": 2, "integer": 14, "boolean": 16}
 WHY_INTEGER = 4  # why the kernel stopped: an integer input not finite or beyond a C int
-INT32_LIMIT = 2147483647.5  # (runtime/fmi_calls.py's)
+INT32_LIMIT = 2147483647.5  # (runtime/fmi_calls.py's: a rounded input is a C int within
+# (-INT32_LIMIT - 1, INT32_LIMIT))
 
 
-def transfer(node: Node, status: str, direction: str, first: int, n: int,
-             value_of: Callable[[str], str] | None = None) -> list[str]:
-    """Lines that set (direction "set": inputs `first` .. `first + n - 1`, their values
-    `value_of(name)`) or get (outputs) an instance's variables, each call made only while
-    `status` is 0: the reals in one call, the others one call each."""
+def transfer(node: Node, status: str, direction: str, indices: Iterable[int],
+             value_of: Callable[[str], str] | None = None, call: bool = True) -> list[str]:
+    """Lines that set (direction "set": the inputs `indices`, their values `value_of(name)`,
+    or those already in their slots without it) or get (outputs) an instance's variables,
+    each call made only while `status` is 0: each run of adjacent reals in one call, the
+    others one call each. Without `call`, the values are only written to their slots (a
+    model-exchange FMU's discrete inputs, set in event mode later: blocks/fmu_exchange.py)."""
     st = node.statics
     row, v3 = st["fmu_row"], st["fmi_version"] == "3.0"
     names, kinds = (st["fmu_inputs"], st["fmu_in_kinds"]) if direction == "set" else \
         (st["fmu_outputs"], st["fmu_out_kinds"])
     base = st["fmu_in_at"] if direction == "set" else st["fmu_out_at"]
     columns = SET_COLUMN if direction == "set" else GET_COLUMN
-    call = "fmi3_floats_" if v3 else "fmi2_reals_"
+    function = "fmi3_floats_" if v3 else "fmi2_reals_"
 
-    def one(kind: str, at: int, count: int) -> str:
-        return (f"{status} = {call}(FMA[{row}, {columns[kind]}], FMA[{row}, 0], FMR.ctypes.data "
-                f"+ {4 * at}, {count}, FMV.ctypes.data + {8 * at})")
+    def one(kind: str, at: int, count: int) -> list[str]:
+        return [f"    {status} = {function}(FMA[{row}, {columns[kind]}], FMA[{row}, 0], "
+                f"FMR.ctypes.data + {4 * at}, {count}, FMV.ctypes.data + {8 * at})"] \
+            if call else []
 
     lines: list[str] = []
-    reals = [j for j in range(first, first + n) if kinds[j] == "real"]
-    if reals:  # (contiguous: the reals come first)
-        at = base + reals[0]
-        if value_of is not None:
-            lines += [f"FMV[{base + j}] = {value_of(names[j])}" for j in reals]
-        lines += [f"if {status} == 0:", f"    {one('real', at, len(reals))}"]
-    for j in range(first, first + n):
+    runs: list[list[int]] = []  # (adjacent reals, one call each run)
+    for j in indices:
         kind, at = kinds[j], base + j
         if kind == "real":
+            if value_of is not None:
+                lines.append(f"FMV[{at}] = {value_of(names[j])}")
+            if runs and runs[-1][-1] == j - 1:
+                runs[-1].append(j)
+            else:
+                runs.append([j])
             continue
         address = f"FMV.ctypes.data + {8 * at}"
         lines.append(f"if {status} == 0:")
         if value_of is not None and kind == "integer":
             value = f"{status}_v{j}"
             lines += [f"    {value} = {value_of(names[j])}",
-                      f"    if abs({value}) < {INT32_LIMIT}:",
+                      f"    if {-INT32_LIMIT - 1.0} < {value} < {INT32_LIMIT}:",
                       f"        store_int32_({address}, fmi_round_({value}))",
-                      f"        {one(kind, at, 1)}",
+                      *("    " + line for line in one(kind, at, 1)),
                       "    else:",
                       f"        {status} = -{WHY_INTEGER}"]
         elif value_of is not None:
             store = "store_byte_" if v3 else "store_int32_"
             lines += [f"    {store}({address}, 1 if {value_of(names[j])} else 0)",
-                      f"    {one(kind, at, 1)}"]
+                      *one(kind, at, 1)]
         else:
-            lines.append(f"    {one(kind, at, 1)}")
+            lines += one(kind, at, 1) or ["    pass"]
+    for run in runs:
+        if call:
+            lines += [f"if {status} == 0:", *one("real", base + run[0], len(run))]
     return lines
 
 
@@ -127,8 +135,8 @@ class FmuStep(Block):
                 f"FMV.ctypes.data + {8 * (at_out + n_out)})" if v3 else
                 f"fmi2_do_step_(FMA[{row}, 3], FMA[{row}, 0], {c.t}, {c.h}, 1)")
         s = c.local("status")
-        lines = [f"{s} = 0", *transfer(node, s, "set", 0, n_in, c.inp),
-                 f"if {s} == 0:", f"    {s} = {step}", *transfer(node, s, "get", 0, n_out),
+        lines = [f"{s} = 0", *transfer(node, s, "set", range(n_in), c.inp),
+                 f"if {s} == 0:", f"    {s} = {step}", *transfer(node, s, "get", range(n_out)),
                  f"{c.state('fault')} = 0.0 if {s} == 0 else math.nan",
                  f"if {s} != 0:",  # (why, for the message: an integer input's range, or 1)
                  f"    FMV[{why}] = {WHY_INTEGER}.0 if {s} == -{WHY_INTEGER} else 1.0"]

@@ -22,6 +22,8 @@ frame's finiteness check stops the run, its message naming the FMU.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from ..ir import Node
 from ..ir.dims import UNKNOWN, D, DimQuery
 from .base import ArgSpec, Block, EmitContext, StateSpec, port
@@ -75,20 +77,44 @@ class FmuExchange(Block):
         states = [c.state(f"x{i}") for i in range(nx)]
         lines = [f"{c.out} = 0.0", f"if FMV[{why}] == 0.0:"]
         body = [f"FMV[{x + i}] = {s}" for i, s in enumerate(states)]
+        status = c.local("status")
         if c.stage:  # a Runge-Kutta stage: the time and states of the stage, no events
             body.append(f"{w} = fmi_states_(FMA, {row}, FMV, {x}, {nx}, {c.t})")
         else:
-            body.append(f"{w} = fmi_boundary_(FMA, {row}, FMV, {x}, {nx}, {_at(node, 'z')}, "
-                        f"{st['fmu_nz']}, {_at(node, 'info')}, {c.t}, {c.k}, "
-                        f"{st['fmi_version'] == '3.0'})")
-            body += [f"{s} = FMV[{x + i}]" for i, s in enumerate(states)]  # (an event's)
+            v3 = st["fmi_version"] == "3.0"
+            where = f"FMA, {row}, FMV, {x}, {nx}, {_at(node, 'z')}, {st['fmu_nz']}, " \
+                    f"{_at(node, 'info')}"
+            discrete = discrete_inputs(node)
+            changed = " or ".join([f"FMV[{_at(node, 'fresh')}] == 0.0",
+                                   *(_differs(node, j) for j in discrete)])
+            body += [f"{w} = fmi_detect_({where}, {c.t}, {c.k}, {v3})",
+                     # an event: entered, the discrete inputs set (the values the inputs'
+                     # node left at t_(k-1)), settled
+                     f"if {c.k} > 0 and {w} <= 0 and "
+                     f"({w} == -1{f' or {changed}' if discrete else ''}):",
+                     f"    {w} = 0 if fmi_call_(FMA[{row}, 10], FMA[{row}, 0]) == 0 else "
+                     f"{WHY_FAILED}",
+                     f"    {status} = {w}",
+                     *("    " + line for line in transfer(node, status, "set", discrete)),
+                     *(f"    {_copy(node, j)}" for j in discrete),
+                     f"    FMV[{_at(node, 'fresh')}] = 1.0",
+                     f"    if {w} == 0:",
+                     f"        {w} = {WHY_FAILED} if {status} != 0 else "
+                     f"fmi_event_({where}, {v3})",
+                     f"elif {w} == -1:",
+                     f"    {w} = 0",
+                     *(f"{s} = FMV[{x + i}]" for i, s in enumerate(states))]  # (an event's)
         # (the outputs' calls report FMI statuses, not why: a failed one is WHY_FAILED)
-        status = c.local("status")
-        body += [f"{status} = {w}", *transfer(node, status, "get", 0, st["fmu_n_free"]),
+        body += [f"{status} = {w}",
+                 *transfer(node, status, "get", range(st["fmu_n_free"])),
                  f"if {w} == 0 and {status} != 0:",
                  f"    {w} = {WHY_FAILED}",
                  f"FMV[{why}] = float({w})"]
         return lines + ["    " + line for line in body]
+
+    def restarts(self, node: Node, c: EmitContext) -> str | None:
+        # (an event changed the states at this frame time: a multistep method starts again)
+        return f"FMV[{_at(node, 'info') + 5}] != 0.0"
 
     def derivatives(self, node: Node, c: EmitContext) -> dict[str, str]:
         dx = _at(node, "dx")
@@ -109,7 +135,11 @@ class FmuExchangeInputs(Block):
     def ports(self, node: Node | None = None) -> list[ArgSpec]:
         if node is None:
             return []
-        return [port(AFTER_STATES), *input_ports(node, feedthrough=True)]
+        # (a discrete input is applied at the next frame time, in event mode: no feedthrough)
+        discrete = set(discrete_inputs(node))
+        return [port(AFTER_STATES), *(
+            replace(p, feedthrough=j not in discrete)
+            for j, p in enumerate(input_ports(node, feedthrough=True)))]
 
     def output_dim(self, node: Node, q: DimQuery) -> D:
         return UNKNOWN
@@ -119,16 +149,57 @@ class FmuExchangeInputs(Block):
         row, why = st["fmu_row"], _at(node, "why")
         n_in, nx = len(st["fmu_inputs"]), st["fmu_nx"]
         s = c.local("status")
-        body = [f"{s} = 0", *transfer(node, s, "set", 0, n_in, c.inp)]
+        discrete = discrete_inputs(node)
+        continuous = [j for j in range(n_in) if j not in discrete]
+        body = [f"{s} = 0", *transfer(node, s, "set", continuous, c.inp)]
+        if discrete and not c.stage:  # (kept for the next frame time's event: FMU_ME's)
+            body += transfer(node, s, "set", discrete, c.inp, call=False)
+        nz = st["fmu_nz"]
+        if nz and not c.stage:  # frame 0: the signs to compare with, of the inputs at t_0
+            body += [f"if {c.k} == 0 and {s} == 0:",
+                     f"    {s} = fmi_array_(FMA[{row}, 7], FMA[{row}, 0], FMV.ctypes.data + "
+                     f"{8 * (_at(node, 'z') + nz)}, {nz})"]
         if nx:
             body += [f"if {s} == 0:",
                      f"    {s} = fmi_array_(FMA[{row}, 6], FMA[{row}, 0], FMV.ctypes.data + "
                      f"{8 * _at(node, 'dx')}, {nx})"]
         n_free = st["fmu_n_free"]
-        body += transfer(node, s, "get", n_free, len(st["fmu_outputs"]) - n_free)
+        body += transfer(node, s, "get", range(n_free, len(st["fmu_outputs"])))
         body.append(f"FMV[{why}] = 0.0 if {s} == 0 else {WHY_INTEGER}.0 if {s} == "
                     f"-{WHY_INTEGER} else 1.0")
         return [f"{c.out} = 0.0", f"if FMV[{why}] == 0.0:", *("    " + b for b in body)]
+
+
+def discrete_inputs(node: Node) -> list[int]:
+    """The instance's inputs that are not continuous (integers, booleans, and reals the FMU
+    says are discrete): they may change only in event mode."""
+    return [j for j, d in enumerate(node.statics["fmu_in_discrete"]) if d]
+
+
+def _slots(node: Node, j: int) -> tuple[int, int]:
+    """Input j's slot (the value the inputs' node left) and the slot of its value last set."""
+    return _at(node, "in") + j, _at(node, "applied") + j
+
+
+def _differs(node: Node, j: int) -> str:
+    """Whether discrete input j changed since it was last set (compared as its C type)."""
+    now, then = _slots(node, j)
+    kind = node.statics["fmu_in_kinds"][j]
+    if kind == "real":
+        return f"FMV[{now}] != FMV[{then}]"
+    read = "byte_at_" if kind == "boolean" and node.statics["fmi_version"] == "3.0" else \
+        "int32_at_"
+    return f"{read}(FMV.ctypes.data + {8 * now}) != {read}(FMV.ctypes.data + {8 * then})"
+
+
+def _copy(node: Node, j: int) -> str:
+    now, then = _slots(node, j)
+    kind = node.statics["fmu_in_kinds"][j]
+    if kind == "real":
+        return f"FMV[{then}] = FMV[{now}]"
+    byte = kind == "boolean" and node.statics["fmi_version"] == "3.0"
+    read, store = ("byte_at_", "store_byte_") if byte else ("int32_at_", "store_int32_")
+    return f"{store}(FMV.ctypes.data + {8 * then}, {read}(FMV.ctypes.data + {8 * now}))"
 
 
 class FmuExchangeOutput(FmuOutput):

@@ -38,10 +38,12 @@ class ContinuousUpdate:
         path = layout.sched.path
         self.path_items = layout.items(path)
 
-    def each(self, e: Emitter, lines_of: Callable[[_State, str], list[str]]) -> None:
-        """Lines for every state: scalars directly, a replica's states in one loop (idx [i])."""
+    def each(self, e: Emitter, lines_of: Callable[[_State, str], list[str]],
+             states: list[_State] | None = None) -> None:
+        """Lines for every state (or `states`): scalars directly, a replica's states in one
+        loop (idx [i])."""
         loops: dict[int, list[_State]] = {}
-        for s in self.states:
+        for s in self.states if states is None else states:
             if s.group is None:
                 e(*lines_of(s, ""))
             else:
@@ -76,8 +78,9 @@ class ContinuousUpdate:
             e("# ---- derivatives at t_k")
             self.each(e, lambda s, idx: self.derivative(s, f"d{s.j}_1", idx))
 
-    def set_states(self, e: Emitter, fmt: str) -> None:
-        """Assign every continuous state from `fmt` ({x}, {x0}, {d1}.. placeholders), clamped."""
+    def set_states(self, e: Emitter, fmt: str, states: list[_State] | None = None) -> None:
+        """Assign every continuous state (or `states`) from `fmt` ({x}, {x0}, {d1}..
+        placeholders), clamped."""
         def lines(s: _State, idx: str) -> list[str]:
             j = s.j
             names = {f"d{k}": f"d{j}_{k}{idx}" for k in range(1, 5)}
@@ -86,7 +89,7 @@ class ContinuousUpdate:
                                           dd=f"dd_{j}{idx}", acc=f"acc_{j}{idx}", **names)
             clamp = s.node.block.clamp
             return [line, *self.layout.lines(s.node, lambda c: clamp(s.node, c, s.key))]
-        self.each(e, lines)
+        self.each(e, lines, states)
 
     def copy(self, e: Emitter, target: str, source: str) -> None:
         """target_j = source_j for every state (`{j}` placeholders; "{x}" is the state)."""
@@ -107,12 +110,22 @@ class ContinuousUpdate:
         if m == "euler":
             self.set_states(e, "{x} + h * {d1}")
         elif m == "ab2":
-            e("if k == 0:")
-            with e.indent():
-                self.set_states(e, "{x} + h * {d1}")
-            e("else:")
-            with e.indent():
-                self.set_states(e, "{x} + h * (1.5 * {d1} - 0.5 * {dp})")
+            # (a state something else set in this frame, an FMU's at an event, starts again
+            # from one step, as every state at frame 0: Block.restarts)
+            restart = {s.j: r for s in self.states if s.group is None and
+                       (r := s.node.block.restarts(s.node, self.layout.ctx(s.node)))}
+            plain = [s for s in self.states if s.j not in restart]
+            for condition, states in (("", plain), *(
+                    (f" or {r}", [s for s in self.states if restart.get(s.j) == r])
+                    for r in dict.fromkeys(restart.values()))):
+                if not states:
+                    continue
+                e(f"if k == 0{condition}:")
+                with e.indent():
+                    self.set_states(e, "{x} + h * {d1}", states)
+                e("else:")
+                with e.indent():
+                    self.set_states(e, "{x} + h * (1.5 * {d1} - 0.5 * {dp})", states)
             self.copy(e, "dp_{j}", "d{j}_1")
         else:
             self.copy(e, "x0_{j}", "{x}")

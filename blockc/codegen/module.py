@@ -163,7 +163,7 @@ class _Gen:
             else:
                 nx, nz = st["fmu_nx"], st["fmu_nz"]
                 for key, size in (("x", nx), ("dx", nx), ("z", 2 * nz), ("info", 6),
-                                  ("why", 1)):
+                                  ("why", 1), ("applied", n_in), ("fresh", 1)):
                     at[f"fmu_{key}_at"] = len(refs)
                     refs += [0] * size
             st |= at

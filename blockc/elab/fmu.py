@@ -81,6 +81,9 @@ def elaborate_fmu(ctx: ElabContext, stmt: ast.Assign, scope: Scope) -> None:
     model: FmuModel = inst.fmu
     call = stmt.value
     assert isinstance(call, ast.Call)
+    if ctx.task is not None:  # (it steps or integrates over every frame)
+        raise BlockcError("an FMU runs every frame and cannot be inside a task (every, on): "
+                          "instantiate it outside and give it the task's signals", stmt.span)
     inputs, given, arg_spans = {}, {}, {}
     for arg in call.args[2 if _interface(call) else 1:]:
         if arg.name is None:
@@ -116,9 +119,13 @@ def elaborate_fmu(ctx: ElabContext, stmt: ast.Assign, scope: Scope) -> None:
     exchange = model.interface == MODEL_EXCHANGE
     # reals first (one call gets or sets them all: blocks/fmu.py), and for model exchange
     # the outputs that depend on no input the diagram gives before the others (FmuExchange's)
-    inputs = dict(sorted(inputs.items(), key=lambda item: _KIND_ORDER[_kind(model, item[0])]))
+    # (a model-exchange FMU's discrete inputs after its continuous ones: they are set in event
+    # mode, at the next frame time, so no output depends on them within a frame)
+    inputs = dict(sorted(inputs.items(), key=lambda item: (
+        exchange and _discrete(model, item[0]), _KIND_ORDER[_kind(model, item[0])])))
+    continuous = {n: e for n, e in inputs.items() if not _discrete(model, n)}
     outputs = sorted(inst.outputs, key=lambda name: (
-        exchange and _feedthrough(model, name, inputs), _KIND_ORDER[_kind(model, name)]))
+        exchange and _feedthrough(model, name, continuous), _KIND_ORDER[_kind(model, name)]))
     # (no names of nodes or parameters in the statics: a system's merge renames those; the
     # instance's are its node's name, its outputs' `<node>.<output>`, its parameters likewise)
     statics = {"fmu_path": str(model.path), "fmi_version": model.fmi_version,
@@ -126,6 +133,7 @@ def elaborate_fmu(ctx: ElabContext, stmt: ast.Assign, scope: Scope) -> None:
                "fmu_interface": model.interface,
                "fmu_inputs": list(inputs), "fmu_outputs": outputs, "fmu_params": params,
                "fmu_in_kinds": [_kind(model, n) for n in inputs],
+               "fmu_in_discrete": [exchange and _discrete(model, n) for n in inputs],
                "fmu_out_kinds": [_kind(model, n) for n in outputs],
                "fmu_in_refs": [model.variables[n].value_reference for n in inputs],
                "fmu_out_refs": [model.variables[n].value_reference for n in outputs]}
@@ -135,7 +143,7 @@ def elaborate_fmu(ctx: ElabContext, stmt: ast.Assign, scope: Scope) -> None:
                      anonymous=True)
         of = {name: {} for name in outputs}
     else:
-        n_free = sum(not _feedthrough(model, name, inputs) for name in outputs)
+        n_free = sum(not _feedthrough(model, name, continuous) for name in outputs)
         statics |= {"fmu_nx": len(model.states), "fmu_nz": model.n_indicators,
                     "fmu_state_names": list(model.states), "fmu_n_free": n_free}
         given_in = f"{node}.(inputs)"
@@ -161,6 +169,11 @@ def _kind(model: FmuModel, name: str) -> str:
     kind = model.kind(model.variables[name])
     assert kind is not None
     return kind
+
+
+def _discrete(model: FmuModel, name: str) -> bool:
+    """Whether an input may change only in event mode (all but continuous reals)."""
+    return model.variables[name].variability != "continuous"
 
 
 def _start(start: str | None) -> float:

@@ -42,6 +42,7 @@ class FmuVariable:
     type: str  # Real (FMI 2), Float64 (FMI 3), Integer, Boolean, ...
     start: str | None  # as the description writes it
     unit: str | None
+    array: bool = False  # FMI 3.0: an array variable (its dimensions), not read
 
 
 @dataclass
@@ -68,7 +69,7 @@ class FmuModel:
 
     def kind(self, v: FmuVariable) -> str | None:
         """real, integer or boolean: how a diagram sees `v` (None: a type it does not read)."""
-        return KINDS[self.fmi_version].get(v.type)
+        return None if v.array else KINDS[self.fmi_version].get(v.type)
 
     def variable(self, name: str, causality: tuple[str, ...], what: str,
                  where: Span | None) -> FmuVariable:
@@ -82,6 +83,9 @@ class FmuModel:
         if v.causality not in causality:
             raise BlockcError(f"'{clip(name)}' is {_article(v.causality)} of FMU '{self.name}', "
                               f"not {what}", where)
+        if v.array:
+            raise BlockcError(f"'{clip(name)}' of FMU '{self.name}' is an array: an FMU block "
+                              "reads and writes scalar variables only", where)
         if self.kind(v) is None:
             types = ", ".join(KINDS[self.fmi_version])
             raise BlockcError(f"'{clip(name)}' of FMU '{self.name}' is of type {v.type}: an FMU "
@@ -157,7 +161,8 @@ def _read(path: Path, interface: str | None) -> FmuModel:
     for v in md.modelVariables:
         model.variables[v.name] = FmuVariable(v.name, int(v.valueReference), v.causality,
                                               v.variability, v.type, v.start,
-                                              getattr(v, "unit", None))
+                                              getattr(v, "unit", None),
+                                              bool(getattr(v, "dimensions", None)))
     experiment = md.defaultExperiment
     if experiment is not None and experiment.stepSize is not None:
         model.step_size = float(experiment.stepSize)
@@ -166,6 +171,12 @@ def _read(path: Path, interface: str | None) -> FmuModel:
         fixed = getattr(md.coSimulation, "fixedInternalStepSize", None)
         model.fixed_step = float(fixed) if fixed else None
     if interface == MODEL_EXCHANGE:
+        arrays = [d.variable.derivative.name for d in md.derivatives
+                  if getattr(d.variable.derivative, "dimensions", None)]
+        if arrays or any(getattr(e.variable, "dimensions", None) for e in md.eventIndicators):
+            raise BlockcError(f"FMU '{md.modelName}' has array states or event indicators "
+                              f"({', '.join(clip(a) for a in arrays) or 'its indicators'}): "
+                              "blockc integrates scalar ones only")
         model.states = [d.variable.derivative.name for d in md.derivatives]
         model.n_indicators = int(md.numberOfEventIndicators)
         model.dependencies = {

@@ -114,7 +114,8 @@ class FmuInstance:
         model = self.model
         v = model.variables[variable]
         kind = model.kind(v)
-        if kind == "integer" and not (float(value).is_integer() and abs(value) < 2 ** 31):
+        if kind == "integer" and not (float(value).is_integer() and
+                                      -2 ** 31 <= value < 2 ** 31):
             raise BlockcError(f"FMU '{model.name}' ({self.name}): '{variable}' is an integer "
                               f"parameter; {value:g} is not a whole number a C int holds",
                               model.where)

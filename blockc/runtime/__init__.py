@@ -29,7 +29,7 @@ MODULES: dict[str, tuple[str, ...]] = {
     "profiling": ("cycles_", "cycles_after_"),
     "fmi_calls": ("fmi2_do_step_", "fmi2_reals_", "fmi3_do_step_", "fmi3_floats_", "byte_at_",
                   "int32_at_", "store_byte_", "store_int32_", "fmi_round_"),
-    "fmi_exchange": ("fmi_array_", "fmi_boundary_", "fmi_states_"),
+    "fmi_exchange": ("fmi_array_", "fmi_call_", "fmi_detect_", "fmi_event_", "fmi_states_"),
 }
 HELPERS: dict[str, str] = {name: module for module, names in MODULES.items() for name in names}
 

@@ -8,12 +8,12 @@ reports through C ints where FMI 3.0's reports through C bools (one byte), and F
 fmi3UpdateDiscreteStates reports through six pointers where fmi2NewDiscreteStates fills a
 struct (fmi2EventInfo: five C ints, then a double at byte 24).
 
-`fmi_boundary_` is what a model-exchange FMU block does at each frame time t_k before its
-outputs are read (blocks/fmu_exchange.py): the FMU's time and states set, and, after frame 0,
-the integrator step completed and events looked for; an event (the FMU asks for one, an event
-indicator changed sign since t_(k-1), or its next time event is due) is handled at t_k, its
-discrete states updated until they settle. Which addresses a row holds is fmi/instance.py's
-ADDRESSES.
+`fmi_detect_` and `fmi_event_` are what a model-exchange FMU block does at each frame time t_k
+before its outputs are read (blocks/fmu_exchange.py): the FMU's time and states set, and,
+after frame 0, the integrator step completed and events looked for; an event (the FMU asks for
+one, an event indicator changed sign since t_(k-1), its next time event is due, or a discrete
+input changed) is handled at t_k, its discrete states updated until they settle. Which
+addresses a row holds is fmi/instance.py's ADDRESSES.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from ._jit import jit
 from .fmi_calls import c_call
 
 __all__ = ["EVENT_ITERATIONS", "PYTHON_IMPLS", "WHY_FAILED", "WHY_ITERATIONS", "WHY_TERMINATE",
-           "fmi_array_", "fmi_boundary_", "fmi_states_"]
+           "fmi_array_", "fmi_call_", "fmi_detect_", "fmi_event_", "fmi_states_"]
 
 _I8 = ir.IntType(8)
 _I32 = ir.IntType(32)
@@ -214,21 +214,22 @@ def fmi_states_(FMA: np.ndarray, row: int, FMV: np.ndarray, x: int, nx: int, t: 
 
 
 @jit
-def fmi_boundary_(FMA: np.ndarray, row: int, FMV: np.ndarray, x: int, nx: int, z: int,
-                  nz: int, info: int, t: float, k: int, v3: bool) -> int:
+def fmi_detect_(FMA: np.ndarray, row: int, FMV: np.ndarray, x: int, nx: int, z: int,
+                nz: int, info: int, t: float, k: int, v3: bool) -> int:
     """The FMU of FMA's `row` at frame time t (frame k): its time and its states (FMV[x:x+nx],
-    the diagram's) set; after frame 0, its integrator step completed and an event handled if
-    one is due, after which FMV[x:x+nx] holds its states (changed if the event changed them).
-    Event indicators are in FMV[z:z+nz] (now) and FMV[z+nz:z+2*nz] (at the previous frame
-    time); FMV[info:info+4] is scratch for what the FMU reports, FMV[info+4] its next time
-    event. 0, or why it failed (WHY_*)."""
+    the diagram's) set; after frame 0, its integrator step completed and whether an event is
+    due: the FMU asks for one, an event indicator's sign (FMV[z:z+nz] now) differs from the
+    previous frame time's (FMV[z+nz:z+2*nz]), or its next time event (FMV[info+4]) is at or
+    before t. -1: an event is due (the caller enters event mode, `fmi_event_`); 0: none; else
+    why it failed (WHY_*). FMV[info+5], which says the states changed, is cleared."""
     if fmi_states_(FMA, row, FMV, x, nx, t) != 0:
         return WHY_FAILED
+    FMV[info + 5] = 0.0
+    if k == 0:  # (its initialization handled the events at the start)
+        return 0
     A = FMA[row]
     c = A[_C]
     data = FMV.ctypes.data
-    if k == 0:  # (its initialization handled the events at the start)
-        return 0
     at = data + 8 * info
     _clear(FMV, info)
     if fmi_completed_(A[_COMPLETED], c, at, v3) != 0:
@@ -242,17 +243,29 @@ def fmi_boundary_(FMA: np.ndarray, row: int, FMV: np.ndarray, x: int, nx: int, z
         for i in range(nz):  # a sign changed since the previous frame time
             if (FMV[z + i] > 0.0) != (FMV[z + nz + i] > 0.0):
                 event = True
-    if event:
-        if fmi_call_(A[_ENTER_EVENT], c) != 0:
+            FMV[z + nz + i] = FMV[z + i]
+    return -1 if event else 0
+
+
+@jit
+def fmi_event_(FMA: np.ndarray, row: int, FMV: np.ndarray, x: int, nx: int, z: int, nz: int,
+               info: int, v3: bool) -> int:
+    """The FMU of FMA's `row`, in event mode (the caller entered it and set its discrete
+    inputs): its discrete states updated until they settle, continuous-time mode again, its
+    states read into FMV[x:x+nx] if it says they changed (FMV[info+5] then 1.0), its event
+    indicators read again (now and as the previous frame time's). 0, or WHY_*."""
+    why = _settle(FMA[row], FMV, info, v3)
+    if why != 0:
+        return why
+    A = FMA[row]
+    c = A[_C]
+    data = FMV.ctypes.data
+    if FMV[info + 5] != 0.0 and nx > 0 and \
+            fmi_array_(A[_GET_STATES], c, data + 8 * x, nx) != 0:
+        return WHY_FAILED
+    if nz > 0:
+        if fmi_array_(A[_INDICATORS], c, data + 8 * z, nz) != 0:
             return WHY_FAILED
-        why = _settle(A, FMV, info, v3)
-        if why != 0:
-            return why
-        if FMV[info + 5] != 0.0 and nx > 0 and \
-                fmi_array_(A[_GET_STATES], c, data + 8 * x, nx) != 0:
-            return WHY_FAILED
-        if nz > 0 and fmi_array_(A[_INDICATORS], c, data + 8 * z, nz) != 0:
-            return WHY_FAILED
-    for i in range(nz):
-        FMV[z + nz + i] = FMV[z + i]
+        for i in range(nz):
+            FMV[z + nz + i] = FMV[z + i]
     return 0

@@ -7,8 +7,6 @@ freed; each mistake in the statement one located message."""
 
 from __future__ import annotations
 
-import glob
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -76,15 +74,11 @@ def test_two_instances_of_an_fmu_and_a_feedback_through_one(lag) -> None:
     np.testing.assert_array_equal(r["b"], _held(np.ones(len(r)), 1.0, 1e-3))
 
 
-def _folders() -> set[str]:
-    return set(glob.glob(str(Path(tempfile.gettempdir()) / "blockc-fmu-*")))
-
-
-def test_a_failed_step_stops_the_run_with_the_fmus_message_and_keeps_the_log(lag) -> None:
+def test_a_failed_step_stops_the_run_with_the_fmus_message_and_keeps_the_log(lag,
+                                                                           fmu_folders) -> None:
     program = blockc.compile_string(_diagram(
         lag, 'u = sqrt(0.0505 - TIME())\n  g = FMU("LAG", u = u, T = 0.05)\n'
              '  y = g.y\n  log u, y'), "d.blk")
-    before = _folders()
     with pytest.raises(blockc.SimulationError) as info:
         program.run(0.2)
     assert info.value.message == (
@@ -94,7 +88,7 @@ def test_a_failed_step_stops_the_run_with_the_fmus_message_and_keeps_the_log(lag
     kept = info.value.result
     assert len(kept) == 52 and kept.t[-1] == 51 * 1e-3 and np.isnan(kept["u"][-1])
     np.testing.assert_array_equal(kept["y"][:51], _held(kept["u"][:51], 0.05, 1e-3))
-    assert _folders() == before  # the instance freed, its folder removed
+    assert fmu_folders() == []  # the instance freed, its folder removed
 
 
 def test_a_failed_initialization_is_one_message(stepped) -> None:
@@ -212,7 +206,7 @@ def test_an_fmu_plant_behind_the_rig_is_the_sim_backend_bit_for_bit(lag, interfa
     assert np.ptp(sim["plant.g.y"]) > 0.1  # (the loop did something)
 
 
-def test_a_failed_step_in_a_systems_part_stops_the_system(lag, tmp_path) -> None:
+def test_a_failed_step_in_a_systems_part_stops_the_system(lag, tmp_path, fmu_folders) -> None:
     (tmp_path / "plant.blk").write_text(
         f'diagram plant\n  frame 1 ms\n  g = FMU("{lag}", u = sqrt(0.0505 - TIME()))\n'
         '  out = DAC(g.y, ch = 0, bits = 0)\nend\n')
@@ -220,13 +214,12 @@ def test_a_failed_step_in_a_systems_part_stops_the_system(lag, tmp_path) -> None
                                       '  log x\nend\n')
     program = blockc.compile_system(tmp_path / "plant.blk", tmp_path / "ctl.blk")
     assert program.system is not None
-    before = _folders()
     with pytest.raises(blockc.SimulationError) as info:
         program.run(0.2)
     assert info.value.message.startswith(
         "FMU 'plant.g' failed its step from t = 0.051 s (frame 51): the input u is not a "
         "number")
-    assert len(info.value.result) == 52 and _folders() == before
+    assert len(info.value.result) == 52 and fmu_folders() == []
 
 
 def test_a_frame_an_fmu_cannot_step_at_is_a_located_error(tmp_path) -> None:

@@ -5,10 +5,6 @@ instance freed and its folder removed."""
 
 from __future__ import annotations
 
-import glob
-import tempfile
-from pathlib import Path
-
 import numba
 import numpy as np
 import pytest
@@ -86,14 +82,14 @@ def test_a_failed_step_is_its_status_and_the_fmus_message(lag) -> None:
         assert fmu.messages == ["the step must be positive"]
 
 
-def test_a_failed_initialization_is_one_message_and_frees_the_instance(lag) -> None:
-    before = set(glob.glob(str(Path(tempfile.gettempdir()) / "blockc-fmu-*")))
+def test_a_failed_initialization_is_one_message_and_frees_the_instance(lag,
+                                                                      fmu_folders) -> None:
     with pytest.raises(BlockcError) as info:
         FmuInstance(lag, "neg", {"T": -1.0})
     assert info.value.message == ("FMU 'lag' (neg) failed to initialize (fmi2ExitInitialization"
                                   "Mode failed with status 3 (error)): T must be positive")
     assert info.value.span == lag.where
-    assert set(glob.glob(str(Path(tempfile.gettempdir()) / "blockc-fmu-*"))) == before
+    assert fmu_folders() == []
 
 
 def test_a_freed_instance_has_no_addresses_and_no_folder(lag) -> None:

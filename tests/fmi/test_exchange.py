@@ -15,7 +15,6 @@ import pytest
 import blockc
 from blockc.blocks import fmu_exchange
 from blockc.runtime import fmi_exchange
-from tests.fmi.test_block import _folders
 from tests.fmus.build import build
 from tests.test_errors import assert_at
 
@@ -116,10 +115,9 @@ def test_a_bounce_and_a_kick_are_handled_at_frame_boundaries(ball) -> None:
     assert r["v"][750] - r["v"][749] == pytest.approx(3.0 - 9.81e-3, abs=1e-12)
 
 
-def test_an_fmus_wish_to_end_stops_the_run_and_keeps_the_log(ball) -> None:
+def test_an_fmus_wish_to_end_stops_the_run_and_keeps_the_log(ball, fmu_folders) -> None:
     program = blockc.compile_string(_diagram(ball, 'b = FMU("FMU_FILE", t_end = 0.2)\n'
                                                    '  h = b.h\n  log h'), "d.blk")
-    before = _folders()
     with pytest.raises(blockc.SimulationError) as info:
         program.run(1.0)
     assert info.value.message == ("FMU 'b' asked to end the simulation at t = 0.2 s (frame "
@@ -128,7 +126,7 @@ def test_an_fmus_wish_to_end_stops_the_run_and_keeps_the_log(ball) -> None:
     kept = info.value.result
     assert len(kept) == 201 and kept.t[-1] == 0.2
     np.testing.assert_allclose(kept["h"][:200], _bouncing(200, 1e-3)[0], rtol=0, atol=1e-12)
-    assert _folders() == before
+    assert fmu_folders() == []
 
 
 def test_a_failed_evaluation_stops_the_run_with_the_fmus_message(lag) -> None:
@@ -297,3 +295,68 @@ def test_a_model_exchange_run_in_stretches_is_the_run_in_one_call(ball, tmp_path
     with np.load(tmp_path / "b.npz") as z:
         for name in ("h", "v"):
             np.testing.assert_array_equal(z[name], whole[name], err_msg=name)
+
+
+def _bouncing_ab2(n: int, h: float, g: float = 9.81, e: float = 0.8, h0: float = 1.0,
+                  t_kick: float = 0.75, kick: float = 3.0) -> np.ndarray:
+    """The ball under the two-step Adams-Bashforth method, written here: one Euler step at
+    frame 0 and after each event that changed the states (the derivative before it is not
+    the one after; an event that changes nothing, the height leaving the floor, keeps it)."""
+    H = np.empty(n)
+    x, v, kicked, above = h0, 0.0, False, h0 > 0
+    dp = None  # (the derivative of the step before, when it may be used)
+    for k in range(n):
+        t = k * h
+        if k > 0:
+            if (x > 0) != above or (not kicked and t >= t_kick):
+                if x <= 0 and v < 0:
+                    x, v, dp = 0.0, -e * v, None
+                if not kicked and t >= t_kick:
+                    v, kicked, dp = v + kick, True, None
+            above = x > 0
+        H[k] = x
+        d = (v, -g)
+        if dp is None:
+            x, v = x + h * d[0], v + h * d[1]
+        else:
+            x, v = x + h * (1.5 * d[0] - 0.5 * dp[0]), v + h * (1.5 * d[1] - 0.5 * dp[1])
+        dp = d
+    return H
+
+
+def test_two_step_adams_bashforth_starts_again_after_an_event(ball) -> None:
+    program = blockc.compile_string(_diagram(ball, 'b = FMU("FMU_FILE")\n  h = b.h\n  log h',
+                                             method="ab2"), "d.blk")
+    r = program.run(1.5)
+    np.testing.assert_allclose(r["h"], _bouncing_ab2(len(r), 1e-3), rtol=0, atol=1e-12)
+
+
+def test_an_fmu_inside_a_task_is_a_located_error(ball) -> None:
+    with pytest.raises(blockc.BlockcError) as info:
+        blockc.compile_string(_diagram(ball, 'every 10 frames\n    b = FMU("FMU_FILE")\n'
+                                             '    h = b.h\n  end'), "d.blk")
+    error = getattr(info.value, "errors", [info.value])[0]
+    assert error.message.startswith("an FMU runs every frame and cannot be inside a task")
+    assert_at(error, 5, 5, "d.blk")
+
+
+def test_an_fmu_with_array_states_is_a_located_error(tmp_path) -> None:
+    import zipfile
+
+    built = build("ball3", tmp_path / "built")
+    fmu = tmp_path / "arrays.fmu"
+    with zipfile.ZipFile(built) as src, zipfile.ZipFile(fmu, "w") as dst:
+        for name in src.namelist():
+            data = src.read(name)
+            if name == "modelDescription.xml":  # (h an array of one)
+                data = data.replace(b'initial="calculated" unit="m"/>',
+                                    b'initial="calculated" unit="m"><Dimension start="1"/>'
+                                    b'</Float64>', 1)
+            dst.writestr(name, data)
+    text = f'diagram d\n  frame 1 ms\n  b = FMU("{fmu}")\n  v = b.v\nend\n'
+    with pytest.raises(blockc.BlockcError) as info:
+        blockc.compile_string(text, "d.blk")
+    error = getattr(info.value, "errors", [info.value])[0]
+    assert error.message == ("FMU 'ball' has array states or event indicators (h): blockc "
+                             "integrates scalar ones only")
+    assert_at(error, 3, 11, "d.blk")

@@ -44,12 +44,14 @@ def test_integer_and_boolean_inputs_outputs_and_parameters(gear, interface) -> N
     for params in ({}, {"gb.n_gears": 3, "gb.direct": 1}):
         r = program.run(1.0, params=params)
         n, direct = params.get("gb.n_gears", 4), bool(params.get("gb.direct", 0))
-        w_out, engaged, seen = _gearbox(r["w"], r["sel"].astype(int), r["closed"] != 0, n,
-                                        direct=direct)
-        if interface == "co-simulation":  # (a step's outputs, seen in the next frame; frame
-            # 0 shows the initialization's, of the inputs' start values: gear 0, no clutch)
-            w_out, engaged, seen = (np.concatenate([[first], x[:-1]]) for first, x in
-                                    ((0.0, w_out), (False, engaged), (0, seen)))
+        # the integer and boolean inputs (gear, clutch) one frame behind, from their start
+        # values (0, false) at frame 0: a co-simulation step's outputs are seen in the next
+        # frame, and a model-exchange FMU's discrete inputs are set in event mode at the next
+        # frame time; its real input w_in is this frame's
+        gear_then = np.concatenate([[0], r["sel"][:-1]]).astype(int)
+        clutch_then = np.concatenate([[False], r["closed"][:-1] != 0])
+        w = r["w"] if interface == "model exchange" else np.concatenate([[0.0], r["w"][:-1]])
+        w_out, engaged, seen = _gearbox(w, gear_then, clutch_then, n, direct=direct)
         np.testing.assert_allclose(r["wo"], w_out, rtol=1e-15, atol=0)
         np.testing.assert_array_equal(r["eng"], engaged.astype(float))
         np.testing.assert_array_equal(r["seen"], seen.astype(float))
@@ -57,12 +59,13 @@ def test_integer_and_boolean_inputs_outputs_and_parameters(gear, interface) -> N
         assert r["eng"].max() == 1.0 and r["eng"].min() == 0.0  # (it engaged and let go)
 
 
-@pytest.mark.parametrize(("value", "seen"), [(2.5, 3), (2.49, 2), (-0.5, 0), (3.0, 3)])
+@pytest.mark.parametrize(("value", "seen"), [(2.5, 3), (2.49, 2), (-0.5, 0), (3.0, 3),
+                                             (-2147483648.0, 0), (2147483647.0, 5)])
 def test_an_integer_input_is_the_nearest_whole_number(gear, value, seen) -> None:
     program = blockc.compile_string(
         f'diagram g\n  frame 1 ms\n  gb = FMU("{gear}", "model exchange", gear = {value})\n'
         '  seen = gb.gear_seen\n  log seen\nend\n', "g.blk")
-    assert program.run(0.002)["seen"][0] == seen
+    assert program.run(0.002)["seen"][1] == seen  # (set in event mode at the next frame time)
 
 
 @pytest.mark.parametrize("interface", ["co-simulation", "model exchange"])

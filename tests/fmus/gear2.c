@@ -25,6 +25,7 @@ typedef struct {
     int i[N_INTS];
     int b[N_BOOLS];
     int cosimulation;
+    int continuous_time;  /* model exchange: in continuous-time mode */
     fmi2CallbackFunctions cb;
     fmi2String name;
 } Gear;
@@ -124,6 +125,10 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                           const fmi2Integer v[]) {
     Gear *m = c;
+    if (m->continuous_time) {
+        say(m, fmi2Error, "a discrete input set in continuous-time mode");
+        return fmi2Error;
+    }
     for (size_t k = 0; k < n; k++) {
         if (vr[k] >= N_INTS || vr[k] == I_SEEN) return fmi2Error;
         m->i[vr[k]] = v[k];
@@ -145,6 +150,10 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                           const fmi2Boolean v[]) {
     Gear *m = c;
+    if (m->continuous_time) {
+        say(m, fmi2Error, "a discrete input set in continuous-time mode");
+        return fmi2Error;
+    }
     for (size_t k = 0; k < n; k++) {
         if (vr[k] >= N_BOOLS || vr[k] == B_ENGAGED) return fmi2Error;
         if (v[k] != fmi2True && v[k] != fmi2False) {
@@ -179,4 +188,13 @@ fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
     (void)c; (void)dx;
     return nx ? fmi2Error : fmi2OK;
+}
+
+/* the modes, which decide when a discrete input may be set (event mode and initialization,
+   never continuous-time mode: the standard's rule, enforced) */
+fmi2Status fmi2EnterEventMode(fmi2Component c) { ((Gear *)c)->continuous_time = 0; return fmi2OK; }
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
+    ((Gear *)c)->continuous_time = 1;
+    return fmi2OK;
 }

@@ -20,6 +20,7 @@ typedef struct {
     int i[3];
     int b[3];
     int cosimulation;
+    int continuous_time;  /* model exchange: in continuous-time mode */
     fmi3InstanceEnvironment env;
     fmi3LogMessageCallback log;
 } Gear;
@@ -134,6 +135,10 @@ fmi3Status fmi3GetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t nv
 fmi3Status fmi3SetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
                         const fmi3Int32 v[], size_t nv) {
     Gear *m = c;
+    if (m->continuous_time) {
+        say(m, fmi3Error, "a discrete input set in continuous-time mode");
+        return fmi3Error;
+    }
     if (nv != nvr) return fmi3Error;
     for (size_t k = 0; k < nvr; k++) {
         if (vr[k] < I_GEAR || vr[k] > I_NGEARS || vr[k] == I_SEEN) return fmi3Error;
@@ -157,6 +162,10 @@ fmi3Status fmi3GetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t 
 fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr,
                           const fmi3Boolean v[], size_t nv) {
     Gear *m = c;
+    if (m->continuous_time) {
+        say(m, fmi3Error, "a discrete input set in continuous-time mode");
+        return fmi3Error;
+    }
     if (nv != nvr) return fmi3Error;
     for (size_t k = 0; k < nvr; k++) {
         if (vr[k] < B_CLUTCH || vr[k] > B_DIRECT || vr[k] == B_ENGAGED) return fmi3Error;
@@ -197,5 +206,14 @@ fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 dx[], s
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *n) {
     (void)c;
     *n = 0;
+    return fmi3OK;
+}
+
+/* the modes, which decide when a discrete input may be set (event mode and initialization,
+   never continuous-time mode: the standard's rule, enforced) */
+fmi3Status fmi3EnterEventMode(fmi3Instance c) { ((Gear *)c)->continuous_time = 0; return fmi3OK; }
+
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) {
+    ((Gear *)c)->continuous_time = 1;
     return fmi3OK;
 }
