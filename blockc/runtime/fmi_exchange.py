@@ -44,8 +44,8 @@ _PTR = _I8.as_pointer()
 _C, _SET_TIME, _SET_STATES, _DERIVATIVES, _INDICATORS, _GET_STATES = 0, 4, 5, 6, 7, 8
 _COMPLETED, _ENTER_EVENT, _DISCRETE, _ENTER_CONTINUOUS = 9, 10, 11, 12
 
-# why an FMU stopped a run, as `fmi_boundary_` says it (0: it did not; blocks/fmu_exchange.py
-# has the same numbers, and program.py words them)
+# why an FMU stopped a run, as `fmi_detect_` and `fmi_event_` say it (0: it did not;
+# blocks/fmu_exchange.py has the same numbers, and program.py words them)
 WHY_FAILED = 1  # a call returned a status other than OK
 WHY_TERMINATE = 2  # the FMU asked to end the simulation
 WHY_ITERATIONS = 3  # its discrete states did not settle in EVENT_ITERATIONS updates
