@@ -33,7 +33,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("build", "results"),
     ("backends",),
     ("program",),
-    ("scenario", "profiling"),
+    ("scenario", "profiling", "xcp"),
     ("cli",),
     ("__init__", "__main__"),
 ]
@@ -47,6 +47,7 @@ ROLES = {
     "codegen": "IR -> Python module", "build": "source -> loaded kernel, caches",
     "results": "logs, files, plots", "backends": "where a kernel runs",
     "program": "the API: Program", "scenario": "experiments", "cli": "the command",
+    "xcp": "XCP memory map, A2L",
     "__init__": "the package", "__main__": "python -m blockc",
 }
 

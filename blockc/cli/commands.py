@@ -14,7 +14,7 @@ from ..errors import BlockcError, SimulationError
 from ..results.writers import LOG_SUFFIXES
 from .options import log_list, pairs, set_pairs
 
-__all__ = ["check", "run", "rig", "profile", "codegen", "dump", "plot", "blocks"]
+__all__ = ["a2l", "check", "run", "rig", "profile", "codegen", "dump", "plot", "blocks"]
 
 SCENARIO_SUFFIXES = (".yaml", ".yml")
 
@@ -220,4 +220,24 @@ def blocks(args: argparse.Namespace) -> int:
     from ..blocks.reference import blocks_markdown, blocks_text
 
     sys.stdout.write(blocks_markdown() if args.markdown else blocks_text())
+    return 0
+
+
+def a2l(args: argparse.Namespace) -> int:
+    """`blockc a2l`: the A2L file of the compiled diagram (its parameters and signals at
+    their addresses in the XCP memory map, docs/xcp.md); no numba compile is needed."""
+    from ..xcp import memory_map, write_a2l
+
+    front = _listing(args)
+    text = write_a2l(memory_map(front.ir, front.generated, front.sorted().types))
+    if args.output in (None, "-"):
+        sys.stdout.write(text)
+        return 0
+    out = Path(args.output)
+    try:
+        out.write_text(text, encoding="ascii")
+    except OSError as exc:
+        raise BlockcError(f"cannot write {out}: {exc.strerror}") from None
+    print(f"wrote {out}: {text.count('/begin CHARACTERISTIC')} parameters, "
+          f"{text.count('/begin MEASUREMENT')} signals")
     return 0

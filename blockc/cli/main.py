@@ -90,6 +90,10 @@ def _parser() -> argparse.ArgumentParser:
     common(sp)
     sp = sub.add_parser("dump", help="print the elaborated diagram and its schedule")
     common(sp)
+    sp = sub.add_parser("a2l", help="write the A2L file (ASAM MCD-2 MC) of a diagram: its "
+                        "parameters and signals in the XCP memory map")
+    common(sp)
+    sp.add_argument("-o", "--output", metavar="FILE.a2l", help="the file (default: print it)")
     sp = sub.add_parser("plot", help="draw logged signals (a .csv, .npz or .mf4 from run --out) "
                         "into a PNG")
     sp.add_argument("log", help="a .csv, .npz or .mf4 log written by blockc run --out")
@@ -120,6 +124,7 @@ def _parser() -> argparse.ArgumentParser:
 _COMMANDS = {"check": commands.check, "run": commands.run, "rig": commands.rig,
              "profile": commands.profile,
              "codegen": commands.codegen, "dump": commands.dump, "plot": commands.plot,
+             "a2l": commands.a2l,
              "blocks": commands.blocks}
 
 

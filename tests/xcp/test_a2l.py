@@ -1,0 +1,133 @@
+"""The A2L file of a compiled diagram (blockc/xcp/a2l.py) in its XCP memory map
+(blockc/xcp/memory.py), read by two independent tools: `a2ltool --check` finds no problem, and
+pya2ldb (pyxcp's A2L database) reads every parameter and signal back at its address, with its
+unit and conversion, and the EPK that names the compile."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+import blockc
+import blockc.cli.main
+from blockc.program import listing
+from blockc.xcp import memory_map, write_a2l
+from blockc.xcp.memory import PARAMS_BASE, SIGNALS_BASE
+
+DIAGRAM = """\
+subsystem lagged
+  input u
+  output y
+  param tau = 20 ms
+  y = LAG(u, tau)
+end
+
+diagram live
+  frame 1 ms
+  param speed = 1500 rpm
+  param p_set = 50e5 Pa in bar
+  param n = 3
+  for k in 0..2
+    s[k] = lagged(u = speed * (k + 1))
+  end
+  w = s[2].y
+  fast = w > 2000 rpm
+  taps = DELAY(w, n = n)
+  log w in rpm, fast
+end
+"""
+
+
+@pytest.fixture(scope="module")
+def diagram(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("a2l") / "live.blk"
+    path.write_text(DIAGRAM)
+    return path
+
+
+@pytest.fixture(scope="module")
+def a2l(diagram) -> Path:
+    out = diagram.with_suffix(".a2l")
+    assert blockc.cli.main.main(["a2l", str(diagram), "-o", str(out)]) == 0
+    return out
+
+
+def test_a2ltool_finds_no_problem(a2l) -> None:
+    tool = shutil.which("a2ltool")
+    assert tool is not None, "a2ltool (the test extra) is not installed"
+    done = subprocess.run([tool, "--check", str(a2l)], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert "No problems found" in done.stdout, done.stdout + done.stderr
+
+
+def test_pya2ldb_reads_every_item_at_its_address_with_its_unit(a2l, diagram) -> None:
+    from pya2l import import_a2l, model
+
+    session = import_a2l(str(a2l), in_memory=True, progress_bar=False)
+    front = listing(diagram)
+    mm = memory_map(front.ir, front.generated, front.sorted().types)
+    methods = {c.name: c for c in session.query(model.CompuMethod).all()}
+    params = {c.name: c for c in session.query(model.Characteristic).all()}
+    signals = {m.name: m for m in session.query(model.Measurement).all()}
+    assert list(params) == [p.name for p in mm.params]
+    assert list(signals) == [s.name for s in mm.signals]
+    assert {"speed", "p_set", "n", "s[0].tau", "s[2].tau"} <= set(params)
+    assert {"w", "fast", "s[1].y", "taps"} <= set(signals)
+    for p in mm.params:
+        c = params[p.name]
+        assert c.address == p.address and c.type == "VALUE"
+        assert bool(c.read_only) == (not p.writable), p.name
+        assert methods[c.conversion].unit == p.unit
+    for s in mm.signals:
+        m = signals[s.name]
+        assert m.ecu_address.address == s.address and m.datatype == "FLOAT64_IEEE"
+        assert methods[m.conversion].unit == s.unit
+    # the units the diagram shows: rpm (a factor 60 / 2 pi of the SI rad/s), bar (1e-5 Pa)
+    assert params["speed"].address == PARAMS_BASE and signals["w"].ecu_address.address >= \
+        SIGNALS_BASE
+    for name, unit, a in (("speed", "rpm", 60 / (2 * 3.141592653589793)),
+                          ("p_set", "bar", 1e-5)):
+        cm = methods[params[name].conversion]
+        assert (cm.unit, cm.conversionType) == (unit, "LINEAR")
+        assert cm.coeffs_linear.a == pytest.approx(a, rel=1e-15) and cm.coeffs_linear.b == 0
+    assert methods[signals["w"].conversion].unit == "rpm"
+    assert not mm.params[[p.name for p in mm.params].index("n")].writable  # (structural)
+    assert (signals["fast"].lowerLimit, signals["fast"].upperLimit) == (0.0, 1.0)
+    epk = session.query(model.ModPar).first().epk.identifier
+    assert epk == mm.epk and epk.startswith("blockc live ")
+
+
+def test_the_map_finds_each_item_by_its_address(diagram) -> None:
+    front = listing(diagram)
+    mm = memory_map(front.ir, front.generated, front.sorted().types)
+    for item in (*mm.params, *mm.signals):
+        assert mm.find(item.address) is item
+    assert mm.find(PARAMS_BASE + 4) is None  # (inside a value)
+    assert mm.find(SIGNALS_BASE + 8 * len(mm.signals)) is None
+    assert mm.find(0x0F00_0000) is None
+
+
+def test_a_program_and_the_front_half_give_the_same_a2l(diagram) -> None:
+    program = blockc.compile_file(diagram)
+    front = listing(diagram)
+    assert write_a2l(memory_map(program.ir, program.generated, program.schedule.types)) == \
+        write_a2l(memory_map(front.ir, front.generated, front.sorted().types))
+
+
+def test_a_file_that_cannot_be_written_is_one_message(diagram, tmp_path, capsys) -> None:
+    assert blockc.cli.main.main(["a2l", str(diagram), "-o",
+                                 str(tmp_path / "no" / "such" / "x.a2l")]) == 1
+    said = capsys.readouterr().err
+    assert "cannot write" in said and "Traceback" not in said
+
+
+def test_a_bad_diagram_is_a_located_error(tmp_path, capsys) -> None:
+    path = tmp_path / "bad.blk"
+    path.write_text("diagram bad\n  frame 1 ms\n  y = nope + 1\nend\n")
+    assert blockc.cli.main.main(["a2l", str(path)]) == 1
+    said = capsys.readouterr().err
+    assert f"{path}:3:7" in said and "Traceback" not in said
