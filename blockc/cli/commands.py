@@ -228,6 +228,10 @@ def a2l(args: argparse.Namespace) -> int:
     their addresses in the XCP memory map, docs/xcp.md); no numba compile is needed."""
     from ..xcp import memory_map, write_a2l
 
+    if Path(args.file).suffix.lower() in (".yaml", ".yml"):
+        raise BlockcError(f"{args.file}: blockc a2l describes one diagram (.blk); a scenario's "
+                          "system (plant and controller) is not described yet: give it each "
+                          "diagram")
     front = _listing(args)
     text = write_a2l(memory_map(front.ir, front.generated, front.sorted().types))
     if args.output in (None, "-"):

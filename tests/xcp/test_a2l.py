@@ -131,3 +131,32 @@ def test_a_bad_diagram_is_a_located_error(tmp_path, capsys) -> None:
     assert blockc.cli.main.main(["a2l", str(path)]) == 1
     said = capsys.readouterr().err
     assert f"{path}:3:7" in said and "Traceback" not in said
+
+
+def test_a_scenario_is_refused_with_a_message(tmp_path, capsys) -> None:
+    path = tmp_path / "s.yaml"
+    path.write_text("name: s\nplant: p.blk\ncontroller: c.blk\n")
+    assert blockc.cli.main.main(["a2l", str(path)]) == 1
+    said = capsys.readouterr().err
+    assert "blockc a2l describes one diagram (.blk)" in said and "Traceback" not in said
+
+
+def test_an_fmus_parameters_and_outputs_are_in_the_a2l(tmp_path) -> None:
+    """An FMU's parameters are the diagram's (`g.T`), its outputs signals (`g.y`); the nodes
+    that only order its calls (`g.(inputs)`) are not named signals and are left out."""
+    from tests.fmus.build import build
+
+    lag = build("lag2", tmp_path)
+    path = tmp_path / "d.blk"
+    path.write_text(f'diagram d\n  frame 1 ms\n  g = FMU("{lag}", "model exchange", u = 1)\n'
+                    '  y = g.y\nend\n')
+    front = listing(path)
+    mm = memory_map(front.ir, front.generated, front.sorted().types)
+    assert [p.name for p in mm.params] == ["g.T", "g.y0"]
+    assert {"g.y", "g.e", "y"} <= {s.name for s in mm.signals}
+    assert not any("(" in s.name for s in mm.signals)
+    out = tmp_path / "d.a2l"
+    out.write_text(write_a2l(mm))
+    done = subprocess.run([shutil.which("a2ltool") or "a2ltool", "--check", str(out)],
+                          capture_output=True, text=True, timeout=60)
+    assert "No problems found" in done.stdout, done.stdout + done.stderr
