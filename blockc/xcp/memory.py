@@ -14,15 +14,27 @@ same for every run of one compiled program (docs/xcp.md, "The memory map"):
 
 from __future__ import annotations
 
+import math
+import struct
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from ..build.cache import content_hash
 from ..codegen.module import GeneratedModule
-from ..errors import Span
+from ..errors import BlockcError, Span
 from ..ir import DiagramIR
 from ..units import display_unit, unit_factor
+from .protocol import (
+    ERR_ACCESS_DENIED,
+    ERR_OUT_OF_RANGE,
+    ERR_WRITE_PROTECTED,
+    ID_A2L_FILE,
+    ID_A2L_NAME,
+    XcpRefusal,
+)
 
-__all__ = ["EPK_ADDRESS", "Item", "MemoryMap", "PARAMS_BASE", "SIGNALS_BASE", "memory_map"]
+__all__ = ["EPK_ADDRESS", "Item", "MapMemory", "MemoryMap", "PARAMS_BASE", "SIGNALS_BASE",
+           "memory_map"]
 
 EPK_ADDRESS = 0x0000_0000
 PARAMS_BASE = 0x0001_0000
@@ -80,3 +92,65 @@ def memory_map(ir: DiagramIR, generated: GeneratedModule, types: dict[str, str])
         mm.signals.append(Item(node.name, SIGNALS_BASE + SIZE * i, unit, unit_factor(unit),
                                node.kind, node.span, boolean=types.get(node.name) == "bool"))
     return mm
+
+
+class MapMemory:
+    """A memory map served to an XCP master (protocol.Memory): the EPK; the parameters'
+    values now (`values()`, by name, SI), each write of them handed to `stage` as one request
+    (name -> value: it checks them as `--set` does, raising BlockcError, and applies them at a
+    frame boundary; None: no calibration, every write refused); the signals' latest
+    frame-consistent sample (`signals()`, by name; one missing reads as NaN)."""
+
+    def __init__(self, mm: MemoryMap, a2l: str, values: Callable[[], dict[str, float]],
+                 signals: Callable[[], dict[str, float]],
+                 stage: Callable[[dict[str, float]], None] | None = None):
+        self.map, self.a2l = mm, a2l
+        self.values, self.signals, self.stage = values, signals, stage
+
+    def _region(self, address: int, size: int) -> tuple[bytes, int] | None:
+        """The bytes of the region `address .. address + size` lies in, and its start."""
+        epk = self.map.epk.encode("ascii")
+        regions = ((EPK_ADDRESS, lambda: epk, len(epk)),
+                   (PARAMS_BASE, lambda: self._pack(self.map.params, self.values()),
+                    SIZE * len(self.map.params)),
+                   (SIGNALS_BASE, lambda: self._pack(self.map.signals, self.signals()),
+                    SIZE * len(self.map.signals)))
+        for base, data, length in regions:
+            if base <= address and address + size <= base + length:
+                return data(), base
+        return None
+
+    @staticmethod
+    def _pack(items: list[Item], values: dict[str, float]) -> bytes:
+        return struct.pack(f"<{len(items)}d", *(values.get(i.name, math.nan) for i in items))
+
+    def read(self, address: int, size: int) -> bytes:
+        found = self._region(address, size)
+        if found is None:
+            raise XcpRefusal(ERR_ACCESS_DENIED)
+        data, base = found
+        return data[address - base:address - base + size]
+
+    def write(self, address: int, data: bytes) -> None:
+        if self._region(address, len(data)) is None:
+            raise XcpRefusal(ERR_ACCESS_DENIED)
+        first = self.map.find(address)
+        if self.stage is None or first is None or first not in self.map.params \
+                or len(data) % SIZE:
+            raise XcpRefusal(ERR_WRITE_PROTECTED)  # (a signal, the EPK, part of a value)
+        index = self.map.params.index(first)
+        items = self.map.params[index:index + len(data) // SIZE]
+        if not all(item.writable for item in items):
+            raise XcpRefusal(ERR_WRITE_PROTECTED)
+        values = struct.unpack(f"<{len(items)}d", data)
+        try:
+            self.stage(dict(zip((i.name for i in items), values, strict=True)))
+        except BlockcError:
+            raise XcpRefusal(ERR_OUT_OF_RANGE) from None
+
+    def identification(self, kind: int) -> bytes:
+        if kind == ID_A2L_NAME:
+            return self.map.name.encode("ascii")
+        if kind == ID_A2L_FILE:
+            return self.a2l.encode("ascii")
+        return b""
