@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -17,6 +17,7 @@ from typing import Protocol
 import numpy as np
 
 from .backends.base import Backend
+from .backends.live import Live
 from .backends.sim import SIM
 from .blocks.fmu import WHY_INTEGER
 from .blocks.fmu_exchange import EVENT_ITERATIONS, WHY_FAILED, WHY_ITERATIONS, WHY_TERMINATE
@@ -294,6 +295,37 @@ class Program:
         return {"files": {path: digest for path, digest in self._front.deps}, "params": values,
                 "param_units": {n: u for n, u in self.param_units.items() if u}}
 
+    def _live_boundary(self, live: Live, params: Mapping[str, ParamValue], P: np.ndarray,
+                       h: float) -> Callable:
+        """A live run's work between two calls (backends/live.py): `between(run)` gives the
+        function `_run_in_stretches` calls at each boundary. A write is checked as --set
+        checks it; a structural parameter or an FMU's (set when the FMU is instantiated) is
+        read-only while running."""
+        fixed = self.ir.structural | set(self._fmu_values({}))
+        live.begin(self._provenance(params)["params"], lambda values, merged: (
+            _refuse_fixed(values, fixed), self.check_params(merged)))
+        logged = list(enumerate(self.log_names, start=1))
+        image = [(name, i) for name, (source, i) in self.generated.image.address.items()
+                 if source == 0]
+
+        def between(run: KernelRun) -> Callable[[int, np.ndarray], None]:
+            SIG = run.tail[1]
+
+            def sample() -> tuple[int, dict[str, float]]:
+                values = {name: float(SIG[i]) for name, i in image}
+                values.update({name: float(row[j]) for j, name in logged})
+                return int(round(row[0] / h)), values
+
+            def at(k: int, last: np.ndarray) -> None:
+                nonlocal row
+                row = last
+                if live.boundary(k, h, sample) is not None:
+                    P[:] = self._bind(live.values())
+
+            row = np.zeros(1)
+            return at
+        return between
+
     def check_params(self, params: Mapping[str, ParamValue]) -> None:
         """Raise BlockcError for a parameter the program does not have or a value it rejects."""
         self._bind(params)
@@ -343,7 +375,8 @@ class Program:
             params: Mapping[str, ParamValue] | None = None, decimate: int = 1,
             inputs: Mapping[str, float | bool] | None = None,
             link: Backend | None = None, backend: Backend | None = None,
-            out: str | Path | None = None, chunk_rows: int | None = None) -> Result:
+            out: str | Path | None = None, chunk_rows: int | None = None,
+            live: Live | None = None) -> Result:
         """Run from t = 0 to t = duration (inclusive) at the fixed frame; log every `decimate`
         frames. `inputs` holds the input image for the run (`{"AI3": 2.5}`). `link` (an open
         I/O link of the hardware backend, for a program compiled with `hardware=True`)
@@ -353,7 +386,9 @@ class Program:
         `out` names a log file (.mf4, .csv, .npz) written as a sim run goes, `chunk_rows` rows
         at a time (by default 2 MiB of them): the result then holds only the last of those
         stretches, `result.rows` says how many the file has. Raises SimulationError (with
-        `.result` holding the log so far, and the file written up to there) on a fault."""
+        `.result` holding the log so far, and the file written up to there) on a fault.
+        `live` makes the run watchable and tunable while it goes (backends/live.py: the XCP
+        server's interface to it)."""
         if link is not None and backend is not None:
             raise BlockcError("give run() a link= or a backend=, not both")
         backend = backend or link or SIM
@@ -368,7 +403,11 @@ class Program:
             program = self._recompiled({**self.overrides, **params},
                                        h if h != self.ir.frame else self.options.frame)
             return program.run(duration, frame=frame, params=params, decimate=decimate,
-                               inputs=inputs, backend=backend, out=out, chunk_rows=chunk_rows)
+                               inputs=inputs, backend=backend, out=out, chunk_rows=chunk_rows,
+                               live=live)
+        if live is not None and (self.system is not None or self.hooks is not SIM_HOOKS):
+            raise BlockcError("a live run (XCP) is, for now, a single diagram on the sim "
+                              "backend")
         T = seconds("duration", duration, allow_zero=True)
         if isinstance(decimate, bool) or not isinstance(decimate, int) or \
                 not 1 <= decimate <= MAX_FRAMES:
@@ -385,9 +424,14 @@ class Program:
         # hardware kernel runs in one call: its link paces every frame of it)
         stretch = rows if out is None or self.hooks is not SIM_HOOKS else \
             min(rows, max(1, chunk_rows or _STRETCH_BYTES // (8 * columns)))
-        if stretch == rows:
+        if out is None:
             _check_log_size(rows, columns)
         LOG = np.empty((max(1, stretch), columns), dtype=np.float64)
+        between = None
+        if live is not None:  # (calls of about live.seconds_per_call each: backends/live.py)
+            P = P.copy()  # (written between calls: not the program's own)
+            stretch = min(stretch, max(1, round(live.seconds_per_call / h) // decimate))
+            between = self._live_boundary(live, params, P, h)
         IN, OUT = self.input_image(inputs), np.zeros(self.image_size)
         result = Result(LOG[:0], self.log_labels, h, 0, 0.0, self.ir.name,
                         units=dict(zip(self.log_labels, self.log_units, strict=True)))
@@ -399,7 +443,8 @@ class Program:
             extra = backend.kernel_args(n_frames, h, LOG)
             counters = self._profile_arrays()
             run = self.start_run(P, h, IN, OUT, extra, counters, self._fmu_values(params))
-            call = _run_in_stretches(run, n_frames, decimate, LOG, stretch, log)
+            call = _run_in_stretches(run, n_frames, decimate, LOG, stretch, log,
+                                     between and between(run))
             fmu_messages = _fmu_messages(run)
         except BaseException:
             if log is not None:  # the rows so far are kept, if the file can still be written
@@ -411,6 +456,8 @@ class Program:
         finally:
             if run is not None:
                 run.close()  # (the run's FMU instances freed)
+            if live is not None:
+                live.end()
         done, status, CHK = call.done, call.status, call.CHK
         result.data, result.frames, result.wall_time = LOG[:call.rows], done, call.wall
         result.rows = call.total_rows
@@ -525,6 +572,14 @@ def listing(path: str | Path, params: Mapping[str, ParamValue] | None = None, *,
                          options)
 
 
+def _refuse_fixed(values: Mapping[str, float], fixed: set[str]) -> None:
+    """A live write of a parameter that cannot change while running."""
+    for name in values:
+        if name in fixed:
+            raise BlockcError(f"parameter '{name}' cannot change while the run goes (it "
+                              "shapes the code, or an FMU took it when it was made)")
+
+
 def _fmu_said(messages: list[str], why: int) -> str:
     """What a failed FMU's message says after its name and time: its own log text, and an
     integer input's fault, which is blockc's."""
@@ -557,23 +612,29 @@ class _Ran:
 
 
 def _run_in_stretches(run: KernelRun | SystemRun, n_frames: int, decimate: int,
-                      LOG: np.ndarray, stretch: int, log: LogWriter | None) -> _Ran:
+                      LOG: np.ndarray, stretch: int, log: LogWriter | None,
+                      between: Callable[[int, np.ndarray], None] | None = None) -> _Ran:
     """Run every frame in calls of `stretch` logged rows each (one call if that is the whole
-    log), each call's rows handed to `log` before the next overwrites them."""
+    log): with `log`, each call's rows handed to it before the next overwrites them; without
+    it, LOG holds every row (each call writes after the last). `between(k, row)` is called at
+    each boundary between two calls (before frame k; `row`: the last logged)."""
     k = total = 0
     wall = 0.0
+    keep = log is None
     while True:
         # a whole number of decimation periods a call: each starts on a logged frame
         end = min(n_frames, k + stretch * decimate)
-        call = run.call(k, end, decimate, LOG)
+        call = run.call(k, end, decimate, LOG[total:] if keep else LOG)
         wall += call.wall
         total += call.rows
         if log is not None:
             log.append(LOG[:call.rows])
         k = call.done
         if call.status != COMPLETED or k >= n_frames:
-            return _Ran(k, call.rows, total, call.status, call.CHK, wall)
-        if not np.isnan(LOG[0, 0]):
+            return _Ran(k, total if keep else call.rows, total, call.status, call.CHK, wall)
+        if between is not None and call.rows:
+            between(k, LOG[total - 1] if keep else LOG[call.rows - 1])
+        if not keep and not np.isnan(LOG[0, 0]):
             LOG[:, 0] = np.nan  # (a watched run's progress reads the time column: unwritten)
 
 

@@ -57,6 +57,10 @@ def check(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.xcp and (Path(args.file).suffix.lower() in SCENARIO_SUFFIXES or
+                     args.backend not in (None, "sim")):
+        raise BlockcError("--xcp serves the run of one diagram on the sim backend, for now "
+                          "(docs/xcp.md)")
     if Path(args.file).suffix.lower() in SCENARIO_SUFFIXES:
         from .scenario import run_scenario
 
@@ -73,14 +77,18 @@ def run(args: argparse.Namespace) -> int:
     inputs = pairs(args.input, "--input", "AI3=2.5")
     duration = seconds("duration", args.duration or "10s", allow_zero=True)
     sim = SimBackend(watched=not args.quiet)
+    live, server = _served(args, program)
     shown = RunProgress(program.ir.name, duration, sim.simulated) if not args.quiet else None
     try:
         outcome = run_stoppable(  # (the log file written as the run goes)
             lambda: program.run(duration, frame=args.frame, decimate=args.decimate,
-                                inputs=inputs, backend=sim, out=args.out), sim.stop, shown)
+                                inputs=inputs, backend=sim, out=args.out, live=live),
+            sim.stop, shown)
     finally:
         if shown is not None:
             shown.end()
+        if server is not None:
+            server.close()
     try:
         result = outcome.get()
     except SimulationError as exc:
@@ -221,6 +229,31 @@ def blocks(args: argparse.Namespace) -> int:
 
     sys.stdout.write(blocks_markdown() if args.markdown else blocks_text())
     return 0
+
+
+def _served(args: argparse.Namespace, program):
+    """With --xcp: the run's live interface and the XCP server on it, started (docs/xcp.md)."""
+    if not args.xcp:
+        if args.calibrate:
+            raise BlockcError("--calibrate needs --xcp")
+        return None, None
+    from ..backends.live import Live
+    from ..xcp import memory_map, write_a2l
+    from ..xcp.memory import MapMemory
+    from ..xcp.server import DEFAULT_ADDRESS, XcpServer
+
+    host, _, port = args.xcp.rpartition(":")
+    if not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise BlockcError(f"--xcp takes [HOST:]PORT (a port 0 to 65535), got '{args.xcp}'")
+    live = Live(pace=1.0)
+    mm = memory_map(program.ir, program.generated, program.schedule.types)
+    memory = MapMemory(mm, write_a2l(mm), live.values, live.sample,
+                       live.stage if args.calibrate else None)
+    server = XcpServer(memory, (host or DEFAULT_ADDRESS[0], int(port))).start()
+    if not args.quiet:
+        print(f"XCP on UDP at {server.address[0]}:{server.address[1]}, "
+              f"{'calibration on' if args.calibrate else 'measurement only'} (EPK {mm.epk})")
+    return live, server
 
 
 def a2l(args: argparse.Namespace) -> int:

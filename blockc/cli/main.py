@@ -58,6 +58,10 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", metavar="FILE", help="write the log as .csv, .npz or .mf4 (MDF4); "
                     "a .csv or .mf4 is written as the run goes, in bounded memory")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    sp.add_argument("--xcp", metavar="[HOST:]PORT", help="serve the run to XCP masters on UDP "
+                    "(loopback unless HOST says otherwise), in real time (docs/xcp.md)")
+    sp.add_argument("--calibrate", action="store_true", help="with --xcp: let masters write "
+                    "parameters (read-only measurement otherwise)")
     sp.add_argument("--fast-math", action="store_true",
                     help="compile the kernel with looser floating-point rules (reassociation, "
                          "contraction, fast library functions): faster, not bit for bit the "

@@ -19,6 +19,7 @@ import sys
 import zlib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import blockc
@@ -183,3 +184,82 @@ def test_a_port_in_use_is_one_message(program) -> None:
     with XcpServer(served.memory, ("127.0.0.1", 0)) as server, \
             pytest.raises(BlockcError, match="XCP server: cannot bind 127.0.0.1:"):
         XcpServer(served.memory, server.address)
+
+
+LIVE = """\
+diagram live
+  frame 1 ms
+  param sp = 1.0
+  param tau = 20 ms
+  r = sp * STEP(at = 0 s, to = 1)
+  y = LAG(r, tau)
+  log r, y
+end
+"""
+
+
+def test_pyxcp_tunes_a_running_program_at_a_frame_boundary(tmp_path) -> None:
+    """A real run in real time (backends/live.py) behind the server, pyxcp attached: the
+    written set point holds from the frame the run applied it at, the frames before are the
+    run without the write, and the refused write changed nothing."""
+    import threading
+
+    from blockc.backends.live import Live
+
+    path = tmp_path / "live.blk"
+    path.write_text(LIVE)
+    program = blockc.compile_file(path)
+    plain = program.run(4.0)
+    live = Live(pace=1.0)
+    mm = memory_map(program.ir, program.generated, program.schedule.types)
+    memory = MapMemory(mm, write_a2l(mm), live.values, live.sample, live.stage)
+    ran: dict = {}
+    with XcpServer(memory, ("127.0.0.1", 0)) as server:
+        conf = tmp_path / "conf.toml"
+        conf.write_text(f'TRANSPORT = "ETH"\nHOST = "127.0.0.1"\nPORT = {server.address[1]}\n'
+                        'PROTOCOL = "UDP"\nIPV6 = false\nCREATE_DAQ_TIMESTAMPS = false\n')
+        runner = threading.Thread(target=lambda: ran.update(r=program.run(4.0, live=live)))
+        runner.start()
+        done = subprocess.run([sys.executable, str(Path(__file__).with_name(
+            "xcp_live_master.py")), "-c", str(conf)], capture_output=True, text=True,
+            timeout=120, cwd=tmp_path)
+        runner.join()
+    assert done.returncode == 0, done.stderr[-3000:]
+    said = json.loads(done.stdout.strip().splitlines()[-1])
+    assert said["sp"] == 1.0 and said["sp_after"] == 3.0
+    assert "ERR_OUT_OF_RANGE" in said["bad"]
+    r = ran["r"]
+    assert len(live.applied) == 1
+    k, values = live.applied[0]
+    assert values == {"sp": 3.0} and 0 < k < len(r) - 1
+    assert (r["r"][:k] == 1.0).all() and (r["r"][k:] == 3.0).all()
+    assert np.array_equal(r.data[:k], plain.data[:k])  # (before the write: the plain run)
+    assert r["y"][-1] > 2.9
+
+
+@pytest.mark.parametrize(("extra", "words"), [
+    (["--calibrate"], "--calibrate needs --xcp"),
+    (["--xcp", "localhost:port"], "--xcp takes [HOST:]PORT (a port 0 to 65535), got "
+                                  "'localhost:port'"),
+    (["--xcp", "70000"], "--xcp takes [HOST:]PORT"),
+])
+def test_bad_xcp_options_are_one_message(tmp_path, capsys, extra, words) -> None:
+    import blockc.cli.main
+
+    path = tmp_path / "live.blk"
+    path.write_text(LIVE)
+    assert blockc.cli.main.main(["run", str(path), "--duration", "0.01s", *extra]) == 1
+    said = capsys.readouterr().err
+    assert words in said and "Traceback" not in said
+
+
+def test_blockc_run_serves_its_run_with_xcp(tmp_path, capsys) -> None:
+    import blockc.cli.main
+
+    path = tmp_path / "live.blk"
+    path.write_text(LIVE)
+    assert blockc.cli.main.main(["run", str(path), "--duration", "0.2s", "--xcp",
+                                 "127.0.0.1:0", "--calibrate"]) == 0
+    said = capsys.readouterr().out
+    assert "XCP on UDP at 127.0.0.1:" in said and "calibration on" in said
+    assert "201 frames" in said
