@@ -22,6 +22,8 @@ import threading
 import time
 from collections.abc import Callable, Mapping
 
+from ..errors import BlockcError
+
 __all__ = ["Live"]
 
 
@@ -44,9 +46,9 @@ class Live:
         """Stage a write of parameters, applied together at the next frame boundary; a
         BlockcError (the value refused, the parameter unknown) stages nothing."""
         with self._lock:
-            merged = {**self._values, **self._pending, **values}
-            if self._check is not None:
-                self._check(values, merged)
+            if not self.running or self._check is None:
+                raise BlockcError("the run has not started, or has ended: nothing to write to")
+            self._check(values, {**self._values, **self._pending, **values})
             self._pending.update(values)
 
     def values(self) -> dict[str, float]:

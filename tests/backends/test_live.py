@@ -1,0 +1,92 @@
+"""A live run (blockc/backends/live.py) without a server: writes staged from another thread
+are checked when they arrive and applied together at a frame boundary; the sample is of one
+frame; a run in stretches is the plain run bit for bit until a write; a live system or
+hardware run is refused."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import blockc
+from blockc.backends.live import Live
+
+DIAGRAM = """\
+diagram live
+  frame 1 ms
+  param sp = 1.0
+  param tau = 20 ms
+  param n = 2
+  r = sp * STEP(at = 0 s, to = 1)
+  y = LAG(r, tau)
+  d = DELAY(y, n = n)
+  log r, y
+end
+"""
+
+
+@pytest.fixture(scope="module")
+def program(tmp_path_factory) -> blockc.Program:
+    path = tmp_path_factory.mktemp("live") / "live.blk"
+    path.write_text(DIAGRAM)
+    return blockc.compile_file(path)
+
+
+def test_a_live_run_without_writes_is_the_plain_run(program) -> None:
+    live = Live()
+    r = program.run(2.0, live=live)
+    assert np.array_equal(r.data, program.run(2.0).data)
+    sample = live.sample()  # (the last boundary's, before frame 2000)
+    assert live.frame == 1999 and sample["r"] == 1.0 and sample["y"] == r["y"][1999]
+    assert sample["d"] == r["y"][1997]  # (an unlogged signal, from the signal image)
+
+
+def test_writes_are_checked_on_arrival_and_applied_together(program) -> None:
+    live = Live(seconds_per_call=0.05, pace=4.0)  # (0.75 s: the master has time to write)
+    with pytest.raises(blockc.BlockcError, match="has not started"):
+        live.stage({"sp": 2.0})
+    outcome: dict = {}
+
+    def master() -> None:
+        while live.frame < 500:
+            time.sleep(0.001)
+        for bad in ({"tau": -1.0}, {"n": 3.0}, {"nope": 1.0}):
+            try:
+                live.stage(bad)
+            except blockc.BlockcError as exc:
+                outcome.setdefault("refused", []).append(exc.message)
+        live.stage({"sp": 2.0, "tau": 0.05})  # (one request, two values)
+
+    thread = threading.Thread(target=master)
+    thread.start()
+    r = program.run(3.0, live=live, params={"sp": 1.0})
+    thread.join()
+    assert len(outcome["refused"]) == 3
+    assert "'tau' must be positive" in outcome["refused"][0]
+    assert "cannot change while the run goes" in outcome["refused"][1]
+    assert "nope" in outcome["refused"][2]
+    [(k, values)] = live.applied
+    assert values == {"sp": 2.0, "tau": 0.05} and k % 50 == 0  # (a boundary)
+    assert (r["r"][:k] == 1.0).all() and (r["r"][k:] == 2.0).all()
+    assert live.values()["tau"] == 0.05 and not live.running
+    with pytest.raises(blockc.BlockcError, match="has ended"):
+        live.stage({"sp": 3.0})
+
+
+def test_a_paced_run_keeps_to_the_wall_clock(program) -> None:
+    start = time.perf_counter()
+    program.run(0.5, live=Live(pace=1.0))
+    assert time.perf_counter() - start >= 0.49  # (its last boundary at 0.49 s simulated)
+
+
+def test_a_live_system_is_refused(tmp_path) -> None:
+    plant = tmp_path / "p.blk"
+    plant.write_text("diagram p\n  frame 1 ms\n  x = ADC(ch = 0, bits = 0)\nend\n")
+    ctl = tmp_path / "c.blk"
+    ctl.write_text("diagram c\n  frame 1 ms\n  u = DAC(1, ch = 0, bits = 0)\nend\n")
+    system = blockc.compile_system(plant, ctl)
+    with pytest.raises(blockc.BlockcError, match="a live run .XCP. is, for now, a single"):
+        system.run(0.1, live=Live())
