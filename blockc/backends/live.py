@@ -37,7 +37,8 @@ class Live:
         self._lock = threading.Lock()
         self._pending: dict[str, float] = {}
         self._values: dict[str, float] = {}
-        self._sample: dict[str, float] = {}
+        self._sample: dict[str, float] | None = {}  # (None: made from `_read` when asked)
+        self._read: Callable[[], dict[str, float]] = dict
         self._check: Callable[[Mapping[str, float], Mapping[str, float]], object] | None = None
         self._started = 0.0
 
@@ -57,8 +58,11 @@ class Live:
             return dict(self._values)
 
     def sample(self) -> dict[str, float]:
-        """The signals at the latest sampled frame (`frame`), by name."""
+        """The signals at the latest sampled frame (`frame`), by name (made once per
+        boundary, when first asked: a boundary only copies the arrays)."""
         with self._lock:
+            if self._sample is None:
+                self._sample = self._read()
             return dict(self._sample)
 
     # ---- what the run calls
@@ -71,13 +75,15 @@ class Live:
             self._pending, self.applied, self.frame = {}, [], -1
             self.running, self._started = True, time.perf_counter()
 
-    def boundary(self, k: int, h: float, sample: Callable[[], tuple[int, dict[str, float]]]
+    def boundary(self, k: int, h: float,
+                 sample: Callable[[], tuple[int, Callable[[], dict[str, float]]]]
                  ) -> dict[str, float] | None:
-        """At the boundary before frame k: the sample published, the staged writes taken
+        """At the boundary before frame k: the sample published (`sample()`: its frame, and
+        what makes its values from copies of the run's arrays), the staged writes taken
         (returned for the run to apply; None: none), the wall clock waited for."""
-        frame, values = sample()
+        frame, read = sample()
         with self._lock:
-            self._sample, self.frame = values, frame
+            self._sample, self._read, self.frame = None, read, frame
             pending, self._pending = self._pending, {}
             if pending:
                 self._values.update(pending)
