@@ -175,7 +175,8 @@ class Program:
 
     def start_run(self, P: np.ndarray, h: float, IN: np.ndarray, OUT: np.ndarray,
                   extra: tuple = (), counters: tuple = (),
-                  fmu_values: Mapping[str, float] | None = None) -> KernelRun | SystemRun:
+                  fmu_values: Mapping[str, float] | None = None,
+                  LI: np.ndarray | None = None) -> KernelRun | SystemRun:
         """A run of the kernel, which `call(k0, n_frames, decimate, LOG)` runs frames of (one
         call, or several that resume each other), then `close()`. The arguments every backend
         gives it are made here (KERNEL_ARGS), a backend's own are `extra`; the run's FMU
@@ -183,8 +184,8 @@ class Program:
         if self.system is not None:  # (the sim backend's only argument: its stop flag)
             return self.system.start(P, h, self._LI, IN, OUT, *extra, fmu_values=fmu_values)
         assert isinstance(self.generated, GeneratedModule)
-        return KernelRun(self.kernel, self.generated, P, h, self._LI, IN, OUT, extra, counters,
-                         fmu_values)
+        return KernelRun(self.kernel, self.generated, P, h, self._LI if LI is None else LI, IN,
+                         OUT, extra, counters, fmu_values)
 
     def _profile_arrays(self) -> tuple[np.ndarray, ...]:
         """A profiled kernel's counters (cycles and marks per section), zeroed; else none."""
@@ -295,8 +296,15 @@ class Program:
         return {"files": {path: digest for path, digest in self._front.deps}, "params": values,
                 "param_units": {n: u for n, u in self.param_units.items() if u}}
 
+    def _watched(self) -> list[str]:
+        """The named signals a live run's sample can read only from the log: those outside
+        the signal image's own array (a for loop's instances') that the log does not show."""
+        shown = set(self.log_names)
+        return [n.name for n in self.ir.nodes if not n.anonymous and n.name not in shown
+                and self.generated.image.address.get(n.name, (0, 0))[0] != 0]
+
     def _live_boundary(self, live: Live, params: Mapping[str, ParamValue], P: np.ndarray,
-                       h: float) -> Callable:
+                       h: float, watched: list[str]) -> Callable:
         """A live run's work between two calls (backends/live.py): `between(run)` gives the
         function `_run_in_stretches` calls at each boundary. A write is checked as --set
         checks it; a structural parameter or an FMU's (set when the FMU is instantiated) is
@@ -304,7 +312,7 @@ class Program:
         fixed = self.ir.structural | set(self._fmu_values({}))
         live.begin(self._provenance(params)["params"], lambda values, merged: (
             _refuse_fixed(values, fixed), self.check_params(merged)))
-        logged = list(enumerate(self.log_names, start=1))
+        logged = list(enumerate([*self.log_names, *watched], start=1))
         image = [(name, i) for name, (source, i) in self.generated.image.address.items()
                  if source == 0]
 
@@ -423,7 +431,11 @@ class Program:
         n_frames = int(round(T / h)) + 1
         P = self._bind(params) if params else self._P
         rows = (n_frames + decimate - 1) // decimate
-        columns = len(self.log_names) + 1
+        # a live run also logs, in columns after the result's, the named signals only the log
+        # can read (a for loop's instances' that the log does not show): their sample
+        watched = self._watched() if live is not None else []
+        width = len(self.log_names) + 1  # (the result's columns)
+        columns = width + len(watched)
         # a log file of a sim run is written as the run goes, a stretch of rows at a time (a
         # hardware kernel runs in one call: its link paces every frame of it)
         stretch = rows if out is None or self.hooks is not SIM_HOOKS else \
@@ -435,9 +447,9 @@ class Program:
         if live is not None:  # (calls of about live.seconds_per_call each: backends/live.py)
             P = P.copy()  # (written between calls: not the program's own)
             stretch = min(stretch, max(1, round(live.seconds_per_call / h) // decimate))
-            between = self._live_boundary(live, params, P, h)
+            between = self._live_boundary(live, params, P, h, watched)
         IN, OUT = self.input_image(inputs), np.zeros(self.image_size)
-        result = Result(LOG[:0], self.log_labels, h, 0, 0.0, self.ir.name,
+        result = Result(LOG[:0, :width], self.log_labels, h, 0, 0.0, self.ir.name,
                         units=dict(zip(self.log_labels, self.log_units, strict=True)))
         result.sources = self._sources()
         result.provenance_of = lambda: self._provenance(params)
@@ -446,9 +458,11 @@ class Program:
         try:
             extra = backend.kernel_args(n_frames, h, LOG)
             counters = self._profile_arrays()
-            run = self.start_run(P, h, IN, OUT, extra, counters, self._fmu_values(params))
+            run = self.start_run(P, h, IN, OUT, extra, counters, self._fmu_values(params),
+                                 np.concatenate([self._LI, log_addresses(
+                                     self.generated.image, watched)]) if watched else None)
             call = _run_in_stretches(run, n_frames, decimate, LOG, stretch, log,
-                                     between and between(run))
+                                     between and between(run), width)
             fmu_messages = _fmu_messages(run)
         except BaseException:
             if log is not None:  # the rows so far are kept, if the file can still be written
@@ -463,7 +477,9 @@ class Program:
             if live is not None:
                 live.end()
         done, status, CHK = call.done, call.status, call.CHK
-        result.data, result.frames, result.wall_time = LOG[:call.rows], done, call.wall
+        result.data, result.frames, result.wall_time = (
+            np.ascontiguousarray(LOG[:call.rows, :width]) if watched else LOG[:call.rows], done,
+            call.wall)
         result.rows = call.total_rows
         result.outputs = self._output_channels(OUT)
         result.profile = counters  # (cycles, marks) per section of a profiled kernel, else ()
@@ -617,11 +633,13 @@ class _Ran:
 
 def _run_in_stretches(run: KernelRun | SystemRun, n_frames: int, decimate: int,
                       LOG: np.ndarray, stretch: int, log: LogWriter | None,
-                      between: Callable[[int, np.ndarray], None] | None = None) -> _Ran:
+                      between: Callable[[int, np.ndarray], None] | None = None,
+                      width: int | None = None) -> _Ran:
     """Run every frame in calls of `stretch` logged rows each (one call if that is the whole
     log): with `log`, each call's rows handed to it before the next overwrites them; without
     it, LOG holds every row (each call writes after the last). `between(k, row)` is called at
-    each boundary between two calls (before frame k; `row`: the last logged)."""
+    each boundary between two calls (before frame k; `row`: the last logged). `log` gets the
+    first `width` columns (a live run's watched ones are its sample's only)."""
     k = total = 0
     wall = 0.0
     keep = log is None
@@ -632,7 +650,7 @@ def _run_in_stretches(run: KernelRun | SystemRun, n_frames: int, decimate: int,
         wall += call.wall
         total += call.rows
         if log is not None:
-            log.append(LOG[:call.rows])
+            log.append(LOG[:call.rows, :width])
         k = call.done
         if call.status != COMPLETED or k >= n_frames:
             return _Ran(k, total if keep else call.rows, total, call.status, call.CHK, wall)

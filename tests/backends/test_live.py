@@ -90,3 +90,24 @@ def test_a_live_system_is_refused(tmp_path) -> None:
     system = blockc.compile_system(plant, ctl)
     with pytest.raises(blockc.BlockcError, match="a live run .XCP. is, for now, a single"):
         system.run(0.1, live=Live())
+
+
+def test_the_sample_holds_a_for_loops_instances_the_log_does_not_show(tmp_path) -> None:
+    """A looped subsystem's signals live in the kernel's arrays, which only the log reads: a
+    live run logs them in columns of its own, for the sample, and the result shows only the
+    log's."""
+    path = tmp_path / "loop.blk"
+    path.write_text("subsystem lagged\n  input u\n  output y\n  y = LAG(u, 20 ms)\nend\n\n"
+                    "diagram loop\n  frame 1 ms\n  for k in 0..3\n"
+                    "    s[k] = lagged(u = k + 1)\n  end\n  total = sum(s[*].y)\n  log total\n"
+                    "end\n")
+    program = blockc.compile_file(path)
+    live = Live()
+    r = program.run(0.5, live=live)
+    assert r.names == ["total"] and r.data.shape == (501, 2)
+    assert np.array_equal(r.data, program.run(0.5).data)
+    every = blockc.compile_file(path, log=["total", "s[*].y"]).run(0.5)
+    sample = live.sample()
+    assert live.frame == 499
+    for k in range(4):
+        assert sample[f"s[{k}].y"] == every[f"s[{k}].y"][499], k
