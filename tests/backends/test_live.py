@@ -111,3 +111,8 @@ def test_the_sample_holds_a_for_loops_instances_the_log_does_not_show(tmp_path) 
     assert live.frame == 499
     for k in range(4):
         assert sample[f"s[{k}].y"] == every[f"s[{k}].y"][499], k
+    written = program.run(0.5, live=Live(), out=tmp_path / "loop.npz", chunk_rows=37)
+    assert written.rows == 501
+    with np.load(tmp_path / "loop.npz") as z:  # (the file has the log's columns only)
+        assert {k for k in z.keys() if not k.startswith("meta")} == {"t", "total"}
+        np.testing.assert_array_equal(z["total"], r["total"])
