@@ -114,5 +114,5 @@ def test_the_sample_holds_a_for_loops_instances_the_log_does_not_show(tmp_path) 
     written = program.run(0.5, live=Live(), out=tmp_path / "loop.npz", chunk_rows=37)
     assert written.rows == 501
     with np.load(tmp_path / "loop.npz") as z:  # (the file has the log's columns only)
-        assert {k for k in z.keys() if not k.startswith("meta")} == {"t", "total"}
+        assert {k for k in z.files if not k.startswith("meta")} == {"t", "total"}
         np.testing.assert_array_equal(z["total"], r["total"])
