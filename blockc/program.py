@@ -319,22 +319,15 @@ class Program:
         def between(run: KernelRun) -> Callable[[int, np.ndarray], None]:
             SIG = run.tail[1]
 
-            def sample() -> tuple[int, Callable[[], dict[str, float]]]:
-                sig, last = SIG.copy(), row.copy()  # (the values made only when read)
+            def at(k: int, last: np.ndarray) -> None:
+                sig, row = SIG.copy(), last.copy()  # (the values made only when read)
 
                 def read() -> dict[str, float]:
                     values = {name: float(sig[i]) for name, i in image}
-                    values.update({name: float(last[j]) for j, name in logged})
+                    values.update({name: float(row[j]) for j, name in logged})
                     return values
-                return int(round(last[0] / h)), read
-
-            def at(k: int, last: np.ndarray) -> None:
-                nonlocal row
-                row = last
-                if live.boundary(k, h, sample) is not None:
+                if live.boundary(k, h, int(round(row[0] / h)), read) is not None:
                     P[:] = self._bind(live.values())
-
-            row = np.zeros(1)
             return at
         return between
 

@@ -75,13 +75,11 @@ class Live:
             self._pending, self.applied, self.frame = {}, [], -1
             self.running, self._started = True, time.perf_counter()
 
-    def boundary(self, k: int, h: float,
-                 sample: Callable[[], tuple[int, Callable[[], dict[str, float]]]]
+    def boundary(self, k: int, h: float, frame: int, read: Callable[[], dict[str, float]]
                  ) -> dict[str, float] | None:
-        """At the boundary before frame k: the sample published (`sample()`: its frame, and
-        what makes its values from copies of the run's arrays), the staged writes taken
-        (returned for the run to apply; None: none), the wall clock waited for."""
-        frame, read = sample()
+        """At the boundary before frame k: the sample of `frame` published (`read()` makes its
+        values, from copies of the run's arrays, when a master first asks), the staged writes
+        taken (returned for the run to apply; None: none), the wall clock waited for."""
         with self._lock:
             self._sample, self._read, self.frame = None, read, frame
             pending, self._pending = self._pending, {}

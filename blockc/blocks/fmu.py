@@ -72,7 +72,7 @@ def transfer(node: Node, status: str, direction: str, indices: Iterable[int],
             else:
                 runs.append([j])
             continue
-        address = f"FMV.ctypes.data + {8 * at}"
+        address = slot_address(at)
         lines.append(f"if {status} == 0:")
         if value_of is not None and kind == "integer":
             value = f"{status}_v{j}"
@@ -83,7 +83,7 @@ def transfer(node: Node, status: str, direction: str, indices: Iterable[int],
                       "    else:",
                       f"        {status} = -{WHY_INTEGER}"]
         elif value_of is not None:
-            store = "store_byte_" if v3 else "store_int32_"
+            store = c_access(node, kind)[1]
             lines += [f"    {store}({address}, 1 if {value_of(names[j])} else 0)",
                       *one(kind, at, 1)]
         else:
@@ -94,15 +94,23 @@ def transfer(node: Node, status: str, direction: str, indices: Iterable[int],
     return lines
 
 
+def c_access(node: Node, kind: str) -> tuple[str, str]:
+    """The runtime helpers that read and write a non-real slot of FMV as its C type: a C int
+    (an integer, an FMI 2.0 boolean) or one byte (an FMI 3.0 boolean)."""
+    byte = kind == "boolean" and node.statics["fmi_version"] == "3.0"
+    return ("byte_at_", "store_byte_") if byte else ("int32_at_", "store_int32_")
+
+
+def slot_address(at: int) -> str:
+    return f"FMV.ctypes.data + {8 * at}"
+
+
 def output_value(node: Node, at: int, kind: str) -> str:
     """An output's value from its slot of FMV, as the diagram sees it."""
-    address = f"FMV.ctypes.data + {8 * at}"
-    if kind == "integer":
-        return f"float(int32_at_({address}))"
-    if kind == "boolean":
-        v3 = node.statics["fmi_version"] == "3.0"
-        return f"{'byte_at_' if v3 else 'int32_at_'}({address}) != 0"
-    return f"FMV[{at}]"
+    if kind == "real":
+        return f"FMV[{at}]"
+    read = f"{c_access(node, kind)[0]}({slot_address(at)})"
+    return f"float({read})" if kind == "integer" else f"{read} != 0"
 
 
 class FmuStep(Block):

@@ -27,7 +27,7 @@ from dataclasses import replace
 from ..ir import Node
 from ..ir.dims import UNKNOWN, D, DimQuery
 from .base import ArgSpec, Block, EmitContext, StateSpec, port
-from .fmu import WHY_INTEGER, FmuOutput, input_ports, transfer
+from .fmu import WHY_INTEGER, FmuOutput, c_access, input_ports, slot_address, transfer
 
 __all__ = ["AFTER_STATES", "DERIVATIVES", "EVENT_ITERATIONS", "FAILED", "WHY_FAILED",
            "WHY_ITERATIONS", "WHY_TERMINATE", "FMU_ME", "FMU_ME_IN", "FMU_ME_OUT", "FmuExchange",
@@ -187,9 +187,8 @@ def _differs(node: Node, j: int) -> str:
     kind = node.statics["fmu_in_kinds"][j]
     if kind == "real":
         return f"FMV[{now}] != FMV[{then}]"
-    read = "byte_at_" if kind == "boolean" and node.statics["fmi_version"] == "3.0" else \
-        "int32_at_"
-    return f"{read}(FMV.ctypes.data + {8 * now}) != {read}(FMV.ctypes.data + {8 * then})"
+    read = c_access(node, kind)[0]
+    return f"{read}({slot_address(now)}) != {read}({slot_address(then)})"
 
 
 def _copy(node: Node, j: int) -> str:
@@ -197,9 +196,8 @@ def _copy(node: Node, j: int) -> str:
     kind = node.statics["fmu_in_kinds"][j]
     if kind == "real":
         return f"FMV[{then}] = FMV[{now}]"
-    byte = kind == "boolean" and node.statics["fmi_version"] == "3.0"
-    read, store = ("byte_at_", "store_byte_") if byte else ("int32_at_", "store_int32_")
-    return f"{store}(FMV.ctypes.data + {8 * then}, {read}(FMV.ctypes.data + {8 * now}))"
+    read, store = c_access(node, kind)
+    return f"{store}({slot_address(then)}, {read}({slot_address(now)}))"
 
 
 class FmuExchangeOutput(FmuOutput):

@@ -35,23 +35,24 @@ ADDRESSES = ("instance", "set reals", "get reals", "do step", "set time",
              "get continuous states", "completed integrator step", "enter event mode",
              "update discrete states", "enter continuous time mode", "set integers",
              "get integers", "set booleans", "get booleans")
-FUNCTIONS = {("2.0", CO_SIMULATION): ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep"),
-             ("3.0", CO_SIMULATION): ("fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep"),
-             ("2.0", MODEL_EXCHANGE): (
-                 "fmi2SetReal", "fmi2GetReal", None, "fmi2SetTime", "fmi2SetContinuousStates",
-                 "fmi2GetDerivatives", "fmi2GetEventIndicators", "fmi2GetContinuousStates",
-                 "fmi2CompletedIntegratorStep", "fmi2EnterEventMode", "fmi2NewDiscreteStates",
-                 "fmi2EnterContinuousTimeMode"),
-             ("3.0", MODEL_EXCHANGE): (
-                 "fmi3SetFloat64", "fmi3GetFloat64", None, "fmi3SetTime",
-                 "fmi3SetContinuousStates", "fmi3GetContinuousStateDerivatives",
-                 "fmi3GetEventIndicators", "fmi3GetContinuousStates",
-                 "fmi3CompletedIntegratorStep", "fmi3EnterEventMode",
-                 "fmi3UpdateDiscreteStates", "fmi3EnterContinuousTimeMode")}
-# the set and get functions of integer and boolean variables, after each row of FUNCTIONS
-VALUE_FUNCTIONS = {"2.0": ("fmi2SetInteger", "fmi2GetInteger", "fmi2SetBoolean",
-                           "fmi2GetBoolean"),
-                   "3.0": ("fmi3SetInt32", "fmi3GetInt32", "fmi3SetBoolean", "fmi3GetBoolean")}
+# the C function at each address, by FMI version ((2.0's, 3.0's) names after fmi2 / fmi3):
+# those of both interfaces, then each interface's own
+_BOTH = {"set reals": ("SetReal", "SetFloat64"), "get reals": ("GetReal", "GetFloat64"),
+         "set integers": ("SetInteger", "SetInt32"), "get integers": ("GetInteger", "GetInt32"),
+         "set booleans": ("SetBoolean", "SetBoolean"),
+         "get booleans": ("GetBoolean", "GetBoolean")}
+FUNCTIONS = {
+    CO_SIMULATION: {**_BOTH, "do step": ("DoStep", "DoStep")},
+    MODEL_EXCHANGE: {
+        **_BOTH, "set time": ("SetTime", "SetTime"),
+        "set continuous states": ("SetContinuousStates", "SetContinuousStates"),
+        "get derivatives": ("GetDerivatives", "GetContinuousStateDerivatives"),
+        "get event indicators": ("GetEventIndicators", "GetEventIndicators"),
+        "get continuous states": ("GetContinuousStates", "GetContinuousStates"),
+        "completed integrator step": ("CompletedIntegratorStep", "CompletedIntegratorStep"),
+        "enter event mode": ("EnterEventMode", "EnterEventMode"),
+        "update discrete states": ("NewDiscreteStates", "UpdateDiscreteStates"),
+        "enter continuous time mode": ("EnterContinuousTimeMode", "EnterContinuousTimeMode")}}
 # fmpy's methods that set and get a kind of variable (fmi/description.KINDS), by FMI version
 _SETTERS = {"2.0": {"real": "setReal", "integer": "setInteger", "boolean": "setBoolean"},
             "3.0": {"real": "setFloat64", "integer": "setInt32", "boolean": "setBoolean"}}
@@ -99,14 +100,10 @@ class FmuInstance:
             self.free()
             raise
         self.addresses[0] = ctypes.cast(slave.component, ctypes.c_void_p).value or 0
-        functions = (*FUNCTIONS[model.fmi_version, model.interface],
-                     *[None] * (ADDRESSES.index("set integers") - 1 -
-                                len(FUNCTIONS[model.fmi_version, model.interface])),
-                     *VALUE_FUNCTIONS[model.fmi_version])
-        for j, function in enumerate(functions, start=1):
-            if function is not None:
-                self.addresses[j] = ctypes.cast(getattr(slave.dll, function),
-                                                ctypes.c_void_p).value
+        for address, names in FUNCTIONS[model.interface].items():
+            function = f"fmi{model.fmi_version[0]}{names[v3]}"
+            self.addresses[ADDRESSES.index(address)] = ctypes.cast(
+                getattr(slave.dll, function), ctypes.c_void_p).value
 
     def _set(self, variable: str, value: float) -> None:
         """A parameter's (or start) value, by its kind: an integer's must be whole, a

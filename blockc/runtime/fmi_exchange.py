@@ -214,6 +214,22 @@ def fmi_states_(FMA: np.ndarray, row: int, FMV: np.ndarray, x: int, nx: int, t: 
 
 
 @jit
+def _indicators(A: np.ndarray, FMV: np.ndarray, z: int, nz: int) -> int:
+    """The event indicators now into FMV[z:z+nz], then kept as the previous frame time's
+    (FMV[z+nz:z+2*nz]): how many changed sign since then, or -1 if the call failed."""
+    if nz == 0:
+        return 0
+    if fmi_array_(A[_INDICATORS], A[_C], FMV.ctypes.data + 8 * z, nz) != 0:
+        return -1
+    crossed = 0
+    for i in range(nz):
+        if (FMV[z + i] > 0.0) != (FMV[z + nz + i] > 0.0):
+            crossed += 1
+        FMV[z + nz + i] = FMV[z + i]
+    return crossed
+
+
+@jit
 def fmi_detect_(FMA: np.ndarray, row: int, FMV: np.ndarray, x: int, nx: int, z: int,
                 nz: int, info: int, t: float, k: int, v3: bool) -> int:
     """The FMU of FMA's `row` at frame time t (frame k): its time and its states (FMV[x:x+nx],
@@ -237,14 +253,10 @@ def fmi_detect_(FMA: np.ndarray, row: int, FMV: np.ndarray, x: int, nx: int, z: 
     if _flag(at, 1, v3):
         return WHY_TERMINATE
     event = _flag(at, 0, v3) or t >= FMV[info + 4]  # (asked for, or a time event due)
-    if nz > 0:
-        if fmi_array_(A[_INDICATORS], c, data + 8 * z, nz) != 0:
-            return WHY_FAILED
-        for i in range(nz):  # a sign changed since the previous frame time
-            if (FMV[z + i] > 0.0) != (FMV[z + nz + i] > 0.0):
-                event = True
-            FMV[z + nz + i] = FMV[z + i]
-    return -1 if event else 0
+    crossed = _indicators(A, FMV, z, nz)
+    if crossed < 0:
+        return WHY_FAILED
+    return -1 if event or crossed else 0
 
 
 @jit
@@ -258,14 +270,7 @@ def fmi_event_(FMA: np.ndarray, row: int, FMV: np.ndarray, x: int, nx: int, z: i
     if why != 0:
         return why
     A = FMA[row]
-    c = A[_C]
-    data = FMV.ctypes.data
     if FMV[info + 5] != 0.0 and nx > 0 and \
-            fmi_array_(A[_GET_STATES], c, data + 8 * x, nx) != 0:
+            fmi_array_(A[_GET_STATES], A[_C], FMV.ctypes.data + 8 * x, nx) != 0:
         return WHY_FAILED
-    if nz > 0:
-        if fmi_array_(A[_INDICATORS], c, data + 8 * z, nz) != 0:
-            return WHY_FAILED
-        for i in range(nz):
-            FMV[z + nz + i] = FMV[z + i]
-    return 0
+    return WHY_FAILED if _indicators(A, FMV, z, nz) < 0 else 0
