@@ -11,6 +11,7 @@ import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Protocol
 
@@ -18,6 +19,7 @@ import numpy as np
 
 from .backends.base import Backend
 from .backends.live import Live
+from .backends.samples import SampleRing
 from .backends.sim import SIM
 from .blocks.fmu import WHY_INTEGER
 from .blocks.fmu_exchange import EVENT_ITERATIONS, WHY_FAILED, WHY_ITERATIONS, WHY_TERMINATE
@@ -36,8 +38,9 @@ from .build.parts import SystemKernel, SystemRun
 from .build.sources import Source, SystemSource
 from .codegen.hooks import COMPLETED, SIM_HOOKS, KernelHooks
 from .codegen.image import log_addresses
-from .codegen.module import GeneratedModule
+from .codegen.module import GeneratedModule, fixed_while_running
 from .codegen.part import SystemModule
+from .codegen.sampling import SampleEvent
 from .elab.consteval import ParamEvaluator
 from .errors import BlockcError, SimulationError, clip, unknown_parameter
 from .ir import CHECK_FINITE, DiagramIR, Schedule
@@ -176,16 +179,19 @@ class Program:
     def start_run(self, P: np.ndarray, h: float, IN: np.ndarray, OUT: np.ndarray,
                   extra: tuple = (), counters: tuple = (),
                   fmu_values: Mapping[str, float] | None = None,
-                  LI: np.ndarray | None = None) -> KernelRun | SystemRun:
+                  LI: np.ndarray | None = None,
+                  samples: SampleRing | None = None) -> KernelRun | SystemRun:
         """A run of the kernel, which `call(k0, n_frames, decimate, LOG)` runs frames of (one
         call, or several that resume each other), then `close()`. The arguments every backend
         gives it are made here (KERNEL_ARGS), a backend's own are `extra`; the run's FMU
-        instances are made with their parameters' `fmu_values`."""
+        instances are made with their parameters' `fmu_values`; `samples`, what a live run's
+        master samples (backends/samples.py)."""
         if self.system is not None:  # (the sim backend's only argument: its stop flag)
             return self.system.start(P, h, self._LI, IN, OUT, *extra, fmu_values=fmu_values)
         assert isinstance(self.generated, GeneratedModule)
         return KernelRun(self.kernel, self.generated, P, h, self._LI if LI is None else LI, IN,
-                         OUT, extra, counters, fmu_values)
+                         OUT, extra, counters, fmu_values,
+                         (samples.DQ, samples.DR) if samples is not None else None)
 
     def _profile_arrays(self) -> tuple[np.ndarray, ...]:
         """A profiled kernel's counters (cycles and marks per section), zeroed; else none."""
@@ -243,6 +249,13 @@ class Program:
     def signals(self) -> list[str]:
         return [n.name for n in self.ir.nodes]
 
+    @property
+    def events(self) -> list[SampleEvent]:
+        """What a live run's sample lists can be bound to: the frame, then each task (of a
+        system of parts: none yet)."""
+        g = self.generated
+        return list(g.events) if isinstance(g, GeneratedModule) else []
+
     # ---- parameters
     def _bind(self, params: Mapping[str, ParamValue]) -> np.ndarray:
         """Evaluate every slot of the parameter vector with the given overrides."""
@@ -296,40 +309,26 @@ class Program:
         return {"files": {path: digest for path, digest in self._front.deps}, "params": values,
                 "param_units": {n: u for n, u in self.param_units.items() if u}}
 
-    def _watched(self) -> list[str]:
-        """The named signals a live run's sample can read only from the log: those outside
-        the signal image's own array (a for loop's instances') that the log does not show."""
-        shown = set(self.log_names)
-        return [n.name for n in self.ir.nodes if not n.anonymous and n.name not in shown
-                and self.generated.image.address.get(n.name, (0, 0))[0] != 0]
+    def _live(self, live: Live, params: Mapping[str, ParamValue], P: np.ndarray,
+              h: float) -> tuple[np.ndarray, SampleRing]:
+        """A live run's arrays (backends/live.py): the parameter vector with room for a
+        staged write after it (runtime/sampling.py), and the ring of samples. A write is
+        checked as --set checks it; a structural parameter or an FMU's (set when the FMU is
+        instantiated) is read-only while running."""
+        assert isinstance(self.generated, GeneratedModule)
+        fixed = fixed_while_running(self.ir, self.generated)
+        P2 = np.concatenate([P, P])
+        n = len(P)
+        ring = SampleRing(self.generated.image.address, len(self.events))
 
-    def _live_boundary(self, live: Live, params: Mapping[str, ParamValue], P: np.ndarray,
-                       h: float, watched: list[str]) -> Callable:
-        """A live run's work between two calls (backends/live.py): `between(run)` gives the
-        function `_run_in_stretches` calls at each boundary. A write is checked as --set
-        checks it; a structural parameter or an FMU's (set when the FMU is instantiated) is
-        read-only while running."""
-        fixed = self.ir.structural | set(self._fmu_values({}))
+        def write(values: Mapping[str, float]) -> None:
+            P2[n:] = self._bind(values)
+
+        named = [node.name for node in self.ir.nodes if not node.anonymous and
+                 node.name in self.generated.image.address]
         live.begin(self._provenance(params)["params"], lambda values, merged: (
-            _refuse_fixed(values, fixed), self.check_params(merged)))
-        logged = list(enumerate([*self.log_names, *watched], start=1))
-        image = [(name, i) for name, (source, i) in self.generated.image.address.items()
-                 if source == 0]
-
-        def between(run: KernelRun) -> Callable[[int, np.ndarray], None]:
-            SIG = run.tail[1]
-
-            def at(k: int, last: np.ndarray) -> None:
-                sig, row = SIG.copy(), last.copy()  # (the values made only when read)
-
-                def read() -> dict[str, float]:
-                    values = {name: float(sig[i]) for name, i in image}
-                    values.update({name: float(row[j]) for j, name in logged})
-                    return values
-                if live.boundary(k, h, int(round(row[0] / h)), read) is not None:
-                    P[:] = self._bind(live.values())
-            return at
-        return between
+            _refuse_fixed(values, fixed), self.check_params(merged)), write, ring, named, h)
+        return P2, ring
 
     def check_params(self, params: Mapping[str, ParamValue]) -> None:
         """Raise BlockcError for a parameter the program does not have or a value it rejects."""
@@ -410,9 +409,9 @@ class Program:
             return program.run(duration, frame=frame, params=params, decimate=decimate,
                                inputs=inputs, backend=backend, out=out, chunk_rows=chunk_rows,
                                live=live)
-        if live is not None and (self.system is not None or self.hooks is not SIM_HOOKS):
-            raise BlockcError("a live run (XCP) is, for now, a single diagram on the sim "
-                              "backend")
+        if live is not None and self.system is not None:
+            raise BlockcError("a live run (XCP) is, for now, of one diagram, not of a system's "
+                              "parts")
         T = seconds("duration", duration, allow_zero=True)
         if isinstance(decimate, bool) or not isinstance(decimate, int) or \
                 not 1 <= decimate <= MAX_FRAMES:
@@ -424,11 +423,7 @@ class Program:
         n_frames = int(round(T / h)) + 1
         P = self._bind(params) if params else self._P
         rows = (n_frames + decimate - 1) // decimate
-        # a live run also logs, in columns after the result's, the named signals only the log
-        # can read (a for loop's instances' that the log does not show): their sample
-        watched = self._watched() if live is not None else []
-        width = len(self.log_names) + 1  # (the result's columns)
-        columns = width + len(watched)
+        columns = len(self.log_names) + 1
         # a log file of a sim run is written as the run goes, a stretch of rows at a time (a
         # hardware kernel runs in one call: its link paces every frame of it)
         stretch = rows if out is None or self.hooks is not SIM_HOOKS else \
@@ -436,13 +431,14 @@ class Program:
         if out is None:
             _check_log_size(rows, columns)
         LOG = np.empty((max(1, stretch), columns), dtype=np.float64)
-        between = None
-        if live is not None:  # (calls of about live.seconds_per_call each: backends/live.py)
-            P = P.copy()  # (written between calls: not the program's own)
-            stretch = min(stretch, max(1, round(live.seconds_per_call / h) // decimate))
-            between = self._live_boundary(live, params, P, h, watched)
+        between, ring = None, None
+        if live is not None:
+            P, ring = self._live(live, params, P, h)
+            if self.hooks is SIM_HOOKS:  # (calls of about live.seconds_per_call each)
+                stretch = min(stretch, max(1, round(live.seconds_per_call / h) // decimate))
+                between = partial(live.boundary, h=h)
         IN, OUT = self.input_image(inputs), np.zeros(self.image_size)
-        result = Result(LOG[:0, :width], self.log_labels, h, 0, 0.0, self.ir.name,
+        result = Result(LOG[:0], self.log_labels, h, 0, 0.0, self.ir.name,
                         units=dict(zip(self.log_labels, self.log_units, strict=True)))
         result.sources = self._sources()
         result.provenance_of = lambda: self._provenance(params)
@@ -452,10 +448,8 @@ class Program:
             extra = backend.kernel_args(n_frames, h, LOG)
             counters = self._profile_arrays()
             run = self.start_run(P, h, IN, OUT, extra, counters, self._fmu_values(params),
-                                 np.concatenate([self._LI, log_addresses(
-                                     self.generated.image, watched)]) if watched else None)
-            call = _run_in_stretches(run, n_frames, decimate, LOG, stretch, log,
-                                     between and between(run), width)
+                                 None, ring)
+            call = _run_in_stretches(run, n_frames, decimate, LOG, stretch, log, between)
             fmu_messages = _fmu_messages(run)
         except BaseException:
             if log is not None:  # the rows so far are kept, if the file can still be written
@@ -470,9 +464,7 @@ class Program:
             if live is not None:
                 live.end()
         done, status, CHK = call.done, call.status, call.CHK
-        result.data, result.frames, result.wall_time = (
-            np.ascontiguousarray(LOG[:call.rows, :width]) if watched else LOG[:call.rows], done,
-            call.wall)
+        result.data, result.frames, result.wall_time = LOG[:call.rows], done, call.wall
         result.rows = call.total_rows
         result.outputs = self._output_channels(OUT)
         result.profile = counters  # (cycles, marks) per section of a profiled kernel, else ()
@@ -626,13 +618,11 @@ class _Ran:
 
 def _run_in_stretches(run: KernelRun | SystemRun, n_frames: int, decimate: int,
                       LOG: np.ndarray, stretch: int, log: LogWriter | None,
-                      between: Callable[[int, np.ndarray], None] | None = None,
-                      width: int | None = None) -> _Ran:
+                      between: Callable[[int], None] | None = None) -> _Ran:
     """Run every frame in calls of `stretch` logged rows each (one call if that is the whole
     log): with `log`, each call's rows handed to it before the next overwrites them; without
-    it, LOG holds every row (each call writes after the last). `between(k, row)` is called at
-    each boundary between two calls (before frame k; `row`: the last logged). `log` gets the
-    first `width` columns (a live run's watched ones are its sample's only)."""
+    it, LOG holds every row (each call writes after the last). `between(k)` is called at each
+    boundary between two calls (before frame k)."""
     k = total = 0
     wall = 0.0
     keep = log is None
@@ -643,12 +633,12 @@ def _run_in_stretches(run: KernelRun | SystemRun, n_frames: int, decimate: int,
         wall += call.wall
         total += call.rows
         if log is not None:
-            log.append(LOG[:call.rows, :width])
+            log.append(LOG[:call.rows])
         k = call.done
         if call.status != COMPLETED or k >= n_frames:
             return _Ran(k, total if keep else call.rows, total, call.status, call.CHK, wall)
-        if between is not None and call.rows:
-            between(k, LOG[total - 1] if keep else LOG[call.rows - 1])
+        if between is not None:
+            between(k)
         if not keep and not np.isnan(LOG[0, 0]):
             LOG[:, 0] = np.nan  # (a watched run's progress reads the time column: unwritten)
 

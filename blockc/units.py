@@ -296,6 +296,8 @@ def quantity(name: str, value: float | int | bool | str | Quantity) -> Quantity:
     if isinstance(value, bool):
         return Quantity(value, None)
     if isinstance(value, int | float):
+        if not math.isfinite(value):  # (as a text cannot say: `--set`, a live write alike)
+            raise BlockcError(f"parameter {name}: expected a finite number, got {value!r}")
         return Quantity(float(value), None)
     if isinstance(value, str):
         try:

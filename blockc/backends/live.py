@@ -1,19 +1,27 @@
 """A run that can be watched and tuned while it goes: the kernel's live interface (issue 17).
 
-A live run (`Program.run(..., live=Live())`) calls its kernel in stretches of about
-`seconds_per_call` of simulated time; between two calls, at a frame boundary:
+`Program.run(..., live=Live())` gives its kernel the arrays of a live run (backends/samples.py,
+runtime/sampling.py), through which the kernel itself, at frame boundaries and on every
+backend (the hardware backend's kernel runs in one call, paced by its link):
 
-- the parameter writes staged since the last boundary are applied, all values of one request
-  together (`stage` checks a request first, with the program's own checks, those of `--set`,
-  and a refused one changes nothing); `applied` records from which frame each holds;
-- the signals' sample is published (`sample`): every named signal at the last logged frame, a
-  frame-consistent copy (the kernel writes its signal image and its log row at the same frame);
-- with `pace`, the run waits until the wall clock has caught up with the simulated time (1.0:
-  real time), so a master sees it as a test cell would.
+- **applies parameter writes** (`stage`): a write is checked first with the program's own
+  checks (those of `--set`; a refused one changes nothing), then the new parameter vector is
+  put beside the kernel's and flagged; the kernel takes all of it at the start of its next
+  frame, and `applied` records from which frame each write holds. A write waits for the one
+  before to be taken;
+- **samples lists of signals at events** (`bind`, `take`): the frame, each `every` task, each
+  `on` event; a row is one frame's values, never a mix of two. XCP's DAQ lists and the
+  console's scopes are such lists;
+- **samples every named signal every `poll` s of simulated time** (`sample`), in a list of its
+  own: what a master polling with SHORT_UPLOAD reads, all of one frame.
 
-A run without a `Live` is called as before: nothing of this costs it anything. The sim backend
-of a single diagram only, for now; the hardware backend's kernel runs in one call, paced by its
-link, and needs the kernel's own mechanism (docs/xcp.md).
+On the sim backend a live run calls its kernel in stretches of about `seconds_per_call` of
+simulated time; between two, with `pace`, it waits until the wall clock has caught up with the
+simulated time (1.0: real time) and, while its ring is more than half full, for its master to
+take the rows (so none is lost). A real-time run (the hardware backend) waits for nobody: rows
+a master did not take in time are counted (`lost`).
+
+A run without a `Live` has nothing bound: its kernel pays a load and a test a frame.
 """
 
 from __future__ import annotations
@@ -22,76 +30,171 @@ import threading
 import time
 from collections.abc import Callable, Mapping
 
-from ..errors import BlockcError
+import numpy as np
 
-__all__ = ["Live"]
+from ..errors import BlockcError
+from ..runtime.sampling import APPLIED, STAGED
+from .samples import MAX_SAMPLED, SampleList, SampleRing, Taken, check_lists
+
+__all__ = ["Live", "SampleList", "Taken"]
+
+_WRITE_WAIT = 2.0  # s a write waits for the kernel to take the one before
 
 
 class Live:
-    def __init__(self, seconds_per_call: float = 0.01, pace: float | None = None):
-        self.seconds_per_call = seconds_per_call
-        self.pace = pace
+    def __init__(self, seconds_per_call: float = 0.01, pace: float | None = None,
+                 poll: float = 0.01):
+        self.seconds_per_call, self.pace, self.poll = seconds_per_call, pace, poll
         self.applied: list[tuple[int, dict[str, float]]] = []  # (frame from which, values)
-        self.frame = -1  # the frame of the latest sample (-1: none yet)
+        self._frame = -1
         self.running = False
-        self._lock = threading.Lock()
-        self._pending: dict[str, float] = {}
+        self.ring: SampleRing | None = None
+        self._lock = threading.RLock()
         self._values: dict[str, float] = {}
-        self._sample: dict[str, float] | None = {}  # (None: made from `_read` when asked)
-        self._read: Callable[[], dict[str, float]] = dict
+        self._in_flight: dict[str, float] | None = None  # staged, not yet taken by the kernel
         self._check: Callable[[Mapping[str, float], Mapping[str, float]], object] | None = None
+        self._write: Callable[[Mapping[str, float]], None] | None = None
+        self._lists: list[SampleList] = []
+        self._polled: tuple[str, ...] = ()
+        self._sample: dict[str, float] = {}
+        self._rows: list[list[Taken]] = []  # rows of the master's lists drained, not yet taken
         self._started = 0.0
 
-    # ---- what a master (the XCP server) calls, from its own thread
+    # ---- what a master (the XCP server, the console) calls, from its own threads
     def stage(self, values: Mapping[str, float]) -> None:
-        """Stage a write of parameters, applied together at the next frame boundary; a
-        BlockcError (the value refused, the parameter unknown) stages nothing."""
+        """Write parameters: checked now (a BlockcError for a refused value or an unknown or
+        fixed parameter, and nothing changes), taken by the kernel together at the start of
+        its next frame."""
         with self._lock:
-            if not self.running or self._check is None:
+            if not self.running or self._check is None or self._write is None:
                 raise BlockcError("the run has not started, or has ended: nothing to write to")
-            self._check(values, {**self._values, **self._pending, **values})
-            self._pending.update(values)
+            self._wait_taken()
+            merged = {**self._values, **values}
+            self._check(values, merged)
+            self._write(merged)  # (the new vector beside the kernel's, then the flag)
+            self._in_flight = dict(values)
+            self.ring.DQ[STAGED] = 1
 
     def values(self) -> dict[str, float]:
-        """The parameters' values now (the written ones from the frame they were applied)."""
+        """The parameters' values now (a written one from the frame it was taken at)."""
         with self._lock:
+            self._settle()
             return dict(self._values)
 
     def sample(self) -> dict[str, float]:
-        """The signals at the latest sampled frame (`frame`), by name (made once per
-        boundary, when first asked: a boundary only copies the arrays)."""
+        """Every named signal at the latest polled frame (`frame`), by name."""
         with self._lock:
-            if self._sample is None:
-                self._sample = self._read()
+            self._drain()
             return dict(self._sample)
+
+    @property
+    def frame(self) -> int:
+        """The frame of the latest polled sample (-1: none yet)."""
+        with self._lock:
+            self._drain()
+            return self._frame
+
+    def bind(self, lists: list[SampleList]) -> None:
+        """Sample `lists` (each at its event: the program's `events`) from the next frame on,
+        instead of the lists bound before (before the run: from its first frame); a
+        BlockcError for lists the run cannot sample, which changes nothing."""
+        with self._lock:
+            if self.ring is not None and self.running:
+                self._drain()
+                self.ring.bind([*lists, self._poll_list()])
+                self._rows = []
+            else:
+                check_lists([*lists, SampleList(0, self._polled)])
+            self._lists = list(lists)
+
+    def take(self) -> list[Taken]:
+        """The rows of the bound lists sampled since the last take, in the order of the lists
+        (each row a frame's values)."""
+        with self._lock:
+            self._drain()
+            rows, self._rows = self._rows, []
+        taken = []
+        for q in range(len(self._lists)):
+            parts = [r[q] for r in rows if q < len(r)]
+            taken.append(Taken(np.concatenate([p.frames for p in parts]) if parts else
+                               np.zeros(0, dtype=np.int64),
+                               np.concatenate([p.values for p in parts]) if parts else
+                               np.zeros((0, len(self._lists[q].names)))))
+        return taken
+
+    @property
+    def lost(self) -> int:
+        """Sampled rows overwritten before they were taken (a real-time run's master too
+        slow)."""
+        return self.ring.lost if self.ring is not None else 0
 
     # ---- what the run calls
     def begin(self, params: Mapping[str, float],
-              check: Callable[[Mapping[str, float], Mapping[str, float]], object]) -> None:
-        """The run's parameter values at its start, and its check of a write (the request,
-        the values with it): raises BlockcError for a refused one."""
+              check: Callable[[Mapping[str, float], Mapping[str, float]], object],
+              write: Callable[[Mapping[str, float]], None], ring: SampleRing,
+              polled: list[str], h: float) -> None:
+        """The run's parameter values at its start; its check of a write (the request, the
+        values with it: raises BlockcError for a refused one) and how a write reaches its
+        kernel (`write(all values)` puts the vector beside the kernel's); the ring its kernel
+        samples into, the signals `sample` polls, and its frame time."""
         with self._lock:
-            self._values, self._check = dict(params), check
-            self._pending, self.applied, self.frame = {}, [], -1
+            self.ring, self._check, self._write = ring, check, write
+            self._values, self._in_flight, self.applied = dict(params), None, []
+            self._polled = tuple(polled[:MAX_SAMPLED // 2])
+            self._every = max(1, round(self.poll / h))
+            self._sample, self._rows, self._frame = {}, [], -1
+            ring.bind([*self._lists, self._poll_list()])
             self.running, self._started = True, time.perf_counter()
 
-    def boundary(self, k: int, h: float, frame: int, read: Callable[[], dict[str, float]]
-                 ) -> dict[str, float] | None:
-        """At the boundary before frame k: the sample of `frame` published (`read()` makes its
-        values, from copies of the run's arrays, when a master first asks), the staged writes
-        taken (returned for the run to apply; None: none), the wall clock waited for."""
-        with self._lock:
-            self._sample, self._read, self.frame = None, read, frame
-            pending, self._pending = self._pending, {}
-            if pending:
-                self._values.update(pending)
-                self.applied.append((k, dict(pending)))
+    def boundary(self, k: int, h: float) -> None:
+        """On the sim backend, between two calls (before frame k): let the master keep up,
+        and wait for the wall clock with `pace`."""
+        if self.ring is not None:
+            self.ring.wait_for_room()
         if self.pace:
             ahead = k * h / self.pace - (time.perf_counter() - self._started)
             if ahead > 0:
                 time.sleep(ahead)
-        return pending or None
 
     def end(self) -> None:
         with self._lock:
+            self._settle()
+            self._drain()
             self.running = False
+
+    # ---- inside
+    def _poll_list(self) -> SampleList:
+        return SampleList(0, self._polled, self._every)
+
+    def _settle(self) -> None:
+        """A staged write the kernel has taken: its values now hold, from its frame."""
+        if self._in_flight is not None and self.ring is not None and \
+                self.ring.DQ[STAGED] == 0:
+            self._values.update(self._in_flight)
+            self.applied.append((int(self.ring.DQ[APPLIED]), self._in_flight))
+            self._in_flight = None
+
+    def _wait_taken(self) -> None:
+        deadline = time.perf_counter() + _WRITE_WAIT
+        while self._in_flight is not None:
+            self._settle()
+            if self._in_flight is None:
+                return
+            if time.perf_counter() > deadline or not self.running:
+                raise BlockcError("the run has not taken the write before this one")
+            time.sleep(0.0002)
+
+    def _drain(self) -> None:
+        """The ring's new rows: the polled list's latest row is the sample, the master's rows
+        are kept for `take`."""
+        if self.ring is None:
+            return
+        taken = self.ring.take()
+        if not taken:
+            return
+        polled = taken[-1]
+        if len(polled.frames):
+            self._frame = int(polled.frames[-1])
+            self._sample = dict(zip(self._polled, map(float, polled.values[-1]), strict=True))
+        if self._lists:
+            self._rows.append(taken[:-1])

@@ -23,6 +23,7 @@ from ..fmi import read_fmu
 from ..fmi.description import check_step
 from ..fmi.instance import ADDRESSES, FmuInstance
 from ..runtime.part_abi import CARRIED_DTYPES
+from ..runtime.sampling import HEAD, ROW_HEAD
 
 __all__ = ["Call", "KernelRun", "NUMPY_DTYPES", "open_fmus"]
 
@@ -47,7 +48,8 @@ class KernelRun:
 
     def __init__(self, kernel: Callable, generated: GeneratedModule, P: np.ndarray, h: float,
                  LI: np.ndarray, IN: np.ndarray, OUT: np.ndarray, extra: tuple = (),
-                 counters: tuple = (), fmu_values: Mapping[str, float] | None = None):
+                 counters: tuple = (), fmu_values: Mapping[str, float] | None = None,
+                 samples: tuple[np.ndarray, np.ndarray] | None = None):
         g = generated
         self.kernel = kernel
         self.head = (P, g.table_data, g.int_data, float(h))
@@ -60,7 +62,10 @@ class KernelRun:
         # (none for a call that runs no frame: the warm-up that compiles or loads the kernel)
         self.fmus = open_fmus(g, fmu_values, FMA, FMV, h) if g.fmus and fmu_values is not None \
             else []
-        self.tail = (LI, SIG, IN, OUT, self.CHK, *X, FMA, FMV, g.fmu_refs, *extra, *counters)
+        # what a live run's master samples, and the ring it is sampled into (none: nothing)
+        self.DQ, self.DR = samples or (np.zeros(HEAD, dtype=np.int64), np.zeros((1, ROW_HEAD + 1)))
+        self.tail = (LI, SIG, IN, OUT, self.CHK, *X, FMA, FMV, g.fmu_refs, self.DQ, self.DR,
+                     *extra, *counters)
 
     def close(self) -> None:
         """Free the run's FMU instances (their addresses are not called again)."""

@@ -57,10 +57,9 @@ def check(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.xcp and (Path(args.file).suffix.lower() in SCENARIO_SUFFIXES or
-                     args.backend not in (None, "sim")):
-        raise BlockcError("--xcp serves the run of one diagram on the sim backend, for now "
-                          "(docs/xcp.md)")
+    if args.xcp and Path(args.file).suffix.lower() in SCENARIO_SUFFIXES:
+        raise BlockcError("--xcp serves the run of one diagram, on the sim or the hardware "
+                          "backend; a scenario's runs are not served yet (docs/xcp.md)")
     if Path(args.file).suffix.lower() in SCENARIO_SUFFIXES:
         from .scenario import run_scenario
 
@@ -137,7 +136,7 @@ def _run_on_link(args: argparse.Namespace) -> int:
 
     setup = lock_memory(priority)
     link = open_for(args.connect, listen=False, transport=args.backend, behaviour=behaviour)
-    return run_on_link(args, program, link, priority, setup)
+    return run_on_link(args, program, link, priority, setup, *_served(args, program, None))
 
 
 def rig(args: argparse.Namespace) -> int:
@@ -150,10 +149,11 @@ def rig(args: argparse.Namespace) -> int:
     from ..backends.hw.realtime import lock_memory
 
     setup = lock_memory(priority)
+    served = _served(args, program, None)
     if not args.quiet:
         print(f"rig: {program.ir.name} waiting on {args.listen}", flush=True)
     link = open_for(args.listen, listen=True, transport="udp", behaviour=behaviour)
-    return run_on_link(args, program, link, priority, setup)
+    return run_on_link(args, program, link, priority, setup, *served)
 
 
 def _listing(args: argparse.Namespace):
@@ -231,29 +231,33 @@ def blocks(args: argparse.Namespace) -> int:
     return 0
 
 
-def _served(args: argparse.Namespace, program):
-    """With --xcp: the run's live interface and the XCP server on it, started (docs/xcp.md)."""
+def _served(args: argparse.Namespace, program, pace: float | None = 1.0):
+    """With --xcp: the run's live interface and the XCP server on it, started (docs/xcp.md);
+    a sim run is paced to real time (`pace`), a hardware run by its link."""
     if not args.xcp:
         if args.calibrate:
             raise BlockcError("--calibrate needs --xcp")
         return None, None
     from ..backends.live import Live
-    from ..xcp import memory_map, write_a2l
-    from ..xcp.memory import MapMemory
-    from ..xcp.server import DEFAULT_ADDRESS, XcpServer
+    from ..xcp.serve import serve
 
-    host, _, port = args.xcp.rpartition(":")
-    if not port.isdigit() or not 0 <= int(port) <= 65535:
-        raise BlockcError(f"--xcp takes [HOST:]PORT (a port 0 to 65535), got '{args.xcp}'")
-    live = Live(pace=1.0)
-    mm = memory_map(program.ir, program.generated, program.schedule.types)
-    memory = MapMemory(mm, write_a2l(mm), live.values, live.sample,
-                       live.stage if args.calibrate else None)
-    server = XcpServer(memory, (host or DEFAULT_ADDRESS[0], int(port))).start()
+    live = Live(pace=pace)
+    server = serve(program, live, _xcp_address(args.xcp), args.calibrate)
     if not args.quiet:
         print(f"XCP on UDP at {server.address[0]}:{server.address[1]}, "
-              f"{'calibration on' if args.calibrate else 'measurement only'} (EPK {mm.epk})")
+              f"{'calibration on' if args.calibrate else 'measurement only'} "
+              f"(EPK {server.daq.map.epk})")
     return live, server
+
+
+def _xcp_address(text: str) -> tuple[str, int]:
+    """--xcp's [HOST:]PORT (loopback without a HOST)."""
+    from ..xcp.server import DEFAULT_ADDRESS
+
+    host, _, port = text.rpartition(":")
+    if not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise BlockcError(f"--xcp takes [HOST:]PORT (a port 0 to 65535), got '{text}'")
+    return host or DEFAULT_ADDRESS[0], int(port)
 
 
 def a2l(args: argparse.Namespace) -> int:
@@ -266,7 +270,8 @@ def a2l(args: argparse.Namespace) -> int:
                           "system (plant and controller) is not described yet: give it each "
                           "diagram")
     front = _listing(args)
-    text = write_a2l(memory_map(front.ir, front.generated, front.sorted().types))
+    mm = memory_map(front.ir, front.generated, front.sorted().types)
+    text = write_a2l(mm, front.generated.events, front.ir.frame, _xcp_address(args.xcp))
     if args.output in (None, "-"):
         sys.stdout.write(text)
         return 0

@@ -85,9 +85,11 @@ def open_for(address: str, *, listen: bool, transport: str, behaviour: Behaviour
             waiting.end()
 
 
-def run_on_link(args: argparse.Namespace, program, link, priority, setup: list[str]) -> int:
-    """Run on the link; write the log (also up to a fault or a stop), the report and the
-    histogram; exit 128 + the signal's number after a stop by SIGINT or SIGTERM."""
+def run_on_link(args: argparse.Namespace, program, link, priority, setup: list[str],
+                live=None, server=None) -> int:
+    """Run on the link (served live over XCP with `live` and its `server`, closed after the
+    run); write the log (also up to a fault or a stop), the report and the histogram; exit
+    128 + the signal's number after a stop by SIGINT or SIGTERM."""
     from ..backends.hw import report as run_report
     from ..backends.hw.session import run_session
 
@@ -95,8 +97,12 @@ def run_on_link(args: argparse.Namespace, program, link, priority, setup: list[s
         mode = "real time, free running" if args.realtime else "lock-step"
         print(f"{program.ir.name}: running on {link.transport} with {link.peer}, {mode}",
               flush=True)
-    session = run_session(program, link, args.duration or "10s", frame=args.frame,
-                          decimate=args.decimate, priority=priority, setup=setup)
+    try:
+        session = run_session(program, link, args.duration or "10s", frame=args.frame,
+                              decimate=args.decimate, priority=priority, setup=setup, live=live)
+    finally:
+        if server is not None:
+            server.close()
     result, report = session.result, session.report
     if args.out:
         result.save(args.out)

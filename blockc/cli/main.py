@@ -23,6 +23,13 @@ from .link_options import add_link_options
 __all__ = ["main"]
 
 
+def add_xcp_options(sp: argparse.ArgumentParser) -> None:
+    sp.add_argument("--xcp", metavar="[HOST:]PORT", help="serve the run to XCP masters on UDP "
+                    "(loopback unless HOST says otherwise; a sim run then goes in real time; "
+                    "docs/xcp.md)")
+    sp.add_argument("--calibrate", action="store_true", help="with --xcp: let masters write "
+                    "parameters (read-only measurement otherwise)")
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="blockc", description="Block-diagram simulation compiler "
                                 "for real-time powertrain work.")
@@ -58,10 +65,7 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", metavar="FILE", help="write the log as .csv, .npz or .mf4 (MDF4); "
                     "a .csv or .mf4 is written as the run goes, in bounded memory")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    sp.add_argument("--xcp", metavar="[HOST:]PORT", help="serve the run to XCP masters on UDP "
-                    "(loopback unless HOST says otherwise), in real time (docs/xcp.md)")
-    sp.add_argument("--calibrate", action="store_true", help="with --xcp: let masters write "
-                    "parameters (read-only measurement otherwise)")
+    add_xcp_options(sp)
     sp.add_argument("--fast-math", action="store_true",
                     help="compile the kernel with looser floating-point rules (reassociation, "
                          "contraction, fast library functions): faster, not bit for bit the "
@@ -89,6 +93,7 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", metavar="FILE",
                     help="write the plant's log as .csv, .npz or .mf4 (MDF4)")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    add_xcp_options(sp)
     add_link_options(sp, "rig")
     sp = sub.add_parser("codegen", help="print the generated Python module")
     common(sp)
@@ -98,6 +103,9 @@ def _parser() -> argparse.ArgumentParser:
                         "parameters and signals in the XCP memory map")
     common(sp)
     sp.add_argument("-o", "--output", metavar="FILE.a2l", help="the file (default: print it)")
+    sp.add_argument("--xcp", metavar="[HOST:]PORT", default="5555",
+                    help="where the file says the XCP server is (default 127.0.0.1:5555, the "
+                         "address of `blockc run --xcp 5555`)")
     sp = sub.add_parser("plot", help="draw logged signals (a .csv, .npz or .mf4 from run --out) "
                         "into a PNG")
     sp.add_argument("log", help="a .csv, .npz or .mf4 log written by blockc run --out")

@@ -85,14 +85,16 @@ class SignalImage:
         columns), the column from LI[j] = (column, source, index)."""
         at, column = ("1", "LI[j, 0]") if columns else ("0", "j + 1")
         source, index = f"LI[j, {int(at)}]", f"LI[j, {int(at) + 1}]"
-        lines = ["for j in range(LI.shape[0]):"]
+        return ["for j in range(LI.shape[0]):",
+                *("    " + line for line in self.read(f"LOG[n_log, {column}]", source, index))]
+
+    def read(self, target: str, source: str, index: str) -> list[str]:
+        """The lines that set `target` to the signal at address (`source`, `index`)."""
         if not self.blocks:  # (a diagram without for loops: no branch)
-            return [*lines, f"    LOG[n_log, {column}] = SIG[{index}]"]
-        lines += [f"    w = {source}", f"    a = {index}", "    if w == 0:",
-                  f"        LOG[n_log, {column}] = SIG[a]"]
+            return [f"{target} = SIG[{index}]"]
+        lines = [f"w = {source}", f"a = {index}", "if w == 0:", f"    {target} = SIG[a]"]
         for w, b in enumerate(self.blocks, start=1):
-            lines += [f"    elif w == {w}:", f"        LOG[n_log, {column}] = {b.name}[a // {b.n}, "
-                      f"a % {b.n}]"]
+            lines += [f"elif w == {w}:", f"    {target} = {b.name}[a // {b.n}, a % {b.n}]"]
         return lines
 
 

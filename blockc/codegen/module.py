@@ -19,6 +19,7 @@ from ..errors import Span
 from ..ir import DiagramIR, IExpr, Node, Schedule, render
 from ..runtime import HELPERS
 from ..runtime.part_abi import CARRIED_DTYPES
+from ..runtime.sampling import APPLIED, CONTROL, STAGED
 from ..version import __version__, build_id
 from .emitter import Emitter, safe_comment
 from .exprs import IntTable, SlotTable
@@ -27,9 +28,10 @@ from .image import SignalImage
 from .layout import Layout, Loop, Symbol
 from .methods import ContinuousUpdate
 from .profile import PROFILE_ARGS, Profiler, Section
+from .sampling import SampleEvent, sample_events, sampling_lines
 
 __all__ = ["FAST_MATH", "FmuSlot", "GeneratedModule", "KERNEL_ARGS", "StateCheck",
-           "fast_math_literal", "generate"]
+           "fast_math_literal", "fixed_while_running", "generate"]
 
 # The kernel's parameters every backend gives it (a backend's own come after: KernelHooks.args).
 # An opt-in kernel of looser arithmetic (docs/semantics.md, "Fast math"): the compiler may
@@ -49,8 +51,11 @@ def fast_math_literal() -> str:
 # previous call left in the X arrays, one per dtype (`_Gen.carry`).
 # FMA, FMV and FMR are the FMU instances' addresses (a row each), values and value references
 # (blocks/fmu.py; one element each in a kernel without FMUs).
+# DQ and DR are what a live run's master samples and where the kernel puts the samples
+# (runtime/sampling.py; DQ[0] == 0 in a run without one).
 KERNEL_ARGS = ("P", "TD", "TI", "h", "k0", "n_frames", "decim", "LOG", "LI", "SIG", "IN", "OUT",
-               "CHK", *(f"X{dtype}" for dtype in CARRIED_DTYPES), "FMA", "FMV", "FMR")
+               "CHK", *(f"X{dtype}" for dtype in CARRIED_DTYPES), "FMA", "FMV", "FMR", "DQ",
+               "DR")
 
 
 @dataclass(frozen=True)
@@ -103,17 +108,28 @@ class GeneratedModule:
     carried: dict[str, int] = field(default_factory=dict)  # dtype -> length of its X array
     fmus: list[FmuSlot] = field(default_factory=list)
     fmu_refs: np.ndarray = field(default_factory=lambda: np.zeros(1, dtype=np.uint32))  # FMR
+    events: list[SampleEvent] = field(default_factory=list)  # what samples bind to (DQ's)
+
+
+def fixed_while_running(ir: DiagramIR, generated: GeneratedModule) -> set[str]:
+    """The parameters a running kernel cannot take (a live write of one is refused, and the
+    A2L says READ_ONLY): a structural one (it shapes the code: another compile) and an FMU's
+    (the FMU took it when it was made)."""
+    return ir.structural | {param for slot in generated.fmus for _, param in slot.params}
 
 
 LinesOf = Callable[[Node], list[str]]
+_RELOAD = "# (the parameter locals, loaded again)"  # (spliced in when the slots are known)
 
 
 class _Gen:
     leave_frame = "break"  # how the frame's code stops the run on a fault: out of the loop
 
     def __init__(self, ir: DiagramIR, sched: Schedule, hooks: KernelHooks,
-                 check_all: bool = False, profile: bool = False, fast_math: bool = False):
+                 check_all: bool = False, profile: bool = False, fast_math: bool = False,
+                 sampling: bool = True):
         self.ir = ir
+        self.sampling = sampling  # the samples of a live run (off: only bench/sampling.py)
         self.fast_math = fast_math  # the kernel compiled with FAST_MATH's flags
         self.prof = Profiler() if profile else None  # an instrumented kernel (codegen/profile)
         self.prof_phase = ""  # the phase being emitted, for its marks ("": before the loop)
@@ -430,6 +446,10 @@ class _Gen:
         body = Emitter()
         with body.indent():
             self.loop(body)
+        scalars = [f"p{i} = P[{i}]" for i in self.slots.scalar_slots()]
+        body.lines = [line for raw in body.lines for line in (
+            [raw[:-len(_RELOAD)] + s for s in scalars or ["pass"]]
+            if raw.endswith(_RELOAD) else [raw])]  # (the slots' locals, known only now)
         hooks = self.hooks
         head = Emitter()
         head(*self.banner(f"diagram '{self.ir.name}'"),
@@ -458,7 +478,9 @@ class _Gen:
         return GeneratedModule(head.text() + body.text(), list(self.slots.exprs), data, ints,
                                self.layout.image, self._checks,
                                self.prof.sections if self.prof is not None else [],
-                               self.carried_sizes, self.fmus, self.fmu_refs)
+                               self.carried_sizes, self.fmus, self.fmu_refs,
+                               [e for group in sample_events(self.ir, self.layout)
+                                for e in group.events])
 
     def init(self, e: Emitter) -> Emitter:
         """The arrays (into `e`), and the initial states (returned: the kernel sets them only
@@ -550,6 +572,11 @@ class _Gen:
         prof = self.prof
         e("t = k * h")
         e(*self.hooks.frame_start)
+        if self.sampling:
+            e(f"if DQ[{STAGED}] != 0:  # a live run's parameter write, staged in P[N_SLOTS:]: "
+              "it holds from this frame", "    for j in range(N_SLOTS):",
+              "        P[j] = P[N_SLOTS + j]", f"    {_RELOAD}",
+              f"    DQ[{APPLIED}] = k", f"    DQ[{STAGED}] = 0")
         for tid in self.layout.emitted_tasks():
             task = self.ir.tasks[tid]
             if task.kind == "every":
@@ -597,22 +624,36 @@ class _Gen:
             prof.frame_code(e, "checks", "the finiteness check")
 
     def log(self, e: Emitter) -> None:
-        e("# ---- log (signals at t_k): the image, then the logged columns from it",
-          "if countdown == 0:")
+        image = self.layout.image
+        if not self.sampling:
+            e("# ---- log (signals at t_k): the image, then the logged columns from it",
+              "if countdown == 0:")
+            with e.indent():
+                e(*image.copies(), "LOG[n_log, 0] = t", *image.gather())
+                e("n_log += 1", "countdown = decim")
+            e("countdown -= 1")
+            return
+        e("# ---- log (signals at t_k): the image, then the logged columns from it; and the",
+          "# samples of a live run's master (codegen/sampling.py)",
+          f"dq = DQ[{CONTROL}]", "if countdown == 0 or dq != 0:")
         with e.indent():
-            e(*self.layout.image.copies())
-            e("LOG[n_log, 0] = t", *self.layout.image.gather())
-            e("n_log += 1", "countdown = decim")
+            e(*image.copies(), "if countdown == 0:")
+            with e.indent():
+                e("LOG[n_log, 0] = t", *image.gather())
+                e("n_log += 1", "countdown = decim")
+            e("if dq != 0:")
+            with e.indent():
+                e(*sampling_lines(image, sample_events(self.ir, self.layout)))
         e("countdown -= 1")
 
 
 def generate(ir: DiagramIR, sched: Schedule, hooks: KernelHooks = SIM_HOOKS,
              check_all: bool = False, profile: bool = False,
-             fast_math: bool = False) -> GeneratedModule:
+             fast_math: bool = False, sampling: bool = True) -> GeneratedModule:
     """The module of one kernel: `ir` in the order of `sched`, with what the backend it is
     compiled for adds (`hooks`); `check_all` checks every real signal at the end of each
     frame, not only the states. What it logs is data (`image.log_addresses`)."""
-    return _Gen(ir, sched, hooks, check_all, profile, fast_math).generate()
+    return _Gen(ir, sched, hooks, check_all, profile, fast_math, sampling).generate()
 
 
 def _names(code: str) -> tuple[set[str], set[str]]:

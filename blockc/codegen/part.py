@@ -201,4 +201,6 @@ class _PartGen(_Gen):
 def generate_part(ir: DiagramIR, sched: Schedule, check_all: bool = False,
                   fast_math: bool = False) -> PartModule:
     """The module of one part of a system (its I/O blocks already on its own bus)."""
-    return _PartGen(ir, sched, _PART_HOOKS, check_all, False, fast_math).generate_part()
+    # (a part is not sampled: a live run is of one diagram's kernel, for now)
+    return _PartGen(ir, sched, _PART_HOOKS, check_all, False, fast_math,
+                    sampling=False).generate_part()

@@ -7,15 +7,19 @@ Only validated names reach the file: blockc's identifiers (with `.` and `[i]`, w
 identifiers allow) and numbers; a description is blockc's own words and a source location,
 with any double quote of a path replaced.
 
-The XCP transport's IF_DATA and the events come with the server (issue 17, point 2).
+The XCP section (if_data.py) says how to reach the server and what its DAQ offers: the events
+a list can be bound to, the frame and each task of the diagram, as the server numbers them.
 """
 
 from __future__ import annotations
 
 import re
 
+from ..codegen.sampling import SampleEvent
 from ..version import __version__
+from .if_data import A2ML, if_data
 from .memory import EPK_ADDRESS, Item, MemoryMap
+from .server import DEFAULT_ADDRESS
 
 __all__ = ["write_a2l"]
 
@@ -57,19 +61,22 @@ def _compu_method(name: str, unit: str, factor: float) -> list[str]:
             f"      COEFFS_LINEAR {1.0 / factor!r} 0", "    /end COMPU_METHOD"]
 
 
-def write_a2l(mm: MemoryMap) -> str:
-    """The A2L text of `mm`."""
+def write_a2l(mm: MemoryMap, events: list[SampleEvent], h: float,
+              address: tuple[str, int] = DEFAULT_ADDRESS) -> str:
+    """The A2L text of `mm`, whose program has `events` at frames of `h` s, served at
+    `address` (XCP on UDP)."""
     methods = _compu_methods(mm)
     module = _ident(mm.name)
     lines = ["ASAP2_VERSION 1 71",
              f'/begin PROJECT {module} "blockc program {module}"',
              "  /begin HEADER", f'    "written by blockc {__version__}"',
              f'    VERSION "{_text(mm.epk)}"', "  /end HEADER",
-             f'  /begin MODULE {module} "the compiled diagram {module}"',
+             f'  /begin MODULE {module} "the compiled diagram {module}"', A2ML,
              '    /begin MOD_COMMON ""', "      BYTE_ORDER MSB_LAST",
              "      ALIGNMENT_FLOAT64_IEEE 1", "    /end MOD_COMMON",
              '    /begin MOD_PAR ""', f'      EPK "{_text(mm.epk)}"',
              f"      ADDR_EPK 0x{EPK_ADDRESS:08X}", "    /end MOD_PAR",
+             *if_data(events, h, address),
              "    /begin RECORD_LAYOUT RL_FLOAT64",
              "      FNC_VALUES 1 FLOAT64_IEEE COLUMN_DIR DIRECT", "    /end RECORD_LAYOUT"]
     factors = {item.unit: item.factor for item in (*mm.params, *mm.signals)}

@@ -20,7 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from ..build.cache import content_hash
-from ..codegen.module import GeneratedModule
+from ..codegen.module import GeneratedModule, fixed_while_running
 from ..errors import BlockcError, Span
 from ..ir import DiagramIR
 from ..units import display_unit, unit_factor
@@ -52,7 +52,8 @@ class Item:
     factor: float  # the SI value of one `unit`
     what: str  # what it is, for the A2L's description (a block kind, "parameter")
     span: Span | None
-    writable: bool = False  # a tunable parameter (a structural one recompiles: read-only)
+    writable: bool = False  # a parameter a run can take while it goes (not a structural one,
+    # which needs another compile, nor an FMU's)
     boolean: bool = False
 
 
@@ -79,11 +80,12 @@ def memory_map(ir: DiagramIR, generated: GeneratedModule, types: dict[str, str])
     alone, without numba (`blockc a2l`)."""
     epk = f"blockc {ir.name} {content_hash(generated.source)}"
     mm = MemoryMap(ir.name, epk)
+    fixed = fixed_while_running(ir, generated)  # (what a live run refuses to write)
     for i, name in enumerate(ir.param_values):  # (Program.params' order)
         unit = ir.param_unit(name)
         mm.params.append(Item(name, PARAMS_BASE + SIZE * i, unit, unit_factor(unit),
                               "parameter", ir.params[name].span,
-                              writable=name not in ir.structural))
+                              writable=name not in fixed))
     shown = {item.name: item.unit for item in ir.logs if item.unit}
     image = generated.image.address
     named = [n for n in ir.nodes if not n.anonymous and n.name in image]

@@ -20,7 +20,7 @@ import zlib
 from dataclasses import dataclass, field
 from typing import Protocol
 
-__all__ = ["CONNECT", "ERR", "Memory", "RES", "Slave", "XcpRefusal"]
+__all__ = ["CONNECT", "ERR", "DaqCommands", "Memory", "RES", "Slave", "XcpRefusal"]
 
 RES, ERR = 0xFF, 0xFE
 # commands (the standard's codes)
@@ -31,11 +31,15 @@ GET_VERSION = 0x00  # (LEVEL_1's sub-command)
 # error codes
 ERR_CMD_SYNCH, ERR_CMD_UNKNOWN, ERR_CMD_SYNTAX, ERR_OUT_OF_RANGE = 0x00, 0x20, 0x21, 0x22
 ERR_WRITE_PROTECTED, ERR_ACCESS_DENIED = 0x23, 0x24
+ERR_DAQ_ACTIVE, ERR_MODE_NOT_VALID, ERR_SEQUENCE, ERR_DAQ_CONFIG = 0x11, 0x27, 0x29, 0x2A
+ERR_MEMORY_OVERFLOW = 0x30
 
 MAX_CTO = 255  # (bytes of a command or response packet)
 MAX_DTO = 1400  # (of a data packet: within an Ethernet frame)
 PROTOCOL_VERSION, TRANSPORT_VERSION = 1, 1
-RESOURCE_CAL_PAG = 0x01
+RESOURCE_CAL_PAG, RESOURCE_DAQ = 0x01, 0x04
+GET_DAQ_EVENT_INFO = 0xD7  # (a DAQ command whose answer leaves the event's name to upload)
+SESSION_DAQ_RUNNING = 0x40
 CRC_32 = 0x09  # BUILD_CHECKSUM's type: the CRC-32 of zlib (ISO-HDLC)
 ID_A2L_NAME, ID_A2L_FILE = 1, 4  # GET_ID's types: the A2L's name, the A2L to upload
 ID_ADDRESS = 0xFF00_0000  # where GET_ID's text is uploaded from (outside the map)
@@ -62,9 +66,24 @@ class Memory(Protocol):
         """What GET_ID of `kind` answers (b"": none)."""
 
 
+class DaqCommands(Protocol):
+    """The DAQ commands of a slave that offers them (daq.py)."""
+
+    commands: frozenset[int]
+    running: bool  # a list is running
+    name_for_upload: bytes  # GET_DAQ_EVENT_INFO's event name
+
+    def answer(self, code: int, packet: bytes) -> bytes:
+        """The response to a DAQ command, or XcpRefusal."""
+
+    def reset(self) -> None:
+        """Stop and free every list (a session ends or begins)."""
+
+
 @dataclass
 class Slave:
     memory: Memory
+    daq: DaqCommands | None = None
     connected: bool = False
     mta: int = 0
     dropped: int = 0  # packets dropped (before CONNECT, or empty)
@@ -90,15 +109,21 @@ class Slave:
 
     def _answer(self, code: int, p: bytes) -> bytes:
         if code == CONNECT:
+            if self.daq is not None:  # (a new session: no lists of the one before)
+                self.daq.reset()
             self.connected = True
             basic = 0x80  # (Intel byte order, byte granularity, GET_COMM_MODE_INFO offered)
-            return struct.pack("<BBBBHBB", RES, RESOURCE_CAL_PAG, basic, MAX_CTO, MAX_DTO,
+            resources = RESOURCE_CAL_PAG | (RESOURCE_DAQ if self.daq is not None else 0)
+            return struct.pack("<BBBBHBB", RES, resources, basic, MAX_CTO, MAX_DTO,
                                PROTOCOL_VERSION, TRANSPORT_VERSION)
         if code == DISCONNECT:
+            if self.daq is not None:
+                self.daq.reset()
             self.connected = False
             return bytes((RES,))
         if code == GET_STATUS:
-            return struct.pack("<BBBBH", RES, 0, 0, 0, 0)
+            session = SESSION_DAQ_RUNNING if self.daq is not None and self.daq.running else 0
+            return struct.pack("<BBBBH", RES, session, 0, 0, 0)
         if code == SYNCH:
             return bytes((ERR, ERR_CMD_SYNCH))
         if code == GET_COMM_MODE_INFO:
@@ -137,6 +162,11 @@ class Slave:
                 raise XcpRefusal(ERR_CMD_SYNTAX)
             self.memory.write(struct.unpack_from("<I", p, 4)[0], data)
             return bytes((RES,))
+        if self.daq is not None and code in self.daq.commands:
+            answer = self.daq.answer(code, p)
+            if code == GET_DAQ_EVENT_INFO:  # (its name is uploaded from the MTA)
+                self._id, self.mta = self.daq.name_for_upload, ID_ADDRESS
+            return answer
         if code == LEVEL_1 and p[1] == GET_VERSION:
             return struct.pack("<BBBBBB", RES, 0, PROTOCOL_VERSION, 0, TRANSPORT_VERSION, 0)
         raise XcpRefusal(ERR_CMD_UNKNOWN)

@@ -5,16 +5,23 @@ counter, little-endian (XCP on Ethernet). A datagram too short for a header, or 
 field runs past its end, is dropped and counted (`stats`); the run it serves goes on. The
 server answers the master that last sent CONNECT (a second master's CONNECT takes the
 connection over; docs/xcp.md). It binds to loopback unless told another address.
+
+With a DAQ (daq.py), a second thread sends the samples of the running lists as DTOs to the
+connected master, as many packets in one datagram as fit an Ethernet frame; the counter counts
+every packet the server sends, responses and DTOs alike, as the standard says.
 """
 
 from __future__ import annotations
 
+import contextlib
 import socket
 import struct
 import threading
+import time
 from dataclasses import dataclass
 
 from ..errors import BlockcError
+from .daq import Daq
 from .protocol import CONNECT, Memory, Slave
 
 __all__ = ["DEFAULT_ADDRESS", "ServerStats", "XcpServer"]
@@ -28,14 +35,22 @@ class ServerStats:
     packets: int = 0  # packets handled
     bad_frames: int = 0  # datagrams dropped: too short, or a length past their end
     masters: int = 0  # CONNECTs from an address other than the one connected
+    dtos: int = 0  # DAQ packets sent
+    datagrams: int = 0  # datagrams of DTOs sent
+
+
+_DATAGRAM = 1472  # bytes of DTOs sent in one datagram (an Ethernet frame's UDP payload)
+_DAQ_POLL = 0.0005  # s between two looks at the samples
 
 
 class XcpServer:
     """`XcpServer(memory, ("127.0.0.1", 5555))`, started with `start()`, ended by `close()`
     (or as a context manager). Port 0 takes a free one (`address` says which)."""
 
-    def __init__(self, memory: Memory, address: tuple[str, int] = DEFAULT_ADDRESS):
-        self.slave = Slave(memory)
+    def __init__(self, memory: Memory, address: tuple[str, int] = DEFAULT_ADDRESS,
+                 daq: Daq | None = None):
+        self.slave = Slave(memory, daq)
+        self.daq = daq
         self.stats = ServerStats()
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
@@ -49,16 +64,22 @@ class XcpServer:
         self._master: tuple[str, int] | None = None
         self._counter = 0
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._serve, name="blockc-xcp", daemon=True)
+        self._send_lock = threading.Lock()  # (the counter: both threads send)
+        self._threads = [threading.Thread(target=self._serve, name="blockc-xcp", daemon=True)]
+        if daq is not None:
+            self._threads.append(threading.Thread(target=self._stream, name="blockc-xcp-daq",
+                                                  daemon=True))
 
     def start(self) -> XcpServer:
-        self._thread.start()
+        for thread in self._threads:
+            thread.start()
         return self
 
     def close(self) -> None:
         self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join()
+        for thread in self._threads:
+            if thread.is_alive():
+                thread.join()
         self._sock.close()
 
     def __enter__(self) -> XcpServer:
@@ -104,5 +125,32 @@ class XcpServer:
         self.stats.packets += 1
         response = self.slave.handle(packet)
         if response is not None:
-            self._sock.sendto(_HEADER.pack(len(response), self._counter) + response, sender)
-            self._counter = (self._counter + 1) & 0xFFFF
+            self._send([response], sender)
+
+    def _send(self, packets: list[bytes], to: tuple[str, int]) -> None:
+        """Send `packets`, framed, in as few datagrams as fit an Ethernet frame each."""
+        with self._send_lock:
+            datagram = bytearray()
+            for packet in packets:
+                if datagram and len(datagram) + _HEADER.size + len(packet) > _DATAGRAM:
+                    self._sock.sendto(datagram, to)
+                    self.stats.datagrams += 1
+                    datagram = bytearray()
+                datagram += _HEADER.pack(len(packet), self._counter) + packet
+                self._counter = (self._counter + 1) & 0xFFFF
+            if datagram:
+                self._sock.sendto(datagram, to)
+                self.stats.datagrams += 1
+
+    def _stream(self) -> None:
+        """The DAQ thread: the running lists' samples to the connected master."""
+        daq = self.daq
+        assert daq is not None
+        while not self._stop.is_set():
+            master = self._master
+            packets = daq.packets() if self.slave.connected and daq.running else []
+            if packets and master is not None:
+                with contextlib.suppress(OSError):  # (closed, the master gone: the run goes on)
+                    self._send(packets, master)
+                self.stats.dtos += len(packets)
+            time.sleep(_DAQ_POLL)

@@ -1,7 +1,7 @@
 """A live run (blockc/backends/live.py) without a server: writes staged from another thread
-are checked when they arrive and applied together at a frame boundary; the sample is of one
-frame; a run in stretches is the plain run bit for bit until a write; a live system or
-hardware run is refused."""
+are checked when they arrive and taken together by the kernel at a frame boundary; the polled
+sample is of one frame; a run in stretches is the plain run bit for bit until a write; a live
+system of parts is refused."""
 
 from __future__ import annotations
 
@@ -39,9 +39,9 @@ def test_a_live_run_without_writes_is_the_plain_run(program) -> None:
     live = Live()
     r = program.run(2.0, live=live)
     assert np.array_equal(r.data, program.run(2.0).data)
-    sample = live.sample()  # (the last boundary's, before frame 2000)
-    assert live.frame == 1999 and sample["r"] == 1.0 and sample["y"] == r["y"][1999]
-    assert sample["d"] == r["y"][1997]  # (an unlogged signal, from the signal image)
+    sample = live.sample()  # (polled every 10 ms: the last at frame 2000)
+    assert live.frame == 2000 and sample["r"] == 1.0 and sample["y"] == r["y"][2000]
+    assert sample["d"] == r["y"][1998]  # (an unlogged signal)
 
 
 def test_writes_are_checked_on_arrival_and_applied_together(program) -> None:
@@ -69,8 +69,11 @@ def test_writes_are_checked_on_arrival_and_applied_together(program) -> None:
     assert "cannot change while the run goes" in outcome["refused"][1]
     assert "nope" in outcome["refused"][2]
     [(k, values)] = live.applied
-    assert values == {"sp": 2.0, "tau": 0.05} and k % 50 == 0  # (a boundary)
+    assert values == {"sp": 2.0, "tau": 0.05} and 500 < k < 3000
     assert (r["r"][:k] == 1.0).all() and (r["r"][k:] == 2.0).all()
+    # tau with sp from frame k: the lag's step from there is the one of tau = 50 ms
+    y = r["y"][k] + (2.0 - r["y"][k]) * (1 - np.exp(-np.arange(1, 6) * 0.001 / 0.05))
+    np.testing.assert_allclose(r["y"][k + 1:k + 6], y, rtol=2e-3)
     assert live.values()["tau"] == 0.05 and not live.running
     with pytest.raises(blockc.BlockcError, match="has ended"):
         live.stage({"sp": 3.0})
@@ -88,14 +91,13 @@ def test_a_live_system_is_refused(tmp_path) -> None:
     ctl = tmp_path / "c.blk"
     ctl.write_text("diagram c\n  frame 1 ms\n  u = DAC(1, ch = 0, bits = 0)\nend\n")
     system = blockc.compile_system(plant, ctl)
-    with pytest.raises(blockc.BlockcError, match="a live run .XCP. is, for now, a single"):
+    with pytest.raises(blockc.BlockcError, match="a live run .XCP. is, for now, of one "):
         system.run(0.1, live=Live())
 
 
 def test_the_sample_holds_a_for_loops_instances_the_log_does_not_show(tmp_path) -> None:
-    """A looped subsystem's signals live in the kernel's arrays, which only the log reads: a
-    live run logs them in columns of its own, for the sample, and the result shows only the
-    log's."""
+    """A looped subsystem's signals live in the kernel's arrays (its row blocks): the kernel's
+    samples read them there, and the result shows only the log's columns."""
     path = tmp_path / "loop.blk"
     path.write_text("subsystem lagged\n  input u\n  output y\n  y = LAG(u, 20 ms)\nend\n\n"
                     "diagram loop\n  frame 1 ms\n  for k in 0..3\n"
@@ -108,9 +110,9 @@ def test_the_sample_holds_a_for_loops_instances_the_log_does_not_show(tmp_path) 
     assert np.array_equal(r.data, program.run(0.5).data)
     every = blockc.compile_file(path, log=["total", "s[*].y"]).run(0.5)
     sample = live.sample()
-    assert live.frame == 499
+    assert live.frame == 500
     for k in range(4):
-        assert sample[f"s[{k}].y"] == every[f"s[{k}].y"][499], k
+        assert sample[f"s[{k}].y"] == every[f"s[{k}].y"][500], k
     written = program.run(0.5, live=Live(), out=tmp_path / "loop.npz", chunk_rows=37)
     assert written.rows == 501
     with np.load(tmp_path / "loop.npz") as z:  # (the file has the log's columns only)

@@ -80,7 +80,7 @@ def test_codegen_prints_the_module_with_source_comments() -> None:
     assert out.returncode == 0, out.stderr
     # the sim backend's kernel: no argument or call of the hardware backend's
     signature = ("def run(P, TD, TI, h, k0, n_frames, decim, LOG, LI, SIG, IN, OUT, CHK, Xf8, "
-                 "Xi8, Xu8, Xb1, FMA, FMV, FMR, STOP):")
+                 "Xi8, Xu8, Xb1, FMA, FMV, FMR, DQ, DR, STOP):")
     assert signature in out.stdout
     assert "# i = DINT(ki * e)    [DINT @ spring_pi:12:7]" in out.stdout
     assert "    p3 = P[3]  # m\n" in out.stdout  # a parameter slot's name beside it

@@ -114,8 +114,10 @@ def test_the_map_finds_each_item_by_its_address(diagram) -> None:
 def test_a_program_and_the_front_half_give_the_same_a2l(diagram) -> None:
     program = blockc.compile_file(diagram)
     front = listing(diagram)
-    assert write_a2l(memory_map(program.ir, program.generated, program.schedule.types)) == \
-        write_a2l(memory_map(front.ir, front.generated, front.sorted().types))
+    assert write_a2l(memory_map(program.ir, program.generated, program.schedule.types),
+                     program.events, program.frame) == \
+        write_a2l(memory_map(front.ir, front.generated, front.sorted().types),
+                  front.generated.events, front.ir.frame)
 
 
 def test_a_file_that_cannot_be_written_is_one_message(diagram, tmp_path, capsys) -> None:
@@ -153,10 +155,33 @@ def test_an_fmus_parameters_and_outputs_are_in_the_a2l(tmp_path) -> None:
     front = listing(path)
     mm = memory_map(front.ir, front.generated, front.sorted().types)
     assert [p.name for p in mm.params] == ["g.T", "g.y0"]
+    assert not any(p.writable for p in mm.params)  # (the FMU took them: fixed while running)
     assert {"g.y", "g.e", "y"} <= {s.name for s in mm.signals}
     assert not any("(" in s.name for s in mm.signals)
     out = tmp_path / "d.a2l"
-    out.write_text(write_a2l(mm))
+    out.write_text(write_a2l(mm, front.generated.events, front.ir.frame))
+    assert out.read_text().count("READ_ONLY") == 2
     done = subprocess.run([shutil.which("a2ltool") or "a2ltool", "--check", str(out)],
                           capture_output=True, text=True, timeout=60)
     assert "No problems found" in done.stdout, done.stdout + done.stderr
+
+
+def test_the_xcp_section_parses_by_the_files_own_grammar(a2l, tmp_path) -> None:
+    """a2ltool keeps an IF_DATA block only if it parses by the file's A2ML: the server's does,
+    and a block the grammar does not allow (a timestamp size XCP has not) does not."""
+    tool = shutil.which("a2ltool") or "a2ltool"
+
+    def kept(path: Path) -> bool:
+        out = tmp_path / f"{path.stem}.clean.a2l"
+        subprocess.run([tool, str(path), "--ifdata-cleanup", "-o", str(out)], check=True,
+                       capture_output=True, timeout=60)
+        return "/begin IF_DATA XCP" in out.read_text()
+
+    text = a2l.read_text()
+    assert "/begin A2ML" in text and "SIZE_DWORD UNIT_1US" in text
+    bad = tmp_path / "bad.a2l"
+    bad.write_text(text.replace("SIZE_DWORD UNIT_1US", "SIZE_QWORD UNIT_1US"))
+    assert kept(a2l) and not kept(bad)
+    shown = subprocess.run([tool, str(a2l), "--show-xcp"], capture_output=True, text=True,
+                           timeout=60).stdout
+    assert "XCP on UDP/IP" in shown and "address: 127.0.0.1" in shown and "port: 5555" in shown

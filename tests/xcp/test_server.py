@@ -12,7 +12,6 @@ program and the test.)"""
 from __future__ import annotations
 
 import json
-import socket
 import struct
 import subprocess
 import sys
@@ -27,6 +26,8 @@ from blockc.errors import BlockcError
 from blockc.xcp import memory_map, write_a2l
 from blockc.xcp.memory import PARAMS_BASE, SIGNALS_BASE, MapMemory
 from blockc.xcp.server import DEFAULT_ADDRESS, XcpServer
+
+from .raw import Raw, address
 
 DIAGRAM = """\
 diagram live
@@ -53,7 +54,8 @@ class Served:
         self.program = program
         self.map = memory_map(program.ir, program.generated, program.schedule.types)
         self.staged: list[dict[str, float]] = []
-        self.memory = MapMemory(self.map, write_a2l(self.map), lambda: program.params,
+        self.memory = MapMemory(self.map, write_a2l(self.map, program.events, program.frame),
+                                lambda: program.params,
                                 lambda: {"r": 1.25, "y": -0.5},
                                 self.stage if calibrate else None)
 
@@ -77,7 +79,7 @@ def test_pyxcp_connects_uploads_the_a2l_reads_and_writes(program, tmp_path) -> N
                               cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-3000:]
     said = json.loads(done.stdout.strip().splitlines()[-1])
-    assert said["a2l"] == write_a2l(served.map) and said["a2l_name"] == "live"
+    assert said["a2l"] == served.memory.a2l and said["a2l_name"] == "live"
     assert len(served.map.epk) == 36 and said["epk"] == served.map.epk
     assert said["kp"] == program.params["kp"] and served.map.params[1].name == "kp"
     assert said["r"] == 1.25
@@ -88,40 +90,11 @@ def test_pyxcp_connects_uploads_the_a2l_reads_and_writes(program, tmp_path) -> N
     assert said["again"] == said["max_cto"] == 255
 
 
-def _frame(packet: bytes, counter: int = 0) -> bytes:
-    return struct.pack("<HH", len(packet), counter) + packet
-
-
-class Raw:
-    """A master by hand: datagrams in, the response packets out (None: no answer)."""
-
-    def __init__(self, server: XcpServer):
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.settimeout(0.5)
-        self.server = server.address
-
-    def send(self, datagram: bytes) -> bytes | None:
-        self.sock.sendto(datagram, self.server)
-        try:
-            reply = self.sock.recv(65535)
-        except TimeoutError:
-            return None
-        length, _ = struct.unpack_from("<HH", reply)
-        return reply[4:4 + length]
-
-    def ask(self, *command: int, data: bytes = b"") -> bytes | None:
-        return self.send(_frame(bytes(command) + data))
-
-
-def _address(a: int) -> bytes:
-    return struct.pack("<I", a)
-
-
 def test_bad_packets_get_the_standards_answers_and_the_server_goes_on(program) -> None:
     served = Served(program)
     with XcpServer(served.memory, ("127.0.0.1", 0)) as server:
         m = Raw(server)
-        assert m.ask(0xF4, 8, 0, 0, data=_address(PARAMS_BASE)) is None  # before CONNECT
+        assert m.ask(0xF4, 8, 0, 0, data=address(PARAMS_BASE)) is None  # before CONNECT
         assert server.slave.dropped == 1
         assert m.send(b"\x01\x00") is None  # (too short for a header)
         assert m.send(struct.pack("<HH", 40, 0) + b"\xff\x00") is None  # (length past the end)
@@ -130,23 +103,23 @@ def test_bad_packets_get_the_standards_answers_and_the_server_goes_on(program) -
         assert m.ask(0x42) == b"\xfe\x20"  # ERR_CMD_UNKNOWN
         assert m.ask(0xFC) == b"\xfe\x00"  # SYNCH
         assert m.ask(0xF4) == b"\xfe\x21"  # SHORT_UPLOAD without its fields: ERR_CMD_SYNTAX
-        assert m.ask(0xF4, 0, 0, 0, data=_address(PARAMS_BASE)) == b"\xfe\x22"  # 0 bytes
-        assert m.ask(0xF4, 8, 0, 0, data=_address(SIGNALS_BASE + 8 * 99)) == b"\xfe\x24"
+        assert m.ask(0xF4, 0, 0, 0, data=address(PARAMS_BASE)) == b"\xfe\x22"  # 0 bytes
+        assert m.ask(0xF4, 8, 0, 0, data=address(SIGNALS_BASE + 8 * 99)) == b"\xfe\x24"
         assert m.ask(0xFD)[0] == 0xFF  # GET_STATUS
         # every parameter in one upload, and its checksum (CRC-32, as zlib computes it)
         n = len(served.map.params)
         values = struct.pack(f"<{n}d", *program.params.values())
-        assert m.ask(0xF4, 8 * n, 0, 0, data=_address(PARAMS_BASE)) == b"\xff" + values
-        assert m.ask(0xF6, 0, 0, 0, data=_address(PARAMS_BASE)) == b"\xff"
+        assert m.ask(0xF4, 8 * n, 0, 0, data=address(PARAMS_BASE)) == b"\xff" + values
+        assert m.ask(0xF6, 0, 0, 0, data=address(PARAMS_BASE)) == b"\xff"
         checksum = m.ask(0xF3, 0, 0, 0, data=struct.pack("<I", 8 * n))
         assert checksum[:2] == b"\xff\x09"
         assert struct.unpack_from("<I", checksum, 4)[0] == zlib.crc32(values)
         # writes: half a value, the EPK, a signal refused; a good one staged
         kp = PARAMS_BASE + 8 * 1
-        assert m.ask(0xED, 4, 0, 0, data=_address(kp) + bytes(4)) == b"\xfe\x23"
-        assert m.ask(0xED, 8, 0, 0, data=_address(0) + bytes(8)) == b"\xfe\x23"
-        assert m.ask(0xED, 8, 0, 0, data=_address(SIGNALS_BASE) + bytes(8)) == b"\xfe\x23"
-        assert m.ask(0xED, 8, 0, 0, data=_address(kp) + struct.pack("<d", 3.0)) == b"\xff"
+        assert m.ask(0xED, 4, 0, 0, data=address(kp) + bytes(4)) == b"\xfe\x23"
+        assert m.ask(0xED, 8, 0, 0, data=address(0) + bytes(8)) == b"\xfe\x23"
+        assert m.ask(0xED, 8, 0, 0, data=address(SIGNALS_BASE) + bytes(8)) == b"\xfe\x23"
+        assert m.ask(0xED, 8, 0, 0, data=address(kp) + struct.pack("<d", 3.0)) == b"\xff"
         assert served.staged == [{"kp": 3.0}]
         # a second master's CONNECT takes the connection over; the first is then dropped
         other = Raw(server)
@@ -161,9 +134,9 @@ def test_without_calibration_every_write_is_refused(program) -> None:
     with XcpServer(served.memory, ("127.0.0.1", 0)) as server:
         m = Raw(server)
         m.ask(0xFF, 0)
-        assert m.ask(0xED, 8, 0, 0, data=_address(PARAMS_BASE) + struct.pack("<d", 2.0)) == \
+        assert m.ask(0xED, 8, 0, 0, data=address(PARAMS_BASE) + struct.pack("<d", 2.0)) == \
             b"\xfe\x23"
-        assert m.ask(0xF4, 8, 0, 0, data=_address(PARAMS_BASE))[0] == 0xFF  # (reads go on)
+        assert m.ask(0xF4, 8, 0, 0, data=address(PARAMS_BASE))[0] == 0xFF  # (reads go on)
 
 
 def test_a_structural_parameter_is_read_only(tmp_path) -> None:
@@ -174,7 +147,7 @@ def test_a_structural_parameter_is_read_only(tmp_path) -> None:
     with XcpServer(served.memory, ("127.0.0.1", 0)) as server:
         m = Raw(server)
         m.ask(0xFF, 0)
-        assert m.ask(0xED, 8, 0, 0, data=_address(PARAMS_BASE) + struct.pack("<d", 4.0)) == \
+        assert m.ask(0xED, 8, 0, 0, data=address(PARAMS_BASE) + struct.pack("<d", 4.0)) == \
             b"\xfe\x23"
         assert served.staged == []
 
@@ -212,7 +185,8 @@ def test_pyxcp_tunes_a_running_program_at_a_frame_boundary(tmp_path) -> None:
     plain = program.run(4.0)
     live = Live(pace=1.0)
     mm = memory_map(program.ir, program.generated, program.schedule.types)
-    memory = MapMemory(mm, write_a2l(mm), live.values, live.sample, live.stage)
+    memory = MapMemory(mm, write_a2l(mm, program.events, program.frame), live.values,
+                       live.sample, live.stage)
     ran: dict = {}
     with XcpServer(memory, ("127.0.0.1", 0)) as server:
         conf = tmp_path / "conf.toml"

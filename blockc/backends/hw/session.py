@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 from ...errors import SimulationError
 from ...results import Result
+from ..live import Live
 from . import report as run_report
 from .link import Link
 from .realtime import Priority, RunOutcome, run_linked
@@ -36,14 +37,16 @@ class Session:
 
 def run_session(program, link: Link, duration: float | str, *, frame=None,
                 params: dict | None = None, decimate: int = 1,
-                priority: Priority | None = None, setup: list[str] = ()) -> Session:
+                priority: Priority | None = None, setup: list[str] = (),
+                live: Live | None = None) -> Session:
     """Run `program` (compiled with hardware=True) on `link` in a worker thread, with the
-    real-time set-up if `priority` is given; SIGINT and SIGTERM stop it at a frame boundary.
-    The link is closed after the run. A run that failed without a log raises its error."""
+    real-time set-up if `priority` is given; SIGINT and SIGTERM stop it at a frame boundary;
+    `live` makes it watchable and tunable (backends/live.py). The link is closed after the
+    run. A run that failed without a log raises its error."""
     try:
         outcome = run_linked(
             lambda: program.run(duration, frame=frame, params=params, decimate=decimate,
-                                link=link), link, priority, list(setup))
+                                link=link, live=live), link, priority, list(setup))
     finally:
         link.close()
     error = outcome.error
