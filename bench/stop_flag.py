@@ -16,13 +16,13 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 from pathlib import Path
 
 import numpy as np
 
 from blockc.build.cache import load_generated
 from blockc.build.front import Options, compile_front
+from blockc.build.kernel import KernelRun
 from blockc.build.sources import SystemSource
 from blockc.codegen.hooks import KernelHooks
 from blockc.program import Program
@@ -55,22 +55,20 @@ def main() -> None:
     width = len(program.log_names) + 1
     stop = np.zeros(1, dtype=np.int64)
 
-    def call(kernel, extra: tuple) -> tuple[float, np.ndarray]:
+    def call(kernel, generated, extra: tuple) -> tuple[float, np.ndarray]:
+        IN = np.zeros(program.image_size)
+        run = KernelRun(kernel, generated, program._P, h, program._LI, IN, np.zeros_like(IN),
+                        extra)
         log = np.empty((n, width))
-        chk = np.zeros(max(1, len(program.generated.checks)))
-        t0 = time.perf_counter()
-        kernel(program._P, program.generated.table_data, program.generated.int_data, h, n, 1,
-               log, program._LI, np.zeros(program.generated.image.size),
-               np.zeros(program.image_size), np.zeros(program.image_size), chk, *extra)
-        return time.perf_counter() - t0, log
+        return run.call(0, n, 1, log).wall, log
 
-    _, with_flag = call(program.kernel, (stop,))  # (compiles the old kernel on its first call)
-    _, without = call(old_kernel, ())
+    _, with_flag = call(program.kernel, program.generated, (stop,))
+    _, without = call(old_kernel, bare.generated, ())  # (compiles the old kernel)
     np.testing.assert_array_equal(with_flag, without)
     flag_t, none_t = [], []
     for _ in range(args.reps):
-        flag_t.append(call(program.kernel, (stop,))[0] / n * 1e6)
-        none_t.append(call(old_kernel, ())[0] / n * 1e6)
+        flag_t.append(call(program.kernel, program.generated, (stop,))[0] / n * 1e6)
+        none_t.append(call(old_kernel, bare.generated, ())[0] / n * 1e6)
     ratios = [a / b for a, b in zip(flag_t, none_t, strict=True)]
     print(f"{args.diagram}: {args.reps} pairs of {n} frames, logs bit for bit equal")
     print(f"  with the stop flag: best {min(flag_t):.4f} us/frame, median "

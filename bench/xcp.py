@@ -11,10 +11,12 @@
        another thread, each round trip timed;
    (d) a live run paced to real time, the server idle;
    (e) the same streaming `--signals` signals on the frame event at 1 kHz (a DAQ list set up by
-       a raw master, the DTOs received and counted in another thread).
+       a raw master, the DTOs received and counted in another thread);
+   (f) (e) not paced: the kernel flat out, the server streaming beside it (the run waits at a
+       boundary while its ring is half full, which the kernel's time does not count).
 
-   (b) and (c) are against (a); (e) against (d), the same pacing (a paced kernel runs 10 ms of
-   simulated time, then sleeps: its caches go cold, (d) against (a) says how much).
+   (b), (c) and (f) are against (a); (e) against (d), the same pacing (a paced kernel runs 10 ms
+   of simulated time, then sleeps: its caches go cold, (d) against (a) says how much).
 
 2. DAQ rates: the same list on the frame event with prescalers 100, 10 and 1 (100 Hz, 1 kHz,
    10 kHz at 100 us frames) for `--rate-seconds` each, paced to real time: the DTOs a raw
@@ -104,8 +106,9 @@ class Master:
                     self.dtos += 1
 
     def daq(self, addresses: list[int], prescaler: int) -> None:
-        """One list of one ODT per 31 values, on the frame event, timestamped, started."""
-        odts = [addresses[i:i + 31] for i in range(0, len(addresses), 31)]
+        """One list on the frame event, timestamped, started: an entry per value, up to 170 to
+        an ODT (a DTO of 1365 bytes)."""
+        odts = [addresses[i:i + 170] for i in range(0, len(addresses), 170)]
         assert self.ask(0xD6)[0] == 0xFF and self.ask(0xD5, 0, 1, 0)[0] == 0xFF
         assert self.ask(0xD4, 0, 0, 0, len(odts))[0] == 0xFF
         for j, odt in enumerate(odts):
@@ -174,16 +177,18 @@ def main(argv: list[str] | None = None) -> int:
 
     signals = [s.address for s in served(None)[1].daq.map.signals][:args.signals]
     names = ("(a) plain run", "(b) live, server idle", "(c) live, master polling",
-             "(d) live, real time, idle", f"(e) live, real time, {len(signals)} at 1 kHz")
+             "(d) live, real time, idle", f"(e) live, real time, {len(signals)} at 1 kHz",
+             f"(f) live, flat out, {len(signals)} at 1 kHz")
     per: dict[str, list[float]] = {name: [] for name in names}
     trips: list[float] = []
-    streamed = [0, 0]  # DTOs received, samples taken
+    streamed = {names[4]: [0, 0], names[5]: [0, 0]}  # DTOs received, DTOs of samples taken
     for _ in range(args.reps):
         per[names[0]].append(frame_us(program.run(args.seconds)))
         for name, pace, polling, streaming in ((names[1], None, False, False),
                                                (names[2], None, True, False),
                                                (names[3], 1.0, False, False),
-                                               (names[4], 1.0, False, True)):
+                                               (names[4], 1.0, False, True),
+                                               (names[5], None, False, True)):
             live, server = served(pace)
             stop = threading.Event()
             poller = threading.Thread(target=_poll, args=(server.address, signals[0], stop,
@@ -201,8 +206,9 @@ def main(argv: list[str] | None = None) -> int:
                 poller.join()
             if master is not None:
                 time.sleep(0.2)
-                streamed[0] += master.dtos
-                streamed[1] += (frames + round(1e-3 / h) - 1) // round(1e-3 / h) * master.odts
+                streamed[name][0] += master.dtos
+                streamed[name][1] += (frames + round(1e-3 / h) - 1) // round(1e-3 / h) * \
+                    master.odts
                 master.close()
             server.close()
             per[name].append(frame_us(result))
@@ -210,9 +216,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.diagram}, {frames} frames of {h * 1e6:g} us, {args.reps} rounds "
           "interleaved, median us per frame (the kernel's calls):")
     for name in names:
-        against = names[0] if name < "(d)" else names[3]
+        against = names[3] if name.startswith("(e)") else names[0]
         print(f"  {name:34} {us[name]:8.4f}   x{us[name] / us[against]:.3f} of {against[:3]}")
-    print(f"  (e) received {streamed[0]} of {streamed[1]} DTOs")
+    for name, (got, sent) in streamed.items():
+        print(f"  {name[:3]} received {got} of {sent} DTOs")
     if trips:
         t = np.array(trips) * 1e6
         print(f"  SHORT_UPLOAD round trip, raw socket, while (c) ran: p50 "
@@ -226,12 +233,14 @@ def main(argv: list[str] | None = None) -> int:
         master = Master(server.address, args.rcvbuf)
         master.ask(0xFF, 0)
         master.daq(signals, prescaler)
+        t0 = time.perf_counter()
         program.run(args.rate_seconds, live=live)
+        wall = time.perf_counter() - t0
         time.sleep(0.3)
         taken = (int(round(args.rate_seconds / h)) + prescaler) // prescaler * master.odts
         print(f"  {rate:7} {master.dtos:7d} of {taken:7d} DTOs received "
               f"({100 * master.dtos / taken:.2f}%), {live.lost} samples lost in the ring, "
-              f"SO_RCVBUF {master.rcvbuf} bytes")
+              f"the run {wall:.2f} s of wall time, SO_RCVBUF {master.rcvbuf} bytes")
         master.close()
         server.close()
 

@@ -13,6 +13,7 @@ from pathlib import Path
 from ..errors import BlockcError, SimulationError
 from ..results.writers import LOG_SUFFIXES
 from .options import log_list, pairs, set_pairs
+from .serving import check_xcp_options, served, xcp_address
 
 __all__ = ["a2l", "check", "run", "rig", "profile", "codegen", "dump", "plot", "blocks"]
 
@@ -57,9 +58,7 @@ def check(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.xcp and Path(args.file).suffix.lower() in SCENARIO_SUFFIXES:
-        raise BlockcError("--xcp serves the run of one diagram, on the sim or the hardware "
-                          "backend; a scenario's runs are not served yet (docs/xcp.md)")
+    check_xcp_options(args)
     if Path(args.file).suffix.lower() in SCENARIO_SUFFIXES:
         from .scenario import run_scenario
 
@@ -76,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     inputs = pairs(args.input, "--input", "AI3=2.5")
     duration = seconds("duration", args.duration or "10s", allow_zero=True)
     sim = SimBackend(watched=not args.quiet)
-    live, server = _served(args, program)
+    live, server = served(args, program)
     shown = RunProgress(program.ir.name, duration, sim.simulated) if not args.quiet else None
     try:
         outcome = run_stoppable(  # (the log file written as the run goes)
@@ -136,7 +135,7 @@ def _run_on_link(args: argparse.Namespace) -> int:
 
     setup = lock_memory(priority)
     link = open_for(args.connect, listen=False, transport=args.backend, behaviour=behaviour)
-    return run_on_link(args, program, link, priority, setup, *_served(args, program, None))
+    return run_on_link(args, program, link, priority, setup, *served(args, program, None))
 
 
 def rig(args: argparse.Namespace) -> int:
@@ -144,16 +143,17 @@ def rig(args: argparse.Namespace) -> int:
     from .link_options import check_options, open_for, run_on_link
 
     _check_out(args)
+    check_xcp_options(args)
     behaviour, priority = check_options(args, rig=True)
     program = _program(args, hardware=True)
     from ..backends.hw.realtime import lock_memory
 
     setup = lock_memory(priority)
-    served = _served(args, program, None)
+    live, server = served(args, program, None)
     if not args.quiet:
         print(f"rig: {program.ir.name} waiting on {args.listen}", flush=True)
     link = open_for(args.listen, listen=True, transport="udp", behaviour=behaviour)
-    return run_on_link(args, program, link, priority, setup, *served)
+    return run_on_link(args, program, link, priority, setup, live, server)
 
 
 def _listing(args: argparse.Namespace):
@@ -231,35 +231,6 @@ def blocks(args: argparse.Namespace) -> int:
     return 0
 
 
-def _served(args: argparse.Namespace, program, pace: float | None = 1.0):
-    """With --xcp: the run's live interface and the XCP server on it, started (docs/xcp.md);
-    a sim run is paced to real time (`pace`), a hardware run by its link."""
-    if not args.xcp:
-        if args.calibrate:
-            raise BlockcError("--calibrate needs --xcp")
-        return None, None
-    from ..backends.live import Live
-    from ..xcp.serve import serve
-
-    live = Live(pace=pace)
-    server = serve(program, live, _xcp_address(args.xcp), args.calibrate)
-    if not args.quiet:
-        print(f"XCP on UDP at {server.address[0]}:{server.address[1]}, "
-              f"{'calibration on' if args.calibrate else 'measurement only'} "
-              f"(EPK {server.daq.map.epk})")
-    return live, server
-
-
-def _xcp_address(text: str) -> tuple[str, int]:
-    """--xcp's [HOST:]PORT (loopback without a HOST)."""
-    from ..xcp.server import DEFAULT_ADDRESS
-
-    host, _, port = text.rpartition(":")
-    if not port.isdigit() or not 0 <= int(port) <= 65535:
-        raise BlockcError(f"--xcp takes [HOST:]PORT (a port 0 to 65535), got '{text}'")
-    return host or DEFAULT_ADDRESS[0], int(port)
-
-
 def a2l(args: argparse.Namespace) -> int:
     """`blockc a2l`: the A2L file of the compiled diagram (its parameters and signals at
     their addresses in the XCP memory map, docs/xcp.md); no numba compile is needed."""
@@ -271,7 +242,7 @@ def a2l(args: argparse.Namespace) -> int:
                           "diagram")
     front = _listing(args)
     mm = memory_map(front.ir, front.generated, front.sorted().types)
-    text = write_a2l(mm, front.generated.events, front.ir.frame, _xcp_address(args.xcp))
+    text = write_a2l(mm, front.generated.events, front.ir.frame, xcp_address(args.xcp))
     if args.output in (None, "-"):
         sys.stdout.write(text)
         return 0

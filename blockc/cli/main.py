@@ -19,16 +19,10 @@ from ..ir import CHECK_FINITE, METHODS
 from ..version import __version__
 from . import commands
 from .link_options import add_link_options
+from .serving import add_xcp_options
 
 __all__ = ["main"]
 
-
-def add_xcp_options(sp: argparse.ArgumentParser) -> None:
-    sp.add_argument("--xcp", metavar="[HOST:]PORT", help="serve the run to XCP masters on UDP "
-                    "(loopback unless HOST says otherwise; a sim run then goes in real time; "
-                    "docs/xcp.md)")
-    sp.add_argument("--calibrate", action="store_true", help="with --xcp: let masters write "
-                    "parameters (read-only measurement otherwise)")
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="blockc", description="Block-diagram simulation compiler "

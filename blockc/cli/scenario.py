@@ -71,11 +71,27 @@ def run_scenario(args: argparse.Namespace) -> int:
         print(f"{scn.name}: {scn.plant.name} + {scn.controller.name} on the {scn.backend} "
               f"backend, {_count(n, 'run')}")
     from .progress import CompileProgress
+    from .serving import served
 
-    exp = experiment.run(scn, duration=duration, runs=args.runs, progress=not args.quiet,
-                         compiling=None if args.quiet else CompileProgress(),
-                         check_finite=args.check_finite, fast_math=args.fast_math,
-                         method=args.method)
+    servers = []
+    if args.xcp and scn.backend != "sim":
+        raise BlockcError(f"--xcp serves a scenario's runs on the sim backend; {args.file} runs "
+                          f"on the {scn.backend} backend: serve its diagrams instead (blockc rig "
+                          "--xcp, blockc run --backend ... --xcp)")
+
+    def serve(program):  # (the runs one at a time, served, in real time: docs/xcp.md)
+        live, server = served(args, program)
+        servers.append(server)
+        return live
+
+    try:
+        exp = experiment.run(scn, duration=duration, runs=args.runs, progress=not args.quiet,
+                             compiling=None if args.quiet else CompileProgress(),
+                             check_finite=args.check_finite, fast_math=args.fast_math,
+                             method=args.method, serve=serve if args.xcp else None)
+    finally:
+        for server in servers:
+            server.close()
     if not args.quiet and exp.results:
         frames = sum(r.frames for r in exp.results.values())
         per_frame = sum(r.wall_time for r in exp.results.values()) / max(frames, 1) * 1e6

@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,7 +28,8 @@ from .summary import composite, summarize, table, write_summary
 from .windows import bounds_of, check_bounds, resolved
 
 if TYPE_CHECKING:
-    from ..program import CompileWatcher
+    from ..backends.live import Live
+    from ..program import CompileWatcher, Program
 
 __all__ = ["Experiment", "Runs", "SimRuns", "manifest_path", "run", "table", "was_stopped"]
 
@@ -75,19 +77,20 @@ class SimRuns:
 
     def __init__(self, scn: Scenario, progress: CompileWatcher | None = None,
                  check_finite: str = "states", fast_math: bool = False,
-                 method: str | None = None) -> None:
+                 method: str | None = None, merged: bool = False) -> None:
         from ..backends.sim import SimBackend
         from ..program import compile_system
 
         self.scn = scn
         self.backend = SimBackend()
+        self.live: Live | None = None  # (a served scenario: its runs one at a time, live)
         # the parameters are given to each run, not to the compile: the compiled system (and
         # its cache entry) is the same for every scenario of this plant, controller and log
         try:
             self.program = compile_system(scn.plant, scn.controller, log=scn.log,
                                           disconnected=tuple(scn.disconnect), progress=progress,
                                           check_finite=check_finite, fast_math=fast_math,
-                                          method=method)
+                                          method=method, parts=not merged)
         except UnknownLogSignal as exc:  # placed where the scenario names it
             raise located_log_error(scn, exc) from None
         try:  # a wrong name or value fails once, before any run, at the scenario's key
@@ -100,7 +103,8 @@ class SimRuns:
         if self.backend.stopping:
             return None  # not started: the scenario is stopping
         return self.program.run(duration, frame=self.scn.frame, params=params,
-                                decimate=self.scn.decimate, backend=self.backend)
+                                decimate=self.scn.decimate, backend=self.backend,
+                                live=self.live)
 
     def stopped(self, result: Result) -> str | None:
         return None  # the signal is taken for all the runs at once (run_stoppable)
@@ -133,10 +137,13 @@ def _progress(done: int, total: int, started: float, stream) -> None:
 def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None,
         progress: bool = True, workers: int | None = None,
         compiling: CompileWatcher | None = None, check_finite: str = "states",
-        fast_math: bool = False, method: str | None = None) -> Experiment:
+        fast_math: bool = False, method: str | None = None,
+        serve: Callable[[Program], Live] | None = None) -> Experiment:
     """Compile the scenario's program and run it once per seed; write the logs, the picture
     and the summary into the scenario's output directory. `compiling` is told when a compile
-    starts and ends (the command line shows it)."""
+    starts and ends (the command line shows it). With `serve` (the sim backend), the system is
+    compiled as one kernel (a live run's: backends/live.py), `serve(program)` gives the live
+    interface its runs go through, and they go one at a time."""
     stream = sys.stderr if progress else None
 
     def say(text: str) -> None:
@@ -146,7 +153,10 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
 
     t0 = time.perf_counter()
     if scn.backend == "sim":
-        backend_runs: Runs = SimRuns(scn, compiling, check_finite, fast_math, method)
+        backend_runs: Runs = SimRuns(scn, compiling, check_finite, fast_math, method,
+                                     merged=serve is not None)
+        if serve is not None:
+            backend_runs.live = serve(backend_runs.program)
     else:
         from .hardware import HardwareRuns
 
@@ -167,7 +177,7 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
     stopped = None
     if isinstance(backend_runs, SimRuns):
         sim = backend_runs.backend
-        n_workers = workers or min(len(seeds), os.cpu_count() or 1)
+        n_workers = 1 if serve is not None else workers or min(len(seeds), os.cpu_count() or 1)
 
         def all_runs() -> None:
             with ThreadPoolExecutor(max_workers=n_workers) as pool:

@@ -66,7 +66,7 @@ def write_a2l(mm: MemoryMap, events: list[SampleEvent], h: float,
     """The A2L text of `mm`, whose program has `events` at frames of `h` s, served at
     `address` (XCP on UDP)."""
     methods = _compu_methods(mm)
-    module = _ident(mm.name)
+    module = _ident(re.sub(r"[^A-Za-z0-9_]", "_", mm.name))  # (a system's: "plant+ctl")
     lines = ["ASAP2_VERSION 1 71",
              f'/begin PROJECT {module} "blockc program {module}"',
              "  /begin HEADER", f'    "written by blockc {__version__}"',

@@ -40,7 +40,11 @@ class ServerStats:
 
 
 _DATAGRAM = 1472  # bytes of DTOs sent in one datagram (an Ethernet frame's UDP payload)
-_DAQ_POLL = 0.0005  # s between two looks at the samples
+# s between two looks at the samples: often enough for a tool's display, seldom enough that
+# the thread's wake-ups do not cool the kernel's caches (bench/xcp.py: every 0.5 ms cost a
+# paced engine a third more per frame streaming at 1 kHz, every 2 ms 15%, every 5 ms nothing
+# measurable)
+_DAQ_POLL = 0.005
 
 
 class XcpServer:
