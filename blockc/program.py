@@ -404,6 +404,10 @@ class Program:
                 t.period_time is not None or t.offset_time is not None for t in self.ir.tasks)):
             # new code: a structural parameter, or task periods written as times, which are
             # whole numbers of frames of the compiled frame
+            if live is not None:  # (its master has the map and events of this program)
+                raise BlockcError("a live run cannot change its program's code (a structural "
+                                  "parameter, or a frame that moves its tasks): compile the "
+                                  "program with them and serve that one")
             program = self._recompiled({**self.overrides, **params},
                                        h if h != self.ir.frame else self.options.frame)
             return program.run(duration, frame=frame, params=params, decimate=decimate,
@@ -432,11 +436,9 @@ class Program:
             _check_log_size(rows, columns)
         LOG = np.empty((max(1, stretch), columns), dtype=np.float64)
         between, ring = None, None
-        if live is not None:
-            P, ring = self._live(live, params, P, h)
-            if self.hooks is SIM_HOOKS:  # (calls of about live.seconds_per_call each)
-                stretch = min(stretch, max(1, round(live.seconds_per_call / h) // decimate))
-                between = partial(live.boundary, h=h)
+        if live is not None and self.hooks is SIM_HOOKS:  # (calls of live.seconds_per_call)
+            stretch = min(stretch, max(1, round(live.seconds_per_call / h) // decimate))
+            between = partial(live.boundary, h=h)
         IN, OUT = self.input_image(inputs), np.zeros(self.image_size)
         result = Result(LOG[:0], self.log_labels, h, 0, 0.0, self.ir.name,
                         units=dict(zip(self.log_labels, self.log_units, strict=True)))
@@ -445,6 +447,8 @@ class Program:
         log = open_log(out, result) if out is not None else None
         run: KernelRun | SystemRun | None = None
         try:
+            if live is not None:  # (begun here: ended in `finally`, however this goes)
+                P, ring = self._live(live, params, P, h)
             extra = backend.kernel_args(n_frames, h, LOG)
             counters = self._profile_arrays()
             run = self.start_run(P, h, IN, OUT, extra, counters, self._fmu_values(params),

@@ -9,17 +9,18 @@ backend (the hardware backend's kernel runs in one call, paced by its link):
   put beside the kernel's and flagged; the kernel takes all of it at the start of its next
   frame, and `applied` records from which frame each write holds. A write waits for the one
   before to be taken;
-- **samples lists of signals at events** (`bind`, `take`): the frame, each `every` task, each
-  `on` event; a row is one frame's values, never a mix of two. XCP's DAQ lists and the
-  console's scopes are such lists;
+- **samples lists of signals at events** (`bind`, `take`, each by client: XCP's DAQ lists and
+  a console page's scopes are bound side by side): the frame, each `every` task, each `on`
+  event; a row is one frame's values, never a mix of two;
 - **samples every named signal every `poll` s of simulated time** (`sample`), in a list of its
   own: what a master polling with SHORT_UPLOAD reads, all of one frame.
 
 On the sim backend a live run calls its kernel in stretches of about `seconds_per_call` of
-simulated time; between two, with `pace`, it waits until the wall clock has caught up with the
-simulated time (1.0: real time) and, while its ring is more than half full, for its master to
-take the rows (so none is lost). A real-time run (the hardware backend) waits for nobody: rows
-a master did not take in time are counted (`lost`).
+simulated time; between two it takes the ring's rows, waits while a client has more than a
+thousand rows of a list not taken (for a second at most: a client that takes nothing then
+loses its oldest, counted in `dropped`), and with `pace` waits until the wall clock has caught
+up with the simulated time (1.0: real time). A real-time run (the hardware backend) waits for
+nobody: rows overwritten in the ring before anyone took them are counted (`lost`).
 
 A run without a `Live` has nothing bound: its kernel pays a load and a test a frame.
 """
@@ -39,6 +40,8 @@ from .samples import MAX_SAMPLED, SampleList, SampleRing, Taken, check_lists
 __all__ = ["Live", "SampleList", "Taken"]
 
 _WRITE_WAIT = 2.0  # s a write waits for the kernel to take the one before
+_KEPT = 1024  # rows of a list a client may leave untaken before a sim run waits for it
+_ROOM_WAIT = 1.0  # s a sim run waits for a client, at most, before it drops its oldest rows
 
 
 class Live:
@@ -48,32 +51,43 @@ class Live:
         self.applied: list[tuple[int, dict[str, float]]] = []  # (frame from which, values)
         self._frame = -1
         self.running = False
+        self.dropped = 0  # rows a client left untaken past `_KEPT` and a sim run's wait
         self.ring: SampleRing | None = None
+        self.frame_time = 0.0  # s, the run's frame (once it has begun)
         self._lock = threading.RLock()
         self._values: dict[str, float] = {}
         self._in_flight: dict[str, float] | None = None  # staged, not yet taken by the kernel
         self._check: Callable[[Mapping[str, float], Mapping[str, float]], object] | None = None
         self._write: Callable[[Mapping[str, float]], None] | None = None
-        self._lists: list[SampleList] = []
+        self._lists: dict[str, list[SampleList]] = {}  # by client (XCP's DAQ, a console page)
         self._polled: tuple[str, ...] = ()
         self._sample: dict[str, float] = {}
-        self._rows: list[list[Taken]] = []  # rows of the master's lists drained, not yet taken
+        self._rows: dict[str, list[list[Taken]]] = {}  # drained, not yet taken, by client
+        self._slow: set[str] = set()  # clients a sim run waited for in vain (until they take)
         self._started = 0.0
 
     # ---- what a master (the XCP server, the console) calls, from its own threads
     def stage(self, values: Mapping[str, float]) -> None:
         """Write parameters: checked now (a BlockcError for a refused value or an unknown or
         fixed parameter, and nothing changes), taken by the kernel together at the start of
-        its next frame."""
-        with self._lock:
-            if not self.running or self._check is None or self._write is None:
-                raise BlockcError("the run has not started, or has ended: nothing to write to")
-            self._wait_taken()
-            merged = {**self._values, **values}
-            self._check(values, merged)
-            self._write(merged)  # (the new vector beside the kernel's, then the flag)
-            self._in_flight = dict(values)
-            self.ring.DQ[STAGED] = 1
+        its next frame. (A write the run ends before taking holds nowhere.)"""
+        deadline = time.perf_counter() + _WRITE_WAIT
+        while True:
+            with self._lock:
+                if not self.running or self._check is None or self._write is None:
+                    raise BlockcError("the run has not started, or has ended: nothing to "
+                                      "write to")
+                self._settle()
+                if self._in_flight is None:
+                    merged = {**self._values, **values}
+                    self._check(values, merged)
+                    self._write(merged)  # (the new vector beside the kernel's, then the flag)
+                    self._in_flight = dict(values)
+                    self.ring.DQ[STAGED] = 1
+                    return
+            if time.perf_counter() > deadline:  # (waited for without the lock held)
+                raise BlockcError("the run has not taken the write before this one")
+            time.sleep(0.0002)
 
     def values(self) -> dict[str, float]:
         """The parameters' values now (a written one from the frame it was taken at)."""
@@ -94,33 +108,41 @@ class Live:
             self._drain()
             return self._frame
 
-    def bind(self, lists: list[SampleList]) -> None:
-        """Sample `lists` (each at its event: the program's `events`) from the next frame on,
-        instead of the lists bound before (before the run: from its first frame); a
-        BlockcError for lists the run cannot sample, which changes nothing."""
+    def bind(self, lists: list[SampleList], client: str = "master") -> None:
+        """Sample `lists` (each at its event: the program's `events`) for `client` from the
+        next frame on, instead of the lists it bound before (before the run: from its first
+        frame); the other clients' lists stay bound, and a list bound again keeps its phase and
+        its rows not yet taken. A BlockcError for lists the run cannot sample, which changes
+        nothing."""
         with self._lock:
+            bound = {**self._lists, client: list(lists)}
+            if not lists:
+                del bound[client]
+            every = [s for mine in bound.values() for s in mine]
             if self.ring is not None and self.running:
                 self._drain()
-                self.ring.bind([*lists, self._poll_list()])
-                self._rows = []
+                self.ring.bind([*every, self._poll_list()])
             else:
-                check_lists([*lists, SampleList(0, self._polled)])
-            self._lists = list(lists)
+                check_lists([*every, SampleList(0, self._polled)])
+            # the rows not yet taken of a list bound again stay the client's
+            earlier = list(zip(self._lists.get(client, []), self._merged(client), strict=True))
+            kept = []
+            for s in lists:
+                same = next((i for i, (old, _) in enumerate(earlier) if old == s), None)
+                kept.append(earlier.pop(same)[1] if same is not None else
+                            Taken(np.zeros(0, dtype=np.int64), np.zeros((0, len(s.names)))))
+            self._lists = bound
+            self._rows[client] = [kept]
 
-    def take(self) -> list[Taken]:
-        """The rows of the bound lists sampled since the last take, in the order of the lists
+    def take(self, client: str = "master") -> list[Taken]:
+        """The rows of `client`'s lists sampled since its last take, in the order of its lists
         (each row a frame's values)."""
         with self._lock:
             self._drain()
-            rows, self._rows = self._rows, []
-        taken = []
-        for q in range(len(self._lists)):
-            parts = [r[q] for r in rows if q < len(r)]
-            taken.append(Taken(np.concatenate([p.frames for p in parts]) if parts else
-                               np.zeros(0, dtype=np.int64),
-                               np.concatenate([p.values for p in parts]) if parts else
-                               np.zeros((0, len(self._lists[q].names)))))
-        return taken
+            taken = self._merged(client)
+            self._rows[client] = []
+            self._slow.discard(client)
+            return taken
 
     @property
     def lost(self) -> int:
@@ -138,19 +160,32 @@ class Live:
         kernel (`write(all values)` puts the vector beside the kernel's); the ring its kernel
         samples into, the signals `sample` polls, and its frame time."""
         with self._lock:
-            self.ring, self._check, self._write = ring, check, write
+            self.ring, self._check, self._write, self.frame_time = ring, check, write, h
             self._values, self._in_flight, self.applied = dict(params), None, []
             self._polled = tuple(polled[:MAX_SAMPLED // 2])
             self._every = max(1, round(self.poll / h))
-            self._sample, self._rows, self._frame = {}, [], -1
-            ring.bind([*self._lists, self._poll_list()])
+            self._sample, self._frame = {}, -1
+            self._rows = {client: [] for client in self._lists}
+            ring.bind([*(s for mine in self._lists.values() for s in mine), self._poll_list()])
             self.running, self._started = True, time.perf_counter()
 
     def boundary(self, k: int, h: float) -> None:
-        """On the sim backend, between two calls (before frame k): let the master keep up,
-        and wait for the wall clock with `pace`."""
-        if self.ring is not None:
-            self.ring.wait_for_room()
+        """On the sim backend, between two calls (before frame k): the ring drained, and a
+        wait while a client has more rows than `_KEPT` not taken (up to `_ROOM_WAIT`; then
+        its oldest are dropped and counted in `dropped`); with `pace`, a wait for the wall
+        clock."""
+        deadline = time.perf_counter() + _ROOM_WAIT
+        while True:
+            with self._lock:
+                self._drain()
+                full = [c for c in self._lists if self._backlog(c) > _KEPT]
+                waited = [c for c in full if c not in self._slow]
+                if not waited or time.perf_counter() > deadline:
+                    for client in full:  # (not waited for again until it takes)
+                        self._trim(client)
+                        self._slow.add(client)
+                    break
+            time.sleep(0.0005)
         if self.pace:
             ahead = k * h / self.pace - (time.perf_counter() - self._started)
             if ahead > 0:
@@ -163,6 +198,32 @@ class Live:
             self.running = False
 
     # ---- inside
+    def _backlog(self, client: str) -> int:
+        return sum(len(part.frames) for taken in self._rows.get(client, []) for part in taken)
+
+    def _merged(self, client: str) -> list[Taken]:
+        """`client`'s rows not yet taken, one Taken per list."""
+        rows = self._rows.get(client, [])
+        merged = []
+        for q, s in enumerate(self._lists.get(client, [])):
+            parts = [taken[q] for taken in rows if q < len(taken)]
+            merged.append(Taken(np.concatenate([p.frames for p in parts]) if parts else
+                                np.zeros(0, dtype=np.int64),
+                                np.concatenate([p.values for p in parts]) if parts else
+                                np.zeros((0, len(s.names)))))
+        return merged
+
+    def _trim(self, client: str) -> None:
+        """Keep the newest `_KEPT` rows of each of `client`'s lists; count the others."""
+        kept = []
+        for taken in self._merged(client):
+            extra = len(taken.frames) - _KEPT
+            if extra > 0:
+                self.dropped += extra
+                taken = Taken(taken.frames[extra:], taken.values[extra:])
+            kept.append(taken)
+        self._rows[client] = [kept]
+
     def _poll_list(self) -> SampleList:
         return SampleList(0, self._polled, self._every)
 
@@ -173,16 +234,6 @@ class Live:
             self._values.update(self._in_flight)
             self.applied.append((int(self.ring.DQ[APPLIED]), self._in_flight))
             self._in_flight = None
-
-    def _wait_taken(self) -> None:
-        deadline = time.perf_counter() + _WRITE_WAIT
-        while self._in_flight is not None:
-            self._settle()
-            if self._in_flight is None:
-                return
-            if time.perf_counter() > deadline or not self.running:
-                raise BlockcError("the run has not taken the write before this one")
-            time.sleep(0.0002)
 
     def _drain(self) -> None:
         """The ring's new rows: the polled list's latest row is the sample, the master's rows
@@ -196,5 +247,7 @@ class Live:
         if len(polled.frames):
             self._frame = int(polled.frames[-1])
             self._sample = dict(zip(self._polled, map(float, polled.values[-1]), strict=True))
-        if self._lists:
-            self._rows.append(taken[:-1])
+        at = 0
+        for client, mine in self._lists.items():  # (the ring's lists: each client's in turn)
+            self._rows.setdefault(client, []).append(taken[at:at + len(mine)])
+            at += len(mine)

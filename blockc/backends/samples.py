@@ -21,20 +21,22 @@ from ..runtime.sampling import (
     BANKS,
     CONTROL,
     COUNT,
-    COUNTDOWN,
     EVENT,
     FIRST,
-    HEAD,
+    IN_CALL,
     LIST_FIELDS,
+    PHASE,
     PRESCALER,
     ROW_HEAD,
     ROWS,
+    SEEN,
     WRITTEN,
+    counts_at,
 )
 
 __all__ = ["MAX_LISTS", "MAX_SAMPLED", "SampleList", "SampleRing", "Taken", "check_lists"]
 
-MAX_LISTS = 64  # lists bound at once
+MAX_LISTS = 128  # lists bound at once, of every client (XCP offers 64; the polled list)
 MAX_SAMPLED = 4096  # signals in all lists together (a signal in two lists counts twice)
 _ROWS = 2048  # the ring's rows: 0.2 s of a list on the frame at 10 kHz
 
@@ -72,12 +74,15 @@ class SampleRing:
         self.addresses, self.n_events = addresses, n_events
         width = min(len(addresses), MAX_SAMPLED)  # (the most signals one list can hold)
         bank = LIST_FIELDS * MAX_LISTS + 2 * MAX_SAMPLED
-        start = HEAD + n_events
+        self._counts = counts_at(n_events)
+        start = self._counts + n_events
         self.DQ = np.zeros(start + 2 * bank, dtype=np.int64)
         self.DQ[ROWS] = rows
         self.DQ[BANKS], self.DQ[BANKS + 1] = start, start + bank
         self.DR = np.zeros((rows, ROW_HEAD + max(1, width)))
         self.lists: list[SampleList] = []
+        self._phases: list[int] = []
+        self._maps: dict[int, dict[int, int]] = {}  # earlier CONTROL -> its list -> a list now
         self.lost = 0  # rows overwritten before they were taken (the taker too slow)
         self._lock = threading.Lock()
         self._generation = 0
@@ -89,8 +94,9 @@ class SampleRing:
 
     def bind(self, lists: list[SampleList]) -> None:
         """Sample `lists` from the next frame on (none: nothing; a BlockcError for a list the
-        ring cannot hold, which changes nothing). Rows of the lists bound before are not taken
-        after this."""
+        ring cannot hold, which changes nothing). A list bound before and again keeps its
+        phase, and its rows not yet taken are taken as the new list's; the other rows of the
+        lists bound before are not taken after this."""
         check_lists(lists)
         for s in lists:
             unknown = [n for n in s.names if n not in self.addresses]
@@ -98,52 +104,74 @@ class SampleRing:
                     len(s.names) > self.width:
                 raise BlockcError(f"a sample list the run cannot sample: {s}")
         with self._lock:
+            self._wait_until_unused()
             generation = self._generation + 1
             DQ = self.DQ
             base = int(DQ[BANKS + generation % 2])  # (the bank the kernel does not read now)
             at = base + LIST_FIELDS * MAX_LISTS
+            kept = list(enumerate(zip(self.lists, self._phases, strict=True)))
+            phases, moved = [], {}
             for q, s in enumerate(lists):
                 f = base + LIST_FIELDS * q
-                DQ[f + EVENT], DQ[f + PRESCALER], DQ[f + COUNTDOWN] = s.event, s.prescaler, 1
+                same = next((i for i, (_, (old, _)) in enumerate(kept) if old == s), None)
+                if same is not None:  # (bound before: its phase goes on, its rows too)
+                    old_q, (_, phase) = kept.pop(same)
+                    moved[old_q] = q
+                else:  # (sampled at its event's next firing)
+                    phase = (int(DQ[self._counts + s.event]) + 1) % s.prescaler
+                phases.append(phase)
+                DQ[f + EVENT], DQ[f + PRESCALER], DQ[f + PHASE] = s.event, s.prescaler, phase
                 DQ[f + FIRST], DQ[f + COUNT] = at, len(s.names)
                 for name in s.names:
                     DQ[at:at + 2] = self.addresses[name]
                     at += 2
-            self._generation, self.lists = generation, list(lists)
-            self._read = int(DQ[WRITTEN])  # (what was sampled before is not this binding's)
-            DQ[CONTROL] = generation * 256 + len(lists) if lists else 0  # (one store: the switch)
+            # rows sampled under earlier bindings, of a list still bound: where they go now
+            maps = {c: {o: moved[q] for o, q in m.items() if q in moved}
+                    for c, m in self._maps.items()}
+            maps[self._control()] = moved
+            self._maps = {c: m for c, m in maps.items() if m}
+            self._generation, self.lists, self._phases = generation, list(lists), phases
+            DQ[CONTROL] = self._control()  # (one store: the switch)
+
+    def _control(self) -> int:
+        return self._generation * 256 + len(self.lists) if self.lists else 0
+
+    def _wait_until_unused(self, timeout: float = 2.0) -> None:
+        """Until the kernel cannot be reading the bank the next binding writes: it has read
+        the latest CONTROL (a frame after the last switch), or no call runs."""
+        deadline = time.perf_counter() + timeout
+        DQ = self.DQ
+        while DQ[IN_CALL] != 0 and DQ[SEEN] != DQ[CONTROL]:
+            if time.perf_counter() > deadline:
+                raise BlockcError("the run has not taken the sample lists bound before")
+            time.sleep(0.0001)
 
     def take(self) -> list[Taken]:
         """The rows of each bound list written since the last take (in the order of `lists`)."""
         with self._lock:
             DQ, DR, rows = self.DQ, self.DR, self.DR.shape[0]
+            running = DQ[IN_CALL] != 0
             written = int(DQ[WRITTEN])
             start = max(self._read, written - rows)
             self.lost += start - self._read
             used = ROW_HEAD + max((len(s.names) for s in self.lists), default=0)
             block = DR[np.arange(start, written) % rows, :used]  # (a copy)
-            overwritten = int(DQ[WRITTEN]) - rows - start  # (rows the kernel wrote meanwhile)
-            if overwritten > 0:
-                block = block[overwritten:]
-                self.lost += overwritten
+            # the row a running kernel may be writing now is in the slot of row WRITTEN - rows:
+            # that row, and any older one copied, may be torn
+            now = int(DQ[WRITTEN])
+            unsafe = now - rows + (1 if running or now != written else 0) - start
+            if unsafe > 0:
+                block = block[unsafe:]
+                self.lost += unsafe
             self._read = written
-            control = self._generation * 256 + len(self.lists)
-            ours = block[block[:, 2] == control]
+            target = np.where(block[:, 2] == self._control(), block[:, 1], -1)
+            for control, moved in self._maps.items():
+                earlier = block[:, 2] == control
+                for old, new in moved.items():
+                    target[earlier & (block[:, 1] == old)] = new
             taken = []
             for q, s in enumerate(self.lists):
-                mine = ours[ours[:, 1] == q]
+                mine = block[target == q]
                 taken.append(Taken(mine[:, 0].astype(np.int64),
                                    mine[:, ROW_HEAD:ROW_HEAD + len(s.names)]))
             return taken
-
-    def backlog(self) -> int:
-        """Rows written and not yet taken."""
-        return int(self.DQ[WRITTEN]) - self._read
-
-    def wait_for_room(self, timeout: float = 1.0) -> None:
-        """Wait while the ring is more than half full and a taker is bound (a sim run lets its
-        master keep up; a real-time run never waits: its rows may be lost, and are counted)."""
-        deadline = time.perf_counter() + timeout
-        while self.lists and self.backlog() > self.DR.shape[0] // 2 and \
-                time.perf_counter() < deadline:
-            time.sleep(0.0005)

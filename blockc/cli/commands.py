@@ -134,8 +134,20 @@ def _run_on_link(args: argparse.Namespace) -> int:
     from ..backends.hw.realtime import lock_memory
 
     setup = lock_memory(priority)
-    link = open_for(args.connect, listen=False, transport=args.backend, behaviour=behaviour)
-    return run_on_link(args, program, link, priority, setup, *served(args, program, None))
+    live, server = served(args, program, None)  # (before the link: its port may be taken)
+    link = _opened(server, lambda: open_for(args.connect, listen=False, transport=args.backend,
+                                            behaviour=behaviour))
+    return run_on_link(args, program, link, priority, setup, live, server)
+
+
+def _opened(server, open_link):
+    """The link `open_link()` opens; the XCP server closed if it cannot be opened."""
+    try:
+        return open_link()
+    except BaseException:
+        if server is not None:
+            server.close()
+        raise
 
 
 def rig(args: argparse.Namespace) -> int:
@@ -152,7 +164,8 @@ def rig(args: argparse.Namespace) -> int:
     live, server = served(args, program, None)
     if not args.quiet:
         print(f"rig: {program.ir.name} waiting on {args.listen}", flush=True)
-    link = open_for(args.listen, listen=True, transport="udp", behaviour=behaviour)
+    link = _opened(server, lambda: open_for(args.listen, listen=True, transport="udp",
+                                            behaviour=behaviour))
     return run_on_link(args, program, link, priority, setup, live, server)
 
 

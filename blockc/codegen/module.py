@@ -19,7 +19,7 @@ from ..errors import Span
 from ..ir import DiagramIR, IExpr, Node, Schedule, render
 from ..runtime import HELPERS
 from ..runtime.part_abi import CARRIED_DTYPES
-from ..runtime.sampling import APPLIED, CONTROL, STAGED
+from ..runtime.sampling import APPLIED, CONTROL, IN_CALL, SEEN, STAGED
 from ..version import __version__, build_id
 from .emitter import Emitter, safe_comment
 from .exprs import IntTable, SlotTable
@@ -561,7 +561,11 @@ class _Gen:
             e("if k0 > 0:  # a resumed run: the arrays as the previous call left them")
             e.lines += arrays.lines
         e("n_log = 0", f"status = {COMPLETED}", "k = k0")
+        if self.sampling:
+            e(f"DQ[{IN_CALL}] = 1  # (runtime/sampling.py)")
         e.lines += loop.lines
+        if self.sampling:
+            e(f"DQ[{IN_CALL}] = 0")
         e("# ---- what a resumed call starts from")
         self.carry(e, carried, store=True)
         self.carried_sizes = self.carry_arrays(e, carried, store=True)
@@ -644,7 +648,7 @@ class _Gen:
             e("if dq != 0:")
             with e.indent():
                 e(*sampling_lines(image, sample_events(self.ir, self.layout)))
-        e("countdown -= 1")
+        e(f"DQ[{SEEN}] = dq", "countdown -= 1")
 
 
 def generate(ir: DiagramIR, sched: Schedule, hooks: KernelHooks = SIM_HOOKS,

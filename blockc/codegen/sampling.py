@@ -19,16 +19,16 @@ from ..ir import DiagramIR
 from ..runtime.sampling import (
     BANKS,
     COUNT,
-    COUNTDOWN,
     EVENT,
     FIRED_AT,
     FIRST,
     LIST_FIELDS,
+    PHASE,
     PRESCALER,
     ROW_HEAD,
     ROWS,
-    SEEN,
     WRITTEN,
+    counts_at,
 )
 from .image import SignalImage
 from .layout import Layout
@@ -87,31 +87,33 @@ def sample_events(ir: DiagramIR, layout: Layout) -> list[EventFlags]:
 def sampling_lines(image: SignalImage, groups: list[EventFlags]) -> list[str]:
     """The lines that sample the lists of DQ's bank into DR, after the signal image is filled
     (`dq` holds DQ[CONTROL], read once this frame; `groups`, the events' flags)."""
+    counts = counts_at(sum(len(group.events) for group in groups))
     lines, at = [], FIRED_AT
     for group in groups:
+        n = len(group.events)
         if group.array:
-            lines += [f"for i in range({len(group.events)}):",
-                      f"    DQ[{at} + i] = 1 if {group.flag}[i] else 0"]
+            lines += [f"for i in range({n}):",
+                      f"    DQ[{at} + i] = 1 if {group.flag}[i] else 0",
+                      f"    DQ[{counts + at - FIRED_AT} + i] += DQ[{at} + i]"]
         else:
-            lines.append(f"DQ[{at}] = " + ("1" if group.flag == "True" else
-                                           f"1 if {group.flag} else 0"))
-        at += len(group.events)
+            lines += [f"DQ[{at}] = " + ("1" if group.flag == "True" else
+                                        f"1 if {group.flag} else 0"),
+                      f"DQ[{counts + at - FIRED_AT}] += DQ[{at}]"]
+        at += n
     read = image.read("DR[dqr, dqc]", "DQ[dqa + 2 * dqj]", "DQ[dqa + 2 * dqj + 1]")
     lines += [f"dqb = DQ[{BANKS} + (dq >> 8) % 2]",
               "for dql in range(dq % 256):",
               f"    dqf = dqb + {LIST_FIELDS} * dql",
-              f"    if DQ[{FIRED_AT} + DQ[dqf + {EVENT}]] != 0:",
-              f"        DQ[dqf + {COUNTDOWN}] -= 1",
-              f"        if DQ[dqf + {COUNTDOWN}] <= 0:",
-              f"            DQ[dqf + {COUNTDOWN}] = DQ[dqf + {PRESCALER}]",
-              f"            dqr = DQ[{WRITTEN}] % DQ[{ROWS}]",
-              "            DR[dqr, 0] = k",
-              "            DR[dqr, 1] = dql",
-              "            DR[dqr, 2] = dq",
-              f"            dqa = DQ[dqf + {FIRST}]",
-              f"            for dqj in range(DQ[dqf + {COUNT}]):",
-              f"                dqc = {ROW_HEAD} + dqj",
-              *("                " + line for line in read),
-              f"            DQ[{WRITTEN}] += 1",  # (after the row: a reader takes rows below it)
-              f"DQ[{SEEN}] = dq"]
+              f"    dqe = DQ[dqf + {EVENT}]",
+              f"    if DQ[{FIRED_AT} + dqe] != 0 and "
+              f"DQ[{counts} + dqe] % DQ[dqf + {PRESCALER}] == DQ[dqf + {PHASE}]:",
+              f"        dqr = DQ[{WRITTEN}] % DQ[{ROWS}]",
+              "        DR[dqr, 0] = k",
+              "        DR[dqr, 1] = dql",
+              "        DR[dqr, 2] = dq",
+              f"        dqa = DQ[dqf + {FIRST}]",
+              f"        for dqj in range(DQ[dqf + {COUNT}]):",
+              f"            dqc = {ROW_HEAD} + dqj",
+              *("            " + line for line in read),
+              f"        DQ[{WRITTEN}] += 1"]  # (after the row: a reader takes rows below it)
     return lines

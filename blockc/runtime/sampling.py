@@ -15,16 +15,22 @@ DQ:
   generation (generation % 2). The host writes the other bank, then CONTROL: a change is one
   store, and the kernel reads CONTROL once per frame.
 - ROWS, the ring's rows; WRITTEN, the rows the kernel has written (row WRITTEN % ROWS next);
-  SEEN, the CONTROL of the kernel's last sampling frame; BANKS, the start in DQ of each bank.
+  SEEN, the CONTROL the kernel read at its last frame (written every frame); IN_CALL, 1 while
+  a call runs; BANKS, the start in DQ of each bank. The host writes a bank only when the
+  kernel cannot be reading it: after the kernel has seen the CONTROL that switched away
+  from it (SEEN), or while no call runs.
 - STAGED: 1 when the host has put new parameter values in P[N_SLOTS:] (a live run's P is
   twice as long as the kernel's slots); the kernel copies them to P[:N_SLOTS] and its
   parameter locals at the start of its next frame, sets APPLIED to that frame, and STAGED to
   0. All values of one write hold from one frame on, on the hardware backend too, in the
   middle of the run's one call. The host stages the next write only after STAGED is 0.
-- FIRED_AT: a flag per event, set by the kernel at each sampling frame (1: it fired).
-- a bank: LIST_FIELDS numbers per list (its event, prescaler, countdown, where its addresses
-  are in DQ, how many), then each list's signal addresses, (source, index) pairs as the log's
-  (codegen/image.py).
+- FIRED_AT: a flag per event, set by the kernel at each sampling frame (1: it fired); after
+  them a count per event, of its firings while anything was sampled (`counts_at`).
+- a bank: LIST_FIELDS numbers per list (its event, prescaler, phase, where its addresses are
+  in DQ, how many), then each list's signal addresses, (source, index) pairs as the log's
+  (codegen/image.py). A list is sampled when its event fires and the event's count modulo
+  the prescaler is the phase: the kernel only reads a bank, and a list bound again keeps its
+  phase (another client's new binding does not move it).
 
 A row of DR: the frame, the list's number, the CONTROL it was sampled under, then the values,
 in the list's order. The kernel writes the row, then WRITTEN: a reader takes the rows below
@@ -34,15 +40,22 @@ meanwhile is dropped and counted, never read torn).
 
 from __future__ import annotations
 
-__all__ = ["APPLIED", "BANKS", "CONTROL", "COUNT", "COUNTDOWN", "EVENT", "FIRED_AT", "FIRST",
-           "HEAD", "LIST_FIELDS", "PRESCALER", "ROWS", "ROW_HEAD", "SEEN", "STAGED", "WRITTEN"]
+__all__ = ["APPLIED", "BANKS", "CONTROL", "COUNT", "EVENT", "FIRED_AT", "FIRST", "HEAD", "IN_CALL",
+           "LIST_FIELDS", "PHASE", "PRESCALER", "ROWS", "ROW_HEAD", "SEEN", "STAGED", "WRITTEN",
+           "counts_at"]
 
 CONTROL, ROWS, WRITTEN, SEEN = 0, 1, 2, 3
 BANKS = 4  # DQ[4], DQ[5]: where bank 0 and bank 1 start
 STAGED, APPLIED = 6, 7  # a parameter write staged (1), and the frame the last one held from
-FIRED_AT = 8  # the events' flags, one each
+IN_CALL = 8  # 1 while the kernel runs a call (the host may wait for it to see a binding)
+FIRED_AT = 12  # the events' flags, one each
 HEAD = FIRED_AT  # (the header's size; the flags, then the banks, follow)
 # a list's fields, from its start in a bank
-EVENT, PRESCALER, COUNTDOWN, FIRST, COUNT = range(5)
+EVENT, PRESCALER, PHASE, FIRST, COUNT = range(5)
 LIST_FIELDS = 5
 ROW_HEAD = 3  # DR[row, 0:3]: frame, list, CONTROL; its values follow
+
+
+def counts_at(n_events: int) -> int:
+    """Where in DQ the events' counts start (the banks start after them)."""
+    return FIRED_AT + n_events

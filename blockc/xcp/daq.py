@@ -50,6 +50,7 @@ DAQ_COMMANDS = frozenset((CLEAR_DAQ_LIST, SET_DAQ_PTR, WRITE_DAQ, SET_DAQ_LIST_M
                           GET_DAQ_CLOCK, GET_DAQ_PROCESSOR_INFO, GET_DAQ_RESOLUTION_INFO,
                           GET_DAQ_EVENT_INFO, FREE_DAQ, ALLOC_DAQ, ALLOC_ODT, ALLOC_ODT_ENTRY))
 
+_CLIENT = "xcp"  # (its lists beside other clients' of the live run: the console's)
 MAX_DAQ = 64  # lists (the live run's sample lists: backends/samples.py)
 MAX_PID = 0xFB  # absolute ODT numbers 0 .. 0xFB (0xFC .. 0xFF are the slave's CTOs)
 MAX_ENTRY = 0xF8  # bytes of one ODT entry (31 values)
@@ -72,10 +73,11 @@ class SampleSource(Protocol):
     """What the DAQ samples: a live run (backends/live.py)."""
 
     frame: int  # the latest frame it has reached
+    frame_time: float  # s, its frame (0 before it has begun)
 
-    def bind(self, lists: list[SampleList]) -> None: ...
+    def bind(self, lists: list[SampleList], client: str) -> None: ...
 
-    def take(self) -> list[Taken]: ...
+    def take(self, client: str) -> list[Taken]: ...
 
 
 @dataclass
@@ -119,7 +121,7 @@ class Daq:
     def __init__(self, mm: MemoryMap, source: SampleSource, events: list[SampleEvent],
                  frame_time: float):
         self.map, self.source = mm, source
-        self.events, self.frame_time = events, frame_time
+        self.events, self._frame_time = events, frame_time
         self.lists: list[DaqList] = []
         self._stage = 0  # 0 freed, 1 lists, 2 ODTs, 3 entries: the allocation's order
         self._ptr: tuple[int, int, int] | None = None
@@ -127,6 +129,11 @@ class Daq:
         self._lock = threading.Lock()  # (the commands' thread and the DAQ thread)
         self.sent = 0  # DTOs
         self.name_for_upload = b""
+
+    @property
+    def frame_time(self) -> float:
+        """The run's frame (the compiled one before it has begun)."""
+        return self.source.frame_time or self._frame_time
 
     @property
     def running(self) -> bool:
@@ -143,7 +150,8 @@ class Daq:
 
     def _answer(self, code: int, p: bytes) -> bytes:
         if code == GET_DAQ_PROCESSOR_INFO:
-            return struct.pack("<BBHHBB", RES, _PROPERTIES, MAX_DAQ, len(self.events),
+            # (dynamic: MAX_DAQ is MIN_DAQ + the lists allocated, as the standard says)
+            return struct.pack("<BBHHBB", RES, _PROPERTIES, len(self.lists), len(self.events),
                                0, 0)
         if code == GET_DAQ_RESOLUTION_INFO:
             return struct.pack("<BBBBBBH", RES, 1, MAX_ENTRY, 1, 0, _TIMESTAMP_MODE, 1)
@@ -227,7 +235,8 @@ class Daq:
             daq = self._list(number)
             if mode > 2:
                 raise XcpRefusal(ERR_MODE_NOT_VALID)
-            self._check_list(daq)
+            if mode:  # (start or select: whole; a stop is always taken)
+                self._check_list(daq)
             daq.first_pid = sum(len(d.odts) for d in self.lists[:number])
             if mode == 2:
                 daq.selected = True
@@ -239,6 +248,10 @@ class Daq:
             mode = p[1]
             if mode > 2:
                 raise XcpRefusal(ERR_MODE_NOT_VALID)
+            if mode == 1:
+                for daq in self.lists:
+                    if daq.selected:
+                        self._check_list(daq)  # (its mode may have changed since the select)
             for daq in self.lists:
                 if mode == 0:
                     daq.running = daq.selected = False
@@ -306,11 +319,12 @@ class Daq:
             lists.append(SampleList(daq.event, tuple(self.map.signals[i].name for i in covered),
                                     daq.prescaler))
         try:
-            self.source.bind(lists)
-        except BlockcError:
+            self.source.bind(lists, _CLIENT)
+        except BlockcError:  # (more than the run can sample: nothing of this DAQ runs)
             for daq in self.lists:
                 daq.running = False
             self._bound = []
+            self.source.bind([], _CLIENT)
             raise XcpRefusal(ERR_DAQ_CONFIG) from None
         self._bound = bound
 
@@ -319,19 +333,20 @@ class Daq:
         return round(max(frame, 0) * self.frame_time * 1e6) & 0xFFFF_FFFF
 
     def packets(self) -> list[bytes]:
-        """The DTOs of the samples taken since the last call."""
+        """The DTOs of the samples taken since the last call (made under the lock: never of a
+        configuration a command has just changed)."""
         with self._lock:
             bound = self._bound
-            taken = self.source.take() if bound else []
-        out = []
-        for (daq, slices), rows in zip(bound, taken, strict=False):
-            stamped = bool(daq.mode & MODE_TIMESTAMP)
-            for frame, values in zip(rows.frames, rows.values, strict=True):
-                data = values.astype("<f8").tobytes()
-                for i, odt in enumerate(slices):
-                    head = bytes((daq.first_pid + i,))
-                    if i == 0 and stamped:
-                        head += struct.pack("<I", self._timestamp(int(frame)))
-                    out.append(head + b"".join(data[at:at + n] for at, n in odt))
-        self.sent += len(out)
-        return out
+            taken = self.source.take(_CLIENT) if bound else []
+            out = []
+            for (daq, slices), rows in zip(bound, taken, strict=False):
+                stamped = bool(daq.mode & MODE_TIMESTAMP)
+                for frame, values in zip(rows.frames, rows.values, strict=True):
+                    data = values.astype("<f8").tobytes()
+                    for i, odt in enumerate(slices):
+                        head = bytes((daq.first_pid + i,))
+                        if i == 0 and stamped:
+                            head += struct.pack("<I", self._timestamp(int(frame)))
+                        out.append(head + b"".join(data[at:at + n] for at, n in odt))
+            self.sent += len(out)
+            return out

@@ -11,6 +11,8 @@ GET_DAQ_EVENT_INFO (the same names, numbers and cycles).
 
 from __future__ import annotations
 
+import re
+
 from ..codegen.sampling import SampleEvent
 from .daq import MAX_DAQ, MAX_ENTRY, event_cycle, event_name
 from .protocol import MAX_CTO, MAX_DTO
@@ -100,6 +102,7 @@ _COMMANDS = ("GET_COMM_MODE_INFO", "GET_ID", "SET_MTA", "UPLOAD", "SHORT_UPLOAD"
              "GET_DAQ_RESOLUTION_INFO", "GET_DAQ_EVENT_INFO", "FREE_DAQ", "ALLOC_DAQ",
              "ALLOC_ODT", "ALLOC_ODT_ENTRY")
 _TIMEOUT_MS = 1000  # T1: how long a master waits for a response
+_IPV4 = re.compile(r"\d{1,3}(\.\d{1,3}){3}")
 
 
 def _quoted(text: bytes, most: int) -> str:
@@ -125,7 +128,11 @@ def if_data(events: list[SampleEvent], h: float, address: tuple[str, int]) -> li
                   f"{number} DAQ 255 {cycle} {unit} 0",
                   "          CONSISTENCY DAQ", "        /end EVENT"]
     host, port = address
+    # (ADDRESS is a dotted IPv4 address, HOST_NAME a name; a host given any other way is
+    # refused when the server binds it)
+    kind = "ADDRESS" if _IPV4.fullmatch(host) else "HOST_NAME"
+    where = _quoted(host.encode("ascii", "replace"), 255)
     lines += ["      /end DAQ",
-              f'      /begin XCP_ON_UDP_IP 0x0100 {port} ADDRESS "{host}" /end XCP_ON_UDP_IP',
+              f"      /begin XCP_ON_UDP_IP 0x0100 {port} {kind} {where} /end XCP_ON_UDP_IP",
               "    /end IF_DATA"]
     return lines

@@ -118,3 +118,51 @@ def test_the_sample_holds_a_for_loops_instances_the_log_does_not_show(tmp_path) 
     with np.load(tmp_path / "loop.npz") as z:  # (the file has the log's columns only)
         assert {k for k in z.files if not k.startswith("meta")} == {"t", "total"}
         np.testing.assert_array_equal(z["total"], r["total"])
+
+
+def test_two_clients_lists_are_sampled_side_by_side(program) -> None:
+    """XCP's DAQ and a console page bind their lists as two clients of one live run: each
+    takes its own rows, equal to the log, and one client's new binding leaves the other's."""
+    from blockc.backends.live import SampleList
+
+    live = Live(seconds_per_call=0.05, pace=4.0)
+    live.bind([SampleList(0, ("y",), prescaler=10)], client="xcp")
+    live.bind([SampleList(0, ("r", "y"), prescaler=25)], client="console")
+    got: dict = {"xcp": [], "console": []}
+
+    def other() -> None:
+        while live.frame < 800:
+            time.sleep(0.002)
+        got["xcp"] += live.take("xcp")
+        live.bind([SampleList(0, ("d",), prescaler=50)], client="xcp")
+
+    thread = threading.Thread(target=other)
+    thread.start()
+    r = program.run(2.0, live=live)
+    thread.join()
+    (before,), (after,) = got["xcp"], live.take("xcp")
+    (console,) = live.take("console")
+    assert list(console.frames) == list(range(0, 2001, 25))  # (untouched by xcp's rebinding)
+    assert np.array_equal(console.values[:, 1], r["y"][console.frames])
+    assert list(before.frames) == list(range(0, before.frames[-1] + 1, 10))
+    assert np.array_equal(before.values[:, 0], r["y"][before.frames])
+    assert after.frames[0] > before.frames[-1] and (np.diff(after.frames) == 50).all()
+    assert np.array_equal(after.values[:, 0], np.concatenate([[0, 0], r["y"][:-2]])[after.frames])
+
+
+def test_a_run_no_client_takes_from_does_not_wait_for_it_again(program) -> None:
+    """The polled list is drained at every boundary; a client that binds and never takes is
+    waited for once (a second), then its oldest rows are dropped and counted."""
+    from blockc.backends.live import SampleList
+
+    start = time.perf_counter()
+    program.run(30.0, live=Live())  # (3000 boundaries: nobody takes anything)
+    alone = time.perf_counter() - start
+    live = Live()
+    live.bind([SampleList(0, ("y",))], client="idle")
+    start = time.perf_counter()
+    program.run(30.0, live=live)
+    assert time.perf_counter() - start < alone + 5.0  # (one wait of a second, not thousands)
+    (kept,) = live.take("idle")
+    assert len(kept.frames) >= 1024 and live.dropped == 30001 - len(kept.frames)
+    assert kept.frames[-1] == 30000 and (np.diff(kept.frames) == 1).all()

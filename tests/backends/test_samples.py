@@ -129,3 +129,20 @@ def test_lists_the_ring_cannot_hold_are_refused_and_change_nothing(crank) -> Non
         with pytest.raises(blockc.BlockcError):
             ring.bind(bad)
     assert ring.lists == [SampleList(0, ("theta",))]
+
+
+def test_the_row_a_running_kernel_may_be_writing_is_never_taken(crank) -> None:
+    """The ring as the kernel leaves it mid-row: four rows written in a ring of four, the
+    kernel (in its call) writing the fifth over the first: the first is not returned."""
+    from blockc.runtime.sampling import IN_CALL, WRITTEN
+
+    ring = SampleRing(crank.generated.image.address, len(crank.events), rows=4)
+    ring.bind([SampleList(0, ("theta",))])
+    control = ring.DQ[0]
+    for k in range(4):
+        ring.DR[k, :4] = (k, 0, control, 10.0 * k)
+    ring.DQ[WRITTEN], ring.DQ[IN_CALL] = 4, 1
+    ring.DR[0, 0] = 4  # (row 4's frame written, its value not yet)
+    (taken,) = ring.take()
+    assert list(taken.frames) == [1, 2, 3] and list(taken.values[:, 0]) == [10.0, 20.0, 30.0]
+    assert ring.lost == 1

@@ -50,12 +50,13 @@ def program(tmp_path_factory) -> blockc.Program:
 class Running:
     """`program` running live in a thread (real time unless told), served on loopback."""
 
-    def __init__(self, program: blockc.Program, seconds: float, pace: float | None = 1.0):
+    def __init__(self, program: blockc.Program, seconds: float, pace: float | None = 1.0,
+                 frame: float | None = None):
         self.live = Live(pace=pace)
         self.server = serve(program, self.live, ("127.0.0.1", 0))
         self.ran: dict = {}
-        self.thread = threading.Thread(
-            target=lambda: self.ran.update(result=program.run(seconds, live=self.live)))
+        self.thread = threading.Thread(target=lambda: self.ran.update(
+            result=program.run(seconds, live=self.live, frame=frame)))
 
     def __enter__(self) -> Running:
         return self
@@ -138,6 +139,7 @@ def test_the_daq_commands_answer_as_the_standard_says(program) -> None:
         info = m.ask(0xDA)  # GET_DAQ_PROCESSOR_INFO
         properties, max_daq, events, min_daq, key = struct.unpack("<BHHBB", info[1:])
         assert properties == 0x13 and events == 2 and min_daq == 0 and key == 0
+        assert max_daq == 0  # (dynamic: MIN_DAQ + the lists allocated, none yet)
         assert m.ask(0xD9) == struct.pack("<BBBBBBH", 0xFF, 1, 0xF8, 1, 0, 0x34, 1)
         event = m.ask(0xD7, 0, 1, 0)  # GET_DAQ_EVENT_INFO 1: sporadic, its name uploaded
         assert event[1] == 0x44 and event[4:6] == b"\x00\x00"
@@ -149,10 +151,13 @@ def test_the_daq_commands_answer_as_the_standard_says(program) -> None:
         assert m.ask(0xD6) == b"\xff"
         assert m.ask(0xD4, 0, 0, 0, 1) == b"\xfe\x29"  # ALLOC_ODT before ALLOC_DAQ
         assert m.ask(0xD5, 0, 1, 0) == b"\xff"
+        assert struct.unpack_from("<H", m.ask(0xDA), 2)[0] == 1  # (one list allocated)
         assert m.ask(0xD3, 0, 0, 0, 0, 1) == b"\xfe\x29"  # ALLOC_ODT_ENTRY before ALLOC_ODT
         assert m.ask(0xD4, 0, 0, 0, 1) == b"\xff" and m.ask(0xD3, 0, 0, 0, 0, 1) == b"\xff"
         assert m.ask(0xD5, 0, 1, 0) == b"\xfe\x29"  # ALLOC_DAQ again without FREE_DAQ
         assert m.ask(0xE2, 0, 0, 0, 0, 1) == b"\xfe\x22"  # SET_DAQ_PTR past the entries
+        assert m.ask(0xDE, 0, 0, 0) == b"\xff\x00"  # (a stop is taken, whole list or not)
+        assert m.ask(0xDE, 2, 0, 0) == b"\xfe\x2a"  # (a select is not: an entry unwritten)
         assert m.ask(0xE2, 0, 0, 0, 0, 0) == b"\xff"
         assert m.ask(0xE1, 0xFF, 8, 0, data=address(PARAMS_BASE)) == b"\xfe\x24"  # a param
         assert m.ask(0xE1, 0xFF, 8, 0, data=address(0x0F00_0000)) == b"\xfe\x24"  # unmapped
@@ -173,8 +178,11 @@ def test_the_daq_commands_answer_as_the_standard_says(program) -> None:
         assert not m.ask(0xFD)[1] & 0x40
 
 
-def test_a_list_sends_its_entries_bytes_with_the_frames_timestamp(program) -> None:
-    with Running(program, 0.6, pace=None) as running:
+@pytest.mark.parametrize("frame", [None, 0.0005])
+def test_a_list_sends_its_entries_bytes_with_the_frames_timestamp(program, frame) -> None:
+    """(Run at another frame than compiled, the timestamps are the run's frames' times.)"""
+    h = frame or program.frame
+    with Running(program, 0.6 * h / program.frame, pace=None, frame=frame) as running:
         m = Raw(running.server)
         m.ask(0xFF, 0)
         theta, y = running.signal("theta"), running.signal("y")
@@ -188,10 +196,10 @@ def test_a_list_sends_its_entries_bytes_with_the_frames_timestamp(program) -> No
     assert len(dtos) == 13  # (frames 0, 50, ..., 600)
     for i, dto in enumerate(dtos):
         pid, stamp = struct.unpack_from("<BI", dto)
-        frame = 50 * i
-        assert pid == 0 and stamp == frame * 1000  # (us)
-        assert dto[5:13] == struct.pack("<d", r["theta"][frame])
-        assert dto[13:] == struct.pack("<d", r["y"][frame])[4:]
+        k = 50 * i
+        assert pid == 0 and stamp == round(k * h * 1e6)  # (us)
+        assert dto[5:13] == struct.pack("<d", r["theta"][k])
+        assert dto[13:] == struct.pack("<d", r["y"][k])[4:]
     assert m.counters == sorted(m.counters)  # (one counter for responses and DTOs)
 
 
@@ -243,3 +251,14 @@ def test_the_a2l_events_are_the_servers(program, tmp_path) -> None:
     assert f'XCP_ON_UDP_IP 0x0100 {port} ADDRESS "127.0.0.1"' in served
     assert '/begin EVENT "frame" "E0" 0 DAQ 255 1 6 0' in served
     assert '"E1" 1 DAQ 255 0 0 0' in served
+    assert blockc.cli.main.main(["a2l", str(source), "-o", str(out), "--xcp",
+                                 "testcell.local:5555"]) == 0
+    assert 'XCP_ON_UDP_IP 0x0100 5555 HOST_NAME "testcell.local"' in out.read_text()
+
+
+def test_a_live_run_cannot_change_its_programs_code(tmp_path) -> None:
+    path = tmp_path / "d.blk"
+    path.write_text("diagram d\n  frame 1 ms\n  param n = 3\n  y = DELAY(TIME(), n = n)\nend\n")
+    program = blockc.compile_file(path)
+    with pytest.raises(blockc.BlockcError, match="a live run cannot change its program's code"):
+        program.run(0.1, params={"n": 4}, live=Live())
