@@ -34,6 +34,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("backends",),
     ("program",),
     ("scenario", "profiling", "xcp"),
+    ("console",),
     ("cli",),
     ("__init__", "__main__"),
 ]
@@ -47,7 +48,7 @@ ROLES = {
     "codegen": "IR -> Python module", "build": "source -> loaded kernel, caches",
     "results": "logs, files, plots", "backends": "where a kernel runs",
     "program": "the API: Program", "scenario": "experiments", "cli": "the command",
-    "xcp": "XCP memory map, A2L",
+    "xcp": "XCP memory map, A2L", "console": "the operator's web page",
     "__init__": "the package", "__main__": "python -m blockc",
 }
 

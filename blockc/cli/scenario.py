@@ -74,8 +74,9 @@ def run_scenario(args: argparse.Namespace) -> int:
     from .serving import served
 
     servers = []
-    if args.xcp and scn.backend != "sim":
-        raise BlockcError(f"--xcp serves a scenario's runs on the sim backend; {args.file} runs "
+    if (args.xcp or args.console) and scn.backend != "sim":
+        raise BlockcError(f"--xcp and --console serve a scenario's runs on the sim backend; "
+                          f"{args.file} runs "
                           f"on the {scn.backend} backend: serve its diagrams instead (blockc rig "
                           "--xcp, blockc run --backend ... --xcp)")
 
@@ -88,7 +89,8 @@ def run_scenario(args: argparse.Namespace) -> int:
         exp = experiment.run(scn, duration=duration, runs=args.runs, progress=not args.quiet,
                              compiling=None if args.quiet else CompileProgress(),
                              check_finite=args.check_finite, fast_math=args.fast_math,
-                             method=args.method, serve=serve if args.xcp else None)
+                             method=args.method,
+                             serve=serve if args.xcp or args.console else None)
     finally:
         for server in servers:
             server.close()

@@ -76,7 +76,8 @@ def test_a_hardware_scenario_is_not_served(parts, tmp_path, capsys) -> None:
                                      "outputs:\n  dir: out\n")
     assert main(["run", str(tmp_path / "s.yaml"), "--xcp", "0"]) == 1
     said = capsys.readouterr().err
-    assert "--xcp serves a scenario's runs on the sim backend" in said and "Traceback" not in said
+    assert "--xcp and --console serve a scenario's runs on the sim backend" in said
+    assert "Traceback" not in said
 
 
 def test_blockc_run_serves_a_scenario(parts, tmp_path, capsys) -> None:
