@@ -43,6 +43,16 @@ def parts(tmp_path) -> tuple[Path, Path]:
     return tmp_path / "plant.blk", tmp_path / "ctl.blk"
 
 
+def compiled(tmp_path_factory, name: str, text: str):
+    """The program of a diagram `text`, written to a file `name` of its own directory (a
+    located file, as a user's is): what a module's `program` fixture compiles."""
+    import blockc
+
+    path = tmp_path_factory.mktemp(Path(name).stem) / name
+    path.write_text(text)
+    return blockc.compile_file(path)
+
+
 def assert_error_at(load, path: Path, where: str, message: str) -> None:
     """`load(path)` fails with one message that starts with `path:line:col: ` and says
     `message`: how each located mistake in a YAML file is checked."""

@@ -19,27 +19,16 @@ from websockets.sync.client import connect
 import blockc
 from blockc.backends.live import Live
 from blockc.console import ConsoleServer
+from tests.backends.test_live import DIAGRAM as LIVE
+from tests.conftest import compiled
 
-DIAGRAM = """\
-diagram live
-  frame 1 ms
-  param sp = 1.0
-  param tau = 20 ms
-  param n = 2
-  r = sp * STEP(at = 0 s, to = 1)
-  y = LAG(r, tau)
-  d = DELAY(y, n = n)
-  w = y * 1 rad/s
-  log r, y, w in rpm
-end
-"""
+# the live tests' diagram, and a signal shown in another unit than its own
+DIAGRAM = LIVE.replace("  log r, y\n", "  w = y * 1 rad/s\n  log r, y, w in rpm\n")
 
 
 @pytest.fixture(scope="module")
 def program(tmp_path_factory) -> blockc.Program:
-    path = tmp_path_factory.mktemp("console") / "live.blk"
-    path.write_text(DIAGRAM)
-    return blockc.compile_file(path)
+    return compiled(tmp_path_factory, "live.blk", DIAGRAM)
 
 
 def _until(page, kind: str, limit: float = 20.0) -> dict:

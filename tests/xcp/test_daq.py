@@ -21,6 +21,7 @@ import blockc
 from blockc.backends.live import Live
 from blockc.xcp.memory import PARAMS_BASE, SIGNALS_BASE
 from blockc.xcp.serve import serve
+from tests.conftest import compiled
 
 from .raw import Raw, address
 
@@ -42,9 +43,7 @@ end
 
 @pytest.fixture(scope="module")
 def program(tmp_path_factory) -> blockc.Program:
-    path = tmp_path_factory.mktemp("daq") / "cycle.blk"
-    path.write_text(DIAGRAM)
-    return blockc.compile_file(path)
+    return compiled(tmp_path_factory, "cycle.blk", DIAGRAM)
 
 
 class Running:

@@ -26,6 +26,7 @@ from blockc.errors import BlockcError
 from blockc.xcp import memory_map, write_a2l
 from blockc.xcp.memory import PARAMS_BASE, SIGNALS_BASE, MapMemory
 from blockc.xcp.server import DEFAULT_ADDRESS, XcpServer
+from tests.conftest import compiled
 
 from .raw import Raw, address
 
@@ -42,9 +43,7 @@ end
 
 @pytest.fixture(scope="module")
 def program(tmp_path_factory) -> blockc.Program:
-    path = tmp_path_factory.mktemp("xcp") / "live.blk"
-    path.write_text(DIAGRAM)
-    return blockc.compile_file(path)
+    return compiled(tmp_path_factory, "live.blk", DIAGRAM)
 
 
 class Served:
