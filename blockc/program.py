@@ -478,37 +478,48 @@ class Program:
             if log is not None:
                 log.close(result.run_info)
                 result.file = log.path
-        if status >= 0:
-            check = self.generated.checks[int(np.flatnonzero(~np.isfinite(CHK))[0])]
-            if check.kind == "FMU":  # its step from t_k failed (blocks/fmu.py)
-                said = _fmu_said(*fmu_messages.get(check.node, ([], 0)))
-                raise SimulationError(
-                    f"FMU '{check.node}' failed its step from t = {(done - 1) * h:.9g} s "
-                    f"(frame {done - 1}): {said}; the log up to t = {(done - 1) * h:.9g} s is "
-                    "kept", check.span, result)
-            if check.what == FMU_EVALUATION:  # a model-exchange FMU (blocks/fmu_exchange.py)
-                messages, why = fmu_messages.get(check.node, ([], WHY_FAILED))
-                said = _fmu_said(messages, why)
-                t0, t1 = (done - 1) * h, done * h
-                stopped = (f"asked to end the simulation at t = {t0:.9g} s (frame {done - 1})"
-                           if why == WHY_TERMINATE else
-                           f"did not settle its discrete states at t = {t0:.9g} s (frame "
-                           f"{done - 1}) in {EVENT_ITERATIONS} updates" if why == WHY_ITERATIONS
-                           else f"failed in frame {done - 1}, between t = {t0:.9g} s and "
-                           f"{t1:.9g} s")
-                raise SimulationError(
-                    f"FMU '{check.node}' {stopped}: {said}; the log up to t = {t0:.9g} s is "
-                    "kept", check.span, result)
-            if check.what == "output":  # (--check-finite all) its value at t_k, now logged
-                raise SimulationError(
-                    f"the output of {check.kind} '{check.node}' became non-finite at "
-                    f"t = {(done - 1) * h:.9g} s (frame {done - 1}); the log up to and with "
-                    "that frame is kept", check.span, result)
-            raise SimulationError(  # a state updated in frame k is its value at t_(k+1)
-                f"the {check.what} of {check.kind} '{check.node}' became non-finite at "
-                f"t = {done * h:.9g} s (frame {done}); the log up to t = {(done - 1) * h:.9g} s "
-                "is kept", check.span, result)
+        error = self._fault(status, CHK, done, h, fmu_messages, result)
+        if error is not None:
+            if live is not None:  # (what a live run's clients are told)
+                live.failed(str(error))
+            raise error
         return result
+
+    def _fault(self, status: int, CHK: np.ndarray, done: int, h: float,
+               fmu_messages: dict, result: Result) -> SimulationError | None:
+        """The error of a run that a fault ended (status >= 0: the checked value that became
+        non-finite, or an FMU's failure), with its location and the log so far."""
+        if status < 0:
+            return None
+        check = self.generated.checks[int(np.flatnonzero(~np.isfinite(CHK))[0])]
+        if check.kind == "FMU":  # its step from t_k failed (blocks/fmu.py)
+            said = _fmu_said(*fmu_messages.get(check.node, ([], 0)))
+            return SimulationError(
+                f"FMU '{check.node}' failed its step from t = {(done - 1) * h:.9g} s "
+                f"(frame {done - 1}): {said}; the log up to t = {(done - 1) * h:.9g} s is "
+                "kept", check.span, result)
+        if check.what == FMU_EVALUATION:  # a model-exchange FMU (blocks/fmu_exchange.py)
+            messages, why = fmu_messages.get(check.node, ([], WHY_FAILED))
+            said = _fmu_said(messages, why)
+            t0, t1 = (done - 1) * h, done * h
+            stopped = (f"asked to end the simulation at t = {t0:.9g} s (frame {done - 1})"
+                       if why == WHY_TERMINATE else
+                       f"did not settle its discrete states at t = {t0:.9g} s (frame "
+                       f"{done - 1}) in {EVENT_ITERATIONS} updates" if why == WHY_ITERATIONS
+                       else f"failed in frame {done - 1}, between t = {t0:.9g} s and "
+                       f"{t1:.9g} s")
+            return SimulationError(
+                f"FMU '{check.node}' {stopped}: {said}; the log up to t = {t0:.9g} s is "
+                "kept", check.span, result)
+        if check.what == "output":  # (--check-finite all) its value at t_k, now logged
+            return SimulationError(
+                f"the output of {check.kind} '{check.node}' became non-finite at "
+                f"t = {(done - 1) * h:.9g} s (frame {done - 1}); the log up to and with "
+                "that frame is kept", check.span, result)
+        return SimulationError(  # a state updated in frame k is its value at t_(k+1)
+            f"the {check.what} of {check.kind} '{check.node}' became non-finite at "
+            f"t = {done * h:.9g} s (frame {done}); the log up to t = {(done - 1) * h:.9g} s "
+            "is kept", check.span, result)
 
     def _wrong_backend(self, link) -> str:
         """Why `link` (or no link) is not the backend this program is compiled for."""

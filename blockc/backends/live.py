@@ -51,6 +51,8 @@ class Live:
         self.applied: list[tuple[int, dict[str, float]]] = []  # (frame from which, values)
         self._frame = -1
         self.running = False
+        self.fault = ""  # the located message of the fault that ended the run ("": none)
+        self._begun = False
         self.dropped = 0  # rows a client left untaken past `_KEPT` and a sim run's wait
         self.ring: SampleRing | None = None
         self.frame_time = 0.0  # s, the run's frame (once it has begun)
@@ -145,6 +147,15 @@ class Live:
             return taken
 
     @property
+    def state(self) -> str:
+        """"waiting" (not begun), "running", "ended" or "faulted" (`fault` says how)."""
+        if self.running:
+            return "running"
+        if self.fault:
+            return "faulted"
+        return "ended" if self._begun else "waiting"
+
+    @property
     def lost(self) -> int:
         """Sampled rows overwritten before they were taken (a real-time run's master too
         slow)."""
@@ -167,7 +178,8 @@ class Live:
             self._sample, self._frame = {}, -1
             self._rows = {client: [] for client in self._lists}
             ring.bind([*(s for mine in self._lists.values() for s in mine), self._poll_list()])
-            self.running, self._started = True, time.perf_counter()
+            self.running, self._started, self._begun, self.fault = (
+                True, time.perf_counter(), True, "")
 
     def boundary(self, k: int, h: float) -> None:
         """On the sim backend, between two calls (before frame k): the ring drained, and a
@@ -190,6 +202,11 @@ class Live:
             ahead = k * h / self.pace - (time.perf_counter() - self._started)
             if ahead > 0:
                 time.sleep(ahead)
+
+    def failed(self, message: str) -> None:
+        """The run ended on a fault: its located message, for the clients."""
+        with self._lock:
+            self.fault = message
 
     def end(self) -> None:
         with self._lock:

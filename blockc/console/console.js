@@ -78,7 +78,7 @@ socket.onmessage = (event) => {
     for (const p of m.params) table.appendChild(paramRow(p));
   } else if (m.type === "status") {
     document.getElementById("status").textContent =
-      `${m.running ? "running" : "stopped"}: frame ${m.frame}, t = ${m.t.toFixed(3)} s`;
+      `${m.state}: frame ${m.frame}, t = ${m.t.toFixed(3)} s` + (m.fault ? `: ${m.fault}` : "");
   } else if (m.type === "samples") {
     m.signals.forEach((n, j) => {
       const trace = (state.traces[n] = state.traces[n] || []);

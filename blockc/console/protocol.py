@@ -1,7 +1,8 @@
 """What the console's page and its server say to each other over the websocket: JSON messages.
 
 The server, on connect: `hello` (the diagram, its frame, its signals and parameters with their
-display units, its events). Then, every `PERIOD` s: `status` (frame, time, running), and
+display units, its events). Then, every `PERIOD` s: `status` (frame, time, running, the
+run's state: waiting, running, ended or faulted, with the fault's located message), and
 `samples` for the page's scope (frames, and the values in display units, a row per sample).
 
 The page: `scope` (signals by name, a rate in Hz: a sample list of the live run, on the frame

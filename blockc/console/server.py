@@ -144,7 +144,7 @@ class ConsoleServer:
             frame = live.frame
             await socket.send_text(json.dumps({
                 "type": "status", "frame": frame, "t": max(frame, 0) * (live.frame_time or 0.0),
-                "running": live.running}))
+                "running": live.running, "state": live.state, "fault": live.fault}))
             taken = live.take(client)
             if taken and scope and len(taken[0].frames):
                 factors = [f for _, f in scope]

@@ -140,3 +140,37 @@ def test_blockc_run_serves_its_console(tmp_path) -> None:
                           "nowhere:x"], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert bad.returncode == 1 and "--console takes [HOST:]PORT" in bad.stderr
     assert "Traceback" not in bad.stderr
+
+
+def test_a_faulted_run_is_shown_with_its_located_message(tmp_path) -> None:
+    """x grows as e^(1000 t) and overflows at 0.71 s: the page is told the run faulted, with
+    the message `blockc run` prints, and keeps getting the status after the end."""
+    path = tmp_path / "blow.blk"
+    path.write_text("diagram blow\n  frame 1 ms\n  x = INT(1000 * x, ic = 1)\n  log x\nend\n")
+    program = blockc.compile_file(path)
+    live = Live(pace=1.0)
+    server = ConsoleServer(program, live).start()
+    failed: dict = {}
+
+    def run() -> None:
+        try:
+            program.run(2.0, live=live)
+        except blockc.SimulationError as exc:
+            failed["error"] = str(exc)
+
+    runner = threading.Thread(target=run)
+    try:
+        with connect(f"ws://{server.address[0]}:{server.address[1]}/ws") as page:
+            json.loads(page.recv(timeout=10))
+            assert _until(page, "status")["state"] == "waiting"
+            runner.start()
+            while True:
+                status = _until(page, "status")
+                if status["state"] == "faulted":
+                    break
+            runner.join()
+            assert status["fault"] == failed["error"] and f"{path}:3:7" in status["fault"]
+            assert "became non-finite" in status["fault"] and not status["running"]
+            assert _until(page, "status")["state"] == "faulted"  # (the page still served)
+    finally:
+        server.close()
