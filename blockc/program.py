@@ -20,7 +20,7 @@ import numpy as np
 from .backends.base import Backend
 from .backends.live import Live
 from .backends.samples import SampleRing
-from .backends.sim import SIM
+from .backends.sim import SIM, SimBackend
 from .blocks.fmu import WHY_INTEGER
 from .blocks.fmu_exchange import EVENT_ITERATIONS, WHY_FAILED, WHY_ITERATIONS, WHY_TERMINATE
 from .blocks.fmu_exchange import FAILED as FMU_EVALUATION
@@ -310,7 +310,7 @@ class Program:
                 "param_units": {n: u for n, u in self.param_units.items() if u}}
 
     def _live(self, live: Live, params: Mapping[str, ParamValue], P: np.ndarray,
-              h: float) -> tuple[np.ndarray, SampleRing]:
+              h: float, backend: Backend) -> tuple[np.ndarray, SampleRing]:
         """A live run's arrays (backends/live.py): the parameter vector with room for a
         staged write after it (runtime/sampling.py), and the ring of samples. A write is
         checked as --set checks it; a structural parameter or an FMU's (set when the FMU is
@@ -327,7 +327,8 @@ class Program:
         named = [node.name for node in self.ir.nodes if not node.anonymous and
                  node.name in self.generated.image.address]
         live.begin(self._provenance(params)["params"], lambda values, merged: (
-            _refuse_fixed(values, fixed), self.check_params(merged)), write, ring, named, h)
+            _refuse_fixed(values, fixed), self.check_params(merged)), write, ring, named, h,
+            getattr(backend, "stop", None), pausable=self.hooks is SIM_HOOKS)
         return P2, ring
 
     def check_params(self, params: Mapping[str, ParamValue]) -> None:
@@ -395,7 +396,8 @@ class Program:
         server's interface to it)."""
         if link is not None and backend is not None:
             raise BlockcError("give run() a link= or a backend=, not both")
-        backend = backend or link or SIM
+        # (a live run's own sim backend: a client's stop must not stop the default's runs)
+        backend = backend or link or (SimBackend() if live is not None else SIM)
         if getattr(backend, "hooks", None) != self.hooks:
             raise BlockcError(self._wrong_backend(link))
         params = dict(params or {})
@@ -448,7 +450,7 @@ class Program:
         run: KernelRun | SystemRun | None = None
         try:
             if live is not None:  # (begun here: ended in `finally`, however this goes)
-                P, ring = self._live(live, params, P, h)
+                P, ring = self._live(live, params, P, h, backend)
             extra = backend.kernel_args(n_frames, h, LOG)
             counters = self._profile_arrays()
             run = self.start_run(P, h, IN, OUT, extra, counters, self._fmu_values(params),
@@ -474,6 +476,10 @@ class Program:
         result.profile = counters  # (cycles, marks) per section of a profiled kernel, else ()
         try:
             backend.finish(result, int(status))
+        except SimulationError as exc:  # (a hardware run's watchdog, an overrun)
+            if live is not None:
+                live.failed(str(exc))
+            raise
         finally:  # (a hardware run's report goes beside its file, even when finish raises)
             if log is not None:
                 log.close(result.run_info)

@@ -52,6 +52,8 @@ class Live:
         self._frame = -1
         self.running = False
         self.fault = ""  # the located message of the fault that ended the run ("": none)
+        self.paused = self.pausable = False
+        self._stop: Callable[[], None] | None = None
         self._begun = False
         self.dropped = 0  # rows a client left untaken past `_KEPT` and a sim run's wait
         self.ring: SampleRing | None = None
@@ -148,9 +150,10 @@ class Live:
 
     @property
     def state(self) -> str:
-        """"waiting" (not begun), "running", "ended" or "faulted" (`fault` says how)."""
+        """"waiting" (not begun), "running", "paused", "ended" or "faulted" (`fault` says
+        how)."""
         if self.running:
-            return "running"
+            return "paused" if self.paused else "running"
         if self.fault:
             return "faulted"
         return "ended" if self._begun else "waiting"
@@ -165,13 +168,16 @@ class Live:
     def begin(self, params: Mapping[str, float],
               check: Callable[[Mapping[str, float], Mapping[str, float]], object],
               write: Callable[[Mapping[str, float]], None], ring: SampleRing,
-              polled: list[str], h: float) -> None:
+              polled: list[str], h: float, stop: Callable[[], None] | None = None,
+              pausable: bool = False) -> None:
         """The run's parameter values at its start; its check of a write (the request, the
         values with it: raises BlockcError for a refused one) and how a write reaches its
         kernel (`write(all values)` puts the vector beside the kernel's); the ring its kernel
-        samples into, the signals `sample` polls, and its frame time."""
+        samples into, the signals `sample` polls, and its frame time; how to stop it at a
+        frame boundary (its backend's `stop`), and whether it can pause (a sim run)."""
         with self._lock:
             self.ring, self._check, self._write, self.frame_time = ring, check, write, h
+            self._stop, self.pausable, self.paused = stop, pausable, False
             self._values, self._in_flight, self.applied = dict(params), None, []
             self._polled = tuple(polled[:MAX_SAMPLED // 2])
             self._every = max(1, round(self.poll / h))
@@ -180,6 +186,24 @@ class Live:
             ring.bind([*(s for mine in self._lists.values() for s in mine), self._poll_list()])
             self.running, self._started, self._begun, self.fault = (
                 True, time.perf_counter(), True, "")
+
+    def pause(self, paused: bool = True) -> None:
+        """Hold a sim run at its next boundary (False: let it go on); a BlockcError for a run
+        that cannot pause (a real-time run can only stop, with safe outputs)."""
+        with self._lock:
+            if not self.running:
+                raise BlockcError("the run has not started, or has ended")
+            if not self.pausable:
+                raise BlockcError("a real-time run cannot pause: it can only stop")
+            self.paused = paused
+
+    def stop(self) -> None:
+        """End the run at a frame boundary (its log kept; a hardware run's outputs safe)."""
+        with self._lock:
+            if not self.running or self._stop is None:
+                raise BlockcError("the run has not started, or has ended")
+            self.paused = False
+            self._stop()
 
     def boundary(self, k: int, h: float) -> None:
         """On the sim backend, between two calls (before frame k): the ring drained, and a
@@ -198,6 +222,11 @@ class Live:
                         self._slow.add(client)
                     break
             time.sleep(0.0005)
+        if self.paused:
+            held = time.perf_counter()
+            while self.paused and self.running:
+                time.sleep(0.005)
+            self._started += time.perf_counter() - held  # (the pace's clock stood still)
         if self.pace:
             ahead = k * h / self.pace - (time.perf_counter() - self._started)
             if ahead > 0:

@@ -134,7 +134,7 @@ def _run_on_link(args: argparse.Namespace) -> int:
     from ..backends.hw.realtime import lock_memory
 
     setup = lock_memory(priority)
-    live, server = served(args, program, None)  # (before the link: its port may be taken)
+    live, server = served(args, program, paced=False)  # (before the link: its port may be taken)
     link = _opened(server, lambda: open_for(args.connect, listen=False, transport=args.backend,
                                             behaviour=behaviour))
     return run_on_link(args, program, link, priority, setup, live, server)
@@ -161,7 +161,7 @@ def rig(args: argparse.Namespace) -> int:
     from ..backends.hw.realtime import lock_memory
 
     setup = lock_memory(priority)
-    live, server = served(args, program, None)
+    live, server = served(args, program, paced=False)
     if not args.quiet:
         print(f"rig: {program.ir.name} waiting on {args.listen}", flush=True)
     link = _opened(server, lambda: open_for(args.listen, listen=True, transport="udp",

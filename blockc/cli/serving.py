@@ -7,10 +7,11 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 from ..errors import BlockcError
 
-__all__ = ["add_xcp_options", "check_xcp_options", "served", "xcp_address"]
+__all__ = ["add_xcp_options", "check_xcp_options", "pace", "served", "xcp_address"]
 
 
 def add_xcp_options(sp: argparse.ArgumentParser) -> None:
@@ -19,6 +20,8 @@ def add_xcp_options(sp: argparse.ArgumentParser) -> None:
                     "docs/xcp.md)")
     sp.add_argument("--calibrate", action="store_true", help="with --xcp: let masters write "
                     "parameters (read-only measurement otherwise)")
+    sp.add_argument("--pace", metavar="Nx", help="with --console or --xcp, a sim run paced to N "
+                    "times real time (default 1x)")
     sp.add_argument("--console", metavar="[HOST:]PORT", nargs="?", const="0",
                     help="serve a web page that watches and steers the run (loopback unless "
                          "HOST says otherwise; a port chosen if none is given; a sim run then "
@@ -33,6 +36,20 @@ def xcp_address(text: str, option: str = "--xcp") -> tuple[str, int]:
     return host or "127.0.0.1", int(port)
 
 
+def pace(args: argparse.Namespace) -> float:
+    """--pace's Nx: the multiple of real time a served sim run goes at (1x without it)."""
+    text = getattr(args, "pace", None)
+    if text is None:
+        return 1.0
+    try:
+        value = float(text[:-1]) if text.endswith("x") else math.nan
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise BlockcError(f"--pace takes a multiple of real time, as 1x or 10x, got '{text}'")
+    return value
+
+
 def check_xcp_options(args: argparse.Namespace) -> None:
     if args.calibrate and not args.xcp:
         raise BlockcError("--calibrate needs --xcp")
@@ -40,6 +57,11 @@ def check_xcp_options(args: argparse.Namespace) -> None:
         xcp_address(args.xcp)
     if getattr(args, "console", None):
         xcp_address(args.console, "--console")
+    if getattr(args, "pace", None) is not None:
+        pace(args)
+        if not args.xcp and not getattr(args, "console", None):
+            raise BlockcError("--pace is for a run served with --console or --xcp (a run "
+                              "alone goes as fast as it can)")
 
 
 class Servers:
@@ -53,17 +75,19 @@ class Servers:
             server.close()
 
 
-def served(args: argparse.Namespace, program, pace: float | None = 1.0):
+def served(args: argparse.Namespace, program, paced: bool = True):
     """With --xcp or --console: the run's live interface and its servers on it, started; a
-    sim run is paced to real time (`pace`), a hardware run by its link. (None, None) without
-    either."""
+    sim run is paced (`paced`: to real time, or --pace), a hardware run by its link. (None,
+    None) without either."""
     check_xcp_options(args)
+    if not paced and getattr(args, "pace", None) is not None:
+        raise BlockcError("--pace is for a sim run: a hardware run goes at its link's frame")
     console = getattr(args, "console", None)
     if not args.xcp and not console:
         return None, None
     from ..backends.live import Live
 
-    live, servers = Live(pace=pace), Servers()
+    live, servers = Live(pace=pace(args) if paced else None), Servers()
     try:
         if args.xcp:
             from ..xcp.serve import serve

@@ -86,6 +86,10 @@ socket.onmessage = (event) => {
       if (trace.length > 2000) trace.splice(0, trace.length - 2000);
     });
     draw();
+  } else if (m.type === "control") {
+    document.getElementById("control").textContent = m.ok ? "" : m.error;
+  } else if (m.type === "error") {
+    document.getElementById("control").textContent = m.error;
   } else if (m.type === "set") {
     const said = document.querySelector(`#param-${CSS.escape(m.name)} .said`);
     said.textContent = m.ok ? "taken" : m.error;
@@ -96,3 +100,7 @@ socket.onclose = () => {
   document.getElementById("status").textContent += " (the server has gone)";
 };
 document.getElementById("watch").addEventListener("click", watch);
+for (const action of ["pause", "resume", "stop"]) {
+  document.getElementById(action).addEventListener("click", () =>
+    socket.send(JSON.stringify({ type: "control", action })));
+}

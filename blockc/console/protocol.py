@@ -7,7 +7,8 @@ run's state: waiting, running, ended or faulted, with the fault's located messag
 
 The page: `scope` (signals by name, a rate in Hz: a sample list of the live run, on the frame
 event, every n-th frame), `set` (a parameter by name, a value in its display unit: staged, and
-answered `set` with `ok` and, if refused, the check's message). A message that is not JSON, not
+answered `set` with `ok` and, if refused, the check's message), `control` (pause, resume or
+stop the run: answered `control` with `ok`, or why not). A message that is not JSON, not
 an object, of an unknown type or with a bad field gets `error` with what was wrong; the
 connection goes on.
 """
@@ -33,6 +34,7 @@ class Request:
     rate: float = 50.0  # Hz
     name: str = ""
     value: float = math.nan
+    action: str = ""  # (control) pause, resume, stop
 
 
 def _field(message: dict[str, Any], key: str, kind: type, what: str) -> Any:
@@ -63,4 +65,9 @@ def parse(text: str) -> Request:
         name = _field(message, "name", str, "a parameter's name")
         value = float(_field(message, "value", int | float, "a number"))
         return Request("set", name=name, value=value)
-    raise BlockcError(f"unknown message type {kind!r}: 'scope' or 'set'")
+    if kind == "control":
+        action = _field(message, "action", str, "pause, resume or stop")
+        if action not in ("pause", "resume", "stop"):
+            raise BlockcError(f"'control' needs 'action': pause, resume or stop, not {action!r}")
+        return Request("control", action=action)
+    raise BlockcError(f"unknown message type {kind!r}: 'scope', 'set' or 'control'")

@@ -110,6 +110,8 @@ class ConsoleServer:
             request = parse(text)
             if request.type == "scope":
                 return self._scope(request, client, scope)
+            if request.type == "control":
+                return self._control(request.action)
             return self._set(request)
         except BlockcError as exc:
             return {"type": "error", "error": exc.message}
@@ -125,6 +127,16 @@ class ConsoleServer:
         scope[:] = [(n, factors[n]) for n in request.signals]
         return {"type": "scope", "signals": list(request.signals),
                 "rate": 1.0 / (every * self.program.frame)}
+
+    def _control(self, action: str) -> dict:
+        try:
+            if action == "stop":
+                self.live.stop()
+            else:
+                self.live.pause(action == "pause")
+        except BlockcError as exc:
+            return {"type": "control", "action": action, "ok": False, "error": exc.message}
+        return {"type": "control", "action": action, "ok": True}
 
     def _set(self, request: Request) -> dict:
         item = next((p for p in self.map.params if p.name == request.name), None)

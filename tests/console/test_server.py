@@ -174,3 +174,63 @@ def test_a_faulted_run_is_shown_with_its_located_message(tmp_path) -> None:
             assert _until(page, "status")["state"] == "faulted"  # (the page still served)
     finally:
         server.close()
+
+
+def test_a_page_pauses_resumes_and_stops_a_sim_run(program) -> None:
+    live = Live(pace=1.0)
+    server = ConsoleServer(program, live).start()
+    ran: dict = {}
+    runner = threading.Thread(target=lambda: ran.update(r=program.run(30.0, live=live)))
+    try:
+        with connect(f"ws://{server.address[0]}:{server.address[1]}/ws") as page:
+            json.loads(page.recv(timeout=10))
+            runner.start()
+            while _until(page, "status")["frame"] < 200:
+                pass
+            page.send(json.dumps({"type": "control", "action": "pause"}))
+            assert _until(page, "control")["ok"] is True
+            held = [_until(page, "status") for _ in range(6)][-3:]  # (after the boundary)
+            assert {s["state"] for s in held} == {"paused"}
+            assert len({s["frame"] for s in held}) == 1  # (it stands still)
+            page.send(json.dumps({"type": "control", "action": "resume"}))
+            assert _until(page, "control")["ok"] is True
+            while _until(page, "status")["frame"] <= held[-1]["frame"] + 50:
+                pass
+            page.send(json.dumps({"type": "control", "action": "stop"}))
+            assert _until(page, "control")["ok"] is True
+            runner.join(timeout=30)
+            assert _until(page, "status")["state"] == "ended"
+            page.send(json.dumps({"type": "control", "action": "pause"}))
+            assert "has ended" in _until(page, "control")["error"]
+            page.send(json.dumps({"type": "control", "action": "jump"}))
+            assert "pause, resume or stop" in _until(page, "error")["error"]
+    finally:
+        server.close()
+    r = ran["r"]
+    assert 250 < r.frames < 25000 and r.run_info.stopped_at == r.frames  # (a stop, not the end)
+    assert not program.run(0.01).run_info  # (the default backend: not stopped by that stop)
+
+
+def test_a_real_time_run_cannot_pause() -> None:
+    from blockc.backends.samples import SampleRing
+
+    live = Live()
+    live.begin({}, lambda v, m: None, lambda v: None, SampleRing({"x": (0, 0)}, 1), ["x"],
+               1e-3, stop=lambda: None, pausable=False)
+    with pytest.raises(blockc.BlockcError, match="a real-time run cannot pause"):
+        live.pause()
+
+
+@pytest.mark.parametrize(("extra", "said"), [
+    (["--console", "--pace", "0x"], "--pace takes a multiple of real time, as 1x or 10x"),
+    (["--console", "--pace", "fast"], "--pace takes a multiple of real time"),
+    (["--pace", "10x"], "--pace is for a run served with --console or --xcp"),
+])
+def test_bad_pace_options_are_one_message(tmp_path, capsys, extra, said) -> None:
+    import blockc.cli.main
+
+    path = tmp_path / "live.blk"
+    path.write_text(DIAGRAM)
+    assert blockc.cli.main.main(["run", str(path), "--duration", "0.01s", *extra]) == 1
+    err = capsys.readouterr().err
+    assert said in err and "Traceback" not in err
