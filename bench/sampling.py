@@ -18,25 +18,15 @@ from __future__ import annotations
 
 import argparse
 import statistics
-from pathlib import Path
 
 import numpy as np
+from stop_flag import _source  # (the same two diagrams: bench/ is the script's directory)
 
 from blockc.backends.samples import SampleList, SampleRing
 from blockc.build.cache import load_generated
 from blockc.build.kernel import KernelRun
-from blockc.build.sources import SystemSource
 from blockc.codegen.module import generate
 from blockc.program import Program
-
-ROOT = Path(__file__).resolve().parent.parent
-
-
-def _source(which: str):
-    if which == "spring_pi":
-        return ROOT / "models" / "examples" / "spring_pi.blk"
-    return SystemSource((("plant", ROOT / "models" / "engine" / "engine4.blk"),
-                         ("ctl", ROOT / "controllers" / "engine_ctl.blk")))
 
 
 def main() -> None:

@@ -35,7 +35,7 @@ import numpy as np
 
 from ..errors import BlockcError
 from ..runtime.sampling import APPLIED, STAGED
-from .samples import MAX_SAMPLED, SampleList, SampleRing, Taken, check_lists
+from .samples import MAX_SAMPLED, SampleList, SampleRing, Taken, bound_again, check_lists
 
 __all__ = ["Live", "SampleList", "Taken"]
 
@@ -129,12 +129,11 @@ class Live:
             else:
                 check_lists([*every, SampleList(0, self._polled)])
             # the rows not yet taken of a list bound again stay the client's
-            earlier = list(zip(self._lists.get(client, []), self._merged(client), strict=True))
-            kept = []
-            for s in lists:
-                same = next((i for i, (old, _) in enumerate(earlier) if old == s), None)
-                kept.append(earlier.pop(same)[1] if same is not None else
-                            Taken(np.zeros(0, dtype=np.int64), np.zeros((0, len(s.names)))))
+            earlier = self._merged(client)
+            kept = [earlier[i] if i is not None else
+                    Taken(np.zeros(0, dtype=np.int64), np.zeros((0, len(s.names))))
+                    for s, i in zip(lists, bound_again(self._lists.get(client, []), lists),
+                                    strict=True)]
             self._lists = bound
             self._rows[client] = [kept]
 

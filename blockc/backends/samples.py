@@ -34,7 +34,8 @@ from ..runtime.sampling import (
     counts_at,
 )
 
-__all__ = ["MAX_LISTS", "MAX_SAMPLED", "SampleList", "SampleRing", "Taken", "check_lists"]
+__all__ = ["MAX_LISTS", "MAX_SAMPLED", "SampleList", "SampleRing", "Taken", "bound_again",
+           "check_lists"]
 
 MAX_LISTS = 128  # lists bound at once, of every client (XCP offers 64; the polled list)
 MAX_SAMPLED = 4096  # signals in all lists together (a signal in two lists counts twice)
@@ -58,6 +59,19 @@ class Taken:
 
     frames: np.ndarray  # int64
     values: np.ndarray  # float64, rows x names
+
+
+def bound_again(before: list[SampleList], lists: list[SampleList]) -> list[int | None]:
+    """For each of `lists`, the index in `before` of an equal list (each used once; None: a
+    new list): a list bound again keeps its phase and its rows not yet taken."""
+    free = list(range(len(before)))
+    found: list[int | None] = []
+    for s in lists:
+        i = next((i for i in free if before[i] == s), None)
+        if i is not None:
+            free.remove(i)
+        found.append(i)
+    return found
 
 
 def check_lists(lists: list[SampleList]) -> None:
@@ -109,13 +123,12 @@ class SampleRing:
             DQ = self.DQ
             base = int(DQ[BANKS + generation % 2])  # (the bank the kernel does not read now)
             at = base + LIST_FIELDS * MAX_LISTS
-            kept = list(enumerate(zip(self.lists, self._phases, strict=True)))
             phases, moved = [], {}
-            for q, s in enumerate(lists):
+            for q, (s, old_q) in enumerate(zip(lists, bound_again(self.lists, lists),
+                                               strict=True)):
                 f = base + LIST_FIELDS * q
-                same = next((i for i, (_, (old, _)) in enumerate(kept) if old == s), None)
-                if same is not None:  # (bound before: its phase goes on, its rows too)
-                    old_q, (_, phase) = kept.pop(same)
+                if old_q is not None:  # (bound before: its phase goes on, its rows too)
+                    phase = self._phases[old_q]
                     moved[old_q] = q
                 else:  # (sampled at its event's next firing)
                     phase = (int(DQ[self._counts + s.event]) + 1) % s.prescaler

@@ -21,21 +21,13 @@ from blockc.backends.live import Live
 from blockc.xcp.serve import serve
 from tests.backends.hw.test_udp import _free_port, _rig
 from tests.conftest import ROOT
+from tests.passes.test_merge import CONTROLLER as MERGED
 
 from .raw import Raw, address
 from .test_daq import _setup
 
-CONTROLLER = """diagram ctl
-    frame 1 ms
-    param r = 1
-    x = ADC(ch = 1, bits = 0)
-    e = r - x
-    i = DINT(2 * e)
-    u = DAC(3 * e + i, ch = 0, bits = 0)
-    k = FRAME()
-    log e, u, k, x
-end
-"""
+# the system tests' controller, logging the input it gets (e = r - x: the set point seen)
+CONTROLLER = MERGED.replace("log e, u, k, back", "log e, u, k, x")
 
 
 def test_a_real_time_controller_is_calibrated_and_measured_live(parts, tmp_path) -> None:
