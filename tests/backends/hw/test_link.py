@@ -283,13 +283,16 @@ def test_a_signal_mid_run_sends_safe_outputs_and_keeps_the_whole_log(parts, tmp_
     """Ctrl-C to the controller (or SIGTERM to the rig) in a long lock-step run: it stops at a
     frame boundary, sends its safe outputs, writes its log up to the stop and the report, and
     exits 128 + the signal. Its last datagram, flagged final, ends the other side's run, one
-    frame later, its log kept too. Both logs are the sim backend's, row for row."""
+    frame later, its log kept too. Both logs are the sim backend's, row for row. The timeouts
+    are long: a shared machine can stall a process for tens of ms, and a timed-out frame holds
+    its input, which is the watchdog's business (tested above), not lock-step's."""
     plant, ctl = parts
     port = _free_port()
-    rig = _rig(plant, port, tmp_path / "rig.npz", "--duration", "600s", "--timeout", "20ms")
+    rig = _rig(plant, port, tmp_path / "rig.npz", "--duration", "600s", "--timeout", "2s")
     controller = subprocess.Popen(
         [sys.executable, "-m", "blockc", "run", str(ctl), "--backend", "udp", "--connect",
-         f"127.0.0.1:{port}", "--duration", "600s", "--out", str(tmp_path / "ctl.npz")],
+         f"127.0.0.1:{port}", "--duration", "600s", "--timeout", "2s",
+         "--out", str(tmp_path / "ctl.npz")],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         # the controller says when it runs; then both run for a while
@@ -309,6 +312,8 @@ def test_a_signal_mid_run_sends_safe_outputs_and_keeps_the_whole_log(parts, tmp_
     assert reports[stopped]["stopped"] == signal.Signals(sig).name
     n = reports[stopped]["frames"]
     assert n > 1000
+    for side in reports.values():  # every frame had its peer's datagram in time
+        assert side["link"]["timeout"] == 0, reports
     # the other side ran frame n on the stopped one's frame n - 1; the final datagram ended it
     assert reports[other]["peer_ended_at"] == reports[other]["frames"] == n + 1
     if stopped == "controller":
