@@ -328,7 +328,8 @@ class Program:
                  node.name in self.generated.image.address]
         live.begin(self._provenance(params)["params"], lambda values, merged: (
             _refuse_fixed(values, fixed), self.check_params(merged)), write, ring, named, h,
-            getattr(backend, "stop", None), pausable=self.hooks is SIM_HOOKS)
+            getattr(backend, "stop", None), pausable=self.hooks is SIM_HOOKS,
+            link_view=getattr(backend, "live_view", None))
         return P2, ring
 
     def check_params(self, params: Mapping[str, ParamValue]) -> None:

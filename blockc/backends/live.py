@@ -30,6 +30,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -37,11 +38,22 @@ from ..errors import BlockcError
 from ..runtime.sampling import APPLIED, STAGED
 from .samples import MAX_SAMPLED, SampleList, SampleRing, Taken, bound_again, check_lists
 
-__all__ = ["Live", "SampleList", "Taken"]
+__all__ = ["Live", "RunSeries", "SampleList", "Taken"]
 
 _WRITE_WAIT = 2.0  # s a write waits for the kernel to take the one before
 _KEPT = 1024  # rows of a list a client may leave untaken before a sim run waits for it
 _ROOM_WAIT = 1.0  # s a sim run waits for a client, at most, before it drops its oldest rows
+
+
+@dataclass
+class RunSeries:
+    """Runs that go one after another through one live interface (a served scenario's): which
+    is going (1-based; 0 before the first) and each finished run's summary row."""
+
+    title: str
+    runs: int
+    current: int = 0
+    rows: list[dict[str, str]] = field(default_factory=list)
 
 
 class Live:
@@ -69,6 +81,8 @@ class Live:
         self._rows: dict[str, list[list[Taken]]] = {}  # drained, not yet taken, by client
         self._slow: set[str] = set()  # clients a sim run waited for in vain (until they take)
         self._started = 0.0
+        self._link_view: Callable[[int], dict] | None = None
+        self.series: RunSeries | None = None  # set by whoever runs a series through this
 
     # ---- what a master (the XCP server, the console) calls, from its own threads
     def stage(self, values: Mapping[str, float]) -> None:
@@ -157,6 +171,12 @@ class Live:
             return "faulted"
         return "ended" if self._begun else "waiting"
 
+    def link(self) -> dict:
+        """A hardware run's link now: its counters and its last frames' timing percentiles
+        (backends/hw/link.py, `live_view`); {} for a sim run or before a run."""
+        view = self._link_view
+        return view(self.frame) if view is not None and self._begun else {}
+
     @property
     def lost(self) -> int:
         """Sampled rows overwritten before they were taken (a real-time run's master too
@@ -168,15 +188,17 @@ class Live:
               check: Callable[[Mapping[str, float], Mapping[str, float]], object],
               write: Callable[[Mapping[str, float]], None], ring: SampleRing,
               polled: list[str], h: float, stop: Callable[[], None] | None = None,
-              pausable: bool = False) -> None:
+              pausable: bool = False, link_view: Callable[[int], dict] | None = None) -> None:
         """The run's parameter values at its start; its check of a write (the request, the
         values with it: raises BlockcError for a refused one) and how a write reaches its
         kernel (`write(all values)` puts the vector beside the kernel's); the ring its kernel
         samples into, the signals `sample` polls, and its frame time; how to stop it at a
-        frame boundary (its backend's `stop`), and whether it can pause (a sim run)."""
+        frame boundary (its backend's `stop`), whether it can pause (a sim run), and a hardware
+        run's view of its link (`link`)."""
         with self._lock:
             self.ring, self._check, self._write, self.frame_time = ring, check, write, h
             self._stop, self.pausable, self.paused = stop, pausable, False
+            self._link_view = link_view
             self._values, self._in_flight, self.applied = dict(params), None, []
             self._polled = tuple(polled[:MAX_SAMPLED // 2])
             self._every = max(1, round(self.poll / h))

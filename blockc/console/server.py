@@ -11,6 +11,7 @@ units of the A2L: xcp/memory.py's map), and a page's value comes back in them.
 from __future__ import annotations
 
 import asyncio
+import collections
 import itertools
 import json
 import math
@@ -31,6 +32,31 @@ from .protocol import PERIOD, Request, parse
 
 __all__ = ["ConsoleServer"]
 
+_SCRIPTS = ("scope", "console")  # the page's scripts, blockc's own (no third-party file)
+
+
+class _Pace:
+    """The run's real-time factor as a page sees it: simulated seconds per wall second over
+    the last second or so (None until there is a second's worth, and while nothing runs)."""
+
+    WINDOW = 1.0  # s of wall time
+
+    def __init__(self) -> None:
+        self._seen: collections.deque[tuple[float, float]] = collections.deque()
+
+    def factor(self, t: float, running: bool) -> float | None:
+        now = time.perf_counter()
+        seen = self._seen
+        if seen and t < seen[-1][1]:  # (a new run of a series: its time starts again)
+            seen.clear()
+        seen.append((now, t))
+        while len(seen) > 2 and now - seen[1][0] >= self.WINDOW:
+            seen.popleft()
+        wall = now - seen[0][0]
+        if not running or wall < 0.5 * self.WINDOW:
+            return None
+        return (t - seen[0][1]) / wall
+
 
 class ConsoleServer:
     def __init__(self, program, live: Live, address: tuple[str, int] = ("127.0.0.1", 0)):
@@ -38,7 +64,7 @@ class ConsoleServer:
         self.map = memory_map(program.ir, program.generated, program.schedule.types)
         self.pages = 0  # pages connected now
         self._ids = itertools.count(1)
-        app = Starlette(routes=[Route("/", self._page), Route("/console.js", self._script),
+        app = Starlette(routes=[Route("/", self._page), Route("/{name}.js", self._script),
                                 WebSocketRoute("/ws", self._socket)])
         config = uvicorn.Config(app, host=address[0], port=address[1], log_level="warning",
                                 lifespan="off")
@@ -71,7 +97,10 @@ class ConsoleServer:
         return HTMLResponse(resources.files(__package__).joinpath("page.html").read_text())
 
     async def _script(self, request) -> Response:
-        return Response(resources.files(__package__).joinpath("console.js").read_text(),
+        name = request.path_params["name"]
+        if name not in _SCRIPTS:
+            return Response("not found", status_code=404, media_type="text/plain")
+        return Response(resources.files(__package__).joinpath(f"{name}.js").read_text(),
                         media_type="text/javascript")
 
     def hello(self) -> dict:
@@ -148,15 +177,26 @@ class ConsoleServer:
             return {"type": "set", "name": item.name, "ok": False, "error": exc.message}
         return {"type": "set", "name": item.name, "ok": True}
 
+    def status(self, pace: _Pace) -> dict:
+        live = self.live
+        frame = live.frame
+        t = max(frame, 0) * (live.frame_time or 0.0)
+        message = {"type": "status", "frame": frame, "t": t, "running": live.running,
+                   "state": live.state, "fault": live.fault, "pausable": live.pausable,
+                   "realtime_factor": pace.factor(t, live.running), "link": live.link()}
+        series = live.series
+        if series is not None:
+            message["series"] = {"title": series.title, "run": series.current,
+                                 "runs": series.runs, "rows": list(series.rows)}
+        return message
+
     async def _send(self, socket: WebSocket, client: str,
                     scope: list[tuple[str, float]]) -> None:
+        pace = _Pace()
         while True:
             await asyncio.sleep(PERIOD)
+            await socket.send_text(json.dumps(self.status(pace)))
             live = self.live
-            frame = live.frame
-            await socket.send_text(json.dumps({
-                "type": "status", "frame": frame, "t": max(frame, 0) * (live.frame_time or 0.0),
-                "running": live.running, "state": live.state, "fault": live.fault}))
             taken = live.take(client)
             if taken and scope and len(taken[0].frames):
                 factors = [f for _, f in scope]

@@ -168,9 +168,22 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
     seeds = scn.seeds[:runs] if runs else scn.seeds
     T = duration if duration is not None else scn.duration
 
+    live = backend_runs.live if isinstance(backend_runs, SimRuns) else None
+    series = None
+    if live is not None:  # (a served scenario: its clients see which run goes, and each row)
+        from ..backends.live import RunSeries
+
+        series = live.series = RunSeries(scn.name, len(seeds))
+    window = resolved(scn.summary, defaults, scn.params)
+
     def one(seed: int) -> Result:
         extra = {scn.seed_param: float(seed)} if scn.seed_param else {}
-        return backend_runs.run(T, {**scn.params, **extra})
+        if series is not None:
+            series.current = seeds.index(seed) + 1
+        result = backend_runs.run(T, {**scn.params, **extra})
+        if series is not None and result is not None and not was_stopped(result):
+            series.rows.extend(summarize(scn, {seed: result}, window))
+        return result
 
     started = time.perf_counter()
     results: dict[int, Result] = {}
@@ -221,7 +234,7 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
     # a run that a stop cut short keeps its log, but is not measured beside complete ones
     complete = {seed: r for seed, r in results.items() if not was_stopped(r)}
     program = backend_runs.program
-    rows = summarize(scn, complete, resolved(scn.summary, defaults, scn.params))
+    rows = summarize(scn, complete, window)
     files += write_summary(scn, rows)
     if scn.plot and results:
         files.append(composite(scn, results))

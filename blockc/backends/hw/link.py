@@ -21,12 +21,14 @@ from ...codegen.hooks import KernelHooks
 from ...errors import SimulationError
 from ...results import Result
 from .behaviour import OVERRUN_POLICIES, WATCHDOG_POLICIES, Behaviour
-from .exchange import COUNTERS, HOOKS, IO_SIZE, MAP_ROWS, STATS, Io, Stop
+from .exchange import COUNTERS, DURATIONS, HOOKS, IO_SIZE, MAP_ROWS, STATS, Io, Stop
 from .packet import SIZE
+from .report import percentiles_us
 
 __all__ = ["Link", "LinkStats"]
 
 BUF_BYTES = 2 * SIZE + 512  # send scratch, then room to receive an oversized datagram
+_RECENT = 1000  # frames a live view's timing percentiles are of
 
 
 
@@ -135,6 +137,18 @@ class Link:
     def stop(self) -> None:
         """Ask the running kernel to stop at its next frame (safe to call from a signal)."""
         self.io[Io.STOP] = 1
+
+    def live_view(self, frame: int) -> dict:
+        """While the kernel runs, for a live run's clients (the console): the link's counters
+        and the timing percentiles of the last frames before `frame` (rows the kernel has
+        written: it fills a frame's row before it starts the next)."""
+        done = min(max(frame, 0), len(self.stats))
+        recent = self.stats[max(1, done - _RECENT):done]
+        view: dict = {"transport": self.transport, "peer": self.peer, "counts": self.report()}
+        for i, name in enumerate(DURATIONS):
+            if name != "lateness" or self.behaviour.realtime:  # (no deadline in lock-step)
+                view[f"{name}_us"] = percentiles_us(recent[:, i])
+        return view
 
     def report(self) -> dict[str, int]:
         return {name: int(v) for name, v in zip(COUNTERS, self.counts, strict=True)}

@@ -13,12 +13,13 @@ import numpy as np
 
 from .exchange import DURATIONS
 
-__all__ = ["PERCENTILES", "build", "histogram", "read", "text"]
+__all__ = ["PERCENTILES", "build", "histogram", "percentiles_us", "read", "text"]
 
 PERCENTILES = (50.0, 99.0, 99.9)
 
 
-def _summary(ns: np.ndarray) -> dict[str, float]:
+def percentiles_us(ns: np.ndarray) -> dict[str, float]:
+    """The percentiles, max and mean of durations in ns, in us ({} for none)."""
     if len(ns) == 0:
         return {}
     us = ns / 1e3
@@ -49,7 +50,7 @@ def build(result, link, outcome, *, realtime: bool) -> dict:
     for i, name in enumerate(DURATIONS):
         if name == "lateness" and not realtime:
             continue
-        report[f"{name}_us"] = _summary(body[:, i])
+        report[f"{name}_us"] = percentiles_us(body[:, i])
     if realtime:
         report["overruns"] = counts.get("overruns", 0)
         report["skipped_ticks"] = counts.get("skipped", 0)
