@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import threading
 import time
+import urllib.error
 import urllib.request
 
 import numpy as np
@@ -105,10 +106,14 @@ def test_the_page_and_its_script_are_served(program) -> None:
         assert server.address[0] == "127.0.0.1"  # (loopback unless told)
         page = urllib.request.urlopen(server.url, timeout=10).read().decode()
         script = urllib.request.urlopen(server.url + "console.js", timeout=10).read().decode()
+        scope = urllib.request.urlopen(server.url + "scope.js", timeout=10).read().decode()
+        with pytest.raises(urllib.error.HTTPError) as missing:
+            urllib.request.urlopen(server.url + "secrets.js", timeout=10)
     finally:
         server.close()
-    assert "<canvas id=\"scope\"" in page and "/console.js" in page
-    assert "new WebSocket" in script
+    assert "<canvas id=\"scope\"" in page and "/console.js" in page and "/scope.js" in page
+    assert "new WebSocket" in script and "class Scope" in scope
+    assert missing.value.code == 404  # (only the page's own scripts are served)
 
 
 def test_blockc_run_serves_its_console(tmp_path) -> None:
@@ -234,3 +239,117 @@ def test_bad_pace_options_are_one_message(tmp_path, capsys, extra, said) -> None
     assert blockc.cli.main.main(["run", str(path), "--duration", "0.01s", *extra]) == 1
     err = capsys.readouterr().err
     assert said in err and "Traceback" not in err
+
+
+def _statuses(url: str, until, limit: float = 120.0) -> list[dict]:
+    """The statuses a page gets until `until(status)` (or the server goes), in order."""
+    seen: list[dict] = []
+    deadline = time.monotonic() + limit
+    with connect(url) as page:
+        while time.monotonic() < deadline:
+            try:
+                message = json.loads(page.recv(timeout=limit))
+            except Exception:  # (the server went)
+                break
+            if message["type"] == "status":
+                seen.append(message)
+                if until(message, page):
+                    break
+    return seen
+
+
+def test_a_served_scenario_shows_which_run_goes_and_each_runs_summary(parts, tmp_path) -> None:
+    """A scenario served with a console: the page sees run 1 of 2, then 2 of 2, each run's
+    summary row as it finishes, and at the end the rows of the scenario's own summary."""
+    from blockc.scenario import load as scenario
+    from blockc.scenario import run as experiment
+
+    (tmp_path / "ctl.blk").write_text((tmp_path / "ctl.blk").read_text().replace(
+        "diagram ctl\n", "diagram ctl\n    param seed = 0\n"))
+    (tmp_path / "s.yaml").write_text(
+        "name: served\nplant: plant.blk\ncontroller: ctl.blk\nduration: 0.6 s\n"
+        "seeds: [1, 2]\nseed_param: ctl.seed\nlog: [ctl.u, ctl.e, plant.x, plant.u]\n"
+        "summary:\n  demand: plant.u\n  response: plant.x\n  holds: [[0.3 s, 0.6 s]]\n"
+        "outputs:\n  dir: out\n")
+    scn = scenario.load(tmp_path / "s.yaml")
+    servers: list[ConsoleServer] = []
+
+    def served(program) -> Live:
+        live = Live(pace=1.0)
+        servers.append(ConsoleServer(program, live).start())
+        return live
+
+    done: dict = {}
+    runner = threading.Thread(target=lambda: done.update(
+        exp=experiment.run(scn, progress=False, serve=served)))
+    runner.start()
+    while not servers and runner.is_alive():  # (the system compiles first)
+        time.sleep(0.05)
+    server = servers[0]
+    url = f"ws://{server.address[0]}:{server.address[1]}/ws"
+    try:
+        seen = _statuses(url, lambda s, _: not runner.is_alive() and len(
+            s["series"]["rows"]) == 2)
+        runner.join()
+    finally:
+        server.close()
+    series = [s["series"] for s in seen]
+    assert {s["title"] for s in series} == {"served"} and {s["runs"] for s in series} == {2}
+    going = [(s["run"], len(s["rows"])) for s in series if seen[series.index(s)]["running"]]
+    assert (1, 0) in going and (2, 1) in going  # (run 2 goes with run 1's row shown)
+    assert series[-1]["rows"] == done["exp"].rows  # (the scenario's own summary, row for row)
+    assert [row["seed"] for row in series[-1]["rows"]] == ["1", "2"]
+
+
+def test_a_hardware_run_shows_its_link_live_and_can_only_stop(parts, tmp_path) -> None:
+    """A real-time controller against the rig (its own process, UDP on loopback), served
+    with a console: the page sees the link's counters grow and its timing percentiles while
+    it runs; pause is refused; stop ends the run (its outputs safe) and the last counters
+    the page sees are the run's own."""
+    from blockc.backends.hw import udp
+    from blockc.backends.hw.behaviour import Behaviour
+    from tests.backends.hw.test_udp import _free_port, _rig
+
+    plant, ctl = parts
+    controller = blockc.Program(ctl, hardware=True)
+    port = _free_port()
+    rig = _rig(plant, port, tmp_path / "rig.npz", "--duration", "60s", "--realtime",
+               "--priority", "0")
+    live = Live()  # (the link paces the kernel)
+    server = ConsoleServer(controller, live).start()
+    ran: dict = {}
+    answers: list[dict] = []
+
+    def steer(status: dict, page) -> bool:
+        if status["link"].get("counts", {}).get("accepted", 0) > 1500 and not answers:
+            for action in ("pause", "stop"):
+                page.send(json.dumps({"type": "control", "action": action}))
+                answers.append(_until(page, "control"))
+        return status["state"] == "ended"
+
+    try:
+        link = udp.connect(("127.0.0.1", port), Behaviour(realtime=True), hello_wait=120.0)
+        runner = threading.Thread(target=lambda: ran.update(r=controller.run(
+            30.0, link=link, live=live)))
+        runner.start()
+        seen = _statuses(f"ws://{server.address[0]}:{server.address[1]}/ws", steer)
+        runner.join(timeout=60)
+        link.close()
+        rig.communicate(timeout=60)
+    finally:
+        server.close()
+        rig.kill()
+    r = ran["r"]
+    assert answers[0]["ok"] is False and "a real-time run cannot pause" in answers[0]["error"]
+    assert answers[1]["ok"] is True and r.run_info.stopped_at == r.frames < 20000
+    going = [s for s in seen if s["state"] == "running" and s["link"]]
+    accepted = [s["link"]["counts"]["accepted"] for s in going]
+    assert len(accepted) > 10 and accepted == sorted(accepted) and accepted[-1] > accepted[0]
+    assert {s["pausable"] for s in going} == {False}
+    assert going[-1]["link"]["transport"] == "UDP"
+    timing = going[-1]["link"]
+    assert 0 <= timing["lateness_us"]["p50"] <= timing["lateness_us"]["p99"]
+    assert timing["compute_us"]["max"] > 0
+    factors = [s["realtime_factor"] for s in going if s["realtime_factor"] is not None]
+    assert factors and all(0.8 < f < 1.2 for f in factors)  # (paced by its link)
+    assert seen[-1]["link"]["counts"] == r.run_info.counts
