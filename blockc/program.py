@@ -321,15 +321,18 @@ class Program:
         n = len(P)
         ring = SampleRing(self.generated.image.address, len(self.events))
 
-        def write(values: Mapping[str, float]) -> None:
-            P2[n:] = self._bind(values)
+        def check(values: Mapping[str, float], merged: Mapping[str, ParamValue]) -> np.ndarray:
+            _refuse_fixed(values, fixed)
+            return self._bind(merged)  # (raises for a refused value)
+
+        def write(vector: np.ndarray) -> None:
+            P2[n:] = vector
 
         named = [node.name for node in self.ir.nodes if not node.anonymous and
                  node.name in self.generated.image.address]
-        live.begin(self._provenance(params)["params"], lambda values, merged: (
-            _refuse_fixed(values, fixed), self.check_params(merged)), write, ring, named, h,
-            getattr(backend, "stop", None), pausable=self.hooks is SIM_HOOKS,
-            link_view=getattr(backend, "live_view", None))
+        live.begin(params, lambda given: self._provenance(given)["params"], check, write, ring,
+                   named, h, getattr(backend, "stop", None), pausable=self.hooks is SIM_HOOKS,
+                   link_view=getattr(backend, "live_view", None))
         return P2, ring
 
     def check_params(self, params: Mapping[str, ParamValue]) -> None:

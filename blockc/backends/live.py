@@ -60,7 +60,7 @@ class Live:
     def __init__(self, seconds_per_call: float = 0.01, pace: float | None = None,
                  poll: float = 0.01):
         self.seconds_per_call, self.pace, self.poll = seconds_per_call, pace, poll
-        self.applied: list[tuple[int, dict[str, float]]] = []  # (frame from which, values)
+        self._applied: list[tuple[int, dict[str, float]]] = []  # (frame from which, values)
         self._frame = -1
         self.running = False
         self.fault = ""  # the located message of the fault that ended the run ("": none)
@@ -71,13 +71,16 @@ class Live:
         self.ring: SampleRing | None = None
         self.frame_time = 0.0  # s, the run's frame (once it has begun)
         self._lock = threading.RLock()
-        self._values: dict[str, float] = {}
+        self._values: dict[str, float] = {}  # every parameter's value now
+        self._given: dict[str, object] = {}  # the run's own values and the writes taken since
+        self._derive: Callable[[Mapping[str, object]], dict[str, float]] | None = None
         self._in_flight: dict[str, float] | None = None  # staged, not yet taken by the kernel
-        self._check: Callable[[Mapping[str, float], Mapping[str, float]], object] | None = None
-        self._write: Callable[[Mapping[str, float]], None] | None = None
+        self._check: Callable[[Mapping[str, float], Mapping[str, object]], np.ndarray] | None \
+            = None
+        self._write: Callable[[np.ndarray], None] | None = None
         self._lists: dict[str, list[SampleList]] = {}  # by client (XCP's DAQ, a console page)
         self._polled: tuple[str, ...] = ()
-        self._sample: dict[str, float] = {}
+        self._sample = np.zeros(0)  # the latest polled row (a dict only when asked for)
         self._rows: dict[str, list[list[Taken]]] = {}  # drained, not yet taken, by client
         self._slow: set[str] = set()  # clients a sim run waited for in vain (until they take)
         self._started = 0.0
@@ -97,15 +100,24 @@ class Live:
                                       "write to")
                 self._settle()
                 if self._in_flight is None:
-                    merged = {**self._values, **values}
-                    self._check(values, merged)
-                    self._write(merged)  # (the new vector beside the kernel's, then the flag)
+                    # (on the run's own values and the writes before: a parameter that
+                    # follows from a written one follows it, unless it was written itself)
+                    merged = {**self._given, **values}
+                    vector = self._check(values, merged)
+                    self._write(vector)  # (the new vector beside the kernel's, then the flag)
                     self._in_flight = dict(values)
                     self.ring.DQ[STAGED] = 1
                     return
             if time.perf_counter() > deadline:  # (waited for without the lock held)
                 raise BlockcError("the run has not taken the write before this one")
             time.sleep(0.0002)
+
+    @property
+    def applied(self) -> list[tuple[int, dict[str, float]]]:
+        """The writes the kernel has taken: (the frame from which they hold, the values)."""
+        with self._lock:
+            self._settle()
+            return list(self._applied)
 
     def values(self) -> dict[str, float]:
         """The parameters' values now (a written one from the frame it was taken at)."""
@@ -117,7 +129,7 @@ class Live:
         """Every named signal at the latest polled frame (`frame`), by name."""
         with self._lock:
             self._drain()
-            return dict(self._sample)
+            return dict(zip(self._polled, map(float, self._sample), strict=False))
 
     @property
     def frame(self) -> int:
@@ -171,6 +183,12 @@ class Live:
             return "faulted"
         return "ended" if self._begun else "waiting"
 
+    @property
+    def started(self) -> float:
+        """The wall clock (time.perf_counter) the run's pace counts from: when it began,
+        moved on by the time it stood paused."""
+        return self._started
+
     def link(self) -> dict:
         """A hardware run's link now: its counters and its last frames' timing percentiles
         (backends/hw/link.py, `live_view`); {} for a sim run or before a run."""
@@ -184,14 +202,16 @@ class Live:
         return self.ring.lost if self.ring is not None else 0
 
     # ---- what the run calls
-    def begin(self, params: Mapping[str, float],
-              check: Callable[[Mapping[str, float], Mapping[str, float]], object],
-              write: Callable[[Mapping[str, float]], None], ring: SampleRing,
+    def begin(self, given: Mapping[str, object],
+              derive: Callable[[Mapping[str, object]], dict[str, float]],
+              check: Callable[[Mapping[str, float], Mapping[str, object]], np.ndarray],
+              write: Callable[[np.ndarray], None], ring: SampleRing,
               polled: list[str], h: float, stop: Callable[[], None] | None = None,
               pausable: bool = False, link_view: Callable[[int], dict] | None = None) -> None:
-        """The run's parameter values at its start; its check of a write (the request, the
-        values with it: raises BlockcError for a refused one) and how a write reaches its
-        kernel (`write(all values)` puts the vector beside the kernel's); the ring its kernel
+        """The run's own parameter values (its `params=`) and every parameter's value for
+        such values (`derive`); its check of a write (the request, and the run's values with
+        it: the parameter vector, or a BlockcError for a refused value) and how the vector
+        reaches its kernel (`write` puts it beside the kernel's); the ring its kernel
         samples into, the signals `sample` polls, and its frame time; how to stop it at a
         frame boundary (its backend's `stop`), whether it can pause (a sim run), and a hardware
         run's view of its link (`link`)."""
@@ -199,10 +219,11 @@ class Live:
             self.ring, self._check, self._write, self.frame_time = ring, check, write, h
             self._stop, self.pausable, self.paused = stop, pausable, False
             self._link_view = link_view
-            self._values, self._in_flight, self.applied = dict(params), None, []
+            self._given, self._derive = dict(given), derive
+            self._values, self._in_flight, self._applied = derive(self._given), None, []
             self._polled = tuple(polled[:MAX_SAMPLED // 2])
             self._every = max(1, round(self.poll / h))
-            self._sample, self._frame = {}, -1
+            self._sample, self._frame = np.zeros(0), -1
             self._rows = {client: [] for client in self._lists}
             ring.bind([*(s for mine in self._lists.values() for s in mine), self._poll_list()])
             self.running, self._started, self._begun, self.fault = (
@@ -298,8 +319,10 @@ class Live:
         """A staged write the kernel has taken: its values now hold, from its frame."""
         if self._in_flight is not None and self.ring is not None and \
                 self.ring.DQ[STAGED] == 0:
-            self._values.update(self._in_flight)
-            self.applied.append((int(self.ring.DQ[APPLIED]), self._in_flight))
+            self._given.update(self._in_flight)
+            assert self._derive is not None
+            self._values = self._derive(self._given)
+            self._applied.append((int(self.ring.DQ[APPLIED]), self._in_flight))
             self._in_flight = None
 
     def _drain(self) -> None:
@@ -313,7 +336,7 @@ class Live:
         polled = taken[-1]
         if len(polled.frames):
             self._frame = int(polled.frames[-1])
-            self._sample = dict(zip(self._polled, map(float, polled.values[-1]), strict=True))
+            self._sample = polled.values[-1]
         at = 0
         for client, mine in self._lists.items():  # (the ring's lists: each client's in turn)
             self._rows.setdefault(client, []).append(taken[at:at + len(mine)])

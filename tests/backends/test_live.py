@@ -79,6 +79,38 @@ def test_writes_are_checked_on_arrival_and_applied_together(program) -> None:
         live.stage({"sp": 3.0})
 
 
+def test_a_write_derives_the_parameters_that_follow_from_it(tmp_path) -> None:
+    """`area` follows from `bore`: a write of bore changes area from the write's frame on (in
+    the run and in the values a master reads); a write of area itself then holds, and a later
+    write of bore keeps it. The run's own values (its params=) are the base of every write."""
+    path = tmp_path / "derived.blk"
+    path.write_text("diagram derived\n  frame 1 ms\n  param bore = 2, gain = 1\n"
+                    "  param area = bore ^ 2\n  a = area * gain\n  log a\nend\n")
+    program = blockc.compile_file(path)
+    live = Live(pace=2.0)
+    writes = ({"bore": 3.0}, {"area": 5.0}, {"bore": 4.0})
+    seen: list[dict] = []
+
+    def master() -> None:
+        for i, values in enumerate(writes):
+            while live.frame < 300 * (i + 1):
+                time.sleep(0.001)
+            live.stage(values)
+            while len(live.applied) <= i:
+                time.sleep(0.001)
+            seen.append(live.values())
+
+    thread = threading.Thread(target=master)
+    thread.start()
+    r = program.run(1.5, live=live, params={"gain": 10.0})
+    thread.join()
+    (k1, _), (k2, _), (k3, _) = live.applied
+    assert (r["a"][:k1] == 40.0).all() and (r["a"][k1:k2] == 90.0).all()
+    assert (r["a"][k2:k3] == 50.0).all() and (r["a"][k3:] == 50.0).all()
+    assert [(v["bore"], v["area"], v["gain"]) for v in seen] == [
+        (3.0, 9.0, 10.0), (3.0, 5.0, 10.0), (4.0, 5.0, 10.0)]
+
+
 def test_a_paced_run_keeps_to_the_wall_clock(program) -> None:
     start = time.perf_counter()
     program.run(0.5, live=Live(pace=1.0))

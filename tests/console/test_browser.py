@@ -84,7 +84,7 @@ def _keep(shot: Path) -> None:
 
 def test_a_page_in_chromium_watches_and_steers_a_run(program, browser, tmp_path) -> None:
     served = Served(program, 5.0)
-    tab = browser.new_page(viewport={"width": 1400, "height": 820})
+    tab = browser.new_page(viewport={"width": 1400, "height": 540})
     try:
         tab.goto(served.server.url)
         tab.wait_for_function("document.title.includes('four_cylinders')")

@@ -220,8 +220,8 @@ def test_a_real_time_run_cannot_pause() -> None:
     from blockc.backends.samples import SampleRing
 
     live = Live()
-    live.begin({}, lambda v, m: None, lambda v: None, SampleRing({"x": (0, 0)}, 1), ["x"],
-               1e-3, stop=lambda: None, pausable=False)
+    live.begin({}, lambda given: {}, lambda v, m: np.zeros(1), lambda v: None,
+               SampleRing({"x": (0, 0)}, 1), ["x"], 1e-3, stop=lambda: None, pausable=False)
     with pytest.raises(blockc.BlockcError, match="a real-time run cannot pause"):
         live.pause()
 
