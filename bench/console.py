@@ -105,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--diagram", choices=list(DIAGRAMS), default="engine")
     ap.add_argument("--seconds", type=float, default=5.0)
-    ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--reps", type=int, default=11)
     ap.add_argument("--signals", type=int, default=10)
     ap.add_argument("--edits", type=int, default=40)
     args = ap.parse_args(argv)
@@ -153,10 +153,13 @@ def main(argv: list[str] | None = None) -> int:
         k, w = statistics.median(kernel[name]), statistics.median(whole[name])
         print(f"  {name:44s} kernel {k:7.3f} ({k / base_k:5.3f}x)   whole run {w:7.3f} "
               f"({w / base_w:5.3f}x)")
-    k_b, k_c = statistics.median(kernel[names[1]]), statistics.median(kernel[names[2]])
-    w_b, w_c = statistics.median(whole[names[1]]), statistics.median(whole[names[2]])
-    print(f"  the page's cost, (c) against (b): kernel {100 * (k_c / k_b - 1):+.1f}%, whole "
-          f"run {100 * (w_c / w_b - 1):+.1f}%")
+    def paired(per: dict[str, list[float]]) -> str:
+        ratios = sorted(c / b for b, c in zip(per[names[1]], per[names[2]], strict=True))
+        return (f"{100 * (statistics.median(ratios) - 1):+.1f}% (rounds from "
+                f"{100 * (ratios[0] - 1):+.1f}% to {100 * (ratios[-1] - 1):+.1f}%)")
+
+    print(f"  the page's cost, (c) against (b) of the same round, median: kernel "
+          f"{paired(kernel)}, whole run {paired(whole)}")
 
     # 2. samples delivered at every frame, not paced
     live, server, url = served(None)

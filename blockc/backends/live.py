@@ -71,7 +71,8 @@ class Live:
         self.ring: SampleRing | None = None
         self.frame_time = 0.0  # s, the run's frame (once it has begun)
         self._lock = threading.RLock()
-        self._values: dict[str, float] = {}  # every parameter's value now
+        self._values: dict[str, float] | None = {}  # every parameter's value now (None:
+        # not yet derived since the last write was taken: derived when read, not on the way)
         self._given: dict[str, object] = {}  # the run's own values and the writes taken since
         self._derive: Callable[[Mapping[str, object]], dict[str, float]] | None = None
         self._in_flight: dict[str, float] | None = None  # staged, not yet taken by the kernel
@@ -82,6 +83,7 @@ class Live:
         self._polled: tuple[str, ...] = ()
         self._sample = np.zeros(0)  # the latest polled row (a dict only when asked for)
         self._rows: dict[str, list[list[Taken]]] = {}  # drained, not yet taken, by client
+        self._pending: dict[str, int] = {}  # how many rows, by client
         self._slow: set[str] = set()  # clients a sim run waited for in vain (until they take)
         self._started = 0.0
         self._link_view: Callable[[int], dict] | None = None
@@ -123,6 +125,9 @@ class Live:
         """The parameters' values now (a written one from the frame it was taken at)."""
         with self._lock:
             self._settle()
+            if self._values is None:
+                assert self._derive is not None
+                self._values = self._derive(self._given)
             return dict(self._values)
 
     def sample(self) -> dict[str, float]:
@@ -161,7 +166,7 @@ class Live:
                     for s, i in zip(lists, bound_again(self._lists.get(client, []), lists),
                                     strict=True)]
             self._lists = bound
-            self._rows[client] = [kept]
+            self._keep(client, [kept])
 
     def take(self, client: str = "master") -> list[Taken]:
         """The rows of `client`'s lists sampled since its last take, in the order of its lists
@@ -169,7 +174,7 @@ class Live:
         with self._lock:
             self._drain()
             taken = self._merged(client)
-            self._rows[client] = []
+            self._keep(client, [])
             self._slow.discard(client)
             return taken
 
@@ -224,7 +229,7 @@ class Live:
             self._polled = tuple(polled[:MAX_SAMPLED // 2])
             self._every = max(1, round(self.poll / h))
             self._sample, self._frame = np.zeros(0), -1
-            self._rows = {client: [] for client in self._lists}
+            self._rows, self._pending = {client: [] for client in self._lists}, {}
             ring.bind([*(s for mine in self._lists.values() for s in mine), self._poll_list()])
             self.running, self._started, self._begun, self.fault = (
                 True, time.perf_counter(), True, "")
@@ -287,7 +292,12 @@ class Live:
 
     # ---- inside
     def _backlog(self, client: str) -> int:
-        return sum(len(part.frames) for taken in self._rows.get(client, []) for part in taken)
+        return self._pending.get(client, 0)
+
+    def _keep(self, client: str, rows: list[list[Taken]]) -> None:
+        """`client`'s rows not yet taken are `rows` (their count kept beside them)."""
+        self._rows[client] = rows
+        self._pending[client] = sum(len(part.frames) for taken in rows for part in taken)
 
     def _merged(self, client: str) -> list[Taken]:
         """`client`'s rows not yet taken, one Taken per list."""
@@ -310,7 +320,7 @@ class Live:
                 self.dropped += extra
                 taken = Taken(taken.frames[extra:], taken.values[extra:])
             kept.append(taken)
-        self._rows[client] = [kept]
+        self._keep(client, [kept])
 
     def _poll_list(self) -> SampleList:
         return SampleList(0, self._polled, self._every)
@@ -320,8 +330,7 @@ class Live:
         if self._in_flight is not None and self.ring is not None and \
                 self.ring.DQ[STAGED] == 0:
             self._given.update(self._in_flight)
-            assert self._derive is not None
-            self._values = self._derive(self._given)
+            self._values = None
             self._applied.append((int(self.ring.DQ[APPLIED]), self._in_flight))
             self._in_flight = None
 
@@ -339,5 +348,9 @@ class Live:
             self._sample = polled.values[-1]
         at = 0
         for client, mine in self._lists.items():  # (the ring's lists: each client's in turn)
-            self._rows.setdefault(client, []).append(taken[at:at + len(mine)])
+            part = taken[at:at + len(mine)]
             at += len(mine)
+            count = sum(len(t.frames) for t in part)
+            if count:
+                self._rows.setdefault(client, []).append(part)
+                self._pending[client] = self._pending.get(client, 0) + count

@@ -101,6 +101,7 @@ class SampleRing:
         self._lock = threading.Lock()
         self._generation = 0
         self._read = 0  # rows taken (or lost) so far
+        self._used = ROW_HEAD  # the columns of a row the lists bound use
 
     @property
     def width(self) -> int:
@@ -144,6 +145,7 @@ class SampleRing:
             maps[self._control()] = moved
             self._maps = {c: m for c, m in maps.items() if m}
             self._generation, self.lists, self._phases = generation, list(lists), phases
+            self._used = ROW_HEAD + max((len(s.names) for s in lists), default=0)
             DQ[CONTROL] = self._control()  # (one store: the switch)
 
     def _control(self) -> int:
@@ -167,8 +169,13 @@ class SampleRing:
             written = int(DQ[WRITTEN])
             start = max(self._read, written - rows)
             self.lost += start - self._read
-            used = ROW_HEAD + max((len(s.names) for s in self.lists), default=0)
-            block = DR[np.arange(start, written) % rows, :used]  # (a copy)
+            if written == start:  # (nothing new: the usual case between two events)
+                return [Taken(np.zeros(0, dtype=np.int64), np.zeros((0, len(s.names))))
+                        for s in self.lists]
+            used = self._used
+            first, last = start % rows, (written - 1) % rows
+            block = (DR[first:last + 1, :used].copy() if first <= last else  # (a copy)
+                     DR[np.arange(start, written) % rows, :used])
             # the row a running kernel may be writing now is in the slot of row WRITTEN - rows:
             # that row, and any older one copied, may be torn
             now = int(DQ[WRITTEN])
