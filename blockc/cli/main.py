@@ -19,7 +19,7 @@ from ..ir import CHECK_FINITE, METHODS
 from ..version import __version__
 from . import commands
 from .link_options import add_link_options
-from .serving import add_xcp_options
+from .serving import add_console_command, add_xcp_options, attach
 
 __all__ = ["main"]
 
@@ -122,6 +122,7 @@ def _parser() -> argparse.ArgumentParser:
                          "printed too")
     sp.add_argument("--top", type=int, default=25, metavar="N", help="rows shown (default 25)")
     sp.add_argument("--out", metavar="FILE.png", help="draw the top rows and the phases")
+    add_console_command(sub)
     sp = sub.add_parser("blocks", help="list every block with its arguments")
     sp.add_argument("--markdown", action="store_true", help="print docs/blocks.md")
     return p
@@ -130,7 +131,7 @@ def _parser() -> argparse.ArgumentParser:
 _COMMANDS = {"check": commands.check, "run": commands.run, "rig": commands.rig,
              "profile": commands.profile,
              "codegen": commands.codegen, "dump": commands.dump, "plot": commands.plot,
-             "a2l": commands.a2l,
+             "a2l": commands.a2l, "console": attach,
              "blocks": commands.blocks}
 
 

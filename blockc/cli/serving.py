@@ -11,7 +11,8 @@ import math
 
 from ..errors import BlockcError
 
-__all__ = ["add_xcp_options", "check_xcp_options", "pace", "served", "xcp_address"]
+__all__ = ["add_console_command", "add_xcp_options", "attach", "check_xcp_options", "pace",
+           "served", "xcp_address"]
 
 
 def add_xcp_options(sp: argparse.ArgumentParser) -> None:
@@ -26,6 +27,43 @@ def add_xcp_options(sp: argparse.ArgumentParser) -> None:
                     help="serve a web page that watches and steers the run (loopback unless "
                          "HOST says otherwise; a port chosen if none is given; a sim run then "
                          "goes in real time; docs/console.md)")
+
+
+def add_console_command(sub) -> None:
+    sp = sub.add_parser("console", help="serve the operator's web page for a run that serves "
+                        "XCP elsewhere (blockc run --xcp): the page one more XCP client")
+    sp.add_argument("--attach", required=True, metavar="HOST:PORT",
+                    help="the run's XCP server (on UDP)")
+    sp.add_argument("--listen", metavar="[HOST:]PORT", default="0",
+                    help="where the page is served (loopback unless HOST says otherwise; a "
+                         "free port by default)")
+
+
+def attach(args: argparse.Namespace) -> int:
+    """`blockc console --attach HOST:PORT`: the page on a run's XCP server, until Ctrl-C."""
+    import signal
+    import threading
+
+    from ..console import ConsoleServer
+    from ..console.attach import XcpSource
+
+    where = xcp_address(args.attach, "--attach")
+    page_at = xcp_address(args.listen, "--listen")
+    source = XcpSource(where)
+    try:
+        page = ConsoleServer(source, address=page_at).start()
+        print(f"console at {page.url} (attached to the XCP server at {where[0]}:{where[1]}: "
+              f"{source.map.name}, {len(source.map.params)} parameters, "
+              f"{len(source.map.signals)} signals)", flush=True)
+        stop = threading.Event()
+        signal.signal(signal.SIGINT, lambda *_: stop.set())
+        signal.signal(signal.SIGTERM, lambda *_: stop.set())
+        stop.wait()
+        page.close()
+    finally:
+        source.close()
+    print("console closed", flush=True)
+    return 0
 
 
 def xcp_address(text: str, option: str = "--xcp") -> tuple[str, int]:

@@ -1,10 +1,11 @@
-"""The console's web server: the page, and a websocket per page on the run's live interface.
+"""The console's web server: the page, and a websocket per page on a run's source.
 
 `ConsoleServer(program, live, ("127.0.0.1", 0)).start()` serves, on loopback unless told
 another address, in a thread of its own (uvicorn, Starlette): `/` the page, `/ws` the
-protocol of protocol.py. Each page is a client of the live run (backends/live.py) of its own:
-its scope is a sample list bound beside XCP's and the other pages', its writes are the same
-staged, checked writes as a calibration's. Values go to the page in their display units (the
+protocol of protocol.py. Each page is a client of the run of its own (source.py): on a run of
+this process its scope is a sample list bound beside XCP's and the other pages', its writes
+the same staged, checked writes as a calibration's; attached to a run's XCP server
+(attach.py), a DAQ list and XCP's writes. Values go to the page in their display units (the
 units of the A2L: xcp/memory.py's map), and a page's value comes back in them.
 """
 
@@ -25,10 +26,10 @@ from starlette.responses import HTMLResponse, Response
 from starlette.routing import Route, WebSocketRoute
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
-from ..backends.live import Live, SampleList
+from ..backends.live import Live
 from ..errors import BlockcError
-from ..xcp.memory import memory_map
 from .protocol import PERIOD, Request, parse
+from .source import LiveSource, Source
 
 __all__ = ["ConsoleServer"]
 
@@ -59,9 +60,13 @@ class _Pace:
 
 
 class ConsoleServer:
-    def __init__(self, program, live: Live, address: tuple[str, int] = ("127.0.0.1", 0)):
-        self.program, self.live = program, live
-        self.map = memory_map(program.ir, program.generated, program.schedule.types)
+    """`ConsoleServer(program, live)` serves a run of this process (a LiveSource);
+    `ConsoleServer(source)` any source (an XcpSource: a run's XCP server)."""
+
+    def __init__(self, source, live: Live | None = None,
+                 address: tuple[str, int] = ("127.0.0.1", 0)):
+        self.source: Source = LiveSource(source, live) if live is not None else source
+        self.map = self.source.map
         self.pages = 0  # pages connected now
         self._ids = itertools.count(1)
         app = Starlette(routes=[Route("/", self._page), Route("/{name}.js", self._script),
@@ -104,14 +109,13 @@ class ConsoleServer:
                         media_type="text/javascript")
 
     def hello(self) -> dict:
-        values = self.live.values()
-        return {"type": "hello", "diagram": self.map.name, "frame": self.program.frame,
+        values = self.source.values()
+        return {"type": "hello", "diagram": self.map.name, "frame": self.source.frame,
                 "signals": [{"name": s.name, "unit": s.unit} for s in self.map.signals],
                 "params": [{"name": p.name, "unit": p.unit, "writable": p.writable,
-                            "value": values.get(p.name, self.program.params.get(p.name))
-                            / p.factor} for p in self.map.params],
-                "events": [{"number": i, "name": e.name, "period": e.period}
-                           for i, e in enumerate(self.program.events)]}
+                            "value": values[p.name] / p.factor} for p in self.map.params],
+                "events": [{"number": i, "name": name, "period": period}
+                           for i, (name, period) in enumerate(self.source.events)]}
 
     # ---- a page's websocket
     async def _socket(self, socket: WebSocket) -> None:
@@ -132,7 +136,7 @@ class ConsoleServer:
             pass
         finally:
             self.pages -= 1
-            self.live.bind([], client)
+            self.source.scope(client, [], 1)
 
     def _answer(self, text: str, client: str, scope: list[tuple[str, float]]) -> dict:
         try:
@@ -150,19 +154,15 @@ class ConsoleServer:
         unknown = [n for n in request.signals if n not in factors]
         if unknown:
             raise BlockcError(f"no signal {unknown[0]!r} in {self.map.name}")
-        every = max(1, round(1.0 / (request.rate * self.program.frame)))
-        self.live.bind([SampleList(0, request.signals, every)] if request.signals else [],
-                       client)
+        every = max(1, round(1.0 / (request.rate * self.source.frame)))
+        self.source.scope(client, request.signals, every)
         scope[:] = [(n, factors[n]) for n in request.signals]
         return {"type": "scope", "signals": list(request.signals),
-                "rate": 1.0 / (every * self.program.frame)}
+                "rate": 1.0 / (every * self.source.frame)}
 
     def _control(self, action: str) -> dict:
         try:
-            if action == "stop":
-                self.live.stop()
-            else:
-                self.live.pause(action == "pause")
+            self.source.control(action)
         except BlockcError as exc:
             return {"type": "control", "action": action, "ok": False, "error": exc.message}
         return {"type": "control", "action": action, "ok": True}
@@ -172,23 +172,16 @@ class ConsoleServer:
         if item is None:
             raise BlockcError(f"no parameter {request.name!r} in {self.map.name}")
         try:
-            self.live.stage({item.name: request.value * item.factor})
+            self.source.stage({item.name: request.value * item.factor})
         except BlockcError as exc:
             return {"type": "set", "name": item.name, "ok": False, "error": exc.message}
         return {"type": "set", "name": item.name, "ok": True}
 
     def status(self, pace: _Pace) -> dict:
-        live = self.live
-        frame = live.frame
-        t = max(frame, 0) * (live.frame_time or 0.0)
-        message = {"type": "status", "frame": frame, "t": t, "running": live.running,
-                   "state": live.state, "fault": live.fault, "pausable": live.pausable,
-                   "realtime_factor": pace.factor(t, live.running), "link": live.link()}
-        series = live.series
-        if series is not None:
-            message["series"] = {"title": series.title, "run": series.current,
-                                 "runs": series.runs, "rows": list(series.rows)}
-        return message
+        status = self.source.status()
+        t = max(status["frame"], 0) * self.source.frame
+        return {"type": "status", **status, "t": t,
+                "realtime_factor": pace.factor(t, status["running"])}
 
     async def _send(self, socket: WebSocket, client: str,
                     scope: list[tuple[str, float]]) -> None:
@@ -196,12 +189,11 @@ class ConsoleServer:
         while True:
             await asyncio.sleep(PERIOD)
             await socket.send_text(json.dumps(self.status(pace)))
-            live = self.live
-            taken = live.take(client)
-            if taken and scope and len(taken[0].frames):
+            frames, values = self.source.take(client)
+            if scope and len(frames):
                 factors = [f for _, f in scope]
                 rows = [[v if math.isfinite(v) else None for v in row]  # (JSON has no NaN)
-                        for row in (taken[0].values / factors).tolist()]
+                        for row in (values / factors).tolist()]
                 await socket.send_text(json.dumps({
                     "type": "samples", "signals": [n for n, _ in scope],
-                    "frames": taken[0].frames.tolist(), "values": rows}))
+                    "frames": frames.tolist(), "values": rows}))

@@ -185,3 +185,36 @@ def test_the_xcp_section_parses_by_the_files_own_grammar(a2l, tmp_path) -> None:
     shown = subprocess.run([tool, str(a2l), "--show-xcp"], capture_output=True, text=True,
                            timeout=60).stdout
     assert "XCP on UDP/IP" in shown and "address: 127.0.0.1" in shown and "port: 5555" in shown
+
+
+def test_the_a2l_read_back_is_the_memory_map(diagram, a2l) -> None:
+    """What `blockc console --attach` knows of a run is what its A2L says: read back, every
+    item has its name, address, unit, factor (to a rounding: the file has 1/factor) and
+    writability; the EPK; each event with its cycle, the frame the first."""
+    from blockc.xcp.a2l_read import read_a2l
+
+    front = listing(diagram)
+    mm = memory_map(front.ir, front.generated, front.sorted().types)
+    back = read_a2l(a2l.read_text())
+    assert back.map.name == "live" and back.map.epk == mm.epk
+    for ours, read in ((mm.params, back.map.params), (mm.signals, back.map.signals)):
+        assert [(i.name, i.address, i.unit, i.writable) for i in read] == \
+            [(i.name, i.address, i.unit, i.writable) for i in ours]
+        assert [i.factor for i in read] == pytest.approx([i.factor for i in ours], rel=1e-15)
+    assert {i.unit for i in back.map.params} >= {"rpm", "bar", "ms"}
+    assert back.frame == 0.001 and back.events[0].name == "frame"
+    assert [e.number for e in back.events] == list(range(len(front.generated.events)))
+
+
+@pytest.mark.parametrize(("change", "said"), [
+    (lambda t: t.replace("/begin MODULE", "/begin MODULX").replace("/end MODULE", "/end MODULX"),
+     "the A2L has no MODULE"),
+    (lambda t: t.replace("LINEAR", "RAT_FUNC", 1), "only IDENTICAL and LINEAR are read"),
+    (lambda t: t.replace("COEFFS_LINEAR ", "COEFFS_LINEAR nine ", 1),
+     "the A2L has 'nine' where a number belongs"),
+])
+def test_an_a2l_the_reader_cannot_take_is_one_message(a2l, change, said) -> None:
+    from blockc.xcp.a2l_read import read_a2l
+
+    with pytest.raises(blockc.BlockcError, match=said):
+        read_a2l(change(a2l.read_text()))
