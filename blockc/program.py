@@ -651,6 +651,8 @@ def _run_in_stretches(run: KernelRun | SystemRun, n_frames: int, decimate: int,
     k = total = 0
     wall = 0.0
     keep = log is None
+    if between is not None:  # (a live run may wait before its first frame: paused to start)
+        between(0)
     while True:
         # a whole number of decimation periods a call: each starts on a logged frame
         end = min(n_frames, k + stretch * decimate)

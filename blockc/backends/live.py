@@ -58,8 +58,9 @@ class RunSeries:
 
 class Live:
     def __init__(self, seconds_per_call: float = 0.01, pace: float | None = None,
-                 poll: float = 0.01):
+                 poll: float = 0.01, start_paused: bool = False):
         self.seconds_per_call, self.pace, self.poll = seconds_per_call, pace, poll
+        self.start_paused = start_paused  # (the next sim run waits at frame 0 for a resume)
         self._applied: list[tuple[int, dict[str, float]]] = []  # (frame from which, values)
         self._frame = -1
         self.running = False
@@ -222,7 +223,9 @@ class Live:
         run's view of its link (`link`)."""
         with self._lock:
             self.ring, self._check, self._write, self.frame_time = ring, check, write, h
-            self._stop, self.pausable, self.paused = stop, pausable, False
+            self._stop, self.pausable = stop, pausable
+            self.paused = pausable and self.start_paused
+            self.start_paused = False  # (the first run waits; a series' next ones go on)
             self._link_view = link_view
             self._given, self._derive = dict(given), derive
             self._values, self._in_flight, self._applied = derive(self._given), None, []

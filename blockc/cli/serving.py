@@ -23,6 +23,8 @@ def add_xcp_options(sp: argparse.ArgumentParser) -> None:
                     "parameters (read-only measurement otherwise)")
     sp.add_argument("--pace", metavar="Nx", help="with --console or --xcp, a sim run paced to N "
                     "times real time (default 1x)")
+    sp.add_argument("--paused", action="store_true", help="with --console, a sim run waits "
+                    "at frame 0 until a page starts it")
     sp.add_argument("--console", metavar="[HOST:]PORT", nargs="?", const="0",
                     help="serve a web page that watches and steers the run (loopback unless "
                          "HOST says otherwise; a port chosen if none is given; a sim run then "
@@ -95,6 +97,8 @@ def check_xcp_options(args: argparse.Namespace) -> None:
         xcp_address(args.xcp)
     if getattr(args, "console", None):
         xcp_address(args.console, "--console")
+    if getattr(args, "paused", False) and not getattr(args, "console", None):
+        raise BlockcError("--paused is for a run served with --console (its page starts it)")
     if getattr(args, "pace", None) is not None:
         pace(args)
         if not args.xcp and not getattr(args, "console", None):
@@ -120,12 +124,15 @@ def served(args: argparse.Namespace, program, paced: bool = True):
     check_xcp_options(args)
     if not paced and getattr(args, "pace", None) is not None:
         raise BlockcError("--pace is for a sim run: a hardware run goes at its link's frame")
+    if not paced and getattr(args, "paused", False):
+        raise BlockcError("--paused is for a sim run: a hardware run starts with its link")
     console = getattr(args, "console", None)
     if not args.xcp and not console:
         return None, None
     from ..backends.live import Live
 
-    live, servers = Live(pace=pace(args) if paced else None), Servers()
+    live = Live(pace=pace(args) if paced else None, start_paused=getattr(args, "paused", False))
+    servers = Servers()
     try:
         if args.xcp:
             from ..xcp.serve import serve
@@ -141,7 +148,9 @@ def served(args: argparse.Namespace, program, paced: bool = True):
 
             page = ConsoleServer(program, live, xcp_address(console, "--console")).start()
             servers.all.append(page)
-            print(f"console at {page.url}", flush=True)  # (printed even with --quiet)
+            print(f"console at {page.url}" + (" (the run waits there for its start)"
+                                              if live.start_paused else ""),
+                  flush=True)  # (printed even with --quiet)
     except BaseException:
         servers.close()
         raise

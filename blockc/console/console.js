@@ -158,6 +158,7 @@ function showStatus(m) {
   $("fault").textContent = m.fault || "";
   $("pause").disabled = !m.pausable || m.state !== "running";
   $("resume").disabled = m.state !== "paused";
+  $("resume").textContent = m.state === "paused" && m.frame <= 0 ? "start" : "resume";
   $("stop").disabled = !m.running;
   showLink(m.link);
   showSeries(m.series);

@@ -216,6 +216,27 @@ def test_a_page_pauses_resumes_and_stops_a_sim_run(program) -> None:
     assert not program.run(0.01).run_info  # (the default backend: not stopped by that stop)
 
 
+def test_a_run_served_paused_waits_at_frame_0_for_its_start(program) -> None:
+    live = Live(pace=2.0, start_paused=True)
+    server = ConsoleServer(program, live).start()
+    ran: dict = {}
+    runner = threading.Thread(target=lambda: ran.update(r=program.run(1.0, live=live)))
+    try:
+        with connect(f"ws://{server.address[0]}:{server.address[1]}/ws") as page:
+            json.loads(page.recv(timeout=10))
+            runner.start()
+            waiting = [_until(page, "status") for _ in range(10)][-5:]  # (half a second on)
+            assert {(s["state"], s["frame"], s["t"]) for s in waiting} == {("paused", -1, 0)}
+            page.send(json.dumps({"type": "control", "action": "resume"}))
+            assert _until(page, "control")["ok"] is True
+            runner.join(timeout=30)
+    finally:
+        server.close()
+    r = ran["r"]
+    assert r.frames == 1001 and np.array_equal(r.data, program.run(1.0).data)
+    assert live.start_paused is False  # (only the first run of a series waits)
+
+
 def test_a_real_time_run_cannot_pause() -> None:
     from blockc.backends.samples import SampleRing
 
@@ -230,6 +251,7 @@ def test_a_real_time_run_cannot_pause() -> None:
     (["--console", "--pace", "0x"], "--pace takes a multiple of real time, as 1x or 10x"),
     (["--console", "--pace", "fast"], "--pace takes a multiple of real time"),
     (["--pace", "10x"], "--pace is for a run served with --console or --xcp"),
+    (["--xcp", "0", "--paused"], "--paused is for a run served with --console"),
 ])
 def test_bad_pace_options_are_one_message(tmp_path, capsys, extra, said) -> None:
     import blockc.cli.main
