@@ -10,6 +10,8 @@
        watching `--signals` signals at 50 Hz of simulated time.
 
    (c) against (b) is the page's cost; (b) against (a) the live interface's (bench/xcp.py).
+   Then (b) and (c) paced to real time (`--paced-seconds`, `--paced-reps` rounds): the kernel's
+   frame time is a watched run's headroom.
 
 2. Samples delivered: the page watches the same signals at every frame of a run not paced;
    rows the page received per second of wall time, against the rows the kernel sampled.
@@ -108,6 +110,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--reps", type=int, default=11)
     ap.add_argument("--signals", type=int, default=10)
     ap.add_argument("--edits", type=int, default=40)
+    ap.add_argument("--paced-seconds", type=float, default=2.0)
+    ap.add_argument("--paced-reps", type=int, default=7)
     args = ap.parse_args(argv)
 
     import blockc
@@ -125,41 +129,53 @@ def main(argv: list[str] | None = None) -> int:
         return live, server, f"ws://{server.address[0]}:{server.address[1]}/ws"
 
     n = args.signals
-    names = ("(a) plain run", "(b) live, console up, no page",
-             f"(c) live, a page watching {n} at 50 Hz")
-    kernel: dict[str, list[float]] = {name: [] for name in names}
-    whole: dict[str, list[float]] = {name: [] for name in names}
-    for _ in range(args.reps):
-        t0 = time.perf_counter()
-        r = program.run(args.seconds)
-        whole[names[0]].append((time.perf_counter() - t0) / frames * 1e6)
-        kernel[names[0]].append(r.wall_time / frames * 1e6)
-        for name, watching in ((names[1], False), (names[2], True)):
-            live, server, url = served(None)
-            page = Page(url, n, 50.0) if watching else None
-            try:
+
+    def rounds(pace: float | None, seconds: float, reps: int) -> tuple[dict, dict]:
+        """us/frame of the kernel and of the whole run, by what watched it, interleaved."""
+        count = int(round(seconds / h)) + 1
+        kernel: dict[str, list[float]] = {k: [] for k in ("plain", "none", "page")}
+        whole: dict[str, list[float]] = {k: [] for k in kernel}
+        for _ in range(reps):
+            if pace is None:  # (a paced plain run is not a thing: nothing paces it)
                 t0 = time.perf_counter()
-                r = program.run(args.seconds, live=live)
-                whole[name].append((time.perf_counter() - t0) / frames * 1e6)
-                kernel[name].append(r.wall_time / frames * 1e6)
-            finally:
-                server.close()
-                if page is not None:
-                    page.counts()
-    print(f"{args.diagram}, {args.seconds:g} s simulated ({frames} frames), {args.reps} "
-          "interleaved rounds, medians (us/frame):")
-    base_k, base_w = statistics.median(kernel[names[0]]), statistics.median(whole[names[0]])
-    for name in names:
-        k, w = statistics.median(kernel[name]), statistics.median(whole[name])
-        print(f"  {name:44s} kernel {k:7.3f} ({k / base_k:5.3f}x)   whole run {w:7.3f} "
-              f"({w / base_w:5.3f}x)")
+                r = program.run(seconds)
+                whole["plain"].append((time.perf_counter() - t0) / count * 1e6)
+                kernel["plain"].append(r.wall_time / count * 1e6)
+            for key in ("none", "page"):
+                live, server, url = served(pace)
+                page = Page(url, n, 50.0) if key == "page" else None
+                try:
+                    t0 = time.perf_counter()
+                    r = program.run(seconds, live=live)
+                    whole[key].append((time.perf_counter() - t0) / count * 1e6)
+                    kernel[key].append(r.wall_time / count * 1e6)
+                finally:
+                    server.close()
+                    if page is not None:
+                        page.counts()
+        return kernel, whole
+
     def paired(per: dict[str, list[float]]) -> str:
-        ratios = sorted(c / b for b, c in zip(per[names[1]], per[names[2]], strict=True))
+        ratios = sorted(c / b for b, c in zip(per["none"], per["page"], strict=True))
         return (f"{100 * (statistics.median(ratios) - 1):+.1f}% (rounds from "
                 f"{100 * (ratios[0] - 1):+.1f}% to {100 * (ratios[-1] - 1):+.1f}%)")
 
+    labels = {"plain": "(a) plain run", "none": "(b) live, console up, no page",
+              "page": f"(c) live, a page watching {n} at 50 Hz"}
+    kernel, whole = rounds(None, args.seconds, args.reps)
+    print(f"{args.diagram}, {args.seconds:g} s simulated ({frames} frames), not paced, "
+          f"{args.reps} interleaved rounds, medians (us/frame):")
+    base_k, base_w = statistics.median(kernel["plain"]), statistics.median(whole["plain"])
+    for key, label in labels.items():
+        k, w = statistics.median(kernel[key]), statistics.median(whole[key])
+        print(f"  {label:44s} kernel {k:7.3f} ({k / base_k:5.3f}x)   whole run {w:7.3f} "
+              f"({w / base_w:5.3f}x)")
     print(f"  the page's cost, (c) against (b) of the same round, median: kernel "
           f"{paired(kernel)}, whole run {paired(whole)}")
+    kernel, _ = rounds(1.0, args.paced_seconds, args.paced_reps)
+    print(f"paced to real time, {args.paced_seconds:g} s, {args.paced_reps} rounds: kernel "
+          f"{statistics.median(kernel['none']):.3f} us/frame with no page, "
+          f"{statistics.median(kernel['page']):.3f} with one; the page's cost {paired(kernel)}")
 
     # 2. samples delivered at every frame, not paced
     live, server, url = served(None)
