@@ -280,20 +280,27 @@ def _statuses(url: str, until, limit: float = 120.0) -> list[dict]:
     return seen
 
 
+def _scenario(tmp_path):
+    """Two runs of the system tests' plant and controller (in tmp_path: the `parts`
+    fixture), seeded, with a summary: a scenario's file."""
+    (tmp_path / "ctl.blk").write_text((tmp_path / "ctl.blk").read_text().replace(
+        "diagram ctl\n", "diagram ctl\n    param seed = 0\n"))
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        "name: served\nplant: plant.blk\ncontroller: ctl.blk\nduration: 0.6 s\n"
+        "seeds: [1, 2]\nseed_param: ctl.seed\nlog: [ctl.u, ctl.e, plant.x, plant.u]\n"
+        "summary:\n  demand: plant.u\n  response: plant.x\n  holds: [[0.3 s, 0.6 s]]\n"
+        "outputs:\n  dir: out\n")
+    return path
+
+
 def test_a_served_scenario_shows_which_run_goes_and_each_runs_summary(parts, tmp_path) -> None:
     """A scenario served with a console: the page sees run 1 of 2, then 2 of 2, each run's
     summary row as it finishes, and at the end the rows of the scenario's own summary."""
     from blockc.scenario import load as scenario
     from blockc.scenario import run as experiment
 
-    (tmp_path / "ctl.blk").write_text((tmp_path / "ctl.blk").read_text().replace(
-        "diagram ctl\n", "diagram ctl\n    param seed = 0\n"))
-    (tmp_path / "s.yaml").write_text(
-        "name: served\nplant: plant.blk\ncontroller: ctl.blk\nduration: 0.6 s\n"
-        "seeds: [1, 2]\nseed_param: ctl.seed\nlog: [ctl.u, ctl.e, plant.x, plant.u]\n"
-        "summary:\n  demand: plant.u\n  response: plant.x\n  holds: [[0.3 s, 0.6 s]]\n"
-        "outputs:\n  dir: out\n")
-    scn = scenario.load(tmp_path / "s.yaml")
+    scn = scenario.load(_scenario(tmp_path))
     servers: list[ConsoleServer] = []
 
     def served(program) -> Live:
@@ -375,3 +382,43 @@ def test_a_hardware_run_shows_its_link_live_and_can_only_stop(parts, tmp_path) -
     factors = [s["realtime_factor"] for s in going if s["realtime_factor"] is not None]
     assert factors and all(0.8 < f < 1.2 for f in factors)  # (paced by its link)
     assert seen[-1]["link"]["counts"] == r.run_info.counts
+
+
+def test_blockc_run_serves_a_scenarios_runs_to_a_page(parts, tmp_path) -> None:
+    """`blockc run SCENARIO --console --pace 4x --paused`: the address printed, the first run
+    waiting for the page's start, then both runs through one page, each run's summary row on
+    it, and the command ends as a scenario does (its summary written)."""
+    import subprocess
+    import sys
+
+    from tests.conftest import ROOT
+
+    run = subprocess.Popen([sys.executable, "-m", "blockc", "run", str(_scenario(tmp_path)),
+                            "--console", "--pace", "4x", "--paused"], cwd=ROOT,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = ""
+        while "console at" not in line:
+            line = run.stdout.readline()
+            assert line, run.stderr.read()
+        assert "the run waits there for its start" in line
+        url = line.split("console at ")[1].split()[0].replace("http", "ws") + "ws"
+        with connect(url) as page:
+            json.loads(page.recv(timeout=10))
+            first = _until(page, "status")
+            assert first["state"] == "paused" and first["series"]["run"] == 1
+            page.send(json.dumps({"type": "control", "action": "resume"}))
+            seen = []
+            while True:
+                try:
+                    status = _until(page, "status")
+                except Exception:  # (the command ended: its server went)
+                    break
+                seen.append(status["series"])
+        run.wait(timeout=120)
+    finally:
+        run.kill()
+    assert run.returncode == 0, run.stderr.read()
+    assert seen[-1]["run"] == 2 and [row["seed"] for row in seen[-1]["rows"]] == ["1", "2"]
+    summary = (tmp_path / "out" / "served_summary.csv").read_text().splitlines()
+    assert len(summary) == 3 and summary[1].startswith("1,")

@@ -85,18 +85,20 @@ def test_a_real_time_controller_is_calibrated_and_measured_live(parts, tmp_path)
 
 
 def test_blockc_rig_and_a_hardware_controller_serve_xcp(parts, tmp_path) -> None:
-    """`blockc rig --xcp` and `blockc run --backend udp --xcp`: each serves its run (lock-step
-    here), says where, and ends as it would without a server."""
+    """`blockc rig --xcp --console` and `blockc run --backend udp --xcp --console`: each
+    serves its run (lock-step here) to XCP and to a page, says where, and ends as it would
+    without a server; --pace and --paused are refused on the hardware backend."""
     plant, ctl = parts
     port = _free_port()
     rig = subprocess.Popen([sys.executable, "-m", "blockc", "rig", str(plant), "--listen",
                             f"127.0.0.1:{port}", "--duration", "0.5s", "--timeout", "2s",
-                            "--xcp", "127.0.0.1:0", "--calibrate"], cwd=ROOT,
+                            "--xcp", "127.0.0.1:0", "--calibrate", "--console"], cwd=ROOT,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         done = subprocess.run([sys.executable, "-m", "blockc", "run", str(ctl), "--backend",
                                "udp", "--connect", f"127.0.0.1:{port}", "--duration", "0.5s",
-                               "--xcp", "127.0.0.1:0"], cwd=ROOT, capture_output=True,
+                               "--xcp", "127.0.0.1:0", "--console", "0"], cwd=ROOT,
+                              capture_output=True,
                               text=True, timeout=300)
         out, err = rig.communicate(timeout=300)
     finally:
@@ -106,3 +108,10 @@ def test_blockc_rig_and_a_hardware_controller_serve_xcp(parts, tmp_path) -> None
     assert "XCP on UDP at 127.0.0.1:" in done.stdout and "measurement only" in done.stdout
     assert "XCP on UDP at 127.0.0.1:" in out and "calibration on" in out
     assert "501 frames" in done.stdout or "frames: 501" in done.stdout, done.stdout
+    assert "console at http://127.0.0.1:" in done.stdout and "console at http://" in out
+    for extra, said in ((["--pace", "2x"], "--pace is for a sim run"),
+                        (["--paused"], "--paused is for a sim run")):
+        bad = subprocess.run([sys.executable, "-m", "blockc", "rig", str(plant), "--listen",
+                              "127.0.0.1:0", "--console", *extra], cwd=ROOT,
+                             capture_output=True, text=True, timeout=120)
+        assert bad.returncode == 1 and said in bad.stderr and "Traceback" not in bad.stderr
