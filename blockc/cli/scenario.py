@@ -66,12 +66,18 @@ def run_scenario(args: argparse.Namespace) -> int:
     if args.runs is not None and args.runs < 1:
         raise BlockcError(f"--runs must be a whole number >= 1, got {args.runs}")
     duration = None if args.duration is None else seconds("--duration", args.duration)
+    from .progress import CompileProgress
+    from .serving import served
+
+    if scn.study:
+        if args.xcp or args.console:
+            raise BlockcError(f"--xcp and --console serve a scenario's runs one at a time; "
+                              f"{args.file} is a study: serve one of its cases as a scenario")
+        return _study(scn, args, duration)
     if not args.quiet:
         n = len(scn.seeds[:args.runs] if args.runs else scn.seeds)
         print(f"{scn.name}: {scn.plant.name} + {scn.controller.name} on the {scn.backend} "
               f"backend, {_count(n, 'run')}")
-    from .progress import CompileProgress
-    from .serving import served
 
     servers = []
     if (args.xcp or args.console) and scn.backend != "sim":
@@ -120,3 +126,44 @@ def run_scenario(args: argparse.Namespace) -> int:
               f"and the manifest are written", file=sys.stderr)
         return 128 + signal.Signals[exp.stopped].value
     return 0
+
+
+def _study(scn, args: argparse.Namespace, duration: float | None) -> int:
+    """A parameter study: its runs, its table (the first rows printed), its files."""
+    from ..scenario.study import run_study, runs_of
+    from .progress import CompileProgress
+
+    specs = runs_of(scn, args.runs)
+    if not args.quiet:
+        cases = len(scn.sweep.cases) if scn.sweep is not None else 1
+        print(f"{scn.name}: a study of {_count(cases, 'case')} x {_count(len(scn.seeds), 'seed')}"
+              f" = {_count(len(specs), 'run')} on the sim backend")
+    study = run_study(scn, duration=duration, runs=args.runs, progress=not args.quiet,
+                      compiling=None if args.quiet else CompileProgress(),
+                      check_finite=args.check_finite, fast_math=args.fast_math,
+                      method=args.method)
+    failed = [r for r in study.rows if r["status"] == "failed"]
+    if not args.quiet:
+        print(f"compile and load {study.compile_time:.2f} s; {_count(len(study.rows), 'run')} "
+              f"in {study.wall:.2f} s ({len(failed)} failed)")
+        shown = [c for c in study.columns if c not in ("message", "wall_s")]
+        print("  " + " | ".join(shown))
+        for row in study.rows[:20]:
+            print("  " + " | ".join(_shown(row.get(c, "")) for c in shown))
+        if len(study.rows) > 20:
+            print(f"  ... {len(study.rows) - 20} more rows in the table")
+    for row in failed[:5]:
+        print(f"{scn.name}: run {row['run']} (case {row['case']}, seed {row['seed']}) failed: "
+              f"{row['message']}", file=sys.stderr)
+    if not args.quiet or study.stopped:
+        print(f"wrote {len(study.files)} files to {scn.out_dir} (the table in "
+              f"{scn.name}_study.csv and .npz)")
+    if study.stopped:
+        print(f"{scn.name}: stopped by {study.stopped}: {len(study.rows)} of {len(specs)} runs "
+              "in the table; the table and the manifest are written", file=sys.stderr)
+        return 128 + signal.Signals[study.stopped].value
+    return 0
+
+
+def _shown(v) -> str:
+    return f"{v:.6g}" if isinstance(v, float) else str(v)

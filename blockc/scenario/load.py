@@ -24,6 +24,8 @@ from ..limits import MAX_FRAMES
 from ..syntax.source import check_path
 from ..syntax.yamldoc import AnyKey, YamlDoc, node_span
 from ..units import TIME, UnitError, check_dim, parse_quantity
+from .metrics import Metric, load_metrics
+from .sweep import Sweep, load_sweep
 from .windows import window_bounds
 
 __all__ = ["Scenario", "load"]
@@ -46,12 +48,16 @@ KEYS: dict[str, tuple[str, bool]] = {
     "decimate": ("log every n-th frame (default 1)", False),
     "outputs": ("where the logs, the picture and the summary go", True),
     "summary": ("what the summary measures (the demand and response signals)", False),
+    "sweep": ("the cases of a parameter study: grid, cases or random (docs/studies.md)", False),
+    "metrics": ("what a study's table measures of each run: mean, rms, min, max, final, at",
+                False),
 }
 OUTPUT_KEYS = {"dir": "a directory, relative to the scenario file",
                "plot": "the composite picture's file name (.png)",
                "plot_signal": "the signal drawn for every run",
                "plot_reference": "a signal drawn once, over them (the demand)",
-               "format": "each run's log file: npz (the default), mf4 or csv"}
+               "format": "each run's log file: npz (the default), mf4 or csv",
+               "logs": "true (the default): a log file per run; false: the table only"}
 LOG_FORMATS = ("npz", "mf4", "csv")
 LINK_KEYS = {"timeout": "the longest wait for a frame's input, as '100 ms'",
              "watchdog": "frames without input that stop the run (0: never)",
@@ -87,6 +93,14 @@ class Scenario:
     link: dict[str, Any] = field(default_factory=dict)
     log_spans: dict[str, Span] = field(default_factory=dict)  # where each log entry is written
     key_spans: dict[str, Span] = field(default_factory=dict)  # "summary.demand" -> its value
+    sweep: Sweep | None = None  # a parameter study's cases (sweep.py), each run once per seed
+    metrics: list[Metric] = field(default_factory=list)  # the study table's columns
+    write_logs: bool = True  # a log file per run
+
+    @property
+    def study(self) -> bool:
+        """A parameter study: its runs' rows go into a table (study.py)."""
+        return self.sweep is not None or bool(self.metrics)
 
 
 def _text(doc: YamlDoc, key: str, node: yaml.Node) -> str:
@@ -171,9 +185,10 @@ def located_log_error(scn: Scenario, exc: UnknownLogSignal, part: str = "") -> B
 
 
 def blame_param(scn: Scenario, exc: BlockcError, accepts: Callable[[str, Any], None],
-                given: Mapping[str, Any] | None = None) -> BlockcError:
+                given: Mapping[str, Any] | None = None, where: str = "params") -> BlockcError:
     """`exc`, raised by a check of the scenario's parameters, with the scenario's own place
-    for the value at fault: the first one that `accepts(name, value)` refuses alone. An error
+    for the value at fault (under `where`: params, or sweep): the first one that
+    `accepts(name, value)` refuses alone. An error
     with no position of its own (an unknown name) moves there; one located in a diagram (a
     value of the wrong dimension) gets a note there."""
     if isinstance(exc, CompileErrors):
@@ -181,7 +196,7 @@ def blame_param(scn: Scenario, exc: BlockcError, accepts: Callable[[str, Any], N
             return exc  # several mistakes: each already where it is
         exc = exc.errors[0]
     for name, value in (given if given is not None else scn.params).items():
-        span = scn.key_spans.get(f"params.{name}")
+        span = scn.key_spans.get(f"{where}.{name}")
         if span is None:
             continue
         try:
@@ -259,6 +274,9 @@ def load(path: str | Path) -> Scenario:
     if log_format not in LOG_FORMATS:
         raise doc.fail(outs["format"], f"'format' must be one of {', '.join(LOG_FORMATS)}, got "
                                        f"'{log_format}'{did_you_mean(log_format, LOG_FORMATS)}")
+    write_logs = doc.value(outs["logs"]) if "logs" in outs else True
+    if not isinstance(write_logs, bool):
+        raise doc.fail(outs["logs"], "'logs' must be true or false")
     summary: dict[str, Any] = {}
     key_spans = {f"outputs.{k}": node_span(str(doc.path), v) for k, v in outs.items()}
     key_spans.update({f"params.{k}": span for k, span in param_spans.items()})
@@ -275,6 +293,13 @@ def load(path: str | Path) -> Scenario:
                 summary[k] = [window_bounds(doc, item, "holds") for item in v.value]
             else:
                 summary[k] = doc.value(v)
+    sweep = load_sweep(doc, get["sweep"]) if "sweep" in get else None
+    if sweep is not None:
+        key_spans.update({f"sweep.{k}": span for k, span in sweep.spans.items()})
+        if backend != "sim":
+            raise doc.fail(get["sweep"], f"a sweep runs on the sim backend; on the {backend} "
+                                         "backend, run each case as a scenario of its own")
+    metrics = load_metrics(doc, get["metrics"]) if "metrics" in get else []
     return Scenario(
         path=doc.path, name=_text(doc, "name", get["name"]),
         plant=_file(doc, "plant", get["plant"]),
@@ -289,4 +314,5 @@ def load(path: str | Path) -> Scenario:
         log_format=log_format,
         plot_reference=_text(doc, "plot_reference", outs["plot_reference"])
         if "plot_reference" in outs else None,
-        summary=summary, link=link, log_spans=log_spans, key_spans=key_spans)
+        summary=summary, link=link, log_spans=log_spans, key_spans=key_spans, sweep=sweep,
+        metrics=metrics, write_logs=write_logs)

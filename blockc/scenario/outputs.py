@@ -46,8 +46,8 @@ def remove_earlier(scn: Scenario) -> list[str]:
         earlier.add(manifest)
     except (OSError, ValueError, AttributeError):
         pass  # no manifest, or not one of ours: only our own names below
-    ours = re.compile(rf"{re.escape(scn.name)}_(seed\d+\.(?:npz|mf4|csv)|seed\d+\.report\.json|"
-                      r"summary\.md|summary\.csv)")
+    ours = re.compile(rf"{re.escape(scn.name)}_((?:case\d+_)?seed\d+\.(?:npz|mf4|csv)|"
+                      r"seed\d+\.report\.json|summary\.md|summary\.csv|study\.csv|study\.npz)")
     with contextlib.suppress(OSError):  # (no directory yet: nothing of ours in it)
         earlier |= {p for p in scn.out_dir.iterdir() if ours.fullmatch(p.name)}
     if scn.plot:
@@ -67,9 +67,11 @@ def remove_earlier(scn: Scenario) -> list[str]:
 
 def write_manifest(scn: Scenario, *, seeds: list[int], results: dict[int, Result],
                    files: list[Path], content_hash: str, stopped: str | None,
-                   duration: float, method: str | None = None) -> Path:
+                   duration: float, method: str | None = None,
+                   study: dict[str, Any] | None = None) -> Path:
+    """The manifest; a study's (`study`: its counts) lists its runs in its table, not here."""
     runs: list[dict[str, Any]] = []
-    for seed in seeds:
+    for seed in seeds if study is None else []:
         r = results.get(seed)
         if r is None:
             runs.append({"seed": seed, "status": "not run"})
@@ -88,6 +90,7 @@ def write_manifest(scn: Scenario, *, seeds: list[int], results: dict[int, Result
         "method": method,  # the integration method of a sim backend's system
         "params": {k: v for k, v in scn.params.items()}, "seed_param": scn.seed_param,
         "seeds": list(seeds), "runs": runs, "stopped_by": stopped,
+        **({"study": study} if study is not None else {}),
         "blockc_version": __version__, "content_hash": content_hash,
         "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "files": [p.name for p in files] + [path.name],

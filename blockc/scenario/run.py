@@ -116,7 +116,8 @@ class SimRuns:
         return self.program.params
 
 
-def _progress(done: int, total: int, started: float, stream) -> None:
+def progress_line(done: int, total: int, started: float, stream) -> None:
+    """The progress bar over a scenario's runs, with the time they took and the time left."""
     width = 30
     fill = int(width * done / total)
     rate = (time.perf_counter() - started) / max(done, 1)
@@ -200,7 +201,7 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
                     if result is not None:
                         results[seed] = result
                     if stream is not None and not sim.stopping:
-                        _progress(i, len(seeds), started, stream)
+                        progress_line(i, len(seeds), started, stream)
 
         stopped_by = run_stoppable(all_runs, sim.stop)
         stopped_by.get()
