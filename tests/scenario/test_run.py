@@ -227,7 +227,7 @@ def test_the_progress_of_runs_in_a_log_is_a_line_per_run() -> None:
     stream = io.StringIO()
     started = time.perf_counter()
     for done in (1, 2, 3):
-        experiment._progress(done, 3, started, stream)
+        experiment.progress_line(done, 3, started, stream)
     lines = stream.getvalue().split("\n")
     assert "\r" not in stream.getvalue() and lines[-1] == "" and len(lines) == 4
     assert lines[0].startswith("  [##########....................] 1/3 runs, ")
