@@ -180,7 +180,8 @@ class SampleRing:
             # that row, and any older one copied, may be torn
             now = int(DQ[WRITTEN])
             unsafe = now - rows + (1 if running or now != written else 0) - start
-            if unsafe > 0:
+            if unsafe > 0:  # (at most the rows copied: the kernel may lap the ring meanwhile)
+                unsafe = min(unsafe, len(block))
                 block = block[unsafe:]
                 self.lost += unsafe
             self._read = written

@@ -31,6 +31,7 @@ __all__ = ["XcpSource"]
 _CLOCK_EVERY = 0.04  # s: the DAQ clock is asked at most this often, however many pages
 _IDLE = 0.5  # s of a clock standing still after which a run that went is idle
 _WRAP = 1 << 32  # (a 4-byte timestamp of microseconds)
+_MOST_PRESCALER = 255  # (SET_DAQ_LIST_MODE's prescaler is a byte)
 
 
 class XcpSource:
@@ -41,7 +42,7 @@ class XcpSource:
         self._scopes: dict[str, tuple[tuple[str, ...], int]] = {}  # by client
         self._pids: dict[int, str] = {}  # a list's PID: whose
         self._rows: dict[str, list[tuple[int, np.ndarray]]] = {}
-        self._epoch, self._last_stamp = 0, -1
+        self._dto_time, self._clock_time = _Unwrapped(), _Unwrapped()  # (us of the run)
         self._clock: tuple[float, int] | None = None  # (when asked, the clock)
         self._moved = -1.0  # when the clock was last seen going
         self._went = False
@@ -50,13 +51,14 @@ class XcpSource:
         try:
             self.master.connect()
             program = read_a2l(self.master.a2l())
+            self.frame = program.frame
             self.params_at = {p.name: p for p in program.map.params}
             self._values = {p.name: self.master.read_double(p.address)
                             for p in program.map.params}
-        except BlockcError:
+        except BaseException:
             self.master.close()
             raise
-        self.map, self.frame = program.map, program.frame
+        self.map = program.map
         self.events = [(e.name, e.period) for e in program.events]
         self._signals = {s.name: s for s in self.map.signals}
 
@@ -68,23 +70,44 @@ class XcpSource:
         with self._lock:
             return dict(self._values)
 
-    def scope(self, client: str, names: Sequence[str], every: int) -> None:
+    def scope(self, client: str, names: Sequence[str], every: int) -> int:
         # (the lock is not held over a command: the receiver's thread, which hands the
         # master its answers, takes it for each DTO)
+        every = min(every, _MOST_PRESCALER)
+        with self._lock:
+            if not names and client not in self._scopes:
+                return every  # (a page without a scope left: nothing to set up again)
+        most = self.master.values_per_odt()
+        if len(names) > most:  # (refused before anything changes: the other pages go on)
+            raise BlockcError(f"a scope attached over XCP holds up to {most} signals (one "
+                              f"DAQ list of one ODT), not {len(names)}")
         with self._setup:
             with self._lock:
+                before = dict(self._scopes)
                 if names:
                     self._scopes[client] = (tuple(names), every)
                 else:
                     self._scopes.pop(client, None)
                 self._rows[client] = []
-                clients = list(self._scopes)
-                lists = [DaqListSetup(0, self._scopes[c][1], tuple(
-                    self._signals[n].address for n in self._scopes[c][0])) for c in clients]
-                self._pids = {}
-            pids = self.master.daq(lists)
-            with self._lock:
-                self._pids = dict(zip(pids, clients, strict=True))
+            try:
+                self._set_up()
+            except BlockcError:
+                with self._lock:
+                    self._scopes = before
+                self._set_up()
+                raise
+        return every
+
+    def _set_up(self) -> None:
+        """Every page's DAQ list, from scratch (the setup's lock held)."""
+        with self._lock:
+            clients = list(self._scopes)
+            lists = [DaqListSetup(0, self._scopes[c][1], tuple(
+                self._signals[n].address for n in self._scopes[c][0])) for c in clients]
+            self._pids = {}
+        pids = self.master.daq(lists)
+        with self._lock:
+            self._pids = dict(zip(pids, clients, strict=True))
 
     def take(self, client: str) -> tuple[np.ndarray, np.ndarray]:
         with self._lock:
@@ -123,6 +146,7 @@ class XcpSource:
                 except XcpError as exc:
                     self._gone = f"{exc.message}: the run has ended, or its server has gone"
                 else:
+                    stamp = self._clock_time(stamp)
                     if self._clock is not None and stamp != self._clock[1]:
                         self._moved, self._went = now, True
                     self._clock = (now, stamp)
@@ -143,12 +167,23 @@ class XcpSource:
             n = len(self._scopes[client][0])
             if len(payload) < 4 + 8 * n:
                 return
-            stamp = struct.unpack_from("<I", payload)[0]
-            if stamp < self._last_stamp - _WRAP // 2:  # (the 32-bit clock wrapped)
-                self._epoch += _WRAP
-            self._last_stamp = stamp
-            frame = round((self._epoch + stamp) * 1e-6 / self.frame)
+            frame = round(self._dto_time(struct.unpack_from("<I", payload)[0]) * 1e-6
+                          / self.frame)
             self._rows[client].append((frame, np.frombuffer(payload, "<f8", n, 4).copy()))
+
+
+class _Unwrapped:
+    """A 4-byte clock of microseconds, unwrapped: a fall by more than half its range is a
+    wrap (after 71.6 min); a smaller one is a run that began again (a scenario's next)."""
+
+    def __init__(self) -> None:
+        self.epoch, self.last = 0, -1
+
+    def __call__(self, raw: int) -> int:
+        if raw < self.last - _WRAP // 2:
+            self.epoch += _WRAP
+        self.last = raw
+        return self.epoch + raw
 
 
 def _refusal(name: str, exc: XcpError) -> str:

@@ -14,8 +14,8 @@ const $ = (id) => document.getElementById(id);
 
 function matches(pattern, names) {
   // a name, or a family: cyl[*].p is every cyl[j].p
-  const rx = new RegExp("^" + pattern.replace(/[.[\]()+?^$|\\]/g, "\\$&")
-    .replace(/\\\[\*\\\]/g, "\\[\\d+\\]") + "$");
+  const rx = new RegExp("^" + pattern.replace(/[.*+?^${}()|[\]\\]/g, "\\$&")
+    .replace(/\\\[\\\*\\\]/g, "\\[\\d+\\]") + "$");
   return names.filter((n) => rx.test(n));
 }
 
@@ -68,7 +68,15 @@ function paramRow(p) {
   const input = document.createElement("input");
   input.value = p.value;
   input.disabled = !p.writable;
-  input.addEventListener("change", () => send({ type: "set", name: p.name, value: Number(input.value) }));
+  input.addEventListener("change", () => {
+    const text = input.value.trim();
+    if (text === "" || !isFinite(Number(text))) {  // (Number("") is 0: never sent as a value)
+      said.textContent = "a number, please";
+      said.className = "said refused";
+      return;
+    }
+    send({ type: "set", name: p.name, value: Number(text) });
+  });
   const said = document.createElement("span");
   said.className = "said";
   const unit = p.unit + (p.writable ? "" : " (fixed while running)");
@@ -202,6 +210,7 @@ $("watch").addEventListener("click", watch);
 $("search").addEventListener("input", search);
 $("view").addEventListener("change", () => {
   page.scope.view = $("view").value;
+  page.scope.zoom = null; // (a zoom in seconds is no zoom in degrees)
   page.scope.draw();
 });
 $("span").addEventListener("change", () => {

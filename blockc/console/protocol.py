@@ -41,6 +41,12 @@ def _field(message: dict[str, Any], key: str, kind: type, what: str) -> Any:
     value = message.get(key)
     if not isinstance(value, kind) or isinstance(value, bool):
         raise BlockcError(f"'{message.get('type')}' needs '{key}': {what}")
+    if isinstance(value, int) and not isinstance(value, bool) and kind is not str:
+        try:
+            float(value)
+        except OverflowError:  # (JSON's integers have no bound; a float has)
+            raise BlockcError(f"'{message.get('type')}' needs '{key}': {what}, got one too "
+                              "large for a float") from None
     return value
 
 

@@ -21,14 +21,18 @@ class Scope {
     this.span = 2; // s shown by the strip chart
     this.held = null; // the frame the display stopped at, or null: it follows the run
     this.zoom = null; // [x0, x1] in the view's x unit, or null: the whole span
-    let from = null;
-    canvas.addEventListener("mousedown", (e) => { from = this.xAt(e.offsetX); });
+    // a drag's two ends read on the axis shown when it began (a strip chart moves meanwhile)
+    let from = null, axis = null;
+    canvas.addEventListener("mousedown", (e) => {
+      axis = this.lastX ? this.lastX.slice() : null;
+      from = this.xAt(e.offsetX, axis);
+    });
     canvas.addEventListener("mouseup", (e) => {
-      const to = this.xAt(e.offsetX);
+      const to = this.xAt(e.offsetX, axis);
       if (from !== null && to !== null && Math.abs(to - from) > 0) {
         this.setZoom(Math.min(from, to), Math.max(from, to));
       }
-      from = null;
+      from = axis = null;
     });
     canvas.addEventListener("dblclick", () => this.unzoom());
   }
@@ -145,10 +149,10 @@ class Scope {
     return hi > lo ? [lo, hi] : [0, 720];
   }
 
-  xAt(px) {
+  xAt(px, axis) {
     const b = this.frameBox();
-    if (!this.lastX || px < b.left || px > b.right) return null;
-    const [x0, x1] = this.lastX;
+    if (!axis || px < b.left || px > b.right) return null;
+    const [x0, x1] = axis;
     return x0 + (px - b.left) / (b.right - b.left) * (x1 - x0);
   }
 
@@ -163,6 +167,8 @@ class Scope {
       if (x >= x0 && x <= x1) { lo = Math.min(lo, y); hi = Math.max(hi, y); }
     }
     if (!(hi > lo)) { hi = (isFinite(lo) ? lo : 0) + 1; lo = hi - 2; }
+    const least = 1e-9 * Math.max(Math.abs(lo), Math.abs(hi));
+    if (hi - lo < least) { const mid = (lo + hi) / 2; lo = mid - least; hi = mid + least; }
     const pad = 0.05 * (hi - lo);
     lo -= pad; hi += pad;
     this.lastX = [x0, x1];
@@ -216,11 +222,16 @@ class Scope {
 
 function ticks(lo, hi) {
   // round values, 1, 2 or 5 times a power of ten apart, about six of them across [lo, hi]
+  // (counted by an index: a step below the values' float spacing would not move a sum)
   const raw = (hi - lo) / 6;
+  if (!(raw > 0) || !isFinite(raw)) return [lo];
   const power = Math.pow(10, Math.floor(Math.log10(raw)));
   const step = [1, 2, 5, 10].map((m) => m * power).find((s) => s >= raw);
+  const first = Math.ceil(lo / step);
   const out = [];
-  for (let v = Math.ceil(lo / step) * step; v <= hi + 1e-9 * step; v += step) {
+  for (let i = 0; i < 12; i++) {
+    const v = (first + i) * step;
+    if (v > hi + 1e-9 * step) break;
     out.push(Math.abs(v) < 1e-9 * step ? 0 : v);
   }
   return out;

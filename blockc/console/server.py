@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import asyncio
 import collections
+import contextlib
 import itertools
 import json
 import math
@@ -34,6 +35,19 @@ from .source import LiveSource, Source
 __all__ = ["ConsoleServer"]
 
 _SCRIPTS = ("scope", "console")  # the page's scripts, blockc's own (no third-party file)
+
+
+_MOST_FRAMES = 1 << 31  # (a scope's sampling: once in at most this many frames)
+
+
+def _same_origin(socket: WebSocket) -> bool:
+    """A page of this server (or a client that is no browser: it sends no Origin). Without
+    this, any site the operator has open could connect to the console and steer the run."""
+    origin = socket.headers.get("origin")
+    if origin is None:
+        return True
+    host = socket.headers.get("host", "")
+    return origin in (f"http://{host}", f"https://{host}")
 
 
 class _Pace:
@@ -119,24 +133,31 @@ class ConsoleServer:
 
     # ---- a page's websocket
     async def _socket(self, socket: WebSocket) -> None:
+        if not _same_origin(socket):  # (a page of another site, in the operator's browser)
+            await socket.close(code=1008)
+            return
         await socket.accept()
         client = f"console-{next(self._ids)}"
         self.pages += 1
         scope: list[tuple[str, float]] = []  # (name, factor) of the scope's signals
         try:
-            await socket.send_text(json.dumps(self.hello()))
+            await socket.send_text(json.dumps(await asyncio.to_thread(self.hello)))
             sender = asyncio.create_task(self._send(socket, client, scope))
             try:
                 while True:
                     text = await socket.receive_text()
-                    await socket.send_text(json.dumps(self._answer(text, client, scope)))
+                    # (in a thread: a write may wait for the kernel, an attached source for
+                    # its XCP server; the other pages go on meanwhile)
+                    answer = await asyncio.to_thread(self._answer, text, client, scope)
+                    await socket.send_text(json.dumps(answer))
             finally:
                 sender.cancel()
         except WebSocketDisconnect:
             pass
         finally:
             self.pages -= 1
-            self.source.scope(client, [], 1)
+            with contextlib.suppress(BlockcError):  # (an attached run's server may be gone)
+                await asyncio.to_thread(self.source.scope, client, [], 1)
 
     def _answer(self, text: str, client: str, scope: list[tuple[str, float]]) -> dict:
         try:
@@ -148,14 +169,20 @@ class ConsoleServer:
             return self._set(request)
         except BlockcError as exc:
             return {"type": "error", "error": exc.message}
+        except Exception as exc:  # (a bug of blockc's: said to the page, the server goes on)
+            return {"type": "error", "error": f"internal error: {type(exc).__name__}: {exc} "
+                                              "(this is a bug in blockc)"}
 
     def _scope(self, request: Request, client: str, scope: list[tuple[str, float]]) -> dict:
         factors = {s.name: s.factor for s in self.map.signals}
         unknown = [n for n in request.signals if n not in factors]
         if unknown:
             raise BlockcError(f"no signal {unknown[0]!r} in {self.map.name}")
-        every = max(1, round(1.0 / (request.rate * self.source.frame)))
-        self.source.scope(client, request.signals, every)
+        every = 1.0 / (request.rate * self.source.frame)
+        if every > _MOST_FRAMES:
+            raise BlockcError(f"a rate of {request.rate:g} Hz is once in more than "
+                              f"{_MOST_FRAMES} frames: ask for more")
+        every = self.source.scope(client, request.signals, max(1, round(every)))
         scope[:] = [(n, factors[n]) for n in request.signals]
         return {"type": "scope", "signals": list(request.signals),
                 "rate": 1.0 / (every * self.source.frame)}
@@ -188,8 +215,8 @@ class ConsoleServer:
         pace = _Pace()
         while True:
             await asyncio.sleep(PERIOD)
-            await socket.send_text(json.dumps(self.status(pace)))
-            frames, values = self.source.take(client)
+            await socket.send_text(json.dumps(await asyncio.to_thread(self.status, pace)))
+            frames, values = await asyncio.to_thread(self.source.take, client)
             if scope and len(frames):
                 factors = [f for _, f in scope]
                 rows = [[v if math.isfinite(v) else None for v in row]  # (JSON has no NaN)

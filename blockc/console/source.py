@@ -29,8 +29,9 @@ class Source(Protocol):
         """Every parameter's value now, SI."""
         ...
 
-    def scope(self, client: str, names: Sequence[str], every: int) -> None:
-        """Sample `names` every `every` frames for `client` (none: stop)."""
+    def scope(self, client: str, names: Sequence[str], every: int) -> int:
+        """Sample `names` every `every` frames for `client` (none: stop); the `every` it
+        could (XCP's prescaler is a byte), or a BlockcError that changes nothing."""
         ...
 
     def take(self, client: str) -> tuple[np.ndarray, np.ndarray]:
@@ -65,8 +66,9 @@ class LiveSource:
         return {p.name: values.get(p.name, self.program.params.get(p.name, 0.0))
                 for p in self.map.params}
 
-    def scope(self, client: str, names: Sequence[str], every: int) -> None:
+    def scope(self, client: str, names: Sequence[str], every: int) -> int:
         self.live.bind([SampleList(0, tuple(names), every)] if names else [], client)
+        return every
 
     def take(self, client: str) -> tuple[np.ndarray, np.ndarray]:
         taken = self.live.take(client)

@@ -12,10 +12,11 @@ file without a MODULE, is a BlockcError naming what it is. The grammar is the st
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field
 
-from ..errors import BlockcError
+from ..errors import BlockcError, clip
 from .memory import Item, MemoryMap
 
 __all__ = ["A2lEvent", "A2lProgram", "read_a2l"]
@@ -84,13 +85,14 @@ def _units(tokens: list[str]) -> dict[str, tuple[str, float]]:
     """Each COMPU_METHOD's (display unit, factor: the SI value of one display unit)."""
     methods = {}
     for block in _blocks(tokens, "COMPU_METHOD"):
-        name, kind, unit = block[0], block[2], _unquote(block[4])
+        name, _, kind, _, unit = _shaped("COMPU_METHOD", block, 5)[:5]
+        unit = _unquote(unit)
         if kind == "IDENTICAL":
             methods[name] = (unit, 1.0)
         elif kind == "LINEAR" and "COEFFS_LINEAR" in block:
             at = block.index("COEFFS_LINEAR")
-            a, b = _number(block[at + 1]), _number(block[at + 2])
-            if a == 0 or b != 0:
+            a, b = (_number(x) for x in _shaped("COMPU_METHOD", block, at + 3)[at + 1:at + 3])
+            if not (a != 0 and math.isfinite(a)) or b != 0:
                 raise BlockcError(f"COMPU_METHOD {name}: only phys = a * value (a != 0) is "
                                   "read here")
             methods[name] = (unit, 1.0 / a)
@@ -100,33 +102,56 @@ def _units(tokens: list[str]) -> dict[str, tuple[str, float]]:
     return methods
 
 
+def _address(token: str) -> int:
+    value = _number(token)
+    if not (0 <= value < 1 << 32 and value == int(value)):
+        raise BlockcError(f"the A2L has the address {token!r}: not one of 32 bits")
+    return int(value)
+
+
+def _shaped(kind: str, block: list[str], length: int) -> list[str]:
+    """`block` if it has its first `length` fields; a BlockcError naming it otherwise."""
+    if len(block) < length:
+        name = block[0] if block else "(no name)"
+        raise BlockcError(f"the A2L's {kind} {clip(name)} is too short: a field is missing")
+    return block
+
+
 def read_a2l(text: str) -> A2lProgram:
     tokens = _tokens(text)
     modules = _blocks(tokens, "MODULE")
-    if not modules:
+    if not modules or not modules[0]:
         raise BlockcError("the A2L has no MODULE")
     module = modules[0]
     units = _units(module)
-    epk = next((_unquote(b[b.index("EPK") + 1]) for b in _blocks(module, "MOD_PAR")
-                if "EPK" in b), "")
+    epk = ""
+    for block in _blocks(module, "MOD_PAR"):
+        if "EPK" in block:
+            epk = _unquote(_shaped("MOD_PAR", block, block.index("EPK") + 2)[
+                block.index("EPK") + 1])
     mm = MemoryMap(module[0], epk)
     for block in _blocks(module, "CHARACTERISTIC"):
-        name, kind, address, compu = block[0], block[2], block[3], block[6]
+        name, _, kind, address, _, _, compu = _shaped("CHARACTERISTIC", block, 7)[:7]
         if kind != "VALUE":
             continue  # (a curve or a map: not a parameter of blockc's)
         unit, factor = units.get(compu, ("", 1.0))
-        mm.params.append(Item(name, int(_number(address)), unit, factor, "parameter", None,
+        mm.params.append(Item(name, _address(address), unit, factor, "parameter", None,
                               writable="READ_ONLY" not in block))
     for block in _blocks(module, "MEASUREMENT"):
-        name, compu = block[0], block[3]
+        name, what, _, compu = _shaped("MEASUREMENT", block, 4)[:4]
         if "ECU_ADDRESS" not in block:
             continue
-        address = int(_number(block[block.index("ECU_ADDRESS") + 1]))
+        at = block.index("ECU_ADDRESS") + 1
+        address = _address(_shaped("MEASUREMENT", block, at + 1)[at])
         unit, factor = units.get(compu, ("", 1.0))
-        mm.signals.append(Item(name, address, unit, factor, _unquote(block[1]), None))
+        mm.signals.append(Item(name, address, unit, factor, _unquote(what), None))
     events = []
     for block in _blocks(module, "EVENT"):
         # "name" "short name" number DAQ max_lists cycle unit priority
-        number, cycle, unit = int(_number(block[2])), _number(block[5]), int(_number(block[6]))
-        events.append(A2lEvent(_unquote(block[0]), number, cycle * _CYCLE_UNITS.get(unit, 0.0)))
+        name, _, number, _, _, cycle, unit = _shaped("EVENT", block, 7)[:7]
+        period = _number(cycle) * _CYCLE_UNITS.get(int(_number(unit)), 0.0) \
+            if math.isfinite(_number(unit)) else 0.0
+        if not math.isfinite(_number(number)):
+            raise BlockcError(f"the A2L's EVENT {clip(name)} has no number")
+        events.append(A2lEvent(_unquote(name), int(_number(number)), period))
     return A2lProgram(mm, sorted(events, key=lambda e: e.number))

@@ -87,7 +87,7 @@ def test_a_write_derives_the_parameters_that_follow_from_it(tmp_path) -> None:
     path.write_text("diagram derived\n  frame 1 ms\n  param bore = 2, gain = 1\n"
                     "  param area = bore ^ 2\n  a = area * gain\n  log a\nend\n")
     program = blockc.compile_file(path)
-    live = Live(pace=2.0)
+    live = Live(pace=1.0)
     writes = ({"bore": 3.0}, {"area": 5.0}, {"bore": 4.0})
     seen: list[dict] = []
 
@@ -96,7 +96,8 @@ def test_a_write_derives_the_parameters_that_follow_from_it(tmp_path) -> None:
             while live.frame < 300 * (i + 1):
                 time.sleep(0.001)
             live.stage(values)
-            while len(live.applied) <= i:
+            deadline = time.monotonic() + 5.0  # (the run takes it at its next call)
+            while len(live.applied) <= i and time.monotonic() < deadline:
                 time.sleep(0.001)
             seen.append(live.values())
 

@@ -56,10 +56,12 @@ def test_a_page_attached_to_a_runs_xcp_server_watches_and_tunes_it(tmp_path) -> 
             assert params["n"]["writable"] is False
             page.send(json.dumps({"type": "scope", "signals": ["r", "w"], "rate": 100}))
             assert _until(page, "scope")["rate"] == 100.0
-            while True:
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline:
                 status = _until(page, "status")
                 if status["state"] == "running" and status["frame"] > 1000:
                     break
+            assert status["state"] == "running" and status["frame"] > 1000, status
             for edit, said in (({"name": "tau", "value": -1}, "ERR_OUT_OF_RANGE"),
                                ({"name": "n", "value": 3}, "cannot change while the run goes"),
                                ({"name": "sp", "value": 3.0}, None)):
@@ -69,6 +71,11 @@ def test_a_page_attached_to_a_runs_xcp_server_watches_and_tunes_it(tmp_path) -> 
                 assert said is None or said in answer["error"]
             page.send(json.dumps({"type": "control", "action": "pause"}))
             assert "not paused or stopped" in _until(page, "control")["error"]
+            # a second page asks for a scope too big for one ODT: refused, nothing else changes
+            with connect(url.replace("http", "ws") + "ws") as other:
+                json.loads(other.recv(timeout=10))
+                other.send(json.dumps({"type": "scope", "signals": ["r"] * 200, "rate": 10}))
+                assert "holds up to 174 signals" in _until(other, "error")["error"]
             deadline = time.monotonic() + 60
             while time.monotonic() < deadline:
                 message = json.loads(page.recv(timeout=30))
@@ -86,12 +93,14 @@ def test_a_page_attached_to_a_runs_xcp_server_watches_and_tunes_it(tmp_path) -> 
             console.send_signal(signal.SIGINT)
             out, err = console.communicate(timeout=30)
             assert console.returncode == 0 and "console closed" in out, err
+            assert "Traceback" not in err
     assert "the run has ended, or its server has gone" in statuses[-1]["fault"]
     with np.load(tmp_path / "run.npz") as log:
         r, w = log["r"], log["w"]
     rows = np.array(rows)
     frames = rows[:, 0].astype(int)
-    assert len(frames) > 200 and (np.diff(frames) == 10).all()
+    assert len(frames) > 200 and (np.diff(frames) == 10).all()  # (no gap: the refusal
+    # changed nothing of this page's list)
     np.testing.assert_array_equal(rows[:, 1], r[frames])
     np.testing.assert_allclose(rows[:, 2] * 2 * np.pi / 60, w[frames], rtol=1e-12)  # (rpm)
     k = int(np.flatnonzero(r == 3.0)[0])  # the write's frame: 1 before, 3 from there on

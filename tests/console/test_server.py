@@ -317,14 +317,14 @@ def test_a_served_scenario_shows_which_run_goes_and_each_runs_summary(parts, tmp
     server = servers[0]
     url = f"ws://{server.address[0]}:{server.address[1]}/ws"
     try:
-        seen = _statuses(url, lambda s, _: not runner.is_alive() and len(
-            s["series"]["rows"]) == 2)
+        seen = [s for s in _statuses(url, lambda s, _: not runner.is_alive() and len(
+            s.get("series", {}).get("rows", [])) == 2) if "series" in s]  # (set after serve)
         runner.join()
     finally:
         server.close()
     series = [s["series"] for s in seen]
     assert {s["title"] for s in series} == {"served"} and {s["runs"] for s in series} == {2}
-    going = [(s["run"], len(s["rows"])) for s in series if seen[series.index(s)]["running"]]
+    going = [(s["series"]["run"], len(s["series"]["rows"])) for s in seen if s["running"]]
     assert (1, 0) in going and (2, 1) in going  # (run 2 goes with run 1's row shown)
     assert series[-1]["rows"] == done["exp"].rows  # (the scenario's own summary, row for row)
     assert [row["seed"] for row in series[-1]["rows"]] == ["1", "2"]
@@ -422,3 +422,29 @@ def test_blockc_run_serves_a_scenarios_runs_to_a_page(parts, tmp_path) -> None:
     assert seen[-1]["run"] == 2 and [row["seed"] for row in seen[-1]["rows"]] == ["1", "2"]
     summary = (tmp_path / "out" / "served_summary.csv").read_text().splitlines()
     assert len(summary) == 3 and summary[1].startswith("1,")
+
+
+def test_a_page_of_another_site_is_refused_and_bad_values_are_one_message(program) -> None:
+    """A websocket whose Origin is another site's (a page the operator has open elsewhere) is
+    closed before it is told anything; a value too large for a float, a rate of once in more
+    frames than a scope counts, are error messages, and the connection goes on."""
+    from websockets.exceptions import InvalidStatus
+
+    live = Live()
+    server = ConsoleServer(program, live).start()
+    url = f"ws://{server.address[0]}:{server.address[1]}/ws"
+    try:
+        with pytest.raises(InvalidStatus) as refused:
+            connect(url, origin="http://evil.example", open_timeout=10).close()
+        assert refused.value.response.status_code == 403
+        own = f"http://{server.address[0]}:{server.address[1]}"
+        with connect(url, origin=own) as page:
+            assert json.loads(page.recv(timeout=10))["type"] == "hello"
+            page.send('{"type": "set", "name": "sp", "value": 1' + "0" * 400 + "}")
+            assert "too large for a float" in _until(page, "error")["error"]
+            page.send(json.dumps({"type": "scope", "signals": ["y"], "rate": 1e-300}))
+            assert "ask for more" in _until(page, "error")["error"]
+            page.send(json.dumps({"type": "scope", "signals": ["y"], "rate": 10}))
+            assert _until(page, "scope")["rate"] == 10.0
+    finally:
+        server.close()

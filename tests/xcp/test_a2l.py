@@ -218,3 +218,35 @@ def test_an_a2l_the_reader_cannot_take_is_one_message(a2l, change, said) -> None
 
     with pytest.raises(blockc.BlockcError, match=said):
         read_a2l(change(a2l.read_text()))
+
+
+def test_a_damaged_a2l_is_read_or_refused_with_a_message(a2l) -> None:
+    """Tokens of a real A2L deleted, replaced (numbers out of range, stray quotes and block
+    ends) or inserted, and the file cut anywhere: each is read or refused as a BlockcError,
+    never another exception (which would be an internal error of `console --attach`)."""
+    import random
+
+    from blockc.xcp.a2l_read import read_a2l
+
+    text = a2l.read_text()
+    tokens = text.split()
+    rng = random.Random(19)
+    damaged = [text[:n] for n in range(0, len(text), 211)]
+    for _ in range(1500):
+        t = list(tokens)
+        for _ in range(rng.randint(1, 4)):
+            j, op = rng.randrange(len(t)), rng.random()
+            if op < 0.4:
+                del t[j]
+            elif op < 0.7:
+                t[j] = rng.choice(["nan", "1e400", "-1", "-inf", "0x", '"', "/end", "/begin", "x"])
+            else:
+                t.insert(j, rng.choice(["/begin", "/end", "MEASUREMENT", "EVENT", "1e400"]))
+        damaged.append(" ".join(t))
+    refused = 0
+    for case in damaged:
+        try:
+            read_a2l(case)
+        except blockc.BlockcError:
+            refused += 1
+    assert refused > 100  # (and every other case was read)
