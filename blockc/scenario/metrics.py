@@ -35,6 +35,7 @@ KINDS = ("mean", "rms", "min", "max", "final", "at")
 WINDOW_KEYS = {"from": "where the window starts (default: the run's start)",
                "to": "where it ends (default: the run's end)", "t": "the time of `at`"}
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.]*")
+_SIGNAL = re.compile(r"[A-Za-z_][A-Za-z0-9_.\[\]]*")  # (ctl.an[0].d90)
 
 
 @dataclass(frozen=True)
@@ -64,8 +65,9 @@ def load_metrics(doc: YamlDoc, node: yaml.Node) -> list[Metric]:
         kind = kinds[0]
         signal_node = entries[kind][1]
         signal = doc.value(signal_node)
-        if not isinstance(signal, str) or not _NAME.fullmatch(signal):
-            raise doc.fail(signal_node, f"metric '{name}': '{kind}' names a logged signal")
+        if not isinstance(signal, str) or not _SIGNAL.fullmatch(signal):
+            raise doc.fail(signal_node, f"metric '{name}': '{kind}' names a logged signal, as "
+                                        "ctl.torque or ctl.an[0].d90")
         if kind == "at":
             if "t" not in entries or "from" in entries or "to" in entries:
                 raise doc.fail(value, f"metric '{name}': 'at' takes a time 't' (no window)")
