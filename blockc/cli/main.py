@@ -59,6 +59,11 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", metavar="FILE", help="write the log as .csv, .npz or .mf4 (MDF4); "
                     "a .csv or .mf4 is written as the run goes, in bounded memory")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    sp.add_argument("--executor", metavar="WHERE", help="a study: where its runs go: threads "
+                    "(the default, one per core), processes, dask:local:N or "
+                    "dask:tcp://HOST:PORT (docs/studies.md)")
+    sp.add_argument("--cluster", metavar="local:N|tcp://HOST:PORT",
+                    help="a study's runs on a Dask cluster: the same as --executor dask:...")
     add_xcp_options(sp)
     sp.add_argument("--fast-math", action="store_true",
                     help="compile the kernel with looser floating-point rules (reassociation, "
@@ -87,6 +92,11 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", metavar="FILE",
                     help="write the plant's log as .csv, .npz or .mf4 (MDF4)")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    sp.add_argument("--executor", metavar="WHERE", help="a study: where its runs go: threads "
+                    "(the default, one per core), processes, dask:local:N or "
+                    "dask:tcp://HOST:PORT (docs/studies.md)")
+    sp.add_argument("--cluster", metavar="local:N|tcp://HOST:PORT",
+                    help="a study's runs on a Dask cluster: the same as --executor dask:...")
     add_xcp_options(sp)
     add_link_options(sp, "rig")
     sp = sub.add_parser("codegen", help="print the generated Python module")

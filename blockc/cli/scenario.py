@@ -69,11 +69,15 @@ def run_scenario(args: argparse.Namespace) -> int:
     from .progress import CompileProgress
     from .serving import served
 
+    executor = _executor(args)
+    if executor is not None and not scn.study:
+        raise BlockcError(f"--executor and --cluster are for a study (a scenario with a "
+                          f"'sweep:' or 'metrics:'); {args.file} runs its seeds in threads")
     if scn.study:
         if args.xcp or args.console:
             raise BlockcError(f"--xcp and --console serve a scenario's runs one at a time; "
                               f"{args.file} is a study: serve one of its cases as a scenario")
-        return _study(scn, args, duration)
+        return _study(scn, args, duration, executor or "threads")
     if not args.quiet:
         n = len(scn.seeds[:args.runs] if args.runs else scn.seeds)
         print(f"{scn.name}: {scn.plant.name} + {scn.controller.name} on the {scn.backend} "
@@ -128,7 +132,19 @@ def run_scenario(args: argparse.Namespace) -> int:
     return 0
 
 
-def _study(scn, args: argparse.Namespace, duration: float | None) -> int:
+def _executor(args: argparse.Namespace) -> str | None:
+    """--executor or --cluster, checked (None: neither given)."""
+    from ..scenario.executors import check_executor
+
+    executor, cluster = getattr(args, "executor", None), getattr(args, "cluster", None)
+    if executor is not None and cluster is not None:
+        raise BlockcError("give --executor or --cluster, not both")
+    if cluster is not None:
+        return check_executor(f"dask:{cluster}")
+    return check_executor(executor) if executor is not None else None
+
+
+def _study(scn, args: argparse.Namespace, duration: float | None, executor: str) -> int:
     """A parameter study: its runs, its table (the first rows printed), its files."""
     from ..scenario.study import run_study, runs_of
     from .progress import CompileProgress
@@ -137,11 +153,11 @@ def _study(scn, args: argparse.Namespace, duration: float | None) -> int:
     if not args.quiet:
         cases = len(scn.sweep.cases) if scn.sweep is not None else 1
         print(f"{scn.name}: a study of {_count(cases, 'case')} x {_count(len(scn.seeds), 'seed')}"
-              f" = {_count(len(specs), 'run')} on the sim backend")
+              f" = {_count(len(specs), 'run')} on the sim backend, in {executor}")
     study = run_study(scn, duration=duration, runs=args.runs, progress=not args.quiet,
                       compiling=None if args.quiet else CompileProgress(),
                       check_finite=args.check_finite, fast_math=args.fast_math,
-                      method=args.method)
+                      method=args.method, executor=executor)
     failed = [r for r in study.rows if r["status"] == "failed"]
     if not args.quiet:
         print(f"compile and load {study.compile_time:.2f} s; {_count(len(study.rows), 'run')} "

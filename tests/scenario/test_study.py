@@ -145,14 +145,16 @@ def test_a_failing_case_is_a_row_and_the_others_complete(tmp_path) -> None:
     assert {r["status"] for r in study.rows if r["ctl.r"] != 1e308} == {"ok"}
 
 
-def test_ctrl_c_keeps_the_rows_finished(tmp_path) -> None:
+@pytest.mark.parametrize("executor", ["threads", "processes"])
+def test_ctrl_c_keeps_the_rows_finished(tmp_path, executor) -> None:
     text = STUDY.replace("duration: 0.5 s", "duration: 600 s").replace(
         "    ctl.tau: {from: 10 ms, to: 30 ms, steps: 3}\n",
         "    ctl.tau: {from: 10 ms, to: 30 ms, steps: 40}\n").replace(
         "  dir: out\n", "  dir: out\n  logs: false\n")
     path = _write(tmp_path, text)
-    run = subprocess.Popen([sys.executable, "-m", "blockc", "run", str(path)], cwd=ROOT,
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    run = subprocess.Popen([sys.executable, "-m", "blockc", "run", str(path), "--executor",
+                            executor], cwd=ROOT, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
     try:
         while "runs," not in (line := run.stderr.readline()) or " 4/" not in line:
             assert line, run.stdout.read()
@@ -165,6 +167,8 @@ def test_ctrl_c_keeps_the_rows_finished(tmp_path) -> None:
         rows = list(csv.DictReader(f))
     assert 4 <= len(rows) < 240 and {r["status"] for r in rows} <= {"ok", "stopped"}
     assert [int(r["run"]) for r in rows if r["status"] == "ok"][:4] == [0, 1, 2, 3]
+    if executor == "processes":  # (the runs in progress finish: none is cut short)
+        assert {r["status"] for r in rows} == {"ok"}
 
 
 @pytest.mark.parametrize(("change", "where", "message"), [
@@ -211,3 +215,39 @@ def test_blockc_run_prints_a_studys_table(tmp_path) -> None:
     assert "a study of 9 cases x 2 seeds = 18 runs" in done.stdout
     assert "run | case | seed | ctl.r | ctl.tau (ms) | x_end" in done.stdout
     assert "st_study.csv" in done.stdout
+
+
+@pytest.mark.parametrize("executor", ["processes", "dask:local:2"])
+def test_processes_and_a_dask_cluster_give_the_threads_table(tmp_path, executor) -> None:
+    """The same study in worker processes (spawned, the program from the cache) and on a Dask
+    LocalCluster of two workers on loopback: the same rows as in threads, but the wall time."""
+    text = STUDY.replace("  dir: out\n", "  dir: out\n  logs: false\n")
+    scn = scenario.load(_write(tmp_path, text))
+    threads = run_study(scn, progress=False)
+    other = run_study(scn, progress=False, executor=executor)
+
+    def same(rows: list[dict]) -> list[dict]:
+        return [{k: v for k, v in row.items() if k != "wall_s"} for row in rows]
+
+    assert same(other.rows) == same(threads.rows) and len(other.rows) == 18
+    manifest = (tmp_path / "out" / "st_manifest.json").read_text()
+    assert f'"executor": "{executor}"' in manifest
+
+
+@pytest.mark.parametrize(("args", "said"), [
+    (["--executor", "gpus"], "no executor 'gpus': threads, processes, dask:local:N"),
+    (["--cluster", "local:0"], "no executor 'dask:local:0'"),
+    (["--executor", "threads", "--cluster", "local:2"], "give --executor or --cluster"),
+])
+def test_bad_executor_options_are_one_message(tmp_path, args, said) -> None:
+    done = subprocess.run([sys.executable, "-m", "blockc", "run", str(_write(tmp_path)), *args],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1 and said in done.stderr and "Traceback" not in done.stderr
+
+
+def test_an_executor_is_for_a_study(tmp_path) -> None:
+    plain = STUDY.split("sweep:")[0] + "outputs:\n  dir: out\n"
+    done = subprocess.run([sys.executable, "-m", "blockc", "run", str(_write(tmp_path, plain)),
+                           "--executor", "processes"], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 1 and "--executor and --cluster are for a study" in done.stderr
