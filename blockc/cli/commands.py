@@ -229,7 +229,16 @@ def dump(args: argparse.Namespace) -> int:
 
 def plot(args: argparse.Namespace) -> int:
     from ..results.plot import plot_log
+    from ..results.study_plot import is_table, metric_picture, read_table
 
+    if is_table(args.log):  # (a study's: a metric against a parameter)
+        out = Path(args.out) if args.out else Path(args.log).with_suffix(".png")
+        metric_picture(read_table(args.log), args.y, args.x, args.by, out,
+                       args.title or Path(args.log).stem)
+        print(f"wrote {out}")
+        return 0
+    if args.by is not None:
+        raise BlockcError("--by is for a study's table (NAME_study.npz or .csv), not a log")
     names = [n.strip() for n in args.y.split(",") if n.strip()]
     out = plot_log(args.log, names, x=args.x, out=args.out, degrees=args.deg, start=args.start,
                    stop=args.stop, title=args.title)

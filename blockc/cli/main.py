@@ -111,10 +111,14 @@ def _parser() -> argparse.ArgumentParser:
                     help="where the file says the XCP server is (default 127.0.0.1:5555, the "
                          "address of `blockc run --xcp 5555`)")
     sp = sub.add_parser("plot", help="draw logged signals (a .csv, .npz or .mf4 from run --out) "
-                        "into a PNG")
-    sp.add_argument("log", help="a .csv, .npz or .mf4 log written by blockc run --out")
+                        "into a PNG, or a metric of a study's table (NAME_study.npz or .csv)")
+    sp.add_argument("log", help="a .csv, .npz or .mf4 log written by blockc run --out, or a "
+                    "study's table")
     sp.add_argument("--y", required=True, metavar="SIG,...", help="the signals to draw")
-    sp.add_argument("--x", default="t", metavar="SIG", help="the horizontal axis (default: t)")
+    sp.add_argument("--x", default="t", metavar="SIG", help="the horizontal axis (default: t; "
+                    "for a study's table, a parameter)")
+    sp.add_argument("--by", metavar="PARAM", help="a study's table: a line per value of this "
+                    "parameter")
     sp.add_argument("--deg", action="store_true", help="x is an angle in radians: show degrees")
     sp.add_argument("--from", dest="start", type=float, metavar="T",
                     help="draw from time T (s)")

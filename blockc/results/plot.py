@@ -19,7 +19,7 @@ from ..units import unit_factor
 from .mdf import SUFFIX, read_mdf
 from .writers import LOG_SUFFIXES, META, split_header
 
-__all__ = ["read_log", "read_units", "plot_log", "broken_at_wraps"]
+__all__ = ["broken_at_wraps", "plot_log", "read_log", "read_shown", "read_units"]
 
 TIME_COLUMNS = ("t", "time", "time_s", "_t")
 
@@ -75,7 +75,7 @@ def read_units(path: str | Path) -> dict[str, str]:
     return dict(split_header(h) for h in header)
 
 
-def _shown(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+def read_shown(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
     """The columns of a log in the units they are shown in, and those units."""
     columns, units = read_log(path), read_units(path)
     if path.suffix.lower() == ".npz":  # SI values: divided by their unit's factor
@@ -141,7 +141,7 @@ def plot_log(path: str | Path, ys: list[str], x: str = "t", out: str | Path | No
     p = Path(path)
     if not ys:
         raise BlockcError("plot: name at least one signal to draw (--y x,v)")
-    columns, units = _shown(p)
+    columns, units = read_shown(p)
     t = _column(columns, "t", p)
     keep = np.ones(len(t), dtype=bool)
     if start is not None:

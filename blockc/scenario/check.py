@@ -4,7 +4,8 @@ without compiling machine code or running anything.
 What a run would find only after its compile is found here in a second: the scenario's keys
 (scenario/load.py), each diagram with the scenario's parameters for its part, the merged system
 (its parameters, the log list, the disconnected inputs), the parameter of the seeds and of the
-summary's windows, and the signals the summary and the picture read (they must be logged).
+summary's windows, and the signals the summary and the picture read (they must be logged); a
+study's swept parameters and the signals of its metrics.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from ..errors import BlockcError, did_you_mean, unknown_parameter
 from ..ir.names import expand_star
 from ..units import quantity
 from .load import Scenario, blame_param, load, located_log_error
+from .metrics import check_metrics
 from .windows import bounds_of, check_bounds
 
 __all__ = ["check_scenario"]
@@ -58,7 +60,13 @@ def check_scenario(path: str | Path, params: Mapping[str, object] | None = None
             raise BlockcError(f"{what} reads '{name}', which the scenario does not log"
                               f"{did_you_mean(name, logged)}: add it to 'log'",
                               scn.key_spans.get(what))
-    runs = len(scn.seeds)
+    if scn.sweep is not None:  # (a study: its parameters are the system's, its metrics
+        for name in scn.sweep.names:  # read logged signals; its values are checked by a run)
+            if name not in values:
+                raise BlockcError(unknown_parameter(name, values), scn.key_spans.get(
+                    f"sweep.{name}"))
+    check_metrics(scn.metrics, list(front.log_labels), values)
+    runs = len(scn.seeds) * (len(scn.sweep.cases) if scn.sweep is not None else 1)
     line = (f"{scn.path}: ok: scenario '{scn.name}', {runs} run{'s' * (runs != 1)} of "
             f"{scn.duration:g} s on the {scn.backend} backend, {len(front.log_labels)} signals "
             f"logged, {len(front.ir.nodes)} blocks in the system\n")

@@ -56,6 +56,7 @@ OUTPUT_KEYS = {"dir": "a directory, relative to the scenario file",
                "plot": "the composite picture's file name (.png)",
                "plot_signal": "the signal drawn for every run",
                "plot_reference": "a signal drawn once, over them (the demand)",
+               "plot_metric": "a study: the metric its picture draws (default: the first)",
                "format": "each run's log file: npz (the default), mf4 or csv",
                "logs": "true (the default): a log file per run; false: the table only"}
 LOG_FORMATS = ("npz", "mf4", "csv")
@@ -96,6 +97,7 @@ class Scenario:
     sweep: Sweep | None = None  # a parameter study's cases (sweep.py), each run once per seed
     metrics: list[Metric] = field(default_factory=list)  # the study table's columns
     write_logs: bool = True  # a log file per run
+    plot_metric: str | None = None  # a study's picture: the metric drawn
 
     @property
     def study(self) -> bool:
@@ -315,4 +317,6 @@ def load(path: str | Path) -> Scenario:
         plot_reference=_text(doc, "plot_reference", outs["plot_reference"])
         if "plot_reference" in outs else None,
         summary=summary, link=link, log_spans=log_spans, key_spans=key_spans, sweep=sweep,
-        metrics=metrics, write_logs=write_logs)
+        metrics=metrics, write_logs=write_logs,
+        plot_metric=_text(doc, "plot_metric", outs["plot_metric"]) if "plot_metric" in outs
+        else None)

@@ -47,7 +47,7 @@ def remove_earlier(scn: Scenario) -> list[str]:
     except (OSError, ValueError, AttributeError):
         pass  # no manifest, or not one of ours: only our own names below
     ours = re.compile(rf"{re.escape(scn.name)}_((?:case\d+_)?seed\d+\.(?:npz|mf4|csv)|"
-                      r"seed\d+\.report\.json|summary\.md|summary\.csv|study\.csv|study\.npz)")
+                      r"seed\d+\.report\.json|summary\.md|summary\.csv|study\.csv|study\.npz|cases\.png)")
     with contextlib.suppress(OSError):  # (no directory yet: nothing of ours in it)
         earlier |= {p for p in scn.out_dir.iterdir() if ours.fullmatch(p.name)}
     if scn.plot:

@@ -94,6 +94,7 @@ def run_study(scn: Scenario, *, duration: float | None = None, runs: int | None 
     files = [scn.out_dir / row.pop("log") for row in table if row.get("log")]
     columns = _columns(table)
     files += write_table(scn, table, columns)
+    files += pictures(scn, table, files)
     files.append(write_manifest(scn, seeds=list(scn.seeds), results={}, files=files,
                                 content_hash=program.content_hash, stopped=stopped,
                                 duration=options.duration, method=program.method,
@@ -101,6 +102,43 @@ def run_study(scn: Scenario, *, duration: float | None = None, runs: int | None 
                                        "executor": executor,
                                        "failed": sum(r["status"] == "failed" for r in table)}))
     return Study(scn, table, files, wall, compile_time, stopped, columns)
+
+
+def pictures(scn: Scenario, table: list[dict[str, Any]], files: list[Path]) -> list[Path]:
+    """With `outputs: plot:`, the metric (`plot_metric`, else the first) against the first
+    swept parameter, a line per value of the second; with `plot_signal` and the logs, that
+    signal over the cases (each case's first seed), into `NAME_cases.png`."""
+    from ..results.plot import read_shown
+    from ..results.study_plot import composite_of_cases, metric_picture, read_table
+
+    made: list[Path] = []
+    swept = scn.sweep.names if scn.sweep is not None else []
+    if scn.plot and swept and (scn.metrics or scn.plot_metric) and table:
+        metric = scn.plot_metric or scn.metrics[0].name
+        made.append(metric_picture(read_table(scn.out_dir / f"{scn.name}_study.npz"), metric,
+                                   swept[0], swept[1] if len(swept) > 1 else None,
+                                   scn.out_dir / scn.plot, f"{scn.name}: {metric}"))
+    if scn.plot_signal and scn.write_logs:
+        first: dict[int, dict[str, Any]] = {}
+        for row in table:
+            if row["status"] == "ok" and row["case"] not in first:
+                first[row["case"]] = row
+        by_name = {p.name: p for p in files}
+        logs, unit = [], ""
+        for case, row in sorted(first.items()):
+            name = f"{scn.name}_case{case}_seed{row['seed']}.{scn.log_format}"
+            if name in by_name:
+                label = ", ".join(f"{k} = {row[k]:g}" for k in row
+                                  if any(k.split(" (")[0] == n for n in swept)
+                                  and isinstance(row[k], float) and math.isfinite(row[k]))
+                columns, units = read_shown(by_name[name])
+                unit = units.get(scn.plot_signal, "")
+                logs.append((label or f"case {case}", columns))
+        if logs:
+            made.append(composite_of_cases(logs, scn.plot_signal, unit,
+                                           scn.out_dir / f"{scn.name}_cases.png",
+                                           f"{scn.name}: {scn.plot_signal} over the cases"))
+    return made
 
 
 def _columns(rows: list[dict[str, Any]]) -> list[str]:

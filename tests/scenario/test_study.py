@@ -251,3 +251,53 @@ def test_an_executor_is_for_a_study(tmp_path) -> None:
                            "--executor", "processes"], cwd=ROOT, capture_output=True,
                           text=True, timeout=120)
     assert done.returncode == 1 and "--executor and --cluster are for a study" in done.stderr
+
+
+def test_a_studys_pictures_and_blockc_plot_of_its_table(tmp_path) -> None:
+    """`outputs: plot:` draws the metric against the first swept parameter, a line per value
+    of the second; `plot_signal` the signal over the cases from their logs; `blockc plot`
+    draws any metric of the table again, and a column it does not have is one message."""
+    text = STUDY.replace("  dir: out\n", "  dir: out\n  plot: st.png\n  plot_metric: e_mean\n"
+                                         "  plot_signal: plant.x\n")
+    study = run_study(scenario.load(_write(tmp_path, text)), progress=False)
+    out = tmp_path / "out"
+    names = {p.name for p in study.files}
+    assert {"st.png", "st_cases.png", "st_study.npz"} <= names
+    import matplotlib.image
+
+    for picture in ("st.png", "st_cases.png"):
+        assert matplotlib.image.imread(out / picture).shape[:2] in ((500, 800), (500, 900))
+    redrawn = tmp_path / "again.png"
+    done = subprocess.run([sys.executable, "-m", "blockc", "plot", str(out / "st_study.npz"),
+                           "--x", "ctl.tau", "--y", "x_end", "--by", "ctl.r", "--out",
+                           str(redrawn)], cwd=ROOT, capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0 and redrawn.stat().st_size > 10_000, done.stderr
+    bad = subprocess.run([sys.executable, "-m", "blockc", "plot", str(out / "st_study.csv"),
+                          "--x", "ctl.tau", "--y", "x_nope"], cwd=ROOT, capture_output=True,
+                         text=True, timeout=120)
+    assert bad.returncode == 1 and "no column 'x_nope'" in bad.stderr
+    assert "Traceback" not in bad.stderr
+
+
+def test_the_example_study_checks() -> None:
+    """scenarios/spark_study.yaml, the study in docs/studies.md, is a study that loads and
+    checks (its run is the picture in the docs: the engine's spark curve)."""
+    scn = scenario.load(ROOT / "scenarios" / "spark_study.yaml")
+    assert scn.study and len(runs_of(scn)) == 28
+    done = subprocess.run([sys.executable, "-m", "blockc", "check",
+                           str(ROOT / "scenarios" / "spark_study.yaml")], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0 and "28 runs of 8 s" in done.stdout, done.stderr
+
+
+@pytest.mark.parametrize(("change", "where", "message"), [
+    (("    ctl.r: [1, 2, 3]\n", "    ctl.rr: [1, 2, 3]\n"), "10:5", "unknown parameter 'ctl.rr'"),
+    (("  x_end: {final: plant.x}\n", "  x_end: {final: plant.y}\n"), "13:18",
+     "'plant.y' is not logged"),
+])
+def test_blockc_check_finds_a_studys_mistakes(tmp_path, change, where, message) -> None:
+    from blockc.scenario.check import check_scenario
+
+    path = _write(tmp_path, STUDY.replace(*change))
+    assert_error_at(check_scenario, path, where, message)
