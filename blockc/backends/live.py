@@ -88,6 +88,7 @@ class Live:
         self._slow: set[str] = set()  # clients a sim run waited for in vain (until they take)
         self._started = 0.0
         self._link_view: Callable[[int], dict] | None = None
+        self._stopped = False  # (the run was ended by a client's stop)
         self.series: RunSeries | None = None  # set by whoever runs a series through this
 
     # ---- what a master (the XCP server, the console) calls, from its own threads
@@ -181,12 +182,15 @@ class Live:
 
     @property
     def state(self) -> str:
-        """"waiting" (not begun), "running", "paused", "ended" or "faulted" (`fault` says
+        """"waiting" (not begun), "running", "paused", "stopped" (a client's stop ended it),
+        "ended" (it ran its duration, or its peer ended it) or "faulted" (`fault` says
         how)."""
         if self.running:
             return "paused" if self.paused else "running"
         if self.fault:
             return "faulted"
+        if self._stopped:
+            return "stopped"
         return "ended" if self._begun else "waiting"
 
     @property
@@ -236,6 +240,7 @@ class Live:
             ring.bind([*(s for mine in self._lists.values() for s in mine), self._poll_list()])
             self.running, self._started, self._begun, self.fault = (
                 True, time.perf_counter(), True, "")
+            self._stopped = False
 
     def pause(self, paused: bool = True) -> None:
         """Hold a sim run at its next boundary (False: let it go on); a BlockcError for a run
@@ -253,6 +258,7 @@ class Live:
             if not self.running or self._stop is None:
                 raise BlockcError("the run has not started, or has ended")
             self.paused = False
+            self._stopped = True
             self._stop()
 
     def boundary(self, k: int, h: float) -> None:

@@ -2,8 +2,9 @@
 
 The server, on connect: `hello` (the diagram, its frame, its signals and parameters with their
 display units, its events). Then, every `PERIOD` s: `status` (frame, time, running, the
-run's state: waiting, running, ended or faulted, with the fault's located message), and
-`samples` for the page's scope (frames, and the values in display units, a row per sample).
+run's state: waiting, running, paused, stopped, ended or faulted, with the fault's located
+message), and `samples` for the page's scope (frames, and the values in display units, a
+row per sample).
 
 The page: `scope` (signals by name, a rate in Hz: a sample list of the live run, on the frame
 event, every n-th frame), `set` (a parameter by name, a value in its display unit: staged, and

@@ -204,7 +204,7 @@ def test_a_page_pauses_resumes_and_stops_a_sim_run(program) -> None:
             page.send(json.dumps({"type": "control", "action": "stop"}))
             assert _until(page, "control")["ok"] is True
             runner.join(timeout=30)
-            assert _until(page, "status")["state"] == "ended"
+            assert _until(page, "status")["state"] == "stopped"  # (by a client, not its end)
             page.send(json.dumps({"type": "control", "action": "pause"}))
             assert "has ended" in _until(page, "control")["error"]
             page.send(json.dumps({"type": "control", "action": "jump"}))
@@ -354,7 +354,7 @@ def test_a_hardware_run_shows_its_link_live_and_can_only_stop(parts, tmp_path) -
             for action in ("pause", "stop"):
                 page.send(json.dumps({"type": "control", "action": action}))
                 answers.append(_until(page, "control"))
-        return status["state"] == "ended"
+        return status["state"] == "stopped"
 
     try:
         link = udp.connect(("127.0.0.1", port), Behaviour(realtime=True), hello_wait=120.0)
