@@ -36,6 +36,8 @@ from .build.front import Compiled, Options, compile_front
 from .build.kernel import KernelRun
 from .build.parts import SystemKernel, SystemRun
 from .build.sources import Source, SystemSource
+from .build.state import State, load_state, restore
+from .build.state import save_state as save_state_file
 from .codegen.hooks import COMPLETED, SIM_HOOKS, KernelHooks
 from .codegen.image import log_addresses
 from .codegen.module import GeneratedModule, fixed_while_running
@@ -385,7 +387,8 @@ class Program:
             inputs: Mapping[str, float | bool] | None = None,
             link: Backend | None = None, backend: Backend | None = None,
             out: str | Path | None = None, chunk_rows: int | None = None,
-            live: Live | None = None) -> Result:
+            live: Live | None = None, save_state: str | Path | None = None,
+            initial_state: str | Path | None = None) -> Result:
         """Run from t = 0 to t = duration (inclusive) at the fixed frame; log every `decimate`
         frames. `inputs` holds the input image for the run (`{"AI3": 2.5}`). `link` (an open
         I/O link of the hardware backend, for a program compiled with `hardware=True`)
@@ -397,7 +400,9 @@ class Program:
         stretches, `result.rows` says how many the file has. Raises SimulationError (with
         `.result` holding the log so far, and the file written up to there) on a fault.
         `live` makes the run watchable and tunable while it goes (backends/live.py: the XCP
-        server's interface to it)."""
+        server's interface to it). `save_state` writes the state the run ends in (an .npz);
+        `initial_state` starts the run from one, at the frame after the saved run's last, for
+        `duration` more (build/state.py: a run split so is the run in one piece)."""
         if link is not None and backend is not None:
             raise BlockcError("give run() a link= or a backend=, not both")
         # (a live run's own sim backend: a client's stop must not stop the default's runs)
@@ -418,7 +423,7 @@ class Program:
                                        h if h != self.ir.frame else self.options.frame)
             return program.run(duration, frame=frame, params=params, decimate=decimate,
                                inputs=inputs, backend=backend, out=out, chunk_rows=chunk_rows,
-                               live=live)
+                               live=live, save_state=save_state, initial_state=initial_state)
         if live is not None and self.system is not None:
             raise BlockcError("a live run (XCP) is, for now, of one diagram, not of a system's "
                               "parts")
@@ -431,6 +436,11 @@ class Program:
             raise BlockcError(f"a run of {T:g} s in frames of {h:g} s is {T / h:.3g} frames; a "
                               f"run has at most {MAX_FRAMES} (2^53)")
         n_frames = int(round(T / h)) + 1
+        start = None
+        if initial_state is not None or save_state is not None:
+            start = self._state_start(initial_state, h, live, backend)
+            if start is not None:  # (frames after the saved ones: the saved run's last is not
+                n_frames -= 1      # run again)
         P = self._bind(params) if params else self._P
         rows = (n_frames + decimate - 1) // decimate
         columns = len(self.log_names) + 1
@@ -459,8 +469,15 @@ class Program:
             counters = self._profile_arrays()
             run = self.start_run(P, h, IN, OUT, extra, counters, self._fmu_values(params),
                                  None, ring)
-            call = _run_in_stretches(run, n_frames, decimate, LOG, stretch, log, between)
+            first = 0
+            if start is not None:
+                restore(run, start, initial_state)
+                first = start.frames
+            call = _run_in_stretches(run, first + n_frames, decimate, LOG, stretch, log,
+                                     between, first)
             fmu_messages = _fmu_messages(run)
+            if save_state is not None:
+                save_state_file(save_state, self, run, call.done, h)
         except BaseException:
             if log is not None:  # the rows so far are kept, if the file can still be written
                 try:
@@ -494,6 +511,21 @@ class Program:
                 live.failed(str(error))
             raise error
         return result
+
+    def _state_start(self, initial_state: str | Path | None, h: float, live: Live | None,
+                     backend: Backend) -> State | None:
+        """The state a run starts from (None: from t = 0), once the run may have one."""
+        if live is not None or self.hooks is not SIM_HOOKS:
+            raise BlockcError("a state is saved and loaded by a sim run not served live (a "
+                              "hardware run's state is its plant's)")
+        if any(slot for _, g in self._modules() for slot in g.fmus):
+            raise BlockcError("a program with FMUs keeps state inside them that a state file "
+                              "cannot hold: its state is not saved or loaded")
+        return load_state(initial_state, self, h) if initial_state is not None else None
+
+    def _modules(self) -> list:
+        g = self.generated
+        return list(g.parts) if isinstance(g, SystemModule) else [("", g)]
 
     def _fault(self, status: int, CHK: np.ndarray, done: int, h: float,
                fmu_messages: dict, result: Result) -> SimulationError | None:
@@ -643,16 +675,16 @@ class _Ran:
 
 def _run_in_stretches(run: KernelRun | SystemRun, n_frames: int, decimate: int,
                       LOG: np.ndarray, stretch: int, log: LogWriter | None,
-                      between: Callable[[int], None] | None = None) -> _Ran:
-    """Run every frame in calls of `stretch` logged rows each (one call if that is the whole
-    log): with `log`, each call's rows handed to it before the next overwrites them; without
-    it, LOG holds every row (each call writes after the last). `between(k)` is called at each
-    boundary between two calls (before frame k)."""
-    k = total = 0
+                      between: Callable[[int], None] | None = None, first: int = 0) -> _Ran:
+    """Run frames `first` to n_frames - 1 in calls of `stretch` logged rows each (one call
+    if that is the whole log): with `log`, each call's rows handed to it before the next
+    overwrites them; without it, LOG holds every row (each call writes after the last).
+    `between(k)` is called at each boundary between two calls (before frame k)."""
+    k, total = first, 0
     wall = 0.0
     keep = log is None
     if between is not None:  # (a live run may wait before its first frame: paused to start)
-        between(0)
+        between(first)
     while True:
         # a whole number of decimation periods a call: each starts on a logged frame
         end = min(n_frames, k + stretch * decimate)

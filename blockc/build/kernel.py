@@ -66,6 +66,12 @@ class KernelRun:
         self.DQ, self.DR = samples or (np.zeros(HEAD, dtype=np.int64), np.zeros((1, ROW_HEAD + 1)))
         self.tail = (LI, SIG, IN, OUT, self.CHK, *X, FMA, FMV, g.fmu_refs, self.DQ, self.DR,
                      *extra, *counters)
+        self._carried = (SIG, OUT, *X)
+
+    def state_arrays(self) -> list[np.ndarray]:
+        """What the next call reads of this one's (build/state.py): the signal image, the
+        output image and the carried values (the input image is the run's own)."""
+        return list(self._carried)
 
     def close(self) -> None:
         """Free the run's FMU instances (their addresses are not called again)."""

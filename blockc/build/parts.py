@@ -113,6 +113,7 @@ class SystemRun:
         self.IN, self.OUT = IN, OUT
         self.countdown = np.zeros(1, dtype=np.int64)
         self.keep: list[np.ndarray] = []  # every array a context points into, alive for the run
+        self._carried: list[np.ndarray] = []  # what the next call reads of this one's
 
         def address(a: np.ndarray) -> int:
             self.keep.append(a)
@@ -124,18 +125,19 @@ class SystemRun:
             row[CTX["P"]] = self.P.ctypes.data + 8 * system.slot_offsets[p]
             row[CTX["TD"]] = address(module.table_data)
             row[CTX["TI"]] = address(module.int_data)
-            row[CTX["SIG"]] = address(np.zeros(max(1, module.image.size)))
+            row[CTX["SIG"]] = address(self._carry(np.zeros(max(1, module.image.size))))
             row[CTX["IN"]], row[CTX["OUT"]] = IN.ctypes.data, OUT.ctypes.data
             row[CTX["LI"]] = address(LI[p])
             row[CTX["CHK"]] = self.CHK.ctypes.data + 8 * system.check_offsets[p]
             row[CTX["H"]] = self.H.ctypes.data
             for dtype in CARRIED_DTYPES:
-                row[CTX["X" + dtype]] = address(np.zeros(max(1, module.carried[dtype]),
-                                                         dtype=NUMPY_DTYPES[dtype]))
+                row[CTX["X" + dtype]] = address(self._carry(np.zeros(
+                    max(1, module.carried[dtype]), dtype=NUMPY_DTYPES[dtype])))
             row[CTX["image_size"]] = kernel.image_size
             row[CTX["log_signals"]] = LI[p].shape[0]
             for j, sym in enumerate(module.arrays):
-                row[ARRAYS + j] = address(np.zeros(sym.shape, dtype=NUMPY_DTYPES[sym.dtype]))
+                row[ARRAYS + j] = address(self._carry(np.zeros(sym.shape,
+                                                               dtype=NUMPY_DTYPES[sym.dtype])))
             FMA = np.zeros((max(1, len(module.fmus)), len(ADDRESSES)), dtype=np.int64)
             FMV = np.zeros(len(module.fmu_refs))
             row[CTX["FMA"]], row[CTX["FMV"]] = address(FMA), address(FMV)
@@ -149,6 +151,15 @@ class SystemRun:
                 except BaseException:
                     self.close()
                     raise
+
+    def _carry(self, a: np.ndarray) -> np.ndarray:
+        self._carried.append(a)
+        return a
+
+    def state_arrays(self) -> list[np.ndarray]:
+        """What the next call reads of this one's (build/state.py): each part's signal image,
+        carried values and arrays, the images between the parts, the stop's countdown."""
+        return [*self._carried, self.IN, self.OUT, self.countdown]
 
     def call(self, k0: int, n_frames: int, decimate: int, LOG: np.ndarray) -> Call:
         """Frames k0 to n_frames - 1, logged from row 0 of LOG, as a merged kernel's call."""

@@ -65,6 +65,9 @@ def run(args: argparse.Namespace) -> int:
         return run_scenario(args)
     _check_out(args)
     if args.backend not in (None, "sim"):
+        if args.save_state or args.initial_state:
+            raise BlockcError("--save-state and --initial-state are for a sim run: a hardware "
+                              "run's state is its plant's")
         return _run_on_link(args)
     from ..backends.sim import SimBackend
     from ..backends.stopping import run_stoppable
@@ -80,7 +83,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         outcome = run_stoppable(  # (the log file written as the run goes)
             lambda: program.run(duration, frame=args.frame, decimate=args.decimate,
-                                inputs=inputs, backend=sim, out=args.out, live=live),
+                                inputs=inputs, backend=sim, out=args.out, live=live,
+                                save_state=args.save_state, initial_state=args.initial_state),
             sim.stop, shown)
     finally:
         if shown is not None:

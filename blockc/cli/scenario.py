@@ -29,6 +29,8 @@ _NOT_FOR_A_SCENARIO = {
     "decimate": ("--decimate", 1, "its 'decimate:'"),
     "out": ("--out", None, "its 'outputs:' (a file per run)"),
     "connect": ("--connect", None, "its 'link:' settings"),
+    "save_state": ("--save-state", None, None),
+    "initial_state": ("--initial-state", None, None),
 }
 
 

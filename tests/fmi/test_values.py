@@ -162,3 +162,12 @@ def test_plain_python_runs_an_fmu_as_the_kernel_does(gear, interface, tmp_path) 
     assert out.returncode == 0, out.stderr
     np.testing.assert_array_equal(np.load(tmp_path / "py.npy"), compiled)
     assert np.ptp(compiled[:, 1]) > 0.5  # (the ball bounced and was kicked)
+
+
+def test_a_program_with_an_fmu_saves_no_state(gear, tmp_path) -> None:
+    """An FMU keeps state of its own that a state file cannot hold (build/state.py): saving
+    or loading one is refused with a message, before the run."""
+    program = blockc.compile_string(_diagram(gear, "co-simulation"), "g.blk")
+    with pytest.raises(blockc.BlockcError, match="a program with FMUs keeps state inside"):
+        program.run(0.01, save_state=tmp_path / "s.npz")
+    assert not (tmp_path / "s.npz").exists()

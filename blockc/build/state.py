@@ -1,0 +1,93 @@
+"""Operating points: a run's whole state, saved at its end and loaded to start another run
+from it (`Program.run(..., save_state=, initial_state=)`, `blockc run --save-state`,
+`--initial-state`; docs/semantics.md, "Operating points").
+
+A kernel carries from one frame to the next exactly what a call of it leaves for the next
+(build/kernel.py: the X arrays, the signal image, the output image; a system's parts the
+same, and the images between them), so a run that starts from a state file goes on as the
+run that saved it would have gone on, bit for bit: a run split in two at a saved state is the
+run in one piece. The file is an .npz: those arrays in order, the frame the state is before
+(the saved run's frames), the frame time, and the content hash of the program and blockc's
+version, so a state of another program (another diagram, other code, another blockc) is
+refused with a message instead of being read into the wrong places. A program with FMUs has
+state inside them that no array holds: its state is not saved.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import BlockcError
+from ..version import __version__
+
+__all__ = ["State", "load_state", "save_state"]
+
+_KIND = "blockc operating point"
+
+
+@dataclass(frozen=True)
+class State:
+    frames: int  # the run that saved it ran frames 0 .. frames - 1: this starts at `frames`
+    frame: float  # s
+    arrays: list[np.ndarray]
+
+
+def _meta(program, frames: int, frame: float) -> dict:
+    return {"kind": _KIND, "blockc": __version__, "program": program.content_hash,
+            "diagram": program.ir.name, "frames": frames, "frame_s": frame}
+
+
+def save_state(path: str | Path, program, run, frames: int, frame: float) -> Path:
+    """Write the state `run` (a KernelRun or SystemRun) ended in, after `frames` frames."""
+    p = Path(path)
+    if p.suffix.lower() != ".npz":
+        raise BlockcError(f"a state file is an .npz, got '{p.name}'")
+    arrays = {f"a{i}": np.array(a) for i, a in enumerate(run.state_arrays())}
+    try:
+        with p.open("wb") as f:
+            np.savez(f, meta=np.array(json.dumps(_meta(program, frames, frame))), **arrays)
+    except OSError as exc:
+        raise BlockcError(f"cannot write the state file {p}: {exc.strerror}") from None
+    return p
+
+
+def load_state(path: str | Path, program, frame: float) -> State:
+    """The state in `path`, if it is one of this program's at this frame time; a BlockcError
+    saying why not otherwise."""
+    p = Path(path)
+    try:
+        with np.load(p, allow_pickle=False) as data:
+            meta = json.loads(str(data["meta"]))
+            arrays = [data[f"a{i}"] for i in range(len(data.files) - 1)]
+    except FileNotFoundError:
+        raise BlockcError(f"no state file {p}") from None
+    except (OSError, ValueError, KeyError, json.JSONDecodeError) as exc:
+        raise BlockcError(f"{p} is not a blockc state file ({exc})") from None
+    if not isinstance(meta, dict) or meta.get("kind") != _KIND:
+        raise BlockcError(f"{p} is not a blockc state file")
+    if meta.get("program") != program.content_hash or meta.get("blockc") != __version__:
+        raise BlockcError(
+            f"{p} is the state of another program: diagram '{meta.get('diagram')}', compiled "
+            f"by blockc {meta.get('blockc')} (content hash {str(meta.get('program'))[:12]}), "
+            f"not of '{program.ir.name}' as blockc {__version__} compiled it "
+            f"({program.content_hash[:12]}): save the state again with this program")
+    if meta.get("frame_s") != frame:
+        raise BlockcError(f"{p} was saved at frames of {meta.get('frame_s')} s; this run's "
+                          f"frame is {frame} s")
+    return State(int(meta["frames"]), frame, arrays)
+
+
+def restore(run, state: State, path: str | Path) -> None:
+    """Put `state` into a new run's arrays (the same program's: the same arrays, in order)."""
+    into = run.state_arrays()
+    if len(into) != len(state.arrays) or any(
+            a.shape != b.shape or a.dtype != b.dtype for a, b in zip(into, state.arrays,
+                                                                     strict=False)):
+        raise BlockcError(f"{path} does not fit this run's state (another build of the "
+                          "program?)")
+    for a, b in zip(into, state.arrays, strict=True):
+        np.copyto(a, b)

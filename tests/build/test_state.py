@@ -1,0 +1,81 @@
+"""Operating points (build/state.py): a run split in two at a saved state is the run in one
+piece, bit for bit, for a diagram alone (events on the crank angle, a for loop) and for a
+system of separately compiled parts (the bus between them, a noise source); a state of
+another program, of another frame time, or a file that is no state, is refused with a
+message; the command line's --save-state and --initial-state."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import blockc
+from tests.conftest import EXAMPLES, ROOT
+
+
+def _split_is_whole(program, tmp_path, total: float, first: float) -> None:
+    whole = program.run(total)
+    a = program.run(first, save_state=tmp_path / "s.npz")
+    b = program.run(total - first, initial_state=tmp_path / "s.npz")
+    assert len(a) + len(b) == len(whole) and b.frames == whole.frames
+    for name in whole.names:
+        np.testing.assert_array_equal(np.concatenate([a[name], b[name]]), whole[name],
+                                      err_msg=name)
+    np.testing.assert_array_equal(np.concatenate([a.t, b.t]), whole.t)
+
+
+def test_a_diagram_split_at_a_saved_state_is_the_run_in_one_piece(tmp_path) -> None:
+    _split_is_whole(blockc.compile_file(EXAMPLES / "four_cylinders.blk"), tmp_path, 0.2, 0.073)
+
+
+def test_a_system_split_at_a_saved_state_is_the_run_in_one_piece(parts, tmp_path) -> None:
+    plant, ctl = parts
+    _split_is_whole(blockc.compile_system(plant, ctl), tmp_path, 1.0, 0.4)
+
+
+def test_a_state_of_another_program_or_frame_or_no_state_is_refused(parts, tmp_path) -> None:
+    plant, ctl = parts
+    system = blockc.compile_system(plant, ctl)
+    system.run(0.1, save_state=tmp_path / "s.npz")
+    other = blockc.compile_file(EXAMPLES / "spring_pi.blk")
+    with pytest.raises(blockc.BlockcError, match="is the state of another program: diagram "
+                                                 "'plant\\+ctl'"):
+        other.run(0.1, initial_state=tmp_path / "s.npz")
+    changed = tmp_path / "ctl2.blk"
+    changed.write_text(ctl.read_text().replace("    k = FRAME()\n", "    k = FRAME()\n"
+                                                                 "    z = DINT(e)\n"))
+    with pytest.raises(blockc.BlockcError, match="save the state again with this program"):
+        blockc.compile_system(plant, changed).run(0.1, initial_state=tmp_path / "s.npz")
+    with pytest.raises(blockc.BlockcError, match="saved at frames of 0.001 s"):
+        system.run(0.1, frame="0.5 ms", initial_state=tmp_path / "s.npz")
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    with pytest.raises(blockc.BlockcError, match="is not a blockc state file"):
+        system.run(0.1, initial_state=tmp_path / "junk.npz")
+    with pytest.raises(blockc.BlockcError, match="no state file"):
+        system.run(0.1, initial_state=tmp_path / "none.npz")
+    with pytest.raises(blockc.BlockcError, match="a state file is an .npz"):
+        system.run(0.1, save_state=tmp_path / "s.csv")
+
+
+def test_the_command_line_saves_and_starts_from_a_state(tmp_path) -> None:
+    def run(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-m", "blockc", "run",
+                               str(EXAMPLES / "spring_pi.blk"), "--quiet", *args], cwd=ROOT,
+                              capture_output=True, text=True, timeout=300)
+
+    assert run("--duration", "1s", "--out", str(tmp_path / "whole.npz")).returncode == 0
+    first = run("--duration", "0.4s", "--save-state", str(tmp_path / "op.npz"), "--out",
+                str(tmp_path / "a.npz"))
+    second = run("--duration", "0.6s", "--initial-state", str(tmp_path / "op.npz"), "--out",
+                 str(tmp_path / "b.npz"))
+    assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
+    with np.load(tmp_path / "whole.npz") as w, np.load(tmp_path / "a.npz") as a, \
+            np.load(tmp_path / "b.npz") as b:
+        for name in ("x", "v"):
+            np.testing.assert_array_equal(np.concatenate([a[name], b[name]]), w[name])
+    bad = run("--duration", "0.1s", "--initial-state", str(tmp_path / "a.npz"))
+    assert bad.returncode == 1 and "is not a blockc state file" in bad.stderr
+    assert "Traceback" not in bad.stderr
