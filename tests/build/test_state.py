@@ -79,3 +79,6 @@ def test_the_command_line_saves_and_starts_from_a_state(tmp_path) -> None:
     bad = run("--duration", "0.1s", "--initial-state", str(tmp_path / "a.npz"))
     assert bad.returncode == 1 and "is not a blockc state file" in bad.stderr
     assert "Traceback" not in bad.stderr
+    hardware = run("--backend", "udp", "--connect", "127.0.0.1:9", "--save-state",
+                   str(tmp_path / "hw.npz"))
+    assert hardware.returncode == 1 and "are for a sim run" in hardware.stderr

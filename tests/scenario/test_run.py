@@ -236,7 +236,8 @@ def test_the_progress_of_runs_in_a_log_is_a_line_per_run() -> None:
 
 @pytest.mark.parametrize("option", [["--log", "ctl.u"], ["--unroll"], ["--frame", "1ms"],
                                     ["--input", "AI0=1"], ["--decimate", "5"],
-                                    ["--out", "x.npz"], ["--connect", "127.0.0.1:9"]])
+                                    ["--out", "x.npz"], ["--connect", "127.0.0.1:9"],
+                                    ["--save-state", "s.npz"], ["--initial-state", "s.npz"]])
 def test_an_option_of_a_diagram_run_is_refused_for_a_scenario(parts, tmp_path, option) -> None:
     """Never ignored: each says where a scenario says it, before anything compiles."""
     from tests.cli.test_cli import blockc_cli
