@@ -48,6 +48,8 @@ KEYS: dict[str, tuple[str, bool]] = {
     "decimate": ("log every n-th frame (default 1)", False),
     "outputs": ("where the logs, the picture and the summary go", True),
     "summary": ("what the summary measures (the demand and response signals)", False),
+    "initial_state": ("a state file (.npz, blockc run --save-state) each run starts from",
+                      False),
     "sweep": ("the cases of a parameter study: grid, cases or random (docs/studies.md)", False),
     "metrics": ("what a study's table measures of each run: mean, rms, min, max, final, at",
                 False),
@@ -98,6 +100,7 @@ class Scenario:
     metrics: list[Metric] = field(default_factory=list)  # the study table's columns
     write_logs: bool = True  # a log file per run
     plot_metric: str | None = None  # a study's picture: the metric drawn
+    initial_state: Path | None = None  # an operating point each run starts from
 
     @property
     def study(self) -> bool:
@@ -302,6 +305,13 @@ def load(path: str | Path) -> Scenario:
             raise doc.fail(get["sweep"], f"a sweep runs on the sim backend; on the {backend} "
                                          "backend, run each case as a scenario of its own")
     metrics = load_metrics(doc, get["metrics"]) if "metrics" in get else []
+    initial_state = _file(doc, "initial_state", get["initial_state"]) \
+        if "initial_state" in get else None
+    if initial_state is not None:
+        key_spans["initial_state"] = node_span(str(doc.path), get["initial_state"])
+    if initial_state is not None and backend != "sim":
+        raise doc.fail(get["initial_state"], f"'initial_state' is for the sim backend; on the "
+                                             f"{backend} backend the plant's state is the rig's")
     return Scenario(
         path=doc.path, name=_text(doc, "name", get["name"]),
         plant=_file(doc, "plant", get["plant"]),
@@ -319,4 +329,4 @@ def load(path: str | Path) -> Scenario:
         summary=summary, link=link, log_spans=log_spans, key_spans=key_spans, sweep=sweep,
         metrics=metrics, write_logs=write_logs,
         plot_metric=_text(doc, "plot_metric", outs["plot_metric"]) if "plot_metric" in outs
-        else None)
+        else None, initial_state=initial_state)

@@ -93,6 +93,13 @@ class SimRuns:
                                           method=method, parts=not merged)
         except UnknownLogSignal as exc:  # placed where the scenario names it
             raise located_log_error(scn, exc) from None
+        if scn.initial_state is not None:  # (one of this system's, before any run)
+            from ..build.state import load_state
+
+            try:
+                load_state(scn.initial_state, self.program, scn.frame or self.program.frame)
+            except BlockcError as exc:
+                raise BlockcError(exc.message, scn.key_spans.get("initial_state")) from None
         try:  # a wrong name or value fails once, before any run, at the scenario's key
             self.program.check_params(scn.params)
         except BlockcError as exc:
@@ -104,7 +111,7 @@ class SimRuns:
             return None  # not started: the scenario is stopping
         return self.program.run(duration, frame=self.scn.frame, params=params,
                                 decimate=self.scn.decimate, backend=self.backend,
-                                live=self.live)
+                                live=self.live, initial_state=self.scn.initial_state)
 
     def stopped(self, result: Result) -> str | None:
         return None  # the signal is taken for all the runs at once (run_stoppable)

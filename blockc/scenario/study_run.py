@@ -98,7 +98,8 @@ class StudyRunner:
         started = time.perf_counter()
         try:
             r = self.variant(spec).run(self.options.duration, frame=scn.frame, params=given,
-                                       decimate=scn.decimate, backend=self.sim.backend)
+                                       decimate=scn.decimate, backend=self.sim.backend,
+                                       initial_state=scn.initial_state)
         except BlockcError as exc:  # (a SimulationError: a non-finite state, an FMU's error)
             row.update(status="failed", message=str(exc).splitlines()[0])
         else:

@@ -82,3 +82,39 @@ def test_the_command_line_saves_and_starts_from_a_state(tmp_path) -> None:
     hardware = run("--backend", "udp", "--connect", "127.0.0.1:9", "--save-state",
                    str(tmp_path / "hw.npz"))
     assert hardware.returncode == 1 and "are for a sim run" in hardware.stderr
+
+
+def test_a_scenarios_runs_start_from_its_initial_state(parts, tmp_path) -> None:
+    """`initial_state:` in a scenario: each run (here two seeds, and a study's cases) starts
+    from the operating point, as the saved run would have gone on; a state of another
+    program is one message at the key."""
+    from blockc.scenario import load as scenario
+    from blockc.scenario import run as experiment
+    from blockc.scenario.run import SimRuns
+    from blockc.scenario.study import run_study
+
+    text = ("name: op\nplant: plant.blk\ncontroller: ctl.blk\nduration: 0.6 s\n"
+            "log: [ctl.e, ctl.u, plant.x, plant.n]\ninitial_state: op.npz\n"
+            "outputs:\n  dir: out\n")
+    (tmp_path / "op.npz").write_bytes(b"")  # (the key needs a file to load the scenario)
+    (tmp_path / "s.yaml").write_text(text)
+    scn = scenario.load(tmp_path / "s.yaml")
+    scn.initial_state = None
+    program = SimRuns(scn).program  # (the scenario's own system: its log, its options)
+    whole = program.run(1.0)
+    program.run(0.4, save_state=tmp_path / "op.npz")
+    exp = experiment.run(scenario.load(tmp_path / "s.yaml"), progress=False)
+    r = next(iter(exp.results.values()))
+    for name in whole.names:
+        np.testing.assert_array_equal(r[name], whole[name][401:], err_msg=name)
+    (tmp_path / "st.yaml").write_text(text.replace("name: op", "name: st") +
+                                      "sweep:\n  cases:\n    - {ctl.r: 1}\nmetrics:\n"
+                                      "  x_end: {final: plant.x}\n")
+    study = run_study(scenario.load(tmp_path / "st.yaml"), progress=False)
+    assert study.rows[0]["x_end"] == whole["plant.x"][-1]
+    other = blockc.compile_file(EXAMPLES / "spring_pi.blk")
+    other.run(0.1, save_state=tmp_path / "op.npz")
+    with pytest.raises(blockc.BlockcError) as info:
+        experiment.run(scenario.load(tmp_path / "s.yaml"), progress=False)
+    assert str(info.value).startswith(f"{tmp_path / 's.yaml'}:6:16: ")
+    assert "is the state of another program" in str(info.value)
