@@ -43,6 +43,40 @@ def parts(tmp_path) -> tuple[Path, Path]:
     return tmp_path / "plant.blk", tmp_path / "ctl.blk"
 
 
+def seed_the_controller(tmp_path: Path) -> None:
+    """The `parts` fixture's controller given a parameter a scenario's seeds go to:
+    ctl.seed."""
+    ctl = tmp_path / "ctl.blk"
+    ctl.write_text(ctl.read_text().replace("diagram ctl\n", "diagram ctl\n    param seed = 0\n"))
+
+
+def served_scenario(scn, serve_program) -> tuple:
+    """A scenario's runs served, in a thread (`experiment.run(scn, serve=...)`): each of its
+    programs served by `serve_program(program, live)` (a live run paced to real time), which
+    returns the server. Returned once the first server is up (or the scenario ended): the
+    thread, a dict that gets the experiment as "exp", and the servers."""
+    import threading
+    import time
+
+    from blockc.backends.live import Live
+    from blockc.scenario import run as experiment
+
+    servers: list = []
+
+    def served(program) -> Live:
+        live = Live(pace=1.0)
+        servers.append(serve_program(program, live))
+        return live
+
+    done: dict = {}
+    runner = threading.Thread(target=lambda: done.update(
+        exp=experiment.run(scn, progress=False, serve=served)))
+    runner.start()
+    while not servers and runner.is_alive():  # (the system compiles first)
+        time.sleep(0.05)
+    return runner, done, servers
+
+
 def compiled(tmp_path_factory, name: str, text: str):
     """The program of a diagram `text`, written to a file `name` of its own directory (a
     located file, as a user's is): what a module's `program` fixture compiles."""

@@ -96,15 +96,6 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", metavar="FILE",
                     help="write the plant's log as .csv, .npz or .mf4 (MDF4)")
     sp.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    sp.add_argument("--save-state", metavar="FILE.npz", help="write the state the run ends "
-                    "in: an operating point another run can start from")
-    sp.add_argument("--initial-state", metavar="FILE.npz", help="start from a saved state, "
-                    "at the frame after its run's last, for --duration more")
-    sp.add_argument("--executor", metavar="WHERE", help="a study: where its runs go: threads "
-                    "(the default, one per core), processes, dask:local:N or "
-                    "dask:tcp://HOST:PORT (docs/studies.md)")
-    sp.add_argument("--cluster", metavar="local:N|tcp://HOST:PORT",
-                    help="a study's runs on a Dask cluster: the same as --executor dask:...")
     add_xcp_options(sp)
     add_link_options(sp, "rig")
     sp = sub.add_parser("codegen", help="print the generated Python module")

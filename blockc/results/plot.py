@@ -19,7 +19,8 @@ from ..units import unit_factor
 from .mdf import SUFFIX, read_mdf
 from .writers import LOG_SUFFIXES, META, split_header
 
-__all__ = ["broken_at_wraps", "plot_log", "read_log", "read_shown", "read_units"]
+__all__ = ["broken_at_wraps", "plot_log", "pyplot", "read_log", "read_shown", "read_units",
+           "save_figure"]
 
 TIME_COLUMNS = ("t", "time", "time_s", "_t")
 
@@ -164,11 +165,7 @@ def plot_log(path: str | Path, ys: list[str], x: str = "t", out: str | Path | No
                           f"'{target.name}'")
     series = [(name, _column(columns, name, p)[keep]) for name in ys]
 
-    import matplotlib
-
-    matplotlib.use("Agg")  # files only: no display needed
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
     # each cycle of a wrapped angle is drawn over the previous one
     drawn = broken_at_wraps(xs, *(s for _, s in series))
@@ -202,11 +199,26 @@ def plot_log(path: str | Path, ys: list[str], x: str = "t", out: str | Path | No
     if not all(math.isfinite(float(v)) for _, s in series for v in (np.nanmin(s), np.nanmax(s))):
         ax.text(0.01, 0.01, "non-finite values not drawn", transform=ax.transAxes,
                 fontsize="small")
+    return save_figure(fig, target)
+
+
+def pyplot():
+    """matplotlib's pyplot, drawing into files only (no display needed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig, out: Path) -> Path:
+    """`fig`, laid out, into `out` (a BlockcError if it cannot be written), then closed."""
     fig.tight_layout()
     try:
-        fig.savefig(target)
+        fig.savefig(out)
     except OSError as exc:
-        raise BlockcError(f"cannot write {target}: {exc.strerror}") from None
+        raise BlockcError(f"cannot write {out}: {exc.strerror}") from None
     finally:
-        plt.close(fig)
-    return target
+        pyplot().close(fig)
+    return out

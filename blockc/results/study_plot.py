@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import BlockcError, did_you_mean
+from .plot import pyplot, save_figure
 
 __all__ = ["composite_of_cases", "is_table", "metric_picture", "read_table"]
 
@@ -71,11 +72,7 @@ def column(columns: Mapping[str, np.ndarray], name: str) -> str:
 def metric_picture(columns: Mapping[str, np.ndarray], y: str, x: str, by: str | None,
                    out: Path, title: str) -> Path:
     """`y` against `x`, a line per value of `by` (none: one line), into a PNG."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     xc, yc = column(columns, x), column(columns, y)
     bc = column(columns, by) if by else None
     ok = np.asarray(columns["status"]).astype(str) == "ok"
@@ -99,24 +96,13 @@ def metric_picture(columns: Mapping[str, np.ndarray], y: str, x: str, by: str | 
     ax.grid(True, alpha=0.3)
     if bc:
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    try:
-        fig.savefig(out)
-    except OSError as exc:
-        raise BlockcError(f"cannot write {out}: {exc.strerror}") from None
-    finally:
-        plt.close(fig)
-    return out
+    return save_figure(fig, out)
 
 
 def composite_of_cases(logs: Sequence[tuple[str, Mapping[str, np.ndarray]]], signal: str,
                        unit: str, out: Path, title: str) -> Path:
     """`signal` against time in each case's log (a label and its columns), into a PNG."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(9, 5), dpi=100)
     colours = plt.get_cmap("viridis", max(len(logs), 2))
     for i, (label, log) in enumerate(logs):
@@ -127,11 +113,4 @@ def composite_of_cases(logs: Sequence[tuple[str, Mapping[str, np.ndarray]]], sig
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    try:
-        fig.savefig(out)
-    except OSError as exc:
-        raise BlockcError(f"cannot write {out}: {exc.strerror}") from None
-    finally:
-        plt.close(fig)
-    return out
+    return save_figure(fig, out)

@@ -24,7 +24,8 @@ from ..results import Result
 from ..version import __version__
 from .load import Scenario
 
-__all__ = ["manifest_path", "remove_earlier", "was_stopped", "write_manifest"]
+__all__ = ["manifest_path", "prepare_out_dir", "remove_earlier", "was_stopped",
+           "write_manifest"]
 
 
 def manifest_path(scn: Scenario) -> Path:
@@ -34,6 +35,16 @@ def manifest_path(scn: Scenario) -> Path:
 def was_stopped(result: Result) -> bool:
     """A run that a stop request ended before its last frame (any backend)."""
     return getattr(result.run_info, "stopped_at", None) is not None
+
+
+def prepare_out_dir(scn: Scenario) -> None:
+    """The output directory made, and what an earlier invocation wrote there removed."""
+    try:
+        scn.out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BlockcError(f"cannot create the output directory {scn.out_dir}: "
+                          f"{exc.strerror}") from None
+    remove_earlier(scn)
 
 
 def remove_earlier(scn: Scenario) -> list[str]:

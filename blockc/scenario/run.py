@@ -23,7 +23,7 @@ from ..build.front import UnknownLogSignal
 from ..errors import BlockcError
 from ..results import Result
 from .load import Scenario, blame_param, located_log_error
-from .outputs import manifest_path, remove_earlier, was_stopped, write_manifest
+from .outputs import manifest_path, prepare_out_dir, was_stopped, write_manifest
 from .summary import composite, summarize, table, write_summary
 from .windows import bounds_of, check_bounds, resolved
 
@@ -226,12 +226,7 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
                 break
     wall = time.perf_counter() - started
 
-    try:
-        scn.out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise BlockcError(f"cannot create the output directory {scn.out_dir}: "
-                          f"{exc.strerror}") from None
-    remove_earlier(scn)
+    prepare_out_dir(scn)
     files = []
     for seed, r in results.items():
         path = scn.out_dir / f"{scn.name}_seed{seed}.{scn.log_format}"

@@ -29,7 +29,7 @@ from ..errors import BlockcError
 from .executors import run_all
 from .load import Scenario, blame_param
 from .metrics import check_metrics
-from .outputs import remove_earlier, write_manifest
+from .outputs import prepare_out_dir, write_manifest
 from .run import progress_line
 from .study_run import RunOptions, RunSpec, StudyRunner
 from .windows import bounds_of, check_bounds
@@ -79,12 +79,7 @@ def run_study(scn: Scenario, *, duration: float | None = None, runs: int | None 
         except BlockcError as exc:
             raise blame_param(scn, exc, lambda k, v: program.check_params({k: v}),
                               given=spec.values, where="sweep") from None
-    try:
-        scn.out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise BlockcError(f"cannot create the output directory {scn.out_dir}: "
-                          f"{exc.strerror}") from None
-    remove_earlier(scn)
+    prepare_out_dir(scn)
     started = time.perf_counter()
     done, stopped = run_all(executor, runner, specs, workers,
                             lambda i: progress_line(i, len(specs), started, stream)

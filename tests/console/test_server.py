@@ -21,7 +21,7 @@ import blockc
 from blockc.backends.live import Live
 from blockc.console import ConsoleServer
 from tests.backends.test_live import DIAGRAM as LIVE
-from tests.conftest import compiled
+from tests.conftest import compiled, seed_the_controller, served_scenario
 
 # the live tests' diagram, and a signal shown in another unit than its own
 DIAGRAM = LIVE.replace("  log r, y\n", "  w = y * 1 rad/s\n  log r, y, w in rpm\n")
@@ -283,8 +283,7 @@ def _statuses(url: str, until, limit: float = 120.0) -> list[dict]:
 def _scenario(tmp_path):
     """Two runs of the system tests' plant and controller (in tmp_path: the `parts`
     fixture), seeded, with a summary: a scenario's file."""
-    (tmp_path / "ctl.blk").write_text((tmp_path / "ctl.blk").read_text().replace(
-        "diagram ctl\n", "diagram ctl\n    param seed = 0\n"))
+    seed_the_controller(tmp_path)
     path = tmp_path / "s.yaml"
     path.write_text(
         "name: served\nplant: plant.blk\ncontroller: ctl.blk\nduration: 0.6 s\n"
@@ -298,22 +297,10 @@ def test_a_served_scenario_shows_which_run_goes_and_each_runs_summary(parts, tmp
     """A scenario served with a console: the page sees run 1 of 2, then 2 of 2, each run's
     summary row as it finishes, and at the end the rows of the scenario's own summary."""
     from blockc.scenario import load as scenario
-    from blockc.scenario import run as experiment
 
     scn = scenario.load(_scenario(tmp_path))
-    servers: list[ConsoleServer] = []
-
-    def served(program) -> Live:
-        live = Live(pace=1.0)
-        servers.append(ConsoleServer(program, live).start())
-        return live
-
-    done: dict = {}
-    runner = threading.Thread(target=lambda: done.update(
-        exp=experiment.run(scn, progress=False, serve=served)))
-    runner.start()
-    while not servers and runner.is_alive():  # (the system compiles first)
-        time.sleep(0.05)
+    runner, done, servers = served_scenario(
+        scn, lambda program, live: ConsoleServer(program, live).start())
     server = servers[0]
     url = f"ws://{server.address[0]}:{server.address[1]}/ws"
     try:

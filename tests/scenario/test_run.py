@@ -11,7 +11,7 @@ import pytest
 
 from blockc.scenario import load as scenario
 from blockc.scenario import run as experiment
-from tests.conftest import ROOT
+from tests.conftest import ROOT, seed_the_controller
 from tests.models.test_closed_loop import LOG
 
 
@@ -287,8 +287,7 @@ def test_a_scenario_writes_its_logs_as_mdf4_with_the_seed_and_units(parts, tmp_p
 
     from blockc.results.mdf import read_mdf
 
-    (tmp_path / "ctl.blk").write_text((tmp_path / "ctl.blk").read_text().replace(
-        "diagram ctl\n", "diagram ctl\n    param seed = 0\n"))
+    seed_the_controller(tmp_path)
     (tmp_path / "s.yaml").write_text(
         "name: mdf\nplant: plant.blk\ncontroller: ctl.blk\nduration: 0.2 s\n"
         "seeds: [4, 5]\nseed_param: ctl.seed\nlog: [ctl.u, \"plant.x in mm\"]\n"

@@ -6,41 +6,26 @@ start again at 0). On a hardware backend a scenario is refused with a message.""
 from __future__ import annotations
 
 import struct
-import threading
-import time
 
 import numpy as np
 
-from blockc.backends.live import Live
 from blockc.scenario import load as scenario
-from blockc.scenario import run as experiment
 from blockc.xcp.serve import serve
+from tests.conftest import seed_the_controller, served_scenario
 
 from .raw import Raw
 from .test_daq import _setup
 
 
 def test_a_scenarios_runs_are_served_one_after_the_other(parts, tmp_path) -> None:
-    (tmp_path / "ctl.blk").write_text((tmp_path / "ctl.blk").read_text().replace(
-        "diagram ctl\n", "diagram ctl\n    param seed = 0\n"))
+    seed_the_controller(tmp_path)
     (tmp_path / "s.yaml").write_text(
         "name: served\nplant: plant.blk\ncontroller: ctl.blk\nduration: 0.6 s\n"
         "seeds: [1, 2]\nseed_param: ctl.seed\nlog: [ctl.u, ctl.k, plant.x]\n"
         "outputs:\n  dir: out\n")
     scn = scenario.load(tmp_path / "s.yaml")
-    servers = []
-
-    def served(program) -> Live:
-        live = Live(pace=1.0)
-        servers.append(serve(program, live, ("127.0.0.1", 0)))
-        return live
-
-    done: dict = {}
-    runner = threading.Thread(target=lambda: done.update(
-        exp=experiment.run(scn, progress=False, serve=served)))
-    runner.start()
-    while not servers and runner.is_alive():  # (the system compiles first)
-        time.sleep(0.05)
+    runner, done, servers = served_scenario(
+        scn, lambda program, live: serve(program, live, ("127.0.0.1", 0)))
     assert servers, "the scenario ended before it was served"
     server = servers[0]
     m = Raw(server)
