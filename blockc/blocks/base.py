@@ -268,6 +268,13 @@ class Block:
         from one step, as at frame 0. None: never."""
         return None
 
+    def emit_retune(self, node: Node, c: EmitContext) -> list[str]:
+        """Lines that bring a state that follows a parameter's value, not the past, to the
+        values in force: run where a call resumes a run (from a saved state, or the next
+        stretch of one) and where a live run's parameter write lands. A NOISE's stream follows
+        its seed: a run from a saved state with another seed draws that seed's numbers."""
+        return []
+
     def emit_safe(self, node: Node, c: EmitContext) -> list[str]:
         """Lines that write the block's safe output (run on a fault, before the run stops)."""
         return []

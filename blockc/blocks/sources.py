@@ -230,7 +230,9 @@ class Noise(Block):
         "removing a block never changes another block's numbers. Name a NOISE (`n = "
         "NOISE(...)`) for a stream that stays the same when the diagram is edited: the name of "
         "a NOISE nested in an expression carries a counter of the blocks before it. `seed` "
-        "is a parameter: another seed is another run without recompiling. `uniform`: "
+        "is a parameter: another seed is another run without recompiling, and the stream "
+        "follows the seed in force: a run from a saved state, or a live write of the seed, "
+        "goes on with the numbers that seed's stream has at that count of draws. `uniform`: "
         "y = amp*(2u - 1), u uniform on [0, 1) in steps of 2^-53. `gaussian`: y = sigma*z, z "
         "standard normal by Box-Muller from two draws.")
     sampled = True
@@ -246,7 +248,9 @@ class Noise(Block):
         return q.arg('sigma' if node.statics.get('kind') == 'gaussian' else 'amp')
 
     def states(self, node: Node) -> list[StateSpec]:
-        return [StateSpec("s", "disc", "generator state", "u8")]
+        # s: the counter; start: where the seed in force started it (s - start: the draws)
+        return [StateSpec("s", "disc", "generator state", "u8"),
+                StateSpec("start", "disc", "the stream's start for its seed", "u8")]
 
     def check(self, node: Node) -> None:
         wrong = "sigma" if node.statics["kind"] == "uniform" else "amp"
@@ -266,7 +270,15 @@ class Noise(Block):
                                           f"got {seed:g}")
 
     def emit_init(self, node: Node, c: EmitContext) -> list[str]:
-        return [f"{c.state('s')} = noise_seed_({c.par('seed')}, {c.const('stream')})"]
+        return [f"{c.state('start')} = noise_seed_({c.par('seed')}, {c.const('stream')})",
+                f"{c.state('s')} = {c.state('start')}"]
+
+    def emit_retune(self, node: Node, c: EmitContext) -> list[str]:
+        # the same count of draws on the stream of the seed in force (runtime/signals.py)
+        s, start = c.state("s"), c.state("start")
+        return [f"{s} = noise_rebase_({s}, {start}, noise_seed_({c.par('seed')}, "
+                f"{c.const('stream')}))",
+                f"{start} = noise_seed_({c.par('seed')}, {c.const('stream')})"]
 
     def instance_constants(self, node: Node) -> dict[str, int]:
         # the name within its own diagram: a system's part draws the numbers it draws alone

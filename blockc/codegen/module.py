@@ -527,9 +527,20 @@ class _Gen:
                     if task.kind == "event":
                         e(f"tev{tid} = 0.0", f"tlast{tid} = 0.0", f"hev{tid} = 0.0")
 
+    def retune(self, e: Emitter) -> None:
+        """The states that follow a parameter's value brought to the values in force (Block.
+        emit_retune): where a call resumes a run, and where a live write lands."""
+        lay = self.layout
+        self.phase(e, self.items,
+                   lambda node: lay.lines(node, lambda c: node.block.emit_retune(node, c)),
+                   guard=False)
+
     def loop(self, e: Emitter) -> None:
         states = self.init(e)
         states("countdown = 0")
+        resumed = Emitter()
+        resumed.level = e.level + 1
+        self.retune(resumed)
         loop = Emitter()
         loop.level = e.level
         prof = self.prof
@@ -545,7 +556,7 @@ class _Gen:
                 self.safe_outputs(loop)
                 loop(*self.hooks.finish)
         self.layout.declare("countdown", "i8", ())  # (the decimation goes on across calls)
-        carried = self.carried(states.text(), loop.text())
+        carried = self.carried(states.text(), loop.text() + resumed.text())
         # A run's first call sets the initial states and stores them; every call then loads
         # what it starts from. (Loaded in one place, each value has one definition before the
         # loop: a branch that either sets or loads them made the engine's compile 36% slower.)
@@ -557,9 +568,10 @@ class _Gen:
         arrays = Emitter()
         arrays.level = e.level + 1
         self.carry_arrays(arrays, carried, store=False)
-        if arrays.lines:
-            e("if k0 > 0:  # a resumed run: the arrays as the previous call left them")
-            e.lines += arrays.lines
+        if arrays.lines or resumed.lines:
+            e("if k0 > 0:  # a resumed run: the arrays as the previous call left them; the "
+              "states that follow the parameters in force")
+            e.lines += arrays.lines + resumed.lines
         e("n_log = 0", f"status = {COMPLETED}", "k = k0")
         if self.sampling:
             e(f"DQ[{IN_CALL}] = 1  # (runtime/sampling.py)")
@@ -578,9 +590,11 @@ class _Gen:
         e(*self.hooks.frame_start)
         if self.sampling:
             e(f"if DQ[{STAGED}] != 0:  # a live run's parameter write, staged in P[N_SLOTS:]: "
-              "it holds from this frame", "    for j in range(N_SLOTS):",
-              "        P[j] = P[N_SLOTS + j]", f"    {_RELOAD}",
-              f"    DQ[{APPLIED}] = k", f"    DQ[{STAGED}] = 0")
+              "it holds from this frame")
+            with e.indent():
+                e("for j in range(N_SLOTS):", "    P[j] = P[N_SLOTS + j]", _RELOAD)
+                self.retune(e)
+                e(f"DQ[{APPLIED}] = k", f"DQ[{STAGED}] = 0")
         for tid in self.layout.emitted_tasks():
             task = self.ir.tasks[tid]
             if task.kind == "every":

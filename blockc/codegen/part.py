@@ -21,7 +21,7 @@ from ..fmi.instance import ADDRESSES
 from ..ir import DiagramIR, IExpr, Schedule, render
 from ..ir.names import split_part, with_part
 from ..passes.merge import rename_expr
-from ..runtime.part_abi import ARRAYS, CTX, FRAME, INIT, SAFE
+from ..runtime.part_abi import ARRAYS, CTX, FRAME, INIT, RESUME, SAFE
 from .emitter import Emitter, safe_comment
 from .hooks import COMPLETED, KernelHooks
 from .image import SignalImage
@@ -116,12 +116,14 @@ class _PartGen(_Gen):
         self.frame(frame)
         safe = Emitter()
         self.safe_outputs(safe)
-        by_dtype = self.carried(init.text(), frame.text() + safe.text())
+        resumed = Emitter()
+        self.retune(resumed)
+        by_dtype = self.carried(init.text(), frame.text() + safe.text() + resumed.text())
 
         e = Emitter()
         e(*self.banner(f"part '{self.ir.name}' of a system"),
           "import math", "", "import numpy as np", "from numba import carray, cfunc, types", "",
-          *_helper_imports(init.text() + frame.text() + safe.text()),
+          *_helper_imports(init.text() + frame.text() + safe.text() + resumed.text()),
           "from blockc.runtime.parts import b1ptr_, f8ptr_, i8ptr_, u4ptr_, u8ptr_",
           "from blockc.runtime.pipeline import KernelPipeline", "", "",
           "@cfunc(types.int64(types.int64, types.int64, types.int64), cache=True, "
@@ -131,7 +133,8 @@ class _PartGen(_Gen):
             e(f'"""Mode {FRAME}: run frame k, return the status ({COMPLETED}, or 0: a checked '
               "state became non-finite,",
               f"its value in CHK). Mode {INIT}: the initial states. Mode {SAFE}: the outputs to "
-              "their safe values.",
+              f"their safe values. Mode {RESUME}: a run goes on (the states that follow the "
+              "parameters).",
               "ctx holds the addresses and sizes of runtime/part_abi.py's CTX, then the "
               'addresses of the part\'s arrays."""')
             self._views(e, arrays, by_dtype)
@@ -148,6 +151,11 @@ class _PartGen(_Gen):
             e(f"if mode == {SAFE}:")
             with e.indent():
                 e(*safe.lines)
+                e(f"return {COMPLETED}")
+            e(f"if mode == {RESUME}:")
+            with e.indent():
+                e(*resumed.lines)
+                self.carry(e, by_dtype, store=True)
                 e(f"return {COMPLETED}")
             e(f"status = {COMPLETED}", f"n_log = C[{CTX['n_log']}]",
               f"log_now = C[{CTX['log_now']}] != 0")

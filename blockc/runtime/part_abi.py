@@ -10,12 +10,13 @@ the runtime and the builder all read these numbers.
 
 from __future__ import annotations
 
-__all__ = ["ARRAYS", "CARRIED_DTYPES", "CTX", "FRAME", "INIT", "SAFE"]
+__all__ = ["ARRAYS", "CARRIED_DTYPES", "CTX", "FRAME", "INIT", "RESUME", "SAFE"]
 
 # the modes of a call
 FRAME = 0  # run frame k; returns the status (COMPLETED, or >= 0: a state became non-finite)
 INIT = 1  # set the initial states (before frame 0 of a run)
 SAFE = 2  # write every output its safe value (the run is stopping on another part's fault)
+RESUME = 3  # a call from k0 > 0 goes on with a run: the states that follow the parameters
 
 # the dtypes of the values a part keeps from one frame to the next, one array per dtype
 CARRIED_DTYPES = ("f8", "i8", "u8", "b1")

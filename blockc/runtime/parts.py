@@ -20,7 +20,7 @@ from numba import types
 from numba.extending import intrinsic
 
 from ._jit import jit
-from .part_abi import CTX, FRAME, INIT, SAFE
+from .part_abi import CTX, FRAME, INIT, RESUME, SAFE
 
 __all__ = ["b1ptr_", "call_part_", "f8ptr_", "i8ptr_", "run_parts_", "u4ptr_", "u8ptr_"]
 
@@ -72,6 +72,9 @@ def run_parts_(FN, CTXS, h, k0, n_frames, decim, LOG, LINKS, IN, OUT, STOP, COUN
         for p in range(n):
             call_part_(FN[p], 0, base + p * row, INIT)
         COUNTDOWN[0] = 0
+    else:  # (a run from a saved state, or its next stretch: Block.emit_retune)
+        for p in range(n):
+            call_part_(FN[p], k0, base + p * row, RESUME)
     n_log = 0
     countdown = COUNTDOWN[0]
     status = COMPLETED

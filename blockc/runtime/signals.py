@@ -13,7 +13,10 @@ unsigned 64-bit add, xor, shift or multiply, which both modes compute exactly:
 - as plain Python, on Python integers masked to 64 bits (`PYTHON_IMPLS`): numpy's uint64 scalars
   would give the same numbers, but warn on every wrapping multiply and are slow.
 
-A state is a uint64 compiled and a Python int in [0, 2^64) in plain Python.
+A state is a uint64 compiled and a Python int in [0, 2^64) in plain Python. Because it is a
+counter, a stream's state after n draws is its seed's start plus n steps: `noise_rebase_` moves
+it to another seed's stream at the same count (a run that goes on from a saved state with
+another seed draws what that seed draws there).
 """
 
 from __future__ import annotations
@@ -25,7 +28,8 @@ import numpy as np
 
 from ._jit import jit as _jit
 
-__all__ = ["PYTHON_IMPLS", "mix64", "noise_seed_", "noise_next_", "noise_uniform_", "noise_gauss_"]
+__all__ = ["PYTHON_IMPLS", "mix64", "noise_seed_", "noise_next_", "noise_rebase_",
+           "noise_uniform_", "noise_gauss_"]
 
 _MASK = (1 << 64) - 1
 _GAMMA_INT = 0x9E3779B97F4A7C15  # 2^64 / golden ratio, odd: the counter's increment
@@ -68,6 +72,12 @@ def _noise_next_c(s, n: int):
 
 
 @_jit
+def _noise_rebase_c(s, start, new_start):
+    # the counter's draws so far (s - start) counted from another seed's start
+    return np.uint64(new_start) + (np.uint64(s) - np.uint64(start))
+
+
+@_jit
 def _noise_uniform_c(s) -> float:
     return float(_mix64_c(s) >> _S11) * _UNIT
 
@@ -99,6 +109,10 @@ def _noise_next_py(s: int, n: int) -> int:
     return (int(s) + n * _GAMMA_INT) & _MASK
 
 
+def _noise_rebase_py(s: int, start: int, new_start: int) -> int:
+    return (int(new_start) + int(s) - int(start)) & _MASK
+
+
 def _noise_uniform_py(s: int) -> float:
     return (_mix64_py(s) >> 11) * _UNIT
 
@@ -114,6 +128,7 @@ def _noise_gauss_py(s: int) -> float:
 _PY = numba.config.DISABLE_JIT
 noise_seed_ = _noise_seed_py if _PY else _noise_seed_c
 noise_next_ = _noise_next_py if _PY else _noise_next_c
+noise_rebase_ = _noise_rebase_py if _PY else _noise_rebase_c
 noise_uniform_ = _noise_uniform_py if _PY else _noise_uniform_c
 noise_gauss_ = _noise_gauss_py if _PY else _noise_gauss_c
 mix64 = _mix64_py if _PY else _mix64_c
@@ -121,6 +136,7 @@ mix64 = _mix64_py if _PY else _mix64_c
 PYTHON_IMPLS: dict = {
     "noise_seed_": _noise_seed_py,
     "noise_next_": _noise_next_py,
+    "noise_rebase_": _noise_rebase_py,
     "noise_uniform_": _noise_uniform_py,
     "noise_gauss_": _noise_gauss_py,
 }

@@ -112,6 +112,30 @@ def test_a_write_derives_the_parameters_that_follow_from_it(tmp_path) -> None:
         (3.0, 9.0, 10.0), (3.0, 5.0, 10.0), (4.0, 5.0, 10.0)]
 
 
+def test_a_write_of_a_seed_draws_that_seeds_numbers_from_its_frame(tmp_path) -> None:
+    """A NOISE's stream follows its seed: from the frame a write of `seed` lands, the run
+    draws what a run of that seed from rest draws there (Block.emit_retune)."""
+    path = tmp_path / "noisy.blk"
+    path.write_text("diagram noisy\n  frame 1 ms\n  param seed = 1\n"
+                    "  u = NOISE(seed = seed)\n  log u\nend\n")
+    program = blockc.compile_file(path)
+    live = Live(pace=2.0)
+
+    def master() -> None:
+        while live.frame < 200:
+            time.sleep(0.001)
+        live.stage({"seed": 7.0})
+
+    thread = threading.Thread(target=master)
+    thread.start()
+    r = program.run(0.8, live=live)
+    thread.join()
+    [(k, _)] = live.applied
+    assert 200 <= k < 800
+    np.testing.assert_array_equal(r["u"][:k], program.run(0.8)["u"][:k])
+    np.testing.assert_array_equal(r["u"][k:], program.run(0.8, params={"seed": 7})["u"][k:])
+
+
 def test_a_paced_run_keeps_to_the_wall_clock(program) -> None:
     start = time.perf_counter()
     program.run(0.5, live=Live(pace=1.0))

@@ -1,6 +1,7 @@
 """Operating points (build/state.py): a run split in two at a saved state is the run in one
 piece, bit for bit, for a diagram alone (events on the crank angle, a for loop) and for a
-system of separately compiled parts (the bus between them, a noise source); a state of
+system of separately compiled parts (the bus between them, a noise source); a run from a
+state with another seed draws that seed's numbers (a NOISE's stream follows its seed); a state of
 another program, of another frame time, or a file that is no state, is refused with a
 message; the command line's --save-state and --initial-state."""
 
@@ -34,6 +35,55 @@ def test_a_diagram_split_at_a_saved_state_is_the_run_in_one_piece(tmp_path) -> N
 def test_a_system_split_at_a_saved_state_is_the_run_in_one_piece(parts, tmp_path) -> None:
     plant, ctl = parts
     _split_is_whole(blockc.compile_system(plant, ctl), tmp_path, 1.0, 0.4)
+
+
+NOISY = """subsystem jitter
+    input amp
+    output y
+    param seed = 0
+    y = amp * NOISE(kind = gaussian, seed = seed)
+end
+diagram noisy
+    frame 1 ms
+    param seed = 3
+    for j in 0..2
+        c[j] = jitter(amp = j + 1, seed = seed)
+    end
+    u = NOISE(seed = seed)
+    log c[*].y, u
+end
+"""
+
+
+def _from_a_state_with_a_seed_is_that_seed_from_rest(program, tmp_path, seed_param: str) -> None:
+    """A run from a saved state with another seed draws, at each frame, what a run of that
+    seed from rest draws there; with the saved run's seed, it is the run in one piece."""
+    program.run(0.3, save_state=tmp_path / "op.npz")  # (saved with the program's own seed)
+    noise = [n for n in program.run(0.0).names if n.split(".")[-1] in ("u", "y", "n")]
+    assert noise
+    runs = {}
+    for seed in (3, 8, 9):
+        whole = program.run(0.5, params={seed_param: seed})
+        on = program.run(0.2, params={seed_param: seed}, initial_state=tmp_path / "op.npz")
+        for name in noise:
+            np.testing.assert_array_equal(on[name], whole[name][301:], err_msg=name)
+        runs[seed] = on
+    assert not np.array_equal(runs[8][noise[0]], runs[9][noise[0]])
+
+
+def test_a_run_from_a_state_draws_its_own_seeds_numbers(tmp_path) -> None:
+    (tmp_path / "noisy.blk").write_text(NOISY)
+    _from_a_state_with_a_seed_is_that_seed_from_rest(
+        blockc.compile_file(tmp_path / "noisy.blk"), tmp_path, "seed")
+
+
+def test_a_systems_run_from_a_state_draws_its_own_seeds_numbers(parts, tmp_path) -> None:
+    plant, ctl = parts
+    plant.write_text(plant.read_text().replace("diagram plant\n", "diagram plant\n"
+                                               "    param seed = 3\n")
+                     .replace("NOISE(seed = 1)", "NOISE(seed = seed)"))
+    _from_a_state_with_a_seed_is_that_seed_from_rest(blockc.compile_system(plant, ctl),
+                                                     tmp_path, "plant.seed")
 
 
 def test_a_state_of_another_program_or_frame_or_no_state_is_refused(parts, tmp_path) -> None:
