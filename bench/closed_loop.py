@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
             n = len(exp.results)
             label = "threads, one per core" if workers is None else "one at a time"
             print(f"  eleven runs of 60 s ({label}): {exp.wall:.2f} s for {n} runs "
-                  f"({sum(r.frames for r in exp.results.values())} frames)")
+                  f"({sum(r.frames_run for r in exp.results.values())} frames)")
     return 0
 
 

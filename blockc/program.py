@@ -193,7 +193,8 @@ class Program:
         assert isinstance(self.generated, GeneratedModule)
         return KernelRun(self.kernel, self.generated, P, h, self._LI if LI is None else LI, IN,
                          OUT, extra, counters, fmu_values,
-                         (samples.DQ, samples.DR) if samples is not None else None)
+                         (samples.DQ, samples.DR) if samples is not None else None,
+                         bus=bool(self.ir.links))
 
     def _profile_arrays(self) -> tuple[np.ndarray, ...]:
         """A profiled kernel's counters (cycles and marks per section), zeroed; else none."""
@@ -312,7 +313,7 @@ class Program:
                 "param_units": {n: u for n, u in self.param_units.items() if u}}
 
     def _live(self, live: Live, params: Mapping[str, ParamValue], P: np.ndarray,
-              h: float, backend: Backend) -> tuple[np.ndarray, SampleRing]:
+              h: float, backend: Backend, first: int) -> tuple[np.ndarray, SampleRing]:
         """A live run's arrays (backends/live.py): the parameter vector with room for a
         staged write after it (runtime/sampling.py), and the ring of samples. A write is
         checked as --set checks it; a structural parameter or an FMU's (set when the FMU is
@@ -334,7 +335,7 @@ class Program:
                  node.name in self.generated.image.address]
         live.begin(params, lambda given: self._provenance(given)["params"], check, write, ring,
                    named, h, getattr(backend, "stop", None), pausable=self.hooks is SIM_HOOKS,
-                   link_view=getattr(backend, "live_view", None))
+                   link_view=getattr(backend, "live_view", None), first_frame=first)
         return P2, ring
 
     def check_params(self, params: Mapping[str, ParamValue]) -> None:
@@ -438,7 +439,7 @@ class Program:
         n_frames = int(round(T / h)) + 1
         start = None
         if initial_state is not None or save_state is not None:
-            start = self._state_start(initial_state, h, live, backend)
+            start = self._state_start(initial_state, h)
             if start is not None:  # (frames after the saved ones: the saved run's last is not
                 n_frames -= 1      # run again)
         P = self._bind(params) if params else self._P
@@ -464,7 +465,8 @@ class Program:
         run: KernelRun | SystemRun | None = None
         try:
             if live is not None:  # (begun here: ended in `finally`, however this goes)
-                P, ring = self._live(live, params, P, h, backend)
+                P, ring = self._live(live, params, P, h, backend,
+                                     start.frames if start is not None else 0)
             extra = backend.kernel_args(n_frames, h, LOG)
             counters = self._profile_arrays()
             run = self.start_run(P, h, IN, OUT, extra, counters, self._fmu_values(params),
@@ -492,6 +494,7 @@ class Program:
                 live.end()
         done, status, CHK = call.done, call.status, call.CHK
         result.data, result.frames, result.wall_time = LOG[:call.rows], done, call.wall
+        result.start_frame = start.frames if start is not None else 0
         result.rows = call.total_rows
         result.outputs = self._output_channels(OUT)
         result.profile = counters  # (cycles, marks) per section of a profiled kernel, else ()
@@ -512,12 +515,11 @@ class Program:
             raise error
         return result
 
-    def _state_start(self, initial_state: str | Path | None, h: float, live: Live | None,
-                     backend: Backend) -> State | None:
+    def _state_start(self, initial_state: str | Path | None, h: float) -> State | None:
         """The state a run starts from (None: from t = 0), once the run may have one."""
-        if live is not None or self.hooks is not SIM_HOOKS:
-            raise BlockcError("a state is saved and loaded by a sim run not served live (a "
-                              "hardware run's state is its plant's)")
+        if self.hooks is not SIM_HOOKS:
+            raise BlockcError("a state is saved and loaded by a sim run (a hardware run's "
+                              "state is its plant's)")
         if any(slot for _, g in self._modules() for slot in g.fmus):
             raise BlockcError("a program with FMUs keeps state inside them that a state file "
                               "cannot hold: its state is not saved or loaded")

@@ -1,8 +1,8 @@
 # The paper's experiment (Figures 14 and 15): the engine at 1500 rpm on the dynamometer, the
 # torque demand held at 20 ft-lbf, ramped to 70 ft-lbf, held, and ramped back; eleven runs with
-# different cycle-to-cycle variability seeds.
+# different cycle-to-cycle variability seeds, from the steady point torque_20.yaml trims to.
 #
-#   blockc run scenarios/torque_ramp.yaml
+#   blockc run scenarios/torque_ramp.yaml        (--initial-state rest: from rest instead)
 name: torque_ramp
 plant: ../models/engine/engine4.blk
 controller: ../controllers/engine_ctl.blk
@@ -36,3 +36,5 @@ summary:
   burn_error: [["ctl.an[0].d90", ctl.d90_set], ["ctl.an[1].d90", ctl.d90_set],
                ["ctl.an[2].d90", ctl.d90_set], ["ctl.an[3].d90", ctl.d90_set]]
   ranges: {ctl.spark: deg, "plant.cyl[0].phi": afr}
+initial_state: torque_20.yaml  # its operating point: trimmed first if not saved yet; each run
+                               # goes on from there (t = 6.4 s) for its duration

@@ -87,6 +87,7 @@ class Live:
         self._pending: dict[str, int] = {}  # how many rows, by client
         self._slow: set[str] = set()  # clients a sim run waited for in vain (until they take)
         self._started = 0.0
+        self._first = 0  # the frame the run began at (its pace's zero)
         self._link_view: Callable[[int], dict] | None = None
         self._stopped = False  # (the run was ended by a client's stop)
         self.series: RunSeries | None = None  # set by whoever runs a series through this
@@ -217,14 +218,16 @@ class Live:
               check: Callable[[Mapping[str, float], Mapping[str, object]], np.ndarray],
               write: Callable[[np.ndarray], None], ring: SampleRing,
               polled: list[str], h: float, stop: Callable[[], None] | None = None,
-              pausable: bool = False, link_view: Callable[[int], dict] | None = None) -> None:
+              pausable: bool = False, link_view: Callable[[int], dict] | None = None,
+              first_frame: int = 0) -> None:
         """The run's own parameter values (its `params=`) and every parameter's value for
         such values (`derive`); its check of a write (the request, and the run's values with
         it: the parameter vector, or a BlockcError for a refused value) and how the vector
         reaches its kernel (`write` puts it beside the kernel's); the ring its kernel
         samples into, the signals `sample` polls, and its frame time; how to stop it at a
-        frame boundary (its backend's `stop`), whether it can pause (a sim run), and a hardware
-        run's view of its link (`link`)."""
+        frame boundary (its backend's `stop`), whether it can pause (a sim run), a hardware
+        run's view of its link (`link`), and the frame it begins at (a run from a saved state:
+        its pace counts from there)."""
         with self._lock:
             self.ring, self._check, self._write, self.frame_time = ring, check, write, h
             self._stop, self.pausable = stop, pausable
@@ -241,6 +244,7 @@ class Live:
             self.running, self._started, self._begun, self.fault = (
                 True, time.perf_counter(), True, "")
             self._stopped = False
+            self._first = first_frame
 
     def pause(self, paused: bool = True) -> None:
         """Hold a sim run at its next boundary (False: let it go on); a BlockcError for a run
@@ -284,7 +288,7 @@ class Live:
                 time.sleep(0.005)
             self._started += time.perf_counter() - held  # (the pace's clock stood still)
         if self.pace:
-            ahead = k * h / self.pace - (time.perf_counter() - self._started)
+            ahead = (k - self._first) * h / self.pace - (time.perf_counter() - self._started)
             if ahead > 0:
                 time.sleep(ahead)
 

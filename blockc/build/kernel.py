@@ -44,12 +44,13 @@ class Call:
 class KernelRun:
     """The memory of one run of a kernel: its arguments, the values carried from one call to
     the next, and the run's own FMU instances (`fmu_values`: each FMU parameter's value by
-    the diagram's name for it; None: no instances); `close` frees them."""
+    the diagram's name for it; None: no instances); `close` frees them. A merged system's
+    kernel (`bus`) writes its input image itself, from its parts' outputs: it carries it."""
 
     def __init__(self, kernel: Callable, generated: GeneratedModule, P: np.ndarray, h: float,
                  LI: np.ndarray, IN: np.ndarray, OUT: np.ndarray, extra: tuple = (),
                  counters: tuple = (), fmu_values: Mapping[str, float] | None = None,
-                 samples: tuple[np.ndarray, np.ndarray] | None = None):
+                 samples: tuple[np.ndarray, np.ndarray] | None = None, bus: bool = False):
         g = generated
         self.kernel = kernel
         self.head = (P, g.table_data, g.int_data, float(h))
@@ -66,11 +67,12 @@ class KernelRun:
         self.DQ, self.DR = samples or (np.zeros(HEAD, dtype=np.int64), np.zeros((1, ROW_HEAD + 1)))
         self.tail = (LI, SIG, IN, OUT, self.CHK, *X, FMA, FMV, g.fmu_refs, self.DQ, self.DR,
                      *extra, *counters)
-        self._carried = (SIG, OUT, *X)
+        self._carried = (SIG, OUT, *X, *((IN,) if bus else ()))
 
     def state_arrays(self) -> list[np.ndarray]:
         """What the next call reads of this one's (build/state.py): the signal image, the
-        output image and the carried values (the input image is the run's own)."""
+        output image and the carried values (the input image is the run's own, but for a
+        merged system's, whose bus fills it)."""
         return list(self._carried)
 
     def close(self) -> None:

@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import BlockcError
 from ..version import __version__
 
-__all__ = ["State", "load_state", "save_state"]
+__all__ = ["State", "annotate", "load_state", "metadata", "save_state"]
 
 _KIND = "blockc operating point"
 
@@ -91,3 +91,26 @@ def restore(run, state: State, path: str | Path) -> None:
                           "program?)")
     for a, b in zip(into, state.arrays, strict=True):
         np.copyto(a, b)
+
+
+def metadata(path: str | Path) -> dict:
+    """A state file's metadata; {} for a missing file or one that is not a state."""
+    try:
+        with np.load(Path(path), allow_pickle=False) as data:
+            meta = json.loads(str(data["meta"]))
+    except (OSError, ValueError, KeyError, json.JSONDecodeError):
+        return {}
+    return meta if isinstance(meta, dict) and meta.get("kind") == _KIND else {}
+
+
+def annotate(path: str | Path, extra: dict) -> None:
+    """Add `extra` to a state file's metadata (what made it: a trim's fingerprint)."""
+    p = Path(path)
+    with np.load(p, allow_pickle=False) as data:
+        arrays = {name: data[name] for name in data.files}
+    meta = {**json.loads(str(arrays.pop("meta"))), **extra}
+    try:
+        with p.open("wb") as f:
+            np.savez(f, meta=np.array(json.dumps(meta)), **arrays)
+    except OSError as exc:
+        raise BlockcError(f"cannot write the state file {p}: {exc.strerror}") from None

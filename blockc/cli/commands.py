@@ -101,8 +101,10 @@ def run(args: argparse.Namespace) -> int:
         return _stopped(args, result, outcome.signal)
     if not args.quiet:
         h_us = result.frame * 1e6
-        print(f"{program.ir.name}: {result.frames} frames of {h_us:g} us "
-              f"({(result.frames - 1) * result.frame:g} s simulated) in {result.wall_time:.3f} s: "
+        # (a run from rest computes frame 0 at t = 0 too: its frames span one frame less)
+        simulated = (result.frames_run - (0 if result.start_frame else 1)) * result.frame
+        print(f"{program.ir.name}: {result.frames_run} frames of {h_us:g} us "
+              f"({simulated:g} s simulated) in {result.wall_time:.3f} s: "
               f"{result.us_per_frame:.3f} us/frame, {result.realtime_factor:.0f}x real time "
               f"(compile and load {program.compile_time:.2f} s)")
         if result.names and len(result):

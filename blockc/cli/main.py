@@ -62,7 +62,8 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--save-state", metavar="FILE.npz", help="write the state the run ends "
                     "in: an operating point another run can start from")
     sp.add_argument("--initial-state", metavar="FILE.npz", help="start from a saved state, "
-                    "at the frame after its run's last, for --duration more")
+                    "at the frame after its run's last, for --duration more; a scenario: a "
+                    "state, a trim scenario (.yaml) or 'rest', instead of its initial_state:")
     sp.add_argument("--executor", metavar="WHERE", help="a study: where its runs go: threads "
                     "(the default, one per core), processes, dask:local:N or "
                     "dask:tcp://HOST:PORT (docs/studies.md)")

@@ -6,9 +6,10 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+from pathlib import Path
 
 from ..errors import BlockcError
-from ..units import seconds
+from ..units import seconds, unit_factor
 from .options import pairs
 
 __all__ = ["run_scenario"]
@@ -30,7 +31,6 @@ _NOT_FOR_A_SCENARIO = {
     "out": ("--out", None, "its 'outputs:' (a file per run)"),
     "connect": ("--connect", None, "its 'link:' settings"),
     "save_state": ("--save-state", None, None),
-    "initial_state": ("--initial-state", None, None),
 }
 
 
@@ -57,6 +57,7 @@ def run_scenario(args: argparse.Namespace) -> int:
             raise BlockcError(f"{args.file}: 'disconnect' is a wiring fault the sim backend "
                               f"simulates; it cannot run on the {args.backend} backend")
         scn.backend = args.backend
+    _initial_state(scn, args)
     if args.method is not None and scn.backend != "sim":  # (the file's backend, or --backend)
         raise BlockcError(f"--method is for a scenario on the sim backend; {args.file} runs on "
                           f"the {scn.backend} backend, where each diagram integrates by its own "
@@ -75,6 +76,8 @@ def run_scenario(args: argparse.Namespace) -> int:
     if executor is not None and not scn.study:
         raise BlockcError(f"--executor and --cluster are for a study (a scenario with a "
                           f"'sweep:' or 'metrics:'); {args.file} runs its seeds in threads")
+    if scn.trim is not None:
+        return _trim(scn, args, duration)
     if scn.study:
         if args.xcp or args.console:
             raise BlockcError(f"--xcp and --console serve a scenario's runs one at a time; "
@@ -107,11 +110,11 @@ def run_scenario(args: argparse.Namespace) -> int:
         for server in servers:
             server.close()
     if not args.quiet and exp.results:
-        frames = sum(r.frames for r in exp.results.values())
+        frames = sum(r.frames_run for r in exp.results.values())
         per_frame = sum(r.wall_time for r in exp.results.values()) / max(frames, 1) * 1e6
         first = next(iter(exp.results.values()))
         print(f"compile and load {exp.compile_time:.2f} s; {_count(len(exp.results), 'run')} of "
-              f"{first.frames} frames in {exp.wall:.2f} s ({per_frame:.3f} us/frame, "
+              f"{first.frames_run} frames in {exp.wall:.2f} s ({per_frame:.3f} us/frame, "
               f"{first.frame * 1e6 / per_frame:.0f}x real time per run)")
         if scn.backend != "sim":
             from ..backends.hw import report as run_report
@@ -144,6 +147,60 @@ def _executor(args: argparse.Namespace) -> str | None:
     if cluster is not None:
         return check_executor(f"dask:{cluster}")
     return check_executor(executor) if executor is not None else None
+
+
+def _initial_state(scn, args: argparse.Namespace) -> None:
+    """--initial-state for a scenario: `rest`, or a state file or trim scenario instead of
+    the file's; and a hardware backend refuses an operating point (its plant is the rig's)."""
+    if args.initial_state == "rest":
+        scn.initial_state = scn.initial_trim = None
+    elif args.initial_state is not None:
+        path = Path(args.initial_state).resolve()
+        if not path.is_file():
+            raise BlockcError(f"--initial-state: no such file {args.initial_state}")
+        trim = path.suffix.lower() in (".yaml", ".yml")
+        scn.initial_state, scn.initial_trim = (None, path) if trim else (path, None)
+        scn.key_spans.pop("initial_state", None)  # (its messages are the option's)
+    if scn.backend != "sim" and (scn.initial_state or scn.initial_trim):
+        raise BlockcError(f"{args.file} starts from an operating point (initial_state:), which "
+                          f"the {scn.backend} backend cannot load: the plant's state is the "
+                          "rig's; --initial-state rest runs it from rest")
+
+
+def _trim(scn, args: argparse.Namespace, duration: float | None) -> int:
+    """A trim scenario: its run to a steady operating point, and the state it saved."""
+    from ..scenario.system import SystemOptions
+    from ..scenario.trim_run import run_trim
+    from .progress import CompileProgress
+
+    for given, option in ((args.xcp or args.console, "--xcp and --console"),
+                          (args.runs is not None, "--runs")):
+        if given:
+            raise BlockcError(f"{option} are not for a trim scenario ({args.file}): it is one "
+                              "run, window by window")
+    if duration is not None:
+        scn.duration = duration
+    if not args.quiet:
+        print(f"{scn.name}: {scn.plant.name} + {scn.controller.name}, trimmed to steady in "
+              f"windows of {scn.trim.window:g} s (at most {scn.duration:g} s)")
+    options = SystemOptions(args.check_finite, args.fast_math, args.method)
+    trim = run_trim(scn, options, progress=not args.quiet,
+                    compiling=None if args.quiet else CompileProgress())
+    if trim.stopped:
+        print(f"{scn.name}: stopped by {trim.stopped} before it was steady: its log is "
+              f"written, no operating point", file=sys.stderr)
+        return 128 + signal.Signals[trim.stopped].value
+    if not args.quiet:
+        print(f"compile and load {trim.compile_time:.2f} s; steady at t = "
+              f"{trim.steady_at:.3f} s after {trim.wall:.2f} s")
+        for name, (change, tol) in trim.changes.items():
+            unit = trim.result.units.get(name, "")
+            factor = unit_factor(unit)
+            print(f"  {name}: {trim.result.shown(name)[-1]:.6g}{' ' + unit if unit else ''}"
+                  " at the end; its "
+                  f"window's mean moved {change / factor:.3g} (tolerance {tol / factor:.3g})")
+        print(f"the operating point is {trim.state}")
+    return 0
 
 
 def _study(scn, args: argparse.Namespace, duration: float | None, executor: str) -> int:

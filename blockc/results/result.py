@@ -35,7 +35,8 @@ class Result:
         self.provenance_of: Callable[[], dict] | None = None
         self._provenance: dict | None = None
         self.frame = frame
-        self.frames = frames
+        self.frames = frames  # the frame the run ended before (of its whole clock)
+        self.start_frame = 0  # the frame it began at: > 0 from a saved state
         self.rows = len(data)  # rows the run logged; more than len(data) for a run whose log
         self.file: Path | None = None  # file was written as it went (only its last rows here)
         self.wall_time = wall_time
@@ -78,13 +79,19 @@ class Result:
         return len(self.data)
 
     @property
+    def frames_run(self) -> int:
+        """The frames this run computed (a run from a saved state began after frame 0)."""
+        return self.frames - self.start_frame
+
+    @property
     def us_per_frame(self) -> float:
-        return 1e6 * self.wall_time / max(1, self.frames)
+        return 1e6 * self.wall_time / max(1, self.frames_run)
 
     @property
     def realtime_factor(self) -> float:
         """How many times faster than real time the run went."""
-        return (self.frames * self.frame) / self.wall_time if self.wall_time > 0 else float("inf")
+        return (self.frames_run * self.frame) / self.wall_time if self.wall_time > 0 else \
+            float("inf")
 
     def as_dict(self) -> dict[str, np.ndarray]:
         return {self.time_column: self.t, **{n: self[n] for n in self.names}}

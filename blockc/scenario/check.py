@@ -66,10 +66,19 @@ def check_scenario(path: str | Path, params: Mapping[str, object] | None = None
                 raise BlockcError(unknown_parameter(name, values), scn.key_spans.get(
                     f"sweep.{name}"))
     check_metrics(scn.metrics, list(front.log_labels), values)
+    start = ""
+    if scn.initial_trim is not None:  # (the trim is checked as well: it runs first)
+        trim, _, _ = check_scenario(scn.initial_trim)
+        if trim.trim is None:
+            raise BlockcError(f"'initial_state': {scn.initial_trim.name} is not a trim scenario "
+                              "(it has no 'trim:')", scn.key_spans.get("initial_state"))
+        start = f" from the operating point of {scn.initial_trim.name}"
     runs = len(scn.seeds) * (len(scn.sweep.cases) if scn.sweep is not None else 1)
-    line = (f"{scn.path}: ok: scenario '{scn.name}', {runs} run{'s' * (runs != 1)} of "
-            f"{scn.duration:g} s on the {scn.backend} backend, {len(front.log_labels)} signals "
-            f"logged, {len(front.ir.nodes)} blocks in the system\n")
+    what = (f"trim '{scn.name}', at most {scn.duration:g} s in windows of {scn.trim.window:g} s"
+            if scn.trim is not None else
+            f"scenario '{scn.name}', {runs} run{'s' * (runs != 1)} of {scn.duration:g} s{start}")
+    line = (f"{scn.path}: ok: {what} on the {scn.backend} backend, {len(front.log_labels)} "
+            f"signals logged, {len(front.ir.nodes)} blocks in the system\n")
     return scn, reports, line
 
 

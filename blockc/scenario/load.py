@@ -26,6 +26,7 @@ from ..syntax.yamldoc import AnyKey, YamlDoc, node_span
 from ..units import TIME, UnitError, check_dim, parse_quantity
 from .metrics import Metric, load_metrics
 from .sweep import Sweep, load_sweep
+from .trim import TrimSpec, load_trim
 from .windows import window_bounds
 
 __all__ = ["Scenario", "load"]
@@ -44,12 +45,15 @@ KEYS: dict[str, tuple[str, bool]] = {
     "seeds": ("a list of whole numbers: one run each", False),
     "seed_param": ("the parameter each run's seed is given to, as plant.seed", False),
     "disconnect": ("inputs left unwired, as [ctl.AI2]: a wiring fault", False),
-    "log": ("the signals to record, as ctl.torque or plant.cyl[*].p", True),
+    "log": ("the signals to record, as ctl.torque or plant.cyl[*].p", True),  # (a trim: its
+    # steady signals are logged without it)
     "decimate": ("log every n-th frame (default 1)", False),
     "outputs": ("where the logs, the picture and the summary go", True),
     "summary": ("what the summary measures (the demand and response signals)", False),
-    "initial_state": ("a state file (.npz, blockc run --save-state) each run starts from",
-                      False),
+    "initial_state": ("the operating point each run starts from: a state file (.npz, blockc "
+                      "run --save-state) or a trim scenario (.yaml)", False),
+    "trim": ("a trim run to a steady operating point: steady, window (docs/scenarios.md)",
+             False),
     "sweep": ("the cases of a parameter study: grid, cases or random (docs/studies.md)", False),
     "metrics": ("what a study's table measures of each run: mean, rms, min, max, final, at",
                 False),
@@ -101,6 +105,8 @@ class Scenario:
     write_logs: bool = True  # a log file per run
     plot_metric: str | None = None  # a study's picture: the metric drawn
     initial_state: Path | None = None  # an operating point each run starts from
+    initial_trim: Path | None = None  # a trim scenario whose operating point that is
+    trim: TrimSpec | None = None  # a trim run: to a steady operating point (trim.py)
 
     @property
     def study(self) -> bool:
@@ -214,12 +220,31 @@ def blame_param(scn: Scenario, exc: BlockcError, accepts: Callable[[str, Any], N
     return exc
 
 
+def _trim(doc: YamlDoc, get: dict[str, yaml.Node], backend: str, seeds: int
+          ) -> TrimSpec | None:
+    """A trim scenario's `trim:`, and the keys a trim has no use for refused."""
+    if "trim" not in get:
+        return None
+    if backend != "sim":
+        raise doc.fail(get["trim"], f"a trim runs on the sim backend; on the {backend} "
+                                    "backend the plant's state is the rig's")
+    for key, why in (("sweep", "a study starts from a trim's operating point with "
+                               "initial_state: instead"),
+                     ("metrics", "a trim measures its steady signals"),
+                     ("summary", "a trim measures its steady signals")):
+        if key in get:
+            raise doc.fail(get[key], f"'{key}' is not for a trim scenario: {why}")
+    if seeds > 1:
+        raise doc.fail(get["seeds"], "a trim is one run: give it one seed (or none)")
+    return load_trim(doc, get["trim"], lambda key, node: _seconds(doc, key, node))
+
+
 def load(path: str | Path) -> Scenario:
     """Read and check a scenario file."""
     doc = YamlDoc(Path(path), "scenario")
     top = doc.mapping(doc.root, "the scenario", KEYS)
     for key, (what, required) in KEYS.items():
-        if required and key not in top:
+        if required and key not in top and not (key == "log" and "trim" in top):
             raise doc.fail(doc.root, f"missing key '{key}': {what}")
     get = {k: v for k, (_, v) in top.items()}
     backend = doc.value(get["backend"]) if "backend" in get else "sim"
@@ -254,12 +279,18 @@ def load(path: str | Path) -> Scenario:
     seed_param = _text(doc, "seed_param", get["seed_param"]) if "seed_param" in get else None
     if seeds and seed_param is None:
         raise doc.fail(get["seeds"], "'seeds' needs 'seed_param': the parameter they set")
-    log = doc.value(get["log"])
-    if not isinstance(log, list) or not log or not all(isinstance(s, str) for s in log):
+    log = doc.value(get["log"]) if "log" in get else []
+    if "log" in get and (not isinstance(log, list) or not log or not all(
+            isinstance(s, str) for s in log)):
         raise doc.fail(get["log"], "'log' must be a list of signal names")
     # (by the signal's name: an entry may say the unit it is shown in, `plant.p in bar`)
     log_spans = {split_shown(item.value)[0]: node_span(str(doc.path), item)
-                 for item in get["log"].value if isinstance(item, yaml.ScalarNode)}
+                 for item in get["log"].value if isinstance(item, yaml.ScalarNode)} \
+        if "log" in get else {}
+    trim = _trim(doc, get, backend, len(seeds))
+    if trim is not None:  # (its steady signals are logged, where the trim names them)
+        log += [s.signal for s in trim.steady if s.signal not in log]
+        log_spans.update({s.signal: s.span for s in trim.steady if s.signal not in log_spans})
     disconnect = doc.value(get["disconnect"]) if "disconnect" in get else []
     if not isinstance(disconnect, list) or not all(isinstance(s, str) for s in disconnect):
         raise doc.fail(get["disconnect"], "'disconnect' must be a list of inputs, as [ctl.AI2]")
@@ -307,11 +338,22 @@ def load(path: str | Path) -> Scenario:
     metrics = load_metrics(doc, get["metrics"]) if "metrics" in get else []
     initial_state = _file(doc, "initial_state", get["initial_state"]) \
         if "initial_state" in get else None
-    if initial_state is not None:
-        key_spans["initial_state"] = node_span(str(doc.path), get["initial_state"])
-    if initial_state is not None and backend != "sim":
+    initial_trim = None
+    if "initial_state" in get and backend != "sim":
         raise doc.fail(get["initial_state"], f"'initial_state' is for the sim backend; on the "
                                              f"{backend} backend the plant's state is the rig's")
+    if initial_state is not None:
+        key_spans["initial_state"] = node_span(str(doc.path), get["initial_state"])
+        if initial_state.suffix.lower() in (".yaml", ".yml"):  # a trim: run when it is used
+            if initial_state == doc.path.resolve():
+                raise doc.fail(get["initial_state"], "a scenario cannot start from its own "
+                                                     "operating point")
+            initial_trim, initial_state = initial_state, None
+        elif initial_state.suffix.lower() != ".npz":
+            raise doc.fail(get["initial_state"], "'initial_state' is a state file (.npz) or a "
+                                                 "trim scenario (.yaml)")
+    if "duration" in get:
+        key_spans["duration"] = node_span(str(doc.path), get["duration"])
     return Scenario(
         path=doc.path, name=_text(doc, "name", get["name"]),
         plant=_file(doc, "plant", get["plant"]),
@@ -329,4 +371,4 @@ def load(path: str | Path) -> Scenario:
         summary=summary, link=link, log_spans=log_spans, key_spans=key_spans, sweep=sweep,
         metrics=metrics, write_logs=write_logs,
         plot_metric=_text(doc, "plot_metric", outs["plot_metric"]) if "plot_metric" in outs
-        else None, initial_state=initial_state)
+        else None, initial_state=initial_state, initial_trim=initial_trim, trim=trim)

@@ -101,6 +101,9 @@ def write_manifest(scn: Scenario, *, seeds: list[int], results: dict[int, Result
         "method": method,  # the integration method of a sim backend's system
         "params": {k: v for k, v in scn.params.items()}, "seed_param": scn.seed_param,
         "seeds": list(seeds), "runs": runs, "stopped_by": stopped,
+        # the operating point the runs started from (None: from rest), and the trim that made it
+        "initial_state": str(scn.initial_state) if scn.initial_state else None,
+        "initial_trim": str(scn.initial_trim) if scn.initial_trim else None,
         **({"study": study} if study is not None else {}),
         "blockc_version": __version__, "content_hash": content_hash,
         "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),

@@ -19,12 +19,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
 from ..backends.stopping import run_stoppable
-from ..build.front import UnknownLogSignal
 from ..errors import BlockcError
 from ..results import Result
-from .load import Scenario, blame_param, located_log_error
+from .load import Scenario, load
 from .outputs import manifest_path, prepare_out_dir, was_stopped, write_manifest
 from .summary import composite, summarize, table, write_summary
+from .system import SystemOptions, compile_scenario
+from .trim_run import operating_point
 from .windows import bounds_of, check_bounds, resolved
 
 if TYPE_CHECKING:
@@ -79,20 +80,16 @@ class SimRuns:
                  check_finite: str = "states", fast_math: bool = False,
                  method: str | None = None, merged: bool = False) -> None:
         from ..backends.sim import SimBackend
-        from ..program import compile_system
 
         self.scn = scn
         self.backend = SimBackend()
         self.live: Live | None = None  # (a served scenario: its runs one at a time, live)
-        # the parameters are given to each run, not to the compile: the compiled system (and
-        # its cache entry) is the same for every scenario of this plant, controller and log
-        try:
-            self.program = compile_system(scn.plant, scn.controller, log=scn.log,
-                                          disconnected=tuple(scn.disconnect), progress=progress,
-                                          check_finite=check_finite, fast_math=fast_math,
-                                          method=method, parts=not merged)
-        except UnknownLogSignal as exc:  # placed where the scenario names it
-            raise located_log_error(scn, exc) from None
+        options = SystemOptions(check_finite, fast_math, method, merged)
+        self.program = compile_scenario(scn, progress, options)
+        if scn.initial_trim is not None:  # (its operating point: run now, or saved before)
+            scn.initial_state = operating_point(load(scn.initial_trim), self.program, options,
+                                                progress=progress is not None,
+                                                compiling=progress)
         if scn.initial_state is not None:  # (one of this system's, before any run)
             from ..build.state import load_state
 
@@ -100,11 +97,6 @@ class SimRuns:
                 load_state(scn.initial_state, self.program, scn.frame or self.program.frame)
             except BlockcError as exc:
                 raise BlockcError(exc.message, scn.key_spans.get("initial_state")) from None
-        try:  # a wrong name or value fails once, before any run, at the scenario's key
-            self.program.check_params(scn.params)
-        except BlockcError as exc:
-            raise blame_param(scn, exc, lambda k, v: self.program.check_params({k: v})
-                              ) from None
 
     def run(self, duration: float, params: dict[str, object]) -> Result | None:
         if self.backend.stopping:
@@ -168,6 +160,10 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
     else:
         from .hardware import HardwareRuns
 
+        if scn.initial_state is not None or scn.initial_trim is not None:
+            raise BlockcError(f"{scn.name} starts from an operating point (initial_state:), "
+                              f"which the {scn.backend} backend cannot load: the plant's "
+                              "state is the rig's", scn.key_spans.get("initial_state"))
         backend_runs = HardwareRuns(scn, notify=say, progress=compiling)
     compile_time = time.perf_counter() - t0
     # a window's parameter is checked before any run, located where the scenario names it

@@ -142,6 +142,18 @@ def test_a_paced_run_keeps_to_the_wall_clock(program) -> None:
     assert time.perf_counter() - start >= 0.49  # (its last boundary at 0.49 s simulated)
 
 
+def test_a_live_run_goes_on_from_a_saved_state_paced_from_there(program, tmp_path) -> None:
+    """A served run from an operating point is the plain run from it, and its pace counts
+    from its own first frame (not from frame 0: it would run flat out to catch up)."""
+    program.run(2.0, save_state=tmp_path / "op.npz")
+    start = time.perf_counter()
+    live = Live(pace=1.0)
+    r = program.run(0.5, live=live, initial_state=tmp_path / "op.npz")
+    assert time.perf_counter() - start >= 0.49
+    assert np.array_equal(r.data, program.run(0.5, initial_state=tmp_path / "op.npz").data)
+    assert 2490 <= live.frame <= 2500 and r.t[0] == 2.001  # (polled every 10 ms)
+
+
 def test_a_live_system_is_refused(tmp_path) -> None:
     plant = tmp_path / "p.blk"
     plant.write_text("diagram p\n  frame 1 ms\n  x = ADC(ch = 0, bits = 0)\nend\n")

@@ -37,6 +37,14 @@ def test_a_system_split_at_a_saved_state_is_the_run_in_one_piece(parts, tmp_path
     _split_is_whole(blockc.compile_system(plant, ctl), tmp_path, 1.0, 0.4)
 
 
+def test_a_merged_system_split_at_a_saved_state_is_the_run_in_one_piece(parts,
+                                                                        tmp_path) -> None:
+    """One kernel of both parts (a served run's) writes its own input image from the bus:
+    the state carries it."""
+    plant, ctl = parts
+    _split_is_whole(blockc.compile_system(plant, ctl, parts=False), tmp_path, 1.0, 0.4)
+
+
 NOISY = """subsystem jitter
     input amp
     output y

@@ -493,7 +493,7 @@ def _yaml_case(rng: random.Random, kind: str, seed_text: str, seed: str, rel: st
 
 SCENARIO_SEEDS = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "scenarios").glob("*.yaml"))
 # what the scenarios name, copied so that their relative paths resolve
-SCENARIO_SUPPORT = ("models/engine", "controllers")
+SCENARIO_SUPPORT = ("models/engine", "controllers", "scenarios")
 
 
 def gen_scenario(rng: random.Random) -> Case:

@@ -17,17 +17,19 @@ def test_the_torque_ramp_checks_with_both_diagrams() -> None:
     out = blockc_cli("check", str(TORQUE_RAMP))
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
-    assert lines[0].endswith("engine4.blk: ok: diagram 'engine4', 1070 blocks, 92 states, 411 "
+    assert lines[0].endswith("engine4.blk: ok: diagram 'engine4', 1070 blocks, 96 states, 411 "
                              "parameters, 846 on the continuous path, 1060 of known dimension "
                              "(units strict)")
     assert any("engine_ctl.blk: ok: diagram 'engine_ctl'" in line for line in lines)
-    assert lines[-1] == (f"{TORQUE_RAMP}: ok: scenario 'torque_ramp', 11 runs of 60 s on the sim "
-                         "backend, 28 signals logged, 1427 blocks in the system")
+    assert lines[-1] == (f"{TORQUE_RAMP}: ok: scenario 'torque_ramp', 11 runs of 60 s from the "
+                         "operating point of torque_20.yaml on the sim backend, 28 signals "
+                         "logged, 1427 blocks in the system")
     assert "numba" not in out.stderr
 
 
 def _mutated(tmp_path, old: str, new: str):
-    text = TORQUE_RAMP.read_text().replace("../", f"{ROOT}/")
+    text = TORQUE_RAMP.read_text().replace("../", f"{ROOT}/").replace(
+        "initial_state: torque_20.yaml", f"initial_state: {ROOT}/scenarios/torque_20.yaml")
     assert old in text
     path = tmp_path / "s.yaml"
     path.write_text(text.replace(old, new))

@@ -18,8 +18,8 @@ from tests.models.test_closed_loop import LOG
 def test_the_torque_ramp_scenario_runs_end_to_end(tmp_path) -> None:
     scn = scenario.load(ROOT / "scenarios" / "torque_ramp.yaml")
     # the closed-loop tests' log (the same compiled system), outputs into a temporary directory,
-    # the ramp moved into a 6 s run
-    scn.log = LOG
+    # the ramp moved into a 6 s run from rest
+    scn.log, scn.initial_trim = LOG, None
     scn.out_dir = tmp_path
     scn.params.update({"ctl.up_start": "1 s", "ctl.up_end": "3 s", "ctl.down_start": "4 s",
                        "ctl.down_end": "5 s"})
@@ -55,6 +55,7 @@ def test_the_scenario_on_the_udp_backend_is_the_sim_backend_bit_for_bit(tmp_path
     for backend in ("sim", "udp"):
         scn = scenario.load(ROOT / "scenarios" / "torque_ramp.yaml")
         scn.log, scn.out_dir, scn.backend = LOG, tmp_path / backend, backend
+        scn.initial_trim = None  # (from rest: the rig's plant has no saved state)
         scn.link["timeout"] = 10.0  # (a loaded CI machine)
         runs[backend] = experiment.run(scn, duration=0.3, runs=1, progress=False)
     sim, hw = runs["sim"].results[1], runs["udp"].results[1]
@@ -77,7 +78,7 @@ def test_the_scenario_runs_free_running_in_real_time(tmp_path) -> None:
     plant's rows are lined up with the controller's by the machine's clock."""
     scn = scenario.load(ROOT / "scenarios" / "torque_ramp.yaml")
     scn.log, scn.out_dir, scn.backend = LOG, tmp_path, "udp"
-    scn.link["realtime"] = True
+    scn.link["realtime"], scn.initial_trim = True, None
     exp = experiment.run(scn, duration=0.5, runs=1, progress=False)
     r = exp.results[1]
     assert len(r) == 501 and r.t[-1] == 0.5  # every 10th frame of 5001
@@ -237,7 +238,7 @@ def test_the_progress_of_runs_in_a_log_is_a_line_per_run() -> None:
 @pytest.mark.parametrize("option", [["--log", "ctl.u"], ["--unroll"], ["--frame", "1ms"],
                                     ["--input", "AI0=1"], ["--decimate", "5"],
                                     ["--out", "x.npz"], ["--connect", "127.0.0.1:9"],
-                                    ["--save-state", "s.npz"], ["--initial-state", "s.npz"]])
+                                    ["--save-state", "s.npz"]])
 def test_an_option_of_a_diagram_run_is_refused_for_a_scenario(parts, tmp_path, option) -> None:
     """Never ignored: each says where a scenario says it, before anything compiles."""
     from tests.cli.test_cli import blockc_cli
