@@ -170,14 +170,15 @@ def test_a_parts_module_imports_only_the_runtime_and_names_what_it_carries(tmp_p
         tree = ast.parse(module.source)
         part = next(n for n in tree.body if isinstance(n, ast.FunctionDef))
         assert part.name == "part"
-        # the carried values are stored back at both exits of a frame and of the initial code
+        # the carried values are stored back at the exits of a frame, of the initial code and
+        # of a resumed run's call (its NOISE streams re-based on their seeds)
         stores = [line.strip() for line in module.source.splitlines()
                   if line.strip().startswith("Xf8[0] = ")]
-        assert len(stores) == 2, (prefix, stores)
+        assert len(stores) == 3, (prefix, stores)
     plant_module = dict(front.generated.parts)["plant"]
     # the plant carries z and ab2's previous derivative of it (the wheels' values are arrays),
-    # the noise generator's state and the delay line's position
-    assert plant_module.carried == {"f8": 2, "i8": 1, "u8": 1, "b1": 0}
+    # the noise generator's counter and its seed's start, and the delay line's position
+    assert plant_module.carried == {"f8": 2, "i8": 1, "u8": 2, "b1": 0}
 
 
 class _Watcher:

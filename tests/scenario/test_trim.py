@@ -109,6 +109,22 @@ def test_a_served_scenario_starts_from_its_kernels_own_point(system) -> None:
         np.testing.assert_array_equal(served.results[seed].data, parts.results[seed].data)
 
 
+def test_a_study_starts_every_case_from_the_trims_point(system) -> None:
+    from blockc.scenario.study import run_study
+
+    exp = experiment.run(scenario.load(system / "onward.yaml"), progress=False)
+    (system / "study.yaml").write_text(RAMP.replace("name: onward", "name: cases") +
+                                       "sweep:\n  cases:\n    - {ctl.r: 2}\n    - {ctl.r: 1}\n"
+                                       "metrics:\n  x_end: {final: plant.x}\n"
+                                       "  x_first: {at: plant.x, t: 0 s}\n")
+    study = run_study(scenario.load(system / "study.yaml"), progress=False)
+    rows = {(r["case"], r["seed"]): r for r in study.rows}
+    for seed in (1, 2):  # (the first case is the scenario's own: the same runs)
+        assert rows[(0, seed)]["x_end"] == exp.results[seed]["plant.x"][-1]
+    assert rows[(1, 1)]["x_first"] == pytest.approx(2.0, abs=0.02)  # (from the point at r = 2)
+    assert rows[(1, 1)]["x_end"] < 1.9
+
+
 def _cli(cwd, *args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "blockc", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=300)
