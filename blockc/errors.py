@@ -21,6 +21,7 @@ __all__ = [
     "Note",
     "BlockcError",
     "CompileErrors",
+    "Interrupted",
     "SimulationError",
     "SourceText",
     "did_you_mean",
@@ -145,6 +146,15 @@ class CompileErrors(BlockcError):
 
     def __str__(self) -> str:
         return "\n".join(str(e) for e in self.errors)
+
+
+class Interrupted(Exception):
+    """A signal (SIGINT, SIGTERM) stopped work before it had a result to go on with; the
+    command exits 128 + the signal's number."""
+
+    def __init__(self, signal_name: str) -> None:
+        super().__init__(signal_name)
+        self.signal_name = signal_name
 
 
 class SimulationError(BlockcError):

@@ -473,13 +473,13 @@ class Program:
                                  None, ring)
             first = 0
             if start is not None:
-                restore(run, start, initial_state)
+                restore(run, start, initial_state, decimate)
                 first = start.frames
             call = _run_in_stretches(run, first + n_frames, decimate, LOG, stretch, log,
                                      between, first)
             fmu_messages = _fmu_messages(run)
             if save_state is not None:
-                save_state_file(save_state, self, run, call.done, h)
+                save_state_file(save_state, self, run, call.done, h, decimate)
         except BaseException:
             if log is not None:  # the rows so far are kept, if the file can still be written
                 try:

@@ -68,12 +68,19 @@ class KernelRun:
         self.tail = (LI, SIG, IN, OUT, self.CHK, *X, FMA, FMV, g.fmu_refs, self.DQ, self.DR,
                      *extra, *counters)
         self._carried = (SIG, OUT, *X, *((IN,) if bus else ()))
+        self._countdown = (X[CARRIED_DTYPES.index("i8")], g.countdown_at)
 
     def state_arrays(self) -> list[np.ndarray]:
         """What the next call reads of this one's (build/state.py): the signal image, the
         output image and the carried values (the input image is the run's own, but for a
         merged system's, whose bus fills it)."""
         return list(self._carried)
+
+    def restart_decimation(self) -> None:
+        """Log the next frame, then every decimate-th: a run from a state saved by a run of
+        another decimation (whose countdown means nothing to this one)."""
+        X, at = self._countdown
+        X[at] = 0
 
     def close(self) -> None:
         """Free the run's FMU instances (their addresses are not called again)."""

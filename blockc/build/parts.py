@@ -161,6 +161,10 @@ class SystemRun:
         carried values and arrays, the images between the parts, the stop's countdown."""
         return [*self._carried, self.IN, self.OUT, self.countdown]
 
+    def restart_decimation(self) -> None:
+        """Log the next frame, then every decimate-th (KernelRun.restart_decimation)."""
+        self.countdown[0] = 0
+
     def call(self, k0: int, n_frames: int, decimate: int, LOG: np.ndarray) -> Call:
         """Frames k0 to n_frames - 1, logged from row 0 of LOG, as a merged kernel's call."""
         from ..runtime.parts import run_parts_

@@ -34,22 +34,27 @@ class State:
     frames: int  # the run that saved it ran frames 0 .. frames - 1: this starts at `frames`
     frame: float  # s
     arrays: list[np.ndarray]
+    decimate: int = 1  # the saved run's: another run's log goes on in step with it if the same
 
 
-def _meta(program, frames: int, frame: float) -> dict:
+def _meta(program, frames: int, frame: float, decimate: int) -> dict:
     return {"kind": _KIND, "blockc": __version__, "program": program.content_hash,
-            "diagram": program.ir.name, "frames": frames, "frame_s": frame}
+            "diagram": program.ir.name, "frames": frames, "frame_s": frame,
+            "decimate": decimate}
 
 
-def save_state(path: str | Path, program, run, frames: int, frame: float) -> Path:
-    """Write the state `run` (a KernelRun or SystemRun) ended in, after `frames` frames."""
+def save_state(path: str | Path, program, run, frames: int, frame: float,
+               decimate: int = 1) -> Path:
+    """Write the state `run` (a KernelRun or SystemRun) ended in, after `frames` frames of a
+    run logged every `decimate`."""
     p = Path(path)
     if p.suffix.lower() != ".npz":
         raise BlockcError(f"a state file is an .npz, got '{p.name}'")
     arrays = {f"a{i}": np.array(a) for i, a in enumerate(run.state_arrays())}
     try:
         with p.open("wb") as f:
-            np.savez(f, meta=np.array(json.dumps(_meta(program, frames, frame))), **arrays)
+            np.savez(f, meta=np.array(json.dumps(_meta(program, frames, frame, decimate))),
+                     **arrays)
     except OSError as exc:
         raise BlockcError(f"cannot write the state file {p}: {exc.strerror}") from None
     return p
@@ -78,11 +83,13 @@ def load_state(path: str | Path, program, frame: float) -> State:
     if meta.get("frame_s") != frame:
         raise BlockcError(f"{p} was saved at frames of {meta.get('frame_s')} s; this run's "
                           f"frame is {frame} s")
-    return State(int(meta["frames"]), frame, arrays)
+    return State(int(meta["frames"]), frame, arrays, int(meta.get("decimate", 1)))
 
 
-def restore(run, state: State, path: str | Path) -> None:
-    """Put `state` into a new run's arrays (the same program's: the same arrays, in order)."""
+def restore(run, state: State, path: str | Path, decimate: int) -> None:
+    """Put `state` into a new run's arrays (the same program's: the same arrays, in order). Its
+    log goes on in step with the saved run's when both log every `decimate` frames, and
+    starts at its first frame otherwise."""
     into = run.state_arrays()
     if len(into) != len(state.arrays) or any(
             a.shape != b.shape or a.dtype != b.dtype for a, b in zip(into, state.arrays,
@@ -91,6 +98,8 @@ def restore(run, state: State, path: str | Path) -> None:
                           "program?)")
     for a, b in zip(into, state.arrays, strict=True):
         np.copyto(a, b)
+    if decimate != state.decimate:
+        run.restart_decimation()
 
 
 def metadata(path: str | Path) -> dict:

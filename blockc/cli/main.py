@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 
 from ..backends import BACKENDS
 from ..codegen.profile import VIEWS
-from ..errors import BlockcError
+from ..errors import BlockcError, Interrupted
 from ..ir import CHECK_FINITE, METHODS
 from ..version import __version__
 from . import commands
@@ -159,6 +160,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("blockc: interrupted", file=sys.stderr)
         return 130
+    except Interrupted as exc:  # (a signal stopped work that had nothing to keep yet)
+        print(f"blockc: stopped by {exc.signal_name}", file=sys.stderr)
+        return 128 + signal.Signals[exc.signal_name].value
     except BrokenPipeError:
         # the reader went away (`blockc run ... | head -1`); anything to a file is already
         # written. Point stdout at /dev/null so that the interpreter's last flush stays quiet.

@@ -109,6 +109,7 @@ class GeneratedModule:
     fmus: list[FmuSlot] = field(default_factory=list)
     fmu_refs: np.ndarray = field(default_factory=lambda: np.zeros(1, dtype=np.uint32))  # FMR
     events: list[SampleEvent] = field(default_factory=list)  # what samples bind to (DQ's)
+    countdown_at: int = 0  # the decimation's countdown: its place in the carried Xi8
 
 
 def fixed_while_running(ir: DiagramIR, generated: GeneratedModule) -> set[str]:
@@ -480,7 +481,7 @@ class _Gen:
                                self.prof.sections if self.prof is not None else [],
                                self.carried_sizes, self.fmus, self.fmu_refs,
                                [e for group in sample_events(self.ir, self.layout)
-                                for e in group.events])
+                                for e in group.events], self.countdown_at)
 
     def init(self, e: Emitter) -> Emitter:
         """The arrays (into `e`), and the initial states (returned: the kernel sets them only
@@ -581,6 +582,7 @@ class _Gen:
         e("# ---- what a resumed call starts from")
         self.carry(e, carried, store=True)
         self.carried_sizes = self.carry_arrays(e, carried, store=True)
+        self.countdown_at = carried["i8"].index("countdown")
         e("return k, n_log, status")
 
     def frame(self, e: Emitter) -> None:

@@ -21,15 +21,18 @@ from ..ir.names import expand_star
 from ..units import quantity
 from .load import Scenario, blame_param, load, located_log_error
 from .metrics import check_metrics
+from .trim import check_window, steady_signals
 from .windows import bounds_of, check_bounds
 
 __all__ = ["check_scenario"]
 
 
-def check_scenario(path: str | Path, params: Mapping[str, object] | None = None
+def check_scenario(path: str | Path, params: Mapping[str, object] | None = None,
+                   _within: frozenset[Path] = frozenset()
                    ) -> tuple[Scenario, list[CheckReport], str]:
     """The scenario (with `params` as --set changes it), each part's report, and the line that
-    says what its runs would be. Every mistake raises a located BlockcError."""
+    says what its runs would be. Every mistake raises a located BlockcError. (`_within`: the
+    trims whose check led here, each starting from the next one's point.)"""
     scn = load(path)
     scn.params.update(params or {})
     source = SystemSource((("plant", scn.plant), ("ctl", scn.controller)),
@@ -66,9 +69,16 @@ def check_scenario(path: str | Path, params: Mapping[str, object] | None = None
                 raise BlockcError(unknown_parameter(name, values), scn.key_spans.get(
                     f"sweep.{name}"))
     check_metrics(scn.metrics, list(front.log_labels), values)
+    if scn.trim is not None:  # (its steady signals are logged; its windows whole rows)
+        steady_signals(scn.trim, list(front.log_labels))
+        check_window(scn.trim, scn.duration, scn.frame or front.ir.frame, scn.decimate)
     start = ""
     if scn.initial_trim is not None:  # (the trim is checked as well: it runs first)
-        trim, _, _ = check_scenario(scn.initial_trim)
+        if scn.initial_trim in _within | {scn.path.resolve()}:
+            raise BlockcError(f"'initial_state': {scn.initial_trim.name} starts from this "
+                              "scenario's own operating point, through trims that start from "
+                              "each other's", scn.key_spans.get("initial_state"))
+        trim, _, _ = check_scenario(scn.initial_trim, None, _within | {scn.path.resolve()})
         if trim.trim is None:
             raise BlockcError(f"'initial_state': {scn.initial_trim.name} is not a trim scenario "
                               "(it has no 'trim:')", scn.key_spans.get("initial_state"))

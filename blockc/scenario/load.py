@@ -106,6 +106,7 @@ class Scenario:
     plot_metric: str | None = None  # a study's picture: the metric drawn
     initial_state: Path | None = None  # an operating point each run starts from
     initial_trim: Path | None = None  # a trim scenario whose operating point that is
+    trimmed_by: Path | None = None  # that trim, once its point is the initial_state
     trim: TrimSpec | None = None  # a trim run: to a steady operating point (trim.py)
 
     @property
@@ -289,7 +290,8 @@ def load(path: str | Path) -> Scenario:
         if "log" in get else {}
     trim = _trim(doc, get, backend, len(seeds))
     if trim is not None:  # (its steady signals are logged, where the trim names them)
-        log += [s.signal for s in trim.steady if s.signal not in log]
+        named = {split_shown(entry)[0] for entry in log}
+        log += [s.entry for s in trim.steady if s.signal not in named]
         log_spans.update({s.signal: s.span for s in trim.steady if s.signal not in log_spans})
     disconnect = doc.value(get["disconnect"]) if "disconnect" in get else []
     if not isinstance(disconnect, list) or not all(isinstance(s, str) for s in disconnect):

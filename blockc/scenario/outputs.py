@@ -37,18 +37,20 @@ def was_stopped(result: Result) -> bool:
     return getattr(result.run_info, "stopped_at", None) is not None
 
 
-def prepare_out_dir(scn: Scenario) -> None:
-    """The output directory made, and what an earlier invocation wrote there removed."""
+def prepare_out_dir(scn: Scenario, keep: str | None = None) -> None:
+    """The output directory made, and what an earlier invocation wrote there removed, but
+    for the names `keep` matches after the scenario's name (a trim's points)."""
     try:
         scn.out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise BlockcError(f"cannot create the output directory {scn.out_dir}: "
                           f"{exc.strerror}") from None
-    remove_earlier(scn)
+    remove_earlier(scn, keep)
 
 
-def remove_earlier(scn: Scenario) -> list[str]:
-    """Remove what an earlier invocation of this scenario wrote here; the names removed."""
+def remove_earlier(scn: Scenario, keep: str | None = None) -> list[str]:
+    """Remove what an earlier invocation of this scenario wrote here (but for the names `keep`
+    matches after the scenario's name); the names removed."""
     earlier: set[Path] = set()
     manifest = manifest_path(scn)
     try:
@@ -64,7 +66,10 @@ def remove_earlier(scn: Scenario) -> list[str]:
     if scn.plot:
         earlier.add(scn.out_dir / scn.plot)
     removed = []
+    kept = re.compile(re.escape(scn.name) + keep) if keep else None
     for path in sorted(earlier):
+        if kept is not None and kept.fullmatch(path.name):
+            continue
         try:
             path.unlink()
             removed.append(path.name)
@@ -79,15 +84,18 @@ def remove_earlier(scn: Scenario) -> list[str]:
 def write_manifest(scn: Scenario, *, seeds: list[int], results: dict[int, Result],
                    files: list[Path], content_hash: str, stopped: str | None,
                    duration: float, method: str | None = None,
-                   study: dict[str, Any] | None = None) -> Path:
-    """The manifest; a study's (`study`: its counts) lists its runs in its table, not here."""
+                   study: dict[str, Any] | None = None, logs: dict[int, str] | None = None
+                   ) -> Path:
+    """The manifest; a study's (`study`: its counts) lists its runs in its table, not here.
+    `logs`: a run's log file when it is not NAME_seedN (a trim's)."""
     runs: list[dict[str, Any]] = []
     for seed in seeds if study is None else []:
         r = results.get(seed)
         if r is None:
             runs.append({"seed": seed, "status": "not run"})
             continue
-        entry: dict[str, Any] = {"seed": seed, "file": f"{scn.name}_seed{seed}.npz",
+        entry: dict[str, Any] = {"seed": seed, "file": (logs or {}).get(
+                                     seed, f"{scn.name}_seed{seed}.{scn.log_format}"),
                                  "frames": r.frames, "status": "complete"}
         if was_stopped(r):
             entry["status"] = "stopped"
@@ -103,7 +111,7 @@ def write_manifest(scn: Scenario, *, seeds: list[int], results: dict[int, Result
         "seeds": list(seeds), "runs": runs, "stopped_by": stopped,
         # the operating point the runs started from (None: from rest), and the trim that made it
         "initial_state": str(scn.initial_state) if scn.initial_state else None,
-        "initial_trim": str(scn.initial_trim) if scn.initial_trim else None,
+        "initial_trim": str(scn.initial_trim or scn.trimmed_by or "") or None,
         **({"study": study} if study is not None else {}),
         "blockc_version": __version__, "content_hash": content_hash,
         "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),

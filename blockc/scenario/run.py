@@ -86,10 +86,12 @@ class SimRuns:
         self.live: Live | None = None  # (a served scenario: its runs one at a time, live)
         options = SystemOptions(check_finite, fast_math, method, merged)
         self.program = compile_scenario(scn, progress, options)
-        if scn.initial_trim is not None:  # (its operating point: run now, or saved before)
+        if scn.initial_trim is not None:  # (its operating point: run now, or saved before;
+            # then the state file alone, as a study's workers are given it)
             scn.initial_state = operating_point(load(scn.initial_trim), self.program, options,
-                                                progress=progress is not None,
+                                                scn, progress=progress is not None,
                                                 compiling=progress)
+            scn.trimmed_by, scn.initial_trim = scn.initial_trim, None
         if scn.initial_state is not None:  # (one of this system's, before any run)
             from ..build.state import load_state
 

@@ -19,11 +19,11 @@ from dataclasses import dataclass
 import yaml
 
 from ..errors import BlockcError, Span, clip, did_you_mean
-from ..ir.names import expand_star
+from ..ir.names import expand_star, split_shown
 from ..syntax.yamldoc import AnyKey, YamlDoc, node_span
 from ..units import UnitError, check_dim, parse_quantity, parse_unit, unit_factor
 
-__all__ = ["Steady", "TrimSpec", "load_trim", "steady_signals", "tolerance"]
+__all__ = ["Steady", "TrimSpec", "check_window", "load_trim", "steady_signals", "tolerance"]
 
 TRIM_KEYS = {"steady": "the signals that must settle, each with its tolerance",
              "window": "the span each mean is taken over, as '0.4 s' (whole cycles)"}
@@ -34,12 +34,14 @@ class Steady:
     signal: str  # a logged signal, or a family as ctl.fuel[*].trim
     tolerance: float | str  # a number in the signal's display unit, or a quantity
     span: Span
+    entry: str = ""  # as the key says it: the signal, and the unit it is shown in if any
 
 
 @dataclass(frozen=True)
 class TrimSpec:
     steady: list[Steady]
     window: float  # s
+    window_span: Span | None = None
 
 
 def load_trim(doc: YamlDoc, node: yaml.Node, seconds) -> TrimSpec:
@@ -61,10 +63,27 @@ def load_trim(doc: YamlDoc, node: yaml.Node, seconds) -> TrimSpec:
         elif not (math.isfinite(tol) and tol > 0):
             raise doc.fail(value, f"steady '{clip(name)}': the tolerance must be a positive "
                                   f"number, got {clip(repr(tol))}")
-        steady.append(Steady(name, tol, node_span(str(doc.path), key)))
+        # (an entry may say the unit it is shown in, as a log entry does: `plant.p in bar`)
+        steady.append(Steady(split_shown(name)[0], tol, node_span(str(doc.path), key), name))
     if not steady:
         raise doc.fail(keys["steady"], "'steady' names at least one signal")
-    return TrimSpec(steady, seconds("window", keys["window"]))
+    return TrimSpec(steady, seconds("window", keys["window"]),
+                    node_span(str(doc.path), keys["window"]))
+
+
+def check_window(spec: TrimSpec, duration: float, frame: float, decimate: int) -> int:
+    """The frames of a window: a whole number of logged rows (each window's mean is over the
+    same rows), and at least two windows within the duration (the first is only compared)."""
+    frames = spec.window / frame
+    rows = frames / decimate
+    if abs(rows - round(rows)) > 1e-9 * max(1.0, rows) or round(rows) < 1:
+        raise BlockcError(f"'window' ({spec.window:g} s) must be a whole number of logged rows: "
+                          f"of frames of {frame:g} s, every {decimate} logged", spec.window_span)
+    if duration < 2 * spec.window * (1 - 1e-9):
+        raise BlockcError(f"a trim compares each window with the one before: its duration "
+                          f"({duration:g} s) must hold two windows of {spec.window:g} s at least",
+                          spec.window_span)
+    return round(frames)
 
 
 def tolerance(s: Steady, name: str, unit: str) -> float:

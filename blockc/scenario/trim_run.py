@@ -13,6 +13,7 @@ made by this trim file, of this system, by this blockc (the state file says so, 
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 import sys
 import time
@@ -23,16 +24,17 @@ import numpy as np
 
 from ..backends.sim import SimBackend
 from ..backends.stopping import run_stoppable
-from ..build.state import annotate, metadata
-from ..errors import BlockcError
+from ..build.state import annotate, load_state, metadata
+from ..errors import BlockcError, Interrupted
 from ..results import Result
 from .load import Scenario, load
 from .outputs import prepare_out_dir, write_manifest
 from .system import DEFAULT, SystemOptions, compile_scenario
-from .trim import Steady, steady_signals, tolerance
+from .trim import Steady, check_window, steady_signals, tolerance
 
 __all__ = ["Trim", "operating_point", "point_path", "run_trim"]
 _TRIMMING: set[Path] = set()  # the trims under way (one starting from another's point)
+_POINTS = r"_op(_\w+)?\.npz"  # a trim's points, each checked by its fingerprint: kept
 
 
 @dataclass
@@ -60,12 +62,26 @@ def _joined(parts: list[Result]) -> Result:
     return joined
 
 
-def _fingerprint(scn, program) -> str:
-    """What an operating point is made by: the trim's file, its system's code, blockc."""
+def _recipe(scn: Scenario, depth: int = 0) -> str:
+    """What a trim's point follows from besides its system's code: its file, the parameters
+    the command line changed, the frame and the decimation, and the point it starts from (a
+    trim's recipe again, or a state file's bytes)."""
+    h = hashlib.sha256(scn.path.read_bytes())
+    h.update(json.dumps([sorted((k, str(v)) for k, v in scn.params.items()), scn.frame,
+                         scn.decimate, scn.seeds[:1], scn.duration]).encode())
+    if scn.initial_trim is not None and depth < 16:  # (a loop of trims: refused when run)
+        h.update(_recipe(load(scn.initial_trim), depth + 1).encode())
+    elif scn.initial_state is not None:
+        h.update(scn.initial_state.read_bytes())
+    return h.hexdigest()
+
+
+def _fingerprint(scn: Scenario, program) -> str:
+    """What an operating point is made by: the trim's recipe, its system's code, blockc."""
     from ..version import __version__
 
-    return hashlib.sha256(scn.path.read_bytes() + program.content_hash.encode()
-                          + __version__.encode()).hexdigest()
+    return hashlib.sha256((_recipe(scn) + program.content_hash + __version__).encode()
+                          ).hexdigest()
 
 
 class _Search:
@@ -117,9 +133,15 @@ class _Search:
 
 
 def point_path(scn: Scenario, options: SystemOptions) -> Path:
-    """Where a trim's operating point goes: NAME_op.npz, or NAME_op_merged.npz for a system
-    compiled as one kernel (a served run's: its state has another layout)."""
-    return scn.out_dir / f"{scn.name}_op{'_merged' if options.merged else ''}.npz"
+    """Where a trim's operating point goes: NAME_op.npz for the system as the scenario's runs
+    compile it; another compile of it (one kernel, a served run's; another method, fast math
+    or finiteness check) has its own state layout or numbers, and its own file beside it, as
+    NAME_op_merged_ab2.npz."""
+    tags = [*(["merged"] if options.merged else []), *([options.method] if options.method
+                                                        else []),
+            *(["fastmath"] if options.fast_math else []),
+            *([f"check{options.check_finite}"] if options.check_finite != "states" else [])]
+    return scn.out_dir / f"{scn.name}_op{''.join('_' + t for t in tags)}.npz"
 
 
 def run_trim(scn: Scenario, options: SystemOptions = DEFAULT, *,
@@ -129,15 +151,22 @@ def run_trim(scn: Scenario, options: SystemOptions = DEFAULT, *,
     manifest written first)."""
     t0 = time.perf_counter()
     program = compile_scenario(scn, compiling, options)
-    if scn.initial_trim is not None:  # (a trim may start from another's point)
-        scn.initial_state = operating_point(load(scn.initial_trim), program, options,
-                                            progress=progress, compiling=compiling)
     compile_time = time.perf_counter() - t0
+    check_window(scn.trim, scn.duration, scn.frame or program.frame, scn.decimate)
+    fingerprint = _fingerprint(scn, program)  # (before a trim it starts from is resolved)
+    if scn.initial_trim is not None:  # (a trim may start from another's point)
+        scn.initial_state = operating_point(load(scn.initial_trim), program, options, scn,
+                                            progress=progress, compiling=compiling)
+    if scn.initial_state is not None:  # (one of this system's, before anything is removed)
+        try:
+            load_state(scn.initial_state, program, scn.frame or program.frame)
+        except BlockcError as exc:
+            raise BlockcError(exc.message, scn.key_spans.get("initial_state")) from None
     backend = SimBackend()
     search = _Search(scn, program, backend,
                      steady_signals(scn.trim, list(program.log_labels)),
                      sys.stderr if progress else None)
-    prepare_out_dir(scn)
+    prepare_out_dir(scn, keep=_POINTS)
     started = time.perf_counter()
     try:
         outcome = run_stoppable(search, backend.stop)
@@ -145,7 +174,7 @@ def run_trim(scn: Scenario, options: SystemOptions = DEFAULT, *,
         state = None
         if search.settled is not None:
             state = search.settled.replace(point_path(scn, options))
-            annotate(state, {"made_by": _fingerprint(scn, program)})
+            annotate(state, {"made_by": fingerprint})
     finally:
         for p in search.scratch:
             p.unlink(missing_ok=True)
@@ -156,8 +185,9 @@ def run_trim(scn: Scenario, options: SystemOptions = DEFAULT, *,
     files = [log] if state is None else [state, log]
     files.append(write_manifest(scn, seeds=scn.seeds[:1], results={scn.seeds[0]: result},
                                 files=files, content_hash=program.content_hash,
-                                stopped=outcome.signal, duration=result.frames * result.frame,
-                                method=program.method))
+                                stopped=outcome.signal,
+                                duration=result.frames_run * result.frame,
+                                method=program.method, logs={scn.seeds[0]: log.name}))
     if state is None and outcome.signal is None:
         over = [f"{n} by {c:.3g} (tolerance {t:.3g})" for n, (c, t) in search.changes.items()
                 if c > t]
@@ -168,14 +198,20 @@ def run_trim(scn: Scenario, options: SystemOptions = DEFAULT, *,
                 search.changes, result, files, wall, compile_time, outcome.signal)
 
 
-def operating_point(trim_scn: Scenario, program, options: SystemOptions, *,
+def operating_point(trim_scn: Scenario, program, options: SystemOptions, user: Scenario, *,
                     progress: bool = True, compiling=None) -> Path:
-    """The operating point of trim scenario `trim_scn` for `program` (another scenario's
-    system, compiled with `options`): its saved state when this trim file made it for this
+    """The operating point of trim scenario `trim_scn` for `program` (scenario `user`'s
+    system, compiled with `options`): its saved state when this trim made it for this
     program, else the trim run now."""
+    where = user.key_spans.get("initial_state")
     if trim_scn.trim is None:
         raise BlockcError(f"{trim_scn.path} is not a trim scenario (it has no 'trim:'): a "
-                          "scenario starts from a state file or from a trim's operating point")
+                          "scenario starts from a state file or from a trim's operating point",
+                          where)
+    if (trim_scn.plant, trim_scn.controller, sorted(trim_scn.disconnect)) != (
+            user.plant, user.controller, sorted(user.disconnect)):
+        raise BlockcError(f"{trim_scn.path.name} trims another system (its plant, controller "
+                          f"or disconnected inputs are not {user.name}'s)", where)
     state = point_path(trim_scn, options)
     if metadata(state).get("made_by") == _fingerprint(trim_scn, program):
         return state
@@ -189,7 +225,7 @@ def operating_point(trim_scn: Scenario, program, options: SystemOptions, *,
         trim = run_trim(trim_scn, options, progress=progress, compiling=compiling)
     finally:
         _TRIMMING.discard(trim_scn.path)
-    if trim.state is None:
-        raise KeyboardInterrupt(trim.stopped)  # (stopped before it settled: nothing to run)
+    if trim.state is None:  # (stopped before it settled: nothing to run)
+        raise Interrupted(str(trim.stopped))
     return trim.state
 

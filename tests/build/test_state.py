@@ -94,6 +94,20 @@ def test_a_systems_run_from_a_state_draws_its_own_seeds_numbers(parts, tmp_path)
                                                      tmp_path, "plant.seed")
 
 
+def test_a_run_from_a_state_logs_in_step_or_from_its_first_frame(tmp_path) -> None:
+    """The same decimation goes on in step with the saved run's (the split run's rows are the
+    whole run's); another starts at the run's first frame."""
+    program = blockc.compile_file(EXAMPLES / "spring_pi.blk")
+    h, n = program.frame, 437  # (the split: frames 0 .. 437, then 438 on)
+    whole = program.run(1000 * h, decimate=10)
+    a = program.run(n * h, decimate=10, save_state=tmp_path / "s.npz")
+    b = program.run((1000 - n) * h, decimate=10, initial_state=tmp_path / "s.npz")
+    np.testing.assert_array_equal(np.concatenate([a.data, b.data]), whole.data)
+    every = program.run(100 * h, initial_state=tmp_path / "s.npz")
+    assert every.t[0] == pytest.approx((n + 1) * h) and len(every) == 100
+    np.testing.assert_array_equal(every["x"][440 - (n + 1)::10], b["x"][:10])
+
+
 def test_a_state_of_another_program_or_frame_or_no_state_is_refused(parts, tmp_path) -> None:
     plant, ctl = parts
     system = blockc.compile_system(plant, ctl)

@@ -125,6 +125,55 @@ def test_a_study_starts_every_case_from_the_trims_point(system) -> None:
     assert rows[(1, 1)]["x_end"] < 1.9
 
 
+def test_a_point_follows_what_made_it(system) -> None:
+    """The point is trimmed again when the command line changed the trim's parameters, when
+    the trim it starts from changed, and kept for each compile of the system (a served run's
+    kernel beside the parts'); the manifest names the trim's log; a trim of another system is
+    refused at the key."""
+    import json
+
+    from blockc.scenario.system import SystemOptions
+    from blockc.scenario.trim_run import operating_point, point_path
+
+    assert _cli(system, "run", "trim.yaml", "--set", "ctl.r=5", "--quiet").returncode == 0
+    onward = experiment.run(scenario.load(system / "onward.yaml"), progress=False)
+    assert onward.results[1]["plant.x"][0] == pytest.approx(2.0, abs=0.02)  # (not 5)
+    manifest = json.loads((system / "trim_out" / "settle_manifest.json").read_text())
+    assert manifest["runs"][0]["file"] == "settle_trim.npz"
+    # a chain: trim2 starts from trim's point; trim's edit moves trim2's too
+    (system / "trim2.yaml").write_text(TRIM.replace("name: settle", "name: again").replace(
+        "trim:\n", "initial_state: trim.yaml\ntrim:\n"))
+    (system / "onward.yaml").write_text(RAMP.replace("trim.yaml", "trim2.yaml"))
+    first = experiment.run(scenario.load(system / "onward.yaml"), progress=False)
+    (system / "trim.yaml").write_text(TRIM.replace("ctl.r: 2", "ctl.r: 4"))
+    moved = experiment.run(scenario.load(system / "onward.yaml"), progress=False)
+    assert first.results[1]["plant.x"][0] < 2.1 and moved.results[1]["plant.x"][0] > 1.9
+    assert moved.scenario.trimmed_by == (system / "trim2.yaml").resolve()
+    program = experiment.SimRuns(scenario.load(system / "onward.yaml")).program
+    trim = scenario.load(system / "trim2.yaml")
+    merged = SystemOptions(merged=True)
+    experiment.run(scenario.load(system / "onward.yaml"), progress=False,
+                   serve=lambda p: __import__("blockc.backends.live").backends.live.Live())
+    assert point_path(trim, merged).is_file() and point_path(trim, SystemOptions()).is_file()
+    (system / "other.blk").write_text((system / "plant.blk").read_text())
+    (system / "trim2.yaml").write_text((system / "trim2.yaml").read_text().replace(
+        "plant: plant.blk", "plant: other.blk"))
+    user = scenario.load(system / "onward.yaml")
+    with pytest.raises(blockc.BlockcError) as info:
+        operating_point(scenario.load(system / "trim2.yaml"), program, SystemOptions(), user)
+    assert str(info.value).startswith(f"{system / 'onward.yaml'}:7:16: trim2.yaml trims "
+                                      "another system")
+
+
+def test_trims_that_start_from_each_other_are_refused_by_check(system) -> None:
+    (system / "a.yaml").write_text(TRIM.replace("trim:\n", "initial_state: b.yaml\ntrim:\n"))
+    (system / "b.yaml").write_text(TRIM.replace("trim:\n", "initial_state: a.yaml\ntrim:\n"))
+    out = _cli(system, "check", "a.yaml")
+    assert out.returncode == 1 and "Traceback" not in out.stderr
+    assert "b.yaml:7:16: error: 'initial_state': a.yaml starts from this scenario's own " \
+           "operating point" in out.stderr
+
+
 def _cli(cwd, *args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "blockc", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=300)
@@ -173,6 +222,9 @@ def test_a_trim_that_does_not_settle_is_one_message_with_its_log_kept(system) ->
     ("trim:\n", "metrics: {m: {final: ctl.u}}\ntrim:\n", "7:10",
      "'metrics' is not for a trim scenario"),
     ("trim:\n", "backend: udp\ntrim:\n", "9:3", "a trim runs on the sim backend"),
+    ("outputs:", "decimate: 300\noutputs:", "8:11", "'window' (0.2 s) must be a whole number "
+                                                   "of logged rows"),
+    ("duration: 10 s", "duration: 0.3 s", "8:11", "its duration (0.3 s) must hold two windows"),
 ])
 def test_each_mistake_in_a_trim_is_located(system, old, new, where, message) -> None:
     assert old in TRIM
