@@ -37,7 +37,9 @@ end
 def found(tmp_path_factory):
     path = tmp_path_factory.mktemp("prof") / "prof.blk"
     path.write_text(DIAGRAM)
-    return path, profile_program(path, 2.0)
+    # (100,000 frames: 60 ms of the dear block's work, so that a preemption of the process,
+    # a few ms charged to whichever block it interrupts, cannot outweigh it)
+    return path, profile_program(path, 100.0)
 
 
 def test_the_dear_block_takes_most_of_the_frame(found) -> None:
@@ -79,7 +81,7 @@ def test_the_instrumented_kernel_computes_the_same_numbers(found) -> None:
 def test_the_command_prints_the_table_and_draws_it(found, tmp_path) -> None:
     path, _ = found
     out = blockc_cli("profile", str(path), "--by", "block", "--top", "3", "--out",
-                     str(tmp_path / "p.png"))
+                     str(tmp_path / "p.png"), "--duration", "100s")
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
     assert lines[0].startswith("prof: ") and "by block" in lines[0]
