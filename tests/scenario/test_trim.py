@@ -208,6 +208,33 @@ def test_a_trim_that_does_not_settle_is_one_message_with_its_log_kept(system) ->
     assert later.returncode == 1 and "settle is not steady" in later.stderr
 
 
+@pytest.mark.parametrize("run, sig, code", [("trim.yaml", "SIGINT", 130),
+                                             ("onward.yaml", "SIGTERM", 143)])
+def test_a_signal_stops_a_trim_with_its_log_kept_and_no_point(system, run, sig, code) -> None:
+    """Its own run, or the trim a scenario's runs wait for (then none runs)."""
+    import signal
+    import time
+
+    (system / "trim.yaml").write_text(TRIM.replace("plant.x: 1e-3", "plant.n: 1e-9").replace(
+        "duration: 10 s", "duration: 100000 s"))
+    proc = subprocess.Popen([sys.executable, "-m", "blockc", "run", run], cwd=system,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = proc.stderr.readline()  # (a window compared: the trim is under way)
+    while "the largest change" not in first:
+        assert first, proc.stderr.read()
+        first = proc.stderr.readline()
+    time.sleep(0.2)
+    proc.send_signal(getattr(signal, sig))
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code and "Traceback" not in err
+    assert f"stopped by {sig}" in err
+    assert not (system / "out").exists()  # (the scenario's runs never started)
+    with np.load(system / "trim_out" / "settle_trim.npz") as log:
+        assert log["t"][-1] >= 0.4  # (the windows run so far)
+    assert not (system / "trim_out" / "settle_op.npz").exists()
+    assert not list((system / "trim_out").glob(".settle_trim*"))  # (no scratch left)
+
+
 @pytest.mark.parametrize("old, new, where, message", [
     ("  window: 0.2 s\n", "", "8:3", "missing key 'window' in trim"),
     ("window: 0.2 s", "window: 2 kg", "8:11", "'window' must be a time"),
