@@ -99,6 +99,7 @@ class _Search:
         self.parts: list[Result] = []
         self.changes: dict[str, tuple[float, float]] = {}
         self.settled: Path | None = None  # the scratch file of the steady window's end
+        self._drawn = 0  # the widest line redrawn in place (a terminal's)
 
     def __call__(self) -> None:
         scn, spec = self.scn, self.scn.trim
@@ -127,9 +128,24 @@ class _Search:
             return
         worst = max(self.changes, key=lambda n: self.changes[n][0] / self.changes[n][1])
         change, tol = self.changes[worst]
-        self.stream.write(f"  t = {t:.3f} s: the largest change, {worst}'s, is "
-                          f"{change / tol:.2f} of its tolerance\n")
+        text = (f"  t = {t:.3f} s: the largest change, {worst}'s, is {change / tol:.2f} of its "
+                "tolerance")
+        try:
+            tty = self.stream.isatty()
+        except (AttributeError, ValueError):
+            tty = False
+        if tty:  # redrawn in place, as the runs' progress bar; the last one stays
+            self._drawn = max(self._drawn, len(text))
+            self.stream.write(f"\r{text:{self._drawn}}")
+        else:  # a log or a pipe: a line per window
+            self.stream.write(text + "\n")
         self.stream.flush()
+
+    def finish(self) -> None:
+        """The redrawn line ended (a terminal's)."""
+        if self._drawn and self.stream is not None:
+            self.stream.write("\n")
+            self.stream.flush()
 
 
 def point_path(scn: Scenario, options: SystemOptions) -> Path:
@@ -170,6 +186,7 @@ def run_trim(scn: Scenario, options: SystemOptions = DEFAULT, *,
     started = time.perf_counter()
     try:
         outcome = run_stoppable(search, backend.stop)
+        search.finish()
         outcome.get()
         state = None
         if search.settled is not None:
