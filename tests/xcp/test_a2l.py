@@ -65,6 +65,20 @@ def test_a2ltool_finds_no_problem(a2l) -> None:
 
 
 def test_pya2ldb_reads_every_item_at_its_address_with_its_unit(a2l, diagram) -> None:
+    import gc
+
+    session = None
+    try:
+        session = _pya2ldb_reads_every_item(a2l, diagram)
+    finally:
+        # pya2ldb's database and session hold each other: left to the cyclic collector, they
+        # were freed in whatever thread ran it next (a later test's), where SQLite refused to
+        # close from another thread and the ast module, mid-parse, lost count of its depth
+        del session
+        gc.collect()
+
+
+def _pya2ldb_reads_every_item(a2l, diagram):
     from pya2l import import_a2l, model
 
     session = import_a2l(str(a2l), in_memory=True, progress_bar=False)
@@ -99,6 +113,7 @@ def test_pya2ldb_reads_every_item_at_its_address_with_its_unit(a2l, diagram) -> 
     assert (signals["fast"].lowerLimit, signals["fast"].upperLimit) == (0.0, 1.0)
     epk = session.query(model.ModPar).first().epk.identifier
     assert epk == mm.epk and epk.startswith("blockc live ")
+    return session
 
 
 def test_the_map_finds_each_item_by_its_address(diagram) -> None:
