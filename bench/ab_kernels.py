@@ -51,6 +51,9 @@ image = getattr(g, "image", None)
 if image is not None:
     from blockc.codegen.image import log_addresses
     arrays.update(LI=log_addresses(image, front.log_names), n_sig=image.size)
+carried = getattr(g, "carried", {})
+arrays.update({f"X{d}": np.zeros(max(1, n)) for d, n in carried.items()},
+              fmu_refs=getattr(g, "fmu_refs", np.zeros(1, dtype=np.uint32)))
 np.savez(out + ".npz", **arrays)
 """
 
@@ -74,6 +77,12 @@ def call(n):
                  STOP=np.zeros(1, dtype=np.int64))
     if "LI" in d:
         given.update(LI=d["LI"], SIG=np.zeros(int(d["n_sig"])))
+    # (what later kernels take: the first frame, the carried values, FMU and sampling arrays)
+    given.update(k0=0, FMA=np.zeros((1, 16), dtype=np.int64), FMV=np.zeros(1),
+                 FMR=d["fmu_refs"] if "fmu_refs" in d else np.zeros(1, dtype=np.uint32),
+                 DQ=np.zeros(64, dtype=np.int64), DR=np.zeros((1, 8)))
+    kinds = {"Xf8": np.float64, "Xi8": np.int64, "Xu8": np.uint64, "Xb1": np.bool_}
+    given.update({k: np.zeros(len(d[k]), dtype=t) for k, t in kinds.items() if k in d})
     t0 = time.perf_counter()
     module.run(*[given[name] for name in names])
     return time.perf_counter() - t0, log
