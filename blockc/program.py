@@ -52,7 +52,8 @@ from .results import Result
 from .results.writers import LogWriter, open_log
 from .units import Quantity, quantity, seconds, unit_factor
 
-__all__ = ["Program", "Result", "compile_file", "compile_string", "compile_system"]
+__all__ = ["Program", "Result", "check_log_size", "compile_file", "compile_string",
+           "compile_system"]
 
 ParamValue = float | int | bool | str | Quantity
 
@@ -450,7 +451,7 @@ class Program:
         stretch = rows if out is None or self.hooks is not SIM_HOOKS else \
             min(rows, max(1, chunk_rows or _STRETCH_BYTES // (8 * columns)))
         if out is None:
-            _check_log_size(rows, columns)
+            check_log_size(rows, columns)
         LOG = np.empty((max(1, stretch), columns), dtype=np.float64)
         between, ring = None, None
         if live is not None and self.hooks is SIM_HOOKS:  # (calls of live.seconds_per_call)
@@ -704,7 +705,7 @@ def _run_in_stretches(run: KernelRun | SystemRun, n_frames: int, decimate: int,
             LOG[:, 0] = np.nan  # (a watched run's progress reads the time column: unwritten)
 
 
-def _check_log_size(rows: int, columns: int) -> None:
+def check_log_size(rows: int, columns: int) -> None:
     """Refuse, before allocating it, a log larger than the machine's memory."""
     need = rows * columns * 8
     try:

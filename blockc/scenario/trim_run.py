@@ -26,6 +26,7 @@ from ..backends.sim import SimBackend
 from ..backends.stopping import run_stoppable
 from ..build.state import annotate, load_state, metadata
 from ..errors import BlockcError, Interrupted
+from ..program import check_log_size
 from ..results import Result
 from .load import Scenario, load
 from .outputs import prepare_out_dir, write_manifest
@@ -168,7 +169,13 @@ def run_trim(scn: Scenario, options: SystemOptions = DEFAULT, *,
     t0 = time.perf_counter()
     program = compile_scenario(scn, compiling, options)
     compile_time = time.perf_counter() - t0
-    check_window(scn.trim, scn.duration, scn.frame or program.frame, scn.decimate)
+    h = scn.frame or program.frame
+    check_window(scn.trim, scn.duration, h, scn.decimate)
+    try:  # (the trim's log is its windows' together, in memory: all of them at most)
+        check_log_size(math.ceil(scn.duration / h / scn.decimate) + 1,
+                       len(program.log_labels) + 1)
+    except BlockcError as exc:
+        raise BlockcError(exc.message, scn.key_spans.get("duration")) from None
     fingerprint = _fingerprint(scn, program)  # (before a trim it starts from is resolved)
     if scn.initial_trim is not None:  # (a trim may start from another's point)
         scn.initial_state = operating_point(load(scn.initial_trim), program, options, scn,

@@ -252,6 +252,7 @@ def test_a_signal_stops_a_trim_with_its_log_kept_and_no_point(system, run, sig, 
     ("outputs:", "decimate: 300\noutputs:", "8:11", "'window' (0.2 s) must be a whole number "
                                                    "of logged rows"),
     ("duration: 10 s", "duration: 0.3 s", "8:11", "its duration (0.3 s) must hold two windows"),
+    ("duration: 10 s", "duration: 1e15 s", "4:11", "the log of this run would need"),
 ])
 def test_each_mistake_in_a_trim_is_located(system, old, new, where, message) -> None:
     assert old in TRIM
