@@ -281,9 +281,8 @@ class Program:
 
     def _fmu_values(self, params: Mapping[str, ParamValue]) -> dict[str, float]:
         """The value in this run of each parameter an FMU is instantiated with."""
-        g = self.generated
-        modules = g.parts if isinstance(g, SystemModule) else [("", g)]
-        names = [with_part(prefix, param) if prefix else param for prefix, module in modules
+        names = [with_part(prefix, param) if prefix else param
+                 for prefix, module in self._modules()
                  for slot in module.fmus for _, param in slot.params]
         if not names:
             return {}

@@ -24,7 +24,7 @@ DOT = ROOT / "docs" / "img" / "architecture.dot"
 # The core (up to results) never imports a backend; a backend never imports the API, the
 # scenarios or the command line.
 LAYERS: list[tuple[str, ...]] = [
-    ("errors", "limits", "units", "version"),
+    ("errors", "limits", "terminal", "units", "version"),
     ("syntax",),
     ("ir", "fmi"),
     ("blocks", "runtime"),
@@ -42,6 +42,7 @@ LAYERS: list[tuple[str, ...]] = [
 # What each part of the pipeline is, for the picture.
 ROLES = {
     "errors": "spans, errors", "units": "physical units", "version": "version, code hash",
+    "terminal": "status lines on a terminal",
     "syntax": "text -> AST", "ir": "the IR and its operators", "fmi": "FMUs read (fmpy)",
     "blocks": "the block library",
     "runtime": "what kernels call (numba)", "elab": "AST -> IR", "passes": "IR -> IR",

@@ -275,10 +275,9 @@ class Noise(Block):
 
     def emit_retune(self, node: Node, c: EmitContext) -> list[str]:
         # the same count of draws on the stream of the seed in force (runtime/signals.py)
-        s, start = c.state("s"), c.state("start")
-        return [f"{s} = noise_rebase_({s}, {start}, noise_seed_({c.par('seed')}, "
-                f"{c.const('stream')}))",
-                f"{start} = noise_seed_({c.par('seed')}, {c.const('stream')})"]
+        s, start, now = c.state("s"), c.state("start"), c.local("start")
+        return [f"{now} = noise_seed_({c.par('seed')}, {c.const('stream')})",
+                f"{s} = noise_rebase_({s}, {start}, {now})", f"{start} = {now}"]
 
     def instance_constants(self, node: Node) -> dict[str, int]:
         # the name within its own diagram: a system's part draws the numbers it draws alone

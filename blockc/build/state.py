@@ -50,14 +50,13 @@ def save_state(path: str | Path, program, run, frames: int, frame: float,
     p = Path(path)
     if p.suffix.lower() != ".npz":
         raise BlockcError(f"a state file is an .npz, got '{p.name}'")
-    arrays = {f"a{i}": np.array(a) for i, a in enumerate(run.state_arrays())}
-    try:
-        with p.open("wb") as f:
-            np.savez(f, meta=np.array(json.dumps(_meta(program, frames, frame, decimate))),
-                     **arrays)
-    except OSError as exc:
-        raise BlockcError(f"cannot write the state file {p}: {exc.strerror}") from None
-    return p
+    return _write(p, _meta(program, frames, frame, decimate), run.state_arrays())
+
+
+def _read(p: Path) -> tuple[object, list[np.ndarray]]:
+    """A state file's metadata (as its JSON says it) and its arrays, in order."""
+    with np.load(p, allow_pickle=False) as data:
+        return json.loads(str(data["meta"])), [data[f"a{i}"] for i in range(len(data.files) - 1)]
 
 
 def load_state(path: str | Path, program, frame: float) -> State:
@@ -65,9 +64,7 @@ def load_state(path: str | Path, program, frame: float) -> State:
     saying why not otherwise."""
     p = Path(path)
     try:
-        with np.load(p, allow_pickle=False) as data:
-            meta = json.loads(str(data["meta"]))
-            arrays = [data[f"a{i}"] for i in range(len(data.files) - 1)]
+        meta, arrays = _read(p)
     except FileNotFoundError:
         raise BlockcError(f"no state file {p}") from None
     except (OSError, ValueError, KeyError, json.JSONDecodeError) as exc:
@@ -105,8 +102,7 @@ def restore(run, state: State, path: str | Path, decimate: int) -> None:
 def metadata(path: str | Path) -> dict:
     """A state file's metadata; {} for a missing file or one that is not a state."""
     try:
-        with np.load(Path(path), allow_pickle=False) as data:
-            meta = json.loads(str(data["meta"]))
+        meta, _ = _read(Path(path))
     except (OSError, ValueError, KeyError, json.JSONDecodeError):
         return {}
     return meta if isinstance(meta, dict) and meta.get("kind") == _KIND else {}
@@ -115,11 +111,15 @@ def metadata(path: str | Path) -> dict:
 def annotate(path: str | Path, extra: dict) -> None:
     """Add `extra` to a state file's metadata (what made it: a trim's fingerprint)."""
     p = Path(path)
-    with np.load(p, allow_pickle=False) as data:
-        arrays = {name: data[name] for name in data.files}
-    meta = {**json.loads(str(arrays.pop("meta"))), **extra}
+    meta, arrays = _read(p)
+    _write(p, {**meta, **extra}, arrays)  # type: ignore[dict-item]
+
+
+def _write(p: Path, meta: dict, arrays: list[np.ndarray]) -> Path:
     try:
         with p.open("wb") as f:
-            np.savez(f, meta=np.array(json.dumps(meta)), **arrays)
+            np.savez(f, meta=np.array(json.dumps(meta)),
+                     **{f"a{i}": np.asarray(a) for i, a in enumerate(arrays)})
     except OSError as exc:
         raise BlockcError(f"cannot write the state file {p}: {exc.strerror}") from None
+    return p

@@ -11,17 +11,12 @@ import threading
 import time
 from typing import TextIO
 
+from ..terminal import REDRAW, is_terminal
+
 __all__ = ["CompileProgress", "PeerWait", "RunProgress"]
 
 QUIET_FOR = 1.0  # s: work shorter than this shows nothing
 PIPE_EVERY = 15.0  # s between lines when the stream is not a terminal
-
-
-def _is_tty(stream: TextIO) -> bool:
-    try:
-        return stream.isatty()
-    except (AttributeError, ValueError):
-        return False
 
 
 class _Line:
@@ -29,13 +24,13 @@ class _Line:
 
     def __init__(self, stream: TextIO) -> None:
         self.stream = stream
-        self.tty = _is_tty(stream)
+        self.tty = is_terminal(stream)
         self.drawn = False
         self.last_print = 0.0
 
     def show(self, text: str, now: float) -> None:
         if self.tty:
-            self.stream.write(f"\r  {text}\x1b[K")
+            self.stream.write(REDRAW.format(f"  {text}"))
             self.drawn = True
         elif now - self.last_print >= PIPE_EVERY:
             self.stream.write(f"  {text}\n")

@@ -148,12 +148,13 @@ class _PartGen(_Gen):
                 self.carry(e, by_dtype, store=True)
                 e(f"return {COMPLETED}")
             self.carry(e, by_dtype, store=False)
-            e(f"if mode == {SAFE}:")
+            e(f"if mode != {FRAME}:  # (one test a frame for the modes that are not one)")
             with e.indent():
-                e(*safe.lines)
-                e(f"return {COMPLETED}")
-            e(f"if mode == {RESUME}:")
-            with e.indent():
+                e(f"if mode == {SAFE}:")
+                with e.indent():
+                    e(*safe.lines)
+                    e(f"return {COMPLETED}")
+                e(f"# mode {RESUME}")
                 e(*resumed.lines)
                 self.carry(e, by_dtype, store=True)
                 e(f"return {COMPLETED}")

@@ -21,11 +21,12 @@ from typing import TYPE_CHECKING, Protocol
 from ..backends.stopping import run_stoppable
 from ..errors import BlockcError
 from ..results import Result
-from .load import Scenario, load
+from ..terminal import is_terminal
+from .load import Scenario
 from .outputs import manifest_path, prepare_out_dir, was_stopped, write_manifest
 from .summary import composite, summarize, table, write_summary
 from .system import SystemOptions, compile_scenario
-from .trim_run import operating_point
+from .trim_run import start_point
 from .windows import bounds_of, check_bounds, resolved
 
 if TYPE_CHECKING:
@@ -86,19 +87,8 @@ class SimRuns:
         self.live: Live | None = None  # (a served scenario: its runs one at a time, live)
         options = SystemOptions(check_finite, fast_math, method, merged)
         self.program = compile_scenario(scn, progress, options)
-        if scn.initial_trim is not None:  # (its operating point: run now, or saved before;
-            # then the state file alone, as a study's workers are given it)
-            scn.initial_state = operating_point(load(scn.initial_trim), self.program, options,
-                                                scn, progress=progress is not None,
-                                                compiling=progress)
-            scn.trimmed_by, scn.initial_trim = scn.initial_trim, None
-        if scn.initial_state is not None:  # (one of this system's, before any run)
-            from ..build.state import load_state
-
-            try:
-                load_state(scn.initial_state, self.program, scn.frame or self.program.frame)
-            except BlockcError as exc:
-                raise BlockcError(exc.message, scn.key_spans.get("initial_state")) from None
+        start_point(scn, self.program, options, progress=progress is not None,
+                    compiling=progress)
 
     def run(self, duration: float, params: dict[str, object]) -> Result | None:
         if self.backend.stopping:
@@ -125,11 +115,7 @@ def progress_line(done: int, total: int, started: float, stream) -> None:
     eta = rate * (total - done)
     text = (f"[{'#' * fill}{'.' * (width - fill)}] {done}/{total} runs, "
             f"{time.perf_counter() - started:5.1f} s, about {eta:4.1f} s to go")
-    try:
-        tty = stream.isatty()
-    except (AttributeError, ValueError):
-        tty = False
-    if tty:  # redrawn in place
+    if is_terminal(stream):  # redrawn in place
         stream.write(f"\r  {text}" + ("\n" if done == total else ""))
     else:  # a log or a pipe: a line per finished run, no carriage returns
         stream.write(f"  {text}\n")

@@ -28,12 +28,13 @@ from ..build.state import annotate, load_state, metadata
 from ..errors import BlockcError, Interrupted
 from ..program import check_log_size
 from ..results import Result
+from ..terminal import REDRAW, is_terminal
 from .load import Scenario, load
 from .outputs import prepare_out_dir, write_manifest
 from .system import DEFAULT, SystemOptions, compile_scenario
 from .trim import Steady, check_window, steady_signals, tolerance
 
-__all__ = ["Trim", "operating_point", "point_path", "run_trim"]
+__all__ = ["Trim", "operating_point", "point_path", "run_trim", "start_point"]
 _TRIMMING: set[Path] = set()  # the trims under way (one starting from another's point)
 _POINTS = r"_op(_\w+)?\.npz"  # a trim's points, each checked by its fingerprint: kept
 
@@ -100,12 +101,12 @@ class _Search:
         self.parts: list[Result] = []
         self.changes: dict[str, tuple[float, float]] = {}
         self.settled: Path | None = None  # the scratch file of the steady window's end
-        self._drawn = 0  # the widest line redrawn in place (a terminal's)
+        self._drawn = False  # a line was redrawn in place (a terminal's): end it
 
     def __call__(self) -> None:
         scn, spec = self.scn, self.scn.trim
-        start, before = scn.initial_state, None
-        for i in range(max(1, math.ceil(scn.duration / spec.window - 1e-9))):
+        start, before, tolerances = scn.initial_state, None, {}
+        for i in range(math.ceil(scn.duration / spec.window - 1e-9)):  # (two at least)
             save = self.scratch[i % 2]
             r = self.program.run(spec.window, frame=scn.frame, params=self.params,
                                  decimate=scn.decimate, backend=self.backend,
@@ -113,7 +114,8 @@ class _Search:
             self.parts.append(r)
             if self.backend.stopping:
                 return
-            tolerances = {n: tolerance(s, n, r.units.get(n, "")) for s, n in self.steady}
+            tolerances = tolerances or {n: tolerance(s, n, r.units.get(n, ""))
+                                        for s, n in self.steady}
             means = {n: float(np.mean(r[n])) for n in tolerances}
             if before is not None:
                 self.changes = {n: (abs(means[n] - before[n]), tolerances[n])
@@ -131,13 +133,9 @@ class _Search:
         change, tol = self.changes[worst]
         text = (f"  t = {t:.3f} s: the largest change, {worst}'s, is {change / tol:.2f} of its "
                 "tolerance")
-        try:
-            tty = self.stream.isatty()
-        except (AttributeError, ValueError):
-            tty = False
-        if tty:  # redrawn in place, as the runs' progress bar; the last one stays
-            self._drawn = max(self._drawn, len(text))
-            self.stream.write(f"\r{text:{self._drawn}}")
+        if is_terminal(self.stream):  # redrawn in place, as the runs' progress bar
+            self.stream.write(REDRAW.format(text))
+            self._drawn = True
         else:  # a log or a pipe: a line per window
             self.stream.write(text + "\n")
         self.stream.flush()
@@ -177,14 +175,7 @@ def run_trim(scn: Scenario, options: SystemOptions = DEFAULT, *,
     except BlockcError as exc:
         raise BlockcError(exc.message, scn.key_spans.get("duration")) from None
     fingerprint = _fingerprint(scn, program)  # (before a trim it starts from is resolved)
-    if scn.initial_trim is not None:  # (a trim may start from another's point)
-        scn.initial_state = operating_point(load(scn.initial_trim), program, options, scn,
-                                            progress=progress, compiling=compiling)
-    if scn.initial_state is not None:  # (one of this system's, before anything is removed)
-        try:
-            load_state(scn.initial_state, program, scn.frame or program.frame)
-        except BlockcError as exc:
-            raise BlockcError(exc.message, scn.key_spans.get("initial_state")) from None
+    start_point(scn, program, options, progress=progress, compiling=compiling)
     backend = SimBackend()
     search = _Search(scn, program, backend,
                      steady_signals(scn.trim, list(program.log_labels)),
@@ -220,6 +211,22 @@ def run_trim(scn: Scenario, options: SystemOptions = DEFAULT, *,
                           f"the trim's log is {log}", scn.key_spans.get("duration"))
     return Trim(state, float(result.t[-1]) if state is not None else math.nan,
                 search.changes, result, files, wall, compile_time, outcome.signal)
+
+
+def start_point(scn: Scenario, program, options: SystemOptions, *, progress: bool = True,
+                compiling=None) -> None:
+    """The point `scn`'s runs start from, made ready before any run: its trim's (run now, or
+    saved before; then the state file alone, as a study's workers are given it), and a state
+    file checked to be of this program, located at the key."""
+    if scn.initial_trim is not None:
+        scn.initial_state = operating_point(load(scn.initial_trim), program, options, scn,
+                                            progress=progress, compiling=compiling)
+        scn.trimmed_by, scn.initial_trim = scn.initial_trim, None
+    if scn.initial_state is not None:
+        try:
+            load_state(scn.initial_state, program, scn.frame or program.frame)
+        except BlockcError as exc:
+            raise BlockcError(exc.message, scn.key_spans.get("initial_state")) from None
 
 
 def operating_point(trim_scn: Scenario, program, options: SystemOptions, user: Scenario, *,
