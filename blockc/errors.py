@@ -12,6 +12,7 @@ Every user error is a `BlockcError` (or a `CompileErrors` holding several) and r
 from __future__ import annotations
 
 import difflib
+import signal
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +23,8 @@ __all__ = [
     "BlockcError",
     "CompileErrors",
     "Interrupted",
+    "exit_status",
+    "internal_error",
     "SimulationError",
     "SourceText",
     "did_you_mean",
@@ -146,6 +149,16 @@ class CompileErrors(BlockcError):
 
     def __str__(self) -> str:
         return "\n".join(str(e) for e in self.errors)
+
+
+def exit_status(signal_name: str) -> int:
+    """The exit status of a command a signal stopped: 128 + its number (130 for SIGINT)."""
+    return 128 + signal.Signals[signal_name].value
+
+
+def internal_error(exc: Exception) -> str:
+    """What a bug of blockc's is said as (the command line, a rig's report, the console)."""
+    return f"internal error: {type(exc).__name__}: {exc}"
 
 
 class Interrupted(Exception):

@@ -16,9 +16,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Generic, TypeVar
 
-__all__ = ["Stoppable", "run_stoppable"]
+__all__ = ["Stoppable", "map_stoppable", "run_stoppable"]
 
 T = TypeVar("T")
+R = TypeVar("R")
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
@@ -70,3 +71,23 @@ def run_stoppable(work: Callable[[], T], stop: Callable[[], None],
         for s, handler in previous.items():
             signal.signal(s, handler)
     return outcome
+
+
+def map_stoppable(fn: Callable[[T], R], items: list[T], workers: int,
+                  stop: Callable[[], None], stopping: Callable[[], bool],
+                  done: Callable[[int], None] | None = None) -> Stoppable[list[R | None]]:
+    """`fn(item)` for every item, `workers` at a time in threads (a kernel releases the GIL),
+    stoppable as `run_stoppable`: the results in the items' order (an item not run gives what
+    `fn` returns once stopping, as None). `done(i)` after the i-th result, unless stopping."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    def work() -> list[R | None]:
+        results: list[R | None] = []
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for i, future in enumerate([pool.submit(fn, x) for x in items], start=1):
+                results.append(future.result())
+                if done is not None and not stopping():
+                    done(i)
+        return results
+
+    return run_stoppable(work, stop)

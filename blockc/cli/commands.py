@@ -10,7 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..errors import BlockcError, SimulationError
+from ..errors import BlockcError, SimulationError, exit_status
 from ..results.writers import LOG_SUFFIXES
 from .options import log_list, pairs, set_pairs
 from .serving import check_xcp_options, served, xcp_address
@@ -119,13 +119,12 @@ def run(args: argparse.Namespace) -> int:
 
 def _stopped(args: argparse.Namespace, result, name: str) -> int:
     """A run that a signal ended at a frame boundary: what it kept, and 128 + the signal."""
-    import signal
 
     kept = f"; wrote {args.out} ({result.rows} rows)" if args.out else ""
     print(f"{result.diagram}: stopped by {name} at t = {result.frames * result.frame:.9g} s "
           f"(frame {result.frames}); the log up to t = "
           f"{(result.frames - 1) * result.frame:.9g} s is kept{kept}", file=sys.stderr)
-    return 128 + signal.Signals[name].value
+    return exit_status(name)
 
 
 def _run_on_link(args: argparse.Namespace) -> int:

@@ -6,13 +6,12 @@ report, log and histogram, also when a signal or the watchdog stops them.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 from pathlib import Path
 
 from ..backends.hw.behaviour import OVERRUN_POLICIES, WATCHDOG_POLICIES, Behaviour
 from ..backends.hw.channel_map import load as load_channel_map
-from ..errors import BlockcError
+from ..errors import BlockcError, exit_status
 from ..units import seconds
 
 __all__ = ["add_link_options", "check_options", "open_for", "run_on_link"]
@@ -118,5 +117,5 @@ def run_on_link(args: argparse.Namespace, program, link, priority, setup: list[s
     if session.error is not None:
         raise session.error
     if session.signal:
-        return 128 + signal.Signals[session.signal].value
+        return exit_status(session.signal)
     return 0

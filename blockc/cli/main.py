@@ -10,12 +10,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import sys
 
 from ..backends import BACKENDS
 from ..codegen.profile import VIEWS
-from ..errors import BlockcError, Interrupted
+from ..errors import BlockcError, Interrupted, exit_status, internal_error
 from ..ir import CHECK_FINITE, METHODS
 from ..version import __version__
 from . import commands
@@ -162,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except Interrupted as exc:  # (a signal stopped work that had nothing to keep yet)
         print(f"blockc: stopped by {exc.signal_name}", file=sys.stderr)
-        return 128 + signal.Signals[exc.signal_name].value
+        return exit_status(exc.signal_name)
     except BrokenPipeError:
         # the reader went away (`blockc run ... | head -1`); anything to a file is already
         # written. Point stdout at /dev/null so that the interpreter's last flush stays quiet.
@@ -171,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # an internal error: a bug in blockc, not in the diagram
         if os.environ.get("BLOCKC_TRACEBACK"):
             raise
-        print(f"blockc: internal error: {type(exc).__name__}: {exc}\n"
+        print(f"blockc: {internal_error(exc)}\n"
               "(this is a bug in blockc; set BLOCKC_TRACEBACK=1 to see where)", file=sys.stderr)
         return 3
 

@@ -4,11 +4,10 @@ what they measured printed."""
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 from pathlib import Path
 
-from ..errors import BlockcError
+from ..errors import BlockcError, exit_status
 from ..units import seconds, unit_factor
 from .options import pairs
 
@@ -133,7 +132,7 @@ def run_scenario(args: argparse.Namespace) -> int:
               f"{cut} stopped part-way (its log up to the stop), "
               f"{asked - len(exp.results)} not run; the logs, the summary of the complete runs "
               f"and the manifest are written", file=sys.stderr)
-        return 128 + signal.Signals[exp.stopped].value
+        return exit_status(exp.stopped)
     return 0
 
 
@@ -189,7 +188,7 @@ def _trim(scn, args: argparse.Namespace, duration: float | None) -> int:
     if trim.stopped:
         print(f"{scn.name}: stopped by {trim.stopped} before it was steady: its log is "
               f"written, no operating point", file=sys.stderr)
-        return 128 + signal.Signals[trim.stopped].value
+        return exit_status(trim.stopped)
     if not args.quiet:
         print(f"compile and load {trim.compile_time:.2f} s; steady at t = "
               f"{trim.steady_at:.3f} s after {trim.wall:.2f} s")
@@ -236,7 +235,7 @@ def _study(scn, args: argparse.Namespace, duration: float | None, executor: str)
     if study.stopped:
         print(f"{scn.name}: stopped by {study.stopped}: {len(study.rows)} of {len(specs)} runs "
               "in the table; the table and the manifest are written", file=sys.stderr)
-        return 128 + signal.Signals[study.stopped].value
+        return exit_status(study.stopped)
     return 0
 
 

@@ -28,7 +28,7 @@ from starlette.routing import Route, WebSocketRoute
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from ..backends.live import Live
-from ..errors import BlockcError
+from ..errors import BlockcError, internal_error
 from .protocol import PERIOD, Request, parse
 from .source import LiveSource, Source
 
@@ -170,8 +170,7 @@ class ConsoleServer:
         except BlockcError as exc:
             return {"type": "error", "error": exc.message}
         except Exception as exc:  # (a bug of blockc's: said to the page, the server goes on)
-            return {"type": "error", "error": f"internal error: {type(exc).__name__}: {exc} "
-                                              "(this is a bug in blockc)"}
+            return {"type": "error", "error": f"{internal_error(exc)} (this is a bug in blockc)"}
 
     def _scope(self, request: Request, client: str, scope: list[tuple[str, float]]) -> dict:
         factors = {s.name: s.factor for s in self.map.signals}

@@ -22,17 +22,16 @@ import os
 import signal
 import threading
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
 from typing import Any
 
-from ..backends.stopping import run_stoppable
+from ..backends.stopping import map_stoppable, run_stoppable
 from ..errors import BlockcError
 from .study_run import RunSpec, StudyRunner, remote
 
-__all__ = ["EXECUTORS", "check_executor", "run_all"]
+__all__ = ["check_executor", "run_all"]
 
-EXECUTORS = ("threads", "processes", "dask:local:N", "dask:tcp://HOST:PORT")
 Rows = list[dict[str, Any]]
 
 
@@ -62,20 +61,8 @@ def run_all(executor: str, runner: StudyRunner, specs: list[RunSpec], workers: i
 
 def _threads(runner: StudyRunner, specs: list[RunSpec], n: int,
              tick: Callable[[int], None] | None) -> tuple[Rows, str | None]:
-    rows: Rows = []
-
-    def all_runs() -> None:
-        with ThreadPoolExecutor(max_workers=n) as pool:
-            for i, future in enumerate([pool.submit(runner, s) for s in specs], start=1):
-                row = future.result()
-                if row is not None:
-                    rows.append(row)
-                if tick is not None and not runner.stopping:
-                    tick(i)
-
-    stopped = run_stoppable(all_runs, runner.stop)
-    stopped.get()
-    return rows, stopped.signal
+    outcome = map_stoppable(runner, specs, n, runner.stop, lambda: runner.stopping, tick)
+    return [row for row in outcome.get() if row is not None], outcome.signal
 
 
 _WORKER: dict[str, Any] = {}  # (a pool worker's study: its scenario and options)

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..build.front import UnknownLogSignal
-from ..errors import BlockcError, SimulationError
+from ..errors import BlockcError, SimulationError, internal_error
 from ..ir.names import matches_star, of_part, split_part, split_shown
 from ..results import Result
 from ..results.plot import read_units
@@ -78,7 +78,7 @@ def serve_rig(job: RigJob, report) -> None:
     except BlockcError as exc:
         report.send(exc.render())
     except Exception as exc:  # a bug: said as the command line says it
-        report.send(f"blockc: internal error: {type(exc).__name__}: {exc}")
+        report.send(f"blockc: {internal_error(exc)}")
 
 
 class HardwareRuns:

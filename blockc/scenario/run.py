@@ -13,19 +13,18 @@ import os
 import sys
 import time
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
-from ..backends.stopping import run_stoppable
+from ..backends.stopping import map_stoppable
 from ..errors import BlockcError
 from ..results import Result
 from ..terminal import is_terminal
 from .load import Scenario
 from .outputs import manifest_path, prepare_out_dir, was_stopped, write_manifest
 from .summary import composite, summarize, table, write_summary
-from .system import SystemOptions, compile_scenario
+from .system import DEFAULT, SystemOptions, compile_scenario
 from .trim_run import start_point
 from .windows import bounds_of, check_bounds, resolved
 
@@ -78,14 +77,12 @@ class SimRuns:
     parallel = True
 
     def __init__(self, scn: Scenario, progress: CompileWatcher | None = None,
-                 check_finite: str = "states", fast_math: bool = False,
-                 method: str | None = None, merged: bool = False) -> None:
+                 options: SystemOptions = DEFAULT) -> None:
         from ..backends.sim import SimBackend
 
         self.scn = scn
         self.backend = SimBackend()
         self.live: Live | None = None  # (a served scenario: its runs one at a time, live)
-        options = SystemOptions(check_finite, fast_math, method, merged)
         self.program = compile_scenario(scn, progress, options)
         start_point(scn, self.program, options, progress=progress is not None,
                     compiling=progress)
@@ -141,8 +138,8 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
 
     t0 = time.perf_counter()
     if scn.backend == "sim":
-        backend_runs: Runs = SimRuns(scn, compiling, check_finite, fast_math, method,
-                                     merged=serve is not None)
+        backend_runs: Runs = SimRuns(scn, compiling, SystemOptions(
+            check_finite, fast_math, method, merged=serve is not None))
         if serve is not None:
             backend_runs.live = serve(backend_runs.program)
     else:
@@ -183,20 +180,12 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
     if isinstance(backend_runs, SimRuns):
         sim = backend_runs.backend
         n_workers = 1 if serve is not None else workers or min(len(seeds), os.cpu_count() or 1)
-
-        def all_runs() -> None:
-            with ThreadPoolExecutor(max_workers=n_workers) as pool:
-                futures = {seed: pool.submit(one, seed) for seed in seeds}
-                for i, seed in enumerate(seeds, start=1):
-                    result = futures[seed].result()
-                    if result is not None:
-                        results[seed] = result
-                    if stream is not None and not sim.stopping:
-                        progress_line(i, len(seeds), started, stream)
-
-        stopped_by = run_stoppable(all_runs, sim.stop)
-        stopped_by.get()
-        stopped = stopped_by.signal
+        outcome = map_stoppable(one, seeds, n_workers, sim.stop, lambda: sim.stopping,
+                                None if stream is None else
+                                lambda i: progress_line(i, len(seeds), started, stream))
+        results.update({seed: r for seed, r in zip(seeds, outcome.get(), strict=True)
+                        if r is not None})
+        stopped = outcome.signal
         if stopped and stream is not None:
             stream.write("\n")
     else:

@@ -32,6 +32,7 @@ from .metrics import check_metrics
 from .outputs import prepare_out_dir, write_manifest
 from .run import progress_line
 from .study_run import RunOptions, RunSpec, StudyRunner
+from .system import SystemOptions
 from .windows import bounds_of, check_bounds
 
 __all__ = ["RunSpec", "Study", "run_study", "runs_of"]
@@ -65,8 +66,8 @@ def run_study(scn: Scenario, *, duration: float | None = None, runs: int | None 
     table, the logs (unless the scenario says not) and the manifest."""
     stream = sys.stderr if progress else None
     t0 = time.perf_counter()
-    options = RunOptions(duration if duration is not None else scn.duration, check_finite,
-                         fast_math, method)
+    options = RunOptions(duration if duration is not None else scn.duration,
+                         SystemOptions(check_finite, fast_math, method))
     runner = StudyRunner(scn, options, compiling)
     program = runner.program
     compile_time = time.perf_counter() - t0

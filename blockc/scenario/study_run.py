@@ -17,12 +17,13 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import BlockcError
-from ..units import quantity
+from ..units import quantity, unit_factor
 from .load import Scenario
 from .metrics import column, measure
 from .outputs import was_stopped
 from .run import SimRuns
 from .summary import summarize
+from .system import DEFAULT, SystemOptions
 from .windows import resolved
 
 __all__ = ["RunOptions", "RunSpec", "StudyRunner", "remote"]
@@ -39,23 +40,19 @@ class RunSpec:
 @dataclass(frozen=True)
 class RunOptions:
     duration: float
-    check_finite: str = "states"
-    fast_math: bool = False
-    method: str | None = None
+    system: SystemOptions = DEFAULT  # how the study's system is compiled
 
 
 def _display(name: str, value: Any, unit: str) -> float:
     """A parameter's value in its display unit (a number: as it is)."""
     si = float(quantity(name, value).value)
-    return si / float(quantity(name, f"1 {unit}").value) if unit and isinstance(value, str) \
-        else si
+    return si / unit_factor(unit) if unit and isinstance(value, str) else si
 
 
 class StudyRunner:
     def __init__(self, scn: Scenario, options: RunOptions, compiling=None):
         self.scn, self.options = scn, options
-        self.sim = SimRuns(scn, compiling, options.check_finite, options.fast_math,
-                           options.method)
+        self.sim = SimRuns(scn, compiling, options.system)
         self.program = self.sim.program
         self.defaults = self.sim.param_values()
         self.units = self.program.param_units
