@@ -160,10 +160,9 @@ def _initial_state(scn, args: argparse.Namespace) -> None:
         trim = path.suffix.lower() in (".yaml", ".yml")
         scn.initial_state, scn.initial_trim = (None, path) if trim else (path, None)
         scn.key_spans.pop("initial_state", None)  # (its messages are the option's)
-    if scn.backend != "sim" and (scn.initial_state or scn.initial_trim):
-        raise BlockcError(f"{args.file} starts from an operating point (initial_state:), which "
-                          f"the {scn.backend} backend cannot load: the plant's state is the "
-                          "rig's; --initial-state rest runs it from rest")
+    from ..scenario.run import refuse_a_point_on_hardware
+
+    refuse_a_point_on_hardware(scn, args.file, hint="; --initial-state rest runs it from rest")
 
 
 def _trim(scn, args: argparse.Namespace, duration: float | None) -> int:

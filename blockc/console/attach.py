@@ -24,14 +24,13 @@ import numpy as np
 
 from ..errors import BlockcError
 from ..xcp.a2l_read import read_a2l
-from ..xcp.master import DaqListSetup, XcpError, XcpMaster
+from ..xcp.master import MOST_PRESCALER, DaqListSetup, XcpError, XcpMaster
 
 __all__ = ["XcpSource"]
 
 _CLOCK_EVERY = 0.04  # s: the DAQ clock is asked at most this often, however many pages
 _IDLE = 0.5  # s of a clock standing still after which a run that went is idle
 _WRAP = 1 << 32  # (a 4-byte timestamp of microseconds)
-_MOST_PRESCALER = 255  # (SET_DAQ_LIST_MODE's prescaler is a byte)
 
 
 class XcpSource:
@@ -73,7 +72,7 @@ class XcpSource:
     def scope(self, client: str, names: Sequence[str], every: int) -> int:
         # (the lock is not held over a command: the receiver's thread, which hands the
         # master its answers, takes it for each DTO)
-        every = min(every, _MOST_PRESCALER)
+        every = min(every, MOST_PRESCALER)
         with self._lock:
             if not names and client not in self._scopes:
                 return every  # (a page without a scope left: nothing to set up again)

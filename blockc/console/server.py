@@ -214,8 +214,10 @@ class ConsoleServer:
         pace = _Pace()
         while True:
             await asyncio.sleep(PERIOD)
-            await socket.send_text(json.dumps(await asyncio.to_thread(self.status, pace)))
-            frames, values = await asyncio.to_thread(self.source.take, client)
+            # (both of a tick's blocking calls in one hand-off to a thread)
+            status, (frames, values) = await asyncio.to_thread(
+                lambda: (self.status(pace), self.source.take(client)))
+            await socket.send_text(json.dumps(status))
             if scope and len(frames):
                 factors = [f for _, f in scope]
                 rows = [[v if math.isfinite(v) else None for v in row]  # (JSON has no NaN)

@@ -26,8 +26,7 @@ import yaml
 from ..errors import BlockcError, Span, clip, did_you_mean
 from ..results import Result
 from ..syntax.yamldoc import AnyKey, YamlDoc, node_span
-from ..units import quantity
-from .windows import Bound, bound
+from .windows import Bound, bound, values_for
 
 __all__ = ["KINDS", "Metric", "check_metrics", "column", "load_metrics", "measure"]
 
@@ -104,10 +103,7 @@ def column(m: Metric, r: Result) -> str:
 def measure(m: Metric, r: Result, defaults: Mapping[str, float],
             given: Mapping[str, object]) -> float:
     """The metric of run `r`, whose parameters are `defaults` with `given` (its overrides)."""
-    values = dict(defaults)
-    for b in m.bounds():
-        if b.param is not None and b.param in given:
-            values[b.param] = float(quantity(b.param, given[b.param]).value)  # type: ignore
+    values = values_for(m.bounds(), defaults, given)
     t, x = r.t, r.shown(m.signal)
     if m.kind == "at":
         assert m.start is not None

@@ -32,7 +32,8 @@ if TYPE_CHECKING:
     from ..backends.live import Live
     from ..program import CompileWatcher, Program
 
-__all__ = ["Experiment", "Runs", "SimRuns", "manifest_path", "run", "table", "was_stopped"]
+__all__ = ["Experiment", "Runs", "SimRuns", "manifest_path", "refuse_a_point_on_hardware", "run",
+           "table", "was_stopped"]
 
 
 @dataclass
@@ -104,6 +105,15 @@ class SimRuns:
         return self.program.params
 
 
+def refuse_a_point_on_hardware(scn: Scenario, who: str, span=None, hint: str = "") -> None:
+    """A scenario on a hardware backend cannot start from an operating point: the plant's
+    state is the rig's. (`who`: the scenario as the message names it.)"""
+    if scn.backend != "sim" and (scn.initial_state or scn.initial_trim):
+        raise BlockcError(f"{who} starts from an operating point (initial_state:), which the "
+                          f"{scn.backend} backend cannot load: the plant's state is the rig's"
+                          f"{hint}", span)
+
+
 def progress_line(done: int, total: int, started: float, stream) -> None:
     """The progress bar over a scenario's runs, with the time they took and the time left."""
     width = 30
@@ -145,10 +155,7 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
     else:
         from .hardware import HardwareRuns
 
-        if scn.initial_state is not None or scn.initial_trim is not None:
-            raise BlockcError(f"{scn.name} starts from an operating point (initial_state:), "
-                              f"which the {scn.backend} backend cannot load: the plant's "
-                              "state is the rig's", scn.key_spans.get("initial_state"))
+        refuse_a_point_on_hardware(scn, scn.name, scn.key_spans.get("initial_state"))
         backend_runs = HardwareRuns(scn, notify=say, progress=compiling)
     compile_time = time.perf_counter() - t0
     # a window's parameter is checked before any run, located where the scenario names it

@@ -74,12 +74,14 @@ def run_study(scn: Scenario, *, duration: float | None = None, runs: int | None 
     check_bounds(bounds_of(scn.summary), runner.defaults)
     check_metrics(scn.metrics, list(program.log_labels), runner.defaults)
     specs = runs_of(scn, runs)
-    for spec in specs:  # (a refused value, before any run, where the sweep writes it)
+    # (a refused value, before any run, where the sweep writes it: each case once, not once
+    # a seed)
+    for values in {spec.case: spec.values for spec in specs}.values():
         try:
-            program.check_params({**scn.params, **spec.values})
+            program.check_params({**scn.params, **values})
         except BlockcError as exc:
             raise blame_param(scn, exc, lambda k, v: program.check_params({k: v}),
-                              given=spec.values, where="sweep") from None
+                              given=values, where="sweep") from None
     prepare_out_dir(scn)
     started = time.perf_counter()
     done, stopped = run_all(executor, runner, specs, workers,

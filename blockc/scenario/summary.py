@@ -106,11 +106,9 @@ def write_summary(scn: Scenario, rows: list[dict[str, str]]) -> list[Path]:
 
 def composite(scn: Scenario, results: dict[int, Result]) -> Path:
     """Every run's plot signal against time, and the reference once over them (Figure 14)."""
-    import matplotlib
+    from ..results.plot import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     sig = scn.plot_signal or split_shown(scn.log[0])[0]
     first = next(iter(results.values()))
     unit = first.units.get(sig, "")

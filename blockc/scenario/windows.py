@@ -19,7 +19,7 @@ from ..errors import BlockcError, Span, clip, did_you_mean
 from ..syntax.yamldoc import YamlDoc, node_span
 from ..units import TIME, UnitError, parse_quantity, quantity
 
-__all__ = ["Bound", "bounds_of", "check_bounds", "resolved", "window_bounds"]
+__all__ = ["Bound", "bounds_of", "check_bounds", "resolved", "values_for", "window_bounds"]
 
 _REFERENCE = re.compile(r"\s*([A-Za-z_][A-Za-z0-9_.\[\]]*)\s*(?:([+-])\s*(.+?))?\s*")
 
@@ -79,14 +79,22 @@ def bounds_of(summary: Mapping[str, object]) -> list[Bound]:
     return [b for b in ends if isinstance(b, Bound)]
 
 
+def values_for(bounds: list[Bound], defaults: Mapping[str, float],
+               given: Mapping[str, object]) -> dict[str, float]:
+    """The parameter values `bounds` are read with in a run whose parameters are `defaults`
+    with `given` (its overrides, as the scenario writes them)."""
+    values = dict(defaults)
+    for b in bounds:
+        if b.param is not None and b.param in given:
+            values[b.param] = float(quantity(b.param, given[b.param]).value)  # type: ignore
+    return values
+
+
 def resolved(summary: Mapping[str, object], defaults: Mapping[str, float],
              given: Mapping[str, object]) -> dict[str, object]:
     """The summary with its windows in seconds for runs with these parameters (a window
     written as numbers stays as it is)."""
-    values = dict(defaults)
-    for b in bounds_of(summary):
-        if b.param is not None and b.param in given:
-            values[b.param] = quantity(b.param, given[b.param]).value  # type: ignore[arg-type]
+    values = values_for(bounds_of(summary), defaults, given)
 
     def at(end: object) -> float:
         return end.at(values) if isinstance(end, Bound) else float(end)  # type: ignore[arg-type]

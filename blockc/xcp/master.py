@@ -46,7 +46,9 @@ from .protocol import (
     UPLOAD,
 )
 
-__all__ = ["DaqListSetup", "XcpError", "XcpMaster"]
+__all__ = ["MOST_PRESCALER", "DaqListSetup", "XcpError", "XcpMaster"]
+
+MOST_PRESCALER = 255  # (SET_DAQ_LIST_MODE's prescaler is a byte)
 
 _HEADER = struct.Struct("<HH")
 _MODE_TIMESTAMP = 0x10
@@ -175,14 +177,14 @@ class XcpMaster:
     def daq(self, lists: list[DaqListSetup]) -> list[int]:
         """Stop every list, set these up from scratch, one ODT each, with timestamps, and
         start them together; the first (absolute) PID of each. None: all stopped."""
+        most = self.values_per_odt()  # (refused before the running lists are stopped)
+        if any(len(s.addresses) > most for s in lists):
+            raise XcpError(f"a DAQ list of this master holds up to {most} values (one ODT "
+                           f"of {self.max_dto} bytes)")
         self.command(START_STOP_SYNCH, 0)
         self.command(FREE_DAQ)
         if not lists:
             return []
-        most = self.values_per_odt()
-        if any(len(s.addresses) > most for s in lists):
-            raise XcpError(f"a DAQ list of this master holds up to {most} values (one ODT "
-                           f"of {self.max_dto} bytes)")
         self.command(ALLOC_DAQ, 0, *struct.pack("<H", len(lists)))
         for number, _ in enumerate(lists):
             self.command(ALLOC_ODT, 0, *struct.pack("<HB", number, 1))
@@ -193,8 +195,9 @@ class XcpMaster:
             for entry, address in enumerate(s.addresses):
                 self.command(SET_DAQ_PTR, 0, *struct.pack("<HBB", number, 0, entry))
                 self.command(WRITE_DAQ, *struct.pack("<BBBI", 0xFF, 8, 0, address))
+            prescaler = min(s.prescaler, MOST_PRESCALER)
             self.command(SET_DAQ_LIST_MODE, *struct.pack("<BHHBB", _MODE_TIMESTAMP, number,
-                                                         s.event, min(s.prescaler, 255), 0))
+                                                         s.event, prescaler, 0))
             answer = self.command(START_STOP_DAQ_LIST, *struct.pack("<BH", 2, number))
             pids.append(answer[1])
         self.command(START_STOP_SYNCH, 1)
