@@ -88,6 +88,7 @@ class ConsoleServer:
         config = uvicorn.Config(app, host=address[0], port=address[1], log_level="warning",
                                 lifespan="off")
         self._server = uvicorn.Server(config)
+        self._closing = threading.Event()  # (each page's sender sends its last status, then goes)
         self._thread = threading.Thread(target=self._server.run, name="blockc-console",
                                         daemon=True)
         self.address: tuple[str, int] = address
@@ -104,6 +105,12 @@ class ConsoleServer:
         return self
 
     def close(self) -> None:
+        """Each page is sent the run's last status (a scenario's last summary row with it) and
+        closed as going away; then the server stops."""
+        self._closing.set()
+        deadline = time.perf_counter() + 2.0
+        while self.pages and time.perf_counter() < deadline:
+            time.sleep(0.01)
         self._server.should_exit = True
         self._thread.join(timeout=10.0)
 
@@ -145,7 +152,14 @@ class ConsoleServer:
             sender = asyncio.create_task(self._send(socket, client, scope))
             try:
                 while True:
-                    text = await socket.receive_text()
+                    receive = asyncio.ensure_future(socket.receive_text())
+                    await asyncio.wait({receive, sender}, return_when=asyncio.FIRST_COMPLETED)
+                    if not receive.done():  # (the server closes, or a tick failed)
+                        receive.cancel()
+                        if sender.exception() is None:  # (the page had its last status)
+                            await socket.close(code=1001)
+                        break
+                    text = receive.result()
                     # (in a thread: a write may wait for the kernel, an attached source for
                     # its XCP server; the other pages go on meanwhile)
                     answer = await asyncio.to_thread(self._answer, text, client, scope)
@@ -212,8 +226,11 @@ class ConsoleServer:
     async def _send(self, socket: WebSocket, client: str,
                     scope: list[tuple[str, float]]) -> None:
         pace = _Pace()
-        while True:
+        last = False
+        while not last:
             await asyncio.sleep(PERIOD)
+            # (seen before the tick's status is taken: the last status is the run's last)
+            last = self._closing.is_set()
             # (both of a tick's blocking calls in one hand-off to a thread)
             status, (frames, values) = await asyncio.to_thread(
                 lambda: (self.status(pace), self.source.take(client)))

@@ -237,6 +237,33 @@ def test_a_run_served_paused_waits_at_frame_0_for_its_start(program) -> None:
     assert live.start_paused is False  # (only the first run of a series waits)
 
 
+def test_a_closing_server_sends_each_page_the_last_status_then_goes_away(program) -> None:
+    """The last summary row of a served scenario is added just before its server closes: the
+    page still gets a status with it, and then a close as going away (1001), not a cut."""
+    from websockets.exceptions import ConnectionClosed
+
+    from blockc.backends.live import RunSeries
+
+    live = Live(pace=None)
+    live.series = RunSeries("last", 1, current=1)
+    server = ConsoleServer(program, live).start()
+    try:
+        with connect(f"ws://{server.address[0]}:{server.address[1]}/ws") as page:
+            json.loads(page.recv(timeout=10))
+            program.run(0.05, live=live)
+            _until(page, "status")
+            live.series.rows.append({"seed": "1"})
+            server.close()
+            statuses = []
+            with pytest.raises(ConnectionClosed) as closed:
+                while True:
+                    statuses.append(json.loads(page.recv(timeout=10)))
+    finally:
+        server.close()
+    assert statuses and statuses[-1]["series"]["rows"] == [{"seed": "1"}]
+    assert closed.value.rcvd is not None and closed.value.rcvd.code == 1001
+
+
 def test_a_real_time_run_cannot_pause() -> None:
     from blockc.backends.samples import SampleRing
 
