@@ -46,7 +46,7 @@ from .codegen.sampling import SampleEvent
 from .elab.consteval import ParamEvaluator
 from .errors import BlockcError, SimulationError, clip, unknown_parameter
 from .ir import CHECK_FINITE, DiagramIR, Schedule
-from .ir.names import split_part, with_part
+from .ir.names import with_part
 from .limits import MAX_FRAMES, deep
 from .results import Result
 from .results.writers import LogWriter, open_log
@@ -98,7 +98,8 @@ class Program:
                  method: str | None = None, log: list[str] | None = None,
                  frame: float | None = None, loops: bool = True, hardware: bool = False,
                  progress: CompileWatcher | None = None, check_finite: str = "states",
-                 profile: bool = False, fast_math: bool = False, parts: bool = True):
+                 profile: bool = False, fast_math: bool = False, parts: bool = True,
+                 segment_blocks: int | None = None):
         self._source = source
         self._hardware = hardware
         if check_finite not in CHECK_FINITE:
@@ -106,14 +107,14 @@ class Program:
                               f"{clip(repr(check_finite))}")
         import numba  # (plain Python, NUMBA_DISABLE_JIT=1, has nothing to compile)
 
-        # A system on the sim backend: each part compiled on its own (build/parts.py); as plain
-        # Python, instrumented or for hardware, one merged kernel.
-        parts = parts and isinstance(source, SystemSource) and not hardware and not profile \
-            and not numba.config.DISABLE_JIT
+        # On the sim backend a system's parts, and a large diagram's segments, are compiled on
+        # their own (build/parts.py); as plain Python, instrumented or for hardware, one kernel.
+        parts = parts and not hardware and not profile and not numba.config.DISABLE_JIT
         self.options = Options(method=method, log=tuple(log) if log else None, frame=frame,
                                loops=loops, hooks=_hardware_hooks() if hardware else SIM_HOOKS,
                                check_all=check_finite == "all", profile=profile,
-                               fast_math=fast_math, parts=parts)
+                               fast_math=fast_math, parts=parts,
+                               segment_blocks=segment_blocks)
         self.overrides = {k: quantity(k, v) for k, v in (params or {}).items()}
         t0 = time.perf_counter()
         front = compile_front(source, self.overrides, self.options)
@@ -163,9 +164,13 @@ class Program:
         sources = [self.generated.source]
         what = self.ir.name
         if isinstance(self.generated, SystemModule):
-            nodes = [n for n in nodes if split_part(n.name)[0] in cold_parts]
-            sources = [m.source for prefix, m in self.generated.parts if prefix in cold_parts]
-            if len(cold_parts) < len(self.generated.parts):
+            g = self.generated
+            cold = {g.labels.index(label) for label in cold_parts}
+            nodes = [n for n in nodes if g.part_of(n.name) in cold]
+            sources = [m.source for p, (_, m) in enumerate(g.parts) if p in cold]
+            if g.owners is not None:
+                what += f" (in {len(g.parts)} segments, {len(cold)} to compile)"
+            elif len(cold_parts) < len(g.parts):
                 what += f" (part {', '.join(cold_parts)})"
         states = sum(1 for n in nodes for st in n.block.states(n) if st.kind != "temp")
         lines = sum(text.count("\n") for text in sources)
@@ -356,7 +361,7 @@ class Program:
                        loops=self.options.loops, hardware=self._hardware,
                        check_finite="all" if self.options.check_all else "states",
                        profile=self.options.profile, fast_math=self.options.fast_math,
-                       parts=self.options.parts)
+                       parts=self.options.parts, segment_blocks=self.options.segment_blocks)
 
     def with_params(self, **params: ParamValue) -> Program:
         """A program with new parameter defaults (recompiles only if the code changes)."""
@@ -426,8 +431,10 @@ class Program:
                                inputs=inputs, backend=backend, out=out, chunk_rows=chunk_rows,
                                live=live, save_state=save_state, initial_state=initial_state)
         if live is not None and self.system is not None:
-            raise BlockcError("a live run (XCP) is, for now, of one diagram, not of a system's "
-                              "parts")
+            what = ("a large diagram's segments" if self.system.system.owners is not None
+                    else "a system's parts")
+            raise BlockcError(f"a live run (XCP, the console) is of one kernel, not of {what}: "
+                              "compile it with parts=False")
         T = seconds("duration", duration, allow_zero=True)
         if isinstance(decimate, bool) or not isinstance(decimate, int) or \
                 not 1 <= decimate <= MAX_FRAMES:
@@ -535,7 +542,9 @@ class Program:
         non-finite, or an FMU's failure), with its location and the log so far."""
         if status < 0:
             return None
-        check = self.generated.checks[int(np.flatnonzero(~np.isfinite(CHK))[0])]
+        failed = [int(j) for j in np.flatnonzero(~np.isfinite(CHK))]
+        g = self.generated
+        check = g.checks[g.first_fault(failed) if isinstance(g, SystemModule) else failed[0]]
         if check.kind == "FMU":  # its step from t_k failed (blocks/fmu.py)
             said = _fmu_said(*fmu_messages.get(check.node, ([], 0)))
             return SimulationError(

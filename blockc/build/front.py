@@ -44,7 +44,9 @@ class Options:
     check_all: bool = False  # every real signal checked finite each frame, not only states
     profile: bool = False  # a kernel instrumented for `blockc profile` (codegen/profile.py)
     fast_math: bool = False  # looser arithmetic, opt-in (codegen.module.FAST_MATH)
-    parts: bool = False  # a system's parts compiled on their own (codegen/part.py)
+    parts: bool = False  # a system's parts compiled on their own (codegen/part.py), and a
+    # large diagram's segments (passes/partition.py)
+    segment_blocks: int | None = None  # blocks per segment (None: partition.SEGMENT_BLOCKS)
 
 
 @dataclass
@@ -199,9 +201,23 @@ def _build(source: Source, overrides: Mapping[str, Quantity], options: Options) 
     _method(options, ir)
     sched = schedule(ir, options.loops)
     sched.graph = None  # not needed after sorting (and not worth pickling)
-    generated = generate(ir, sched, options.hooks, options.check_all, options.profile,
-                         options.fast_math)
+    generated = _segments(ir, sched, options) if options.parts else None
+    if generated is None:
+        generated = generate(ir, sched, options.hooks, options.check_all, options.profile,
+                             options.fast_math)
     return Compiled(ir, sched, [], [], generated, _deps(loader, ir))
+
+
+def _segments(ir: DiagramIR, sched: Schedule, options: Options) -> SystemModule | None:
+    """A large diagram's segments, each a part compiled on its own (None: not cut)."""
+    from ..codegen.segments import generate_segments
+    from ..passes.partition import SEGMENT_BLOCKS, cut
+
+    assert options.hooks is SIM_HOOKS and not options.profile, "segments of a sim kernel only"
+    pieces = cut(ir, sched, options.segment_blocks or SEGMENT_BLOCKS)
+    if pieces is None:
+        return None
+    return generate_segments(ir, sched, pieces, options.check_all, options.fast_math)
 
 
 def _build_parts(source: SystemSource, overrides: Mapping[str, Quantity],

@@ -52,12 +52,12 @@ class SystemKernel:
         return not self.cold_parts()
 
     def cold_parts(self) -> list[str]:
-        """The prefixes of the parts whose machine code is not in the cache."""
-        return [prefix for prefix, _ in self._cold()]
+        """The labels of the parts whose machine code is not in the cache (SystemModule.labels:
+        a system's prefixes, a diagram's segments)."""
+        return [label for label, _ in self._cold()]
 
     def _cold(self) -> list[tuple[str, Path]]:
-        return [(prefix, path) for (prefix, _), path in zip(self.system.parts, self.paths,
-                                                              strict=True)
+        return [(label, path) for label, path in zip(self.system.labels, self.paths, strict=True)
                 if not is_compiled(path)]
 
     def load(self) -> None:
@@ -112,6 +112,8 @@ class SystemRun:
         self.P = np.ascontiguousarray(P, dtype=np.float64)
         self.IN, self.OUT = IN, OUT
         self.countdown = np.zeros(1, dtype=np.int64)
+        # what a segment computed that later segments read, in this frame (codegen/segments.py)
+        self.XS = np.zeros(max(1, system.cross_size))
         self.keep: list[np.ndarray] = []  # every array a context points into, alive for the run
         self._carried: list[np.ndarray] = []  # what the next call reads of this one's
 
@@ -130,6 +132,7 @@ class SystemRun:
             row[CTX["LI"]] = address(LI[p])
             row[CTX["CHK"]] = self.CHK.ctypes.data + 8 * system.check_offsets[p]
             row[CTX["H"]] = self.H.ctypes.data
+            row[CTX["XS"]] = self.XS.ctypes.data
             for dtype in CARRIED_DTYPES:
                 row[CTX["X" + dtype]] = address(self._carry(np.zeros(
                     max(1, module.carried[dtype]), dtype=NUMPY_DTYPES[dtype])))

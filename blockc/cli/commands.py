@@ -28,7 +28,9 @@ def _program(args: argparse.Namespace, hardware: bool = False):
                    log=log_list(args.log), loops=not args.unroll, hardware=hardware,
                    progress=None if getattr(args, "quiet", False) else CompileProgress(),
                    check_finite=getattr(args, "check_finite", "states"),
-                   fast_math=getattr(args, "fast_math", False))
+                   fast_math=getattr(args, "fast_math", False),
+                   # (a served run is of one kernel: a large diagram is not cut in segments)
+                   parts=not (getattr(args, "xcp", None) or getattr(args, "console", None)))
 
 
 def _check_out(args: argparse.Namespace) -> None:

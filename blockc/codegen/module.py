@@ -310,7 +310,7 @@ class _Gen:
                         exprs.append(check)
                 assert not c.prelude, f"{node.kind}: a finiteness check reads a deep input"
                 exprs_of.append((node, what, exprs))
-                if self.check_all and self.sched.types[node.name] == "real":
+                if self.checks_output(node):
                     exprs_of.append((node, "output", [c.out]))
             if isinstance(item, Loop):
                 exprs = [x for _, _, xs in exprs_of for x in xs]
@@ -327,6 +327,10 @@ class _Gen:
                     scalar += xs
                     info += [StateCheck(node.name, node.kind, what, node.span) for _ in xs]
         return scalar, looped, info + looped_info
+
+    def checks_output(self, node: Node) -> bool:
+        """Whether `node`'s output is checked finite each frame (`--check-finite all`)."""
+        return self.check_all and self.sched.types[node.name] == "real"
 
     def emit_checks(self, e: Emitter) -> None:
         scalar, looped, self._checks = self.checks()

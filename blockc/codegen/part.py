@@ -55,10 +55,18 @@ class PartModule:
 @dataclass
 class SystemModule:
     """The modules of a system's parts, in bus order, and what they share: one parameter
-    vector, one CHK (each part's slots and checks after the previous part's), the links."""
+    vector, one CHK (each part's slots and checks after the previous part's), the links.
+    The segments of one diagram (codegen/segments.py) are parts too: their names have no
+    prefix, `owners` says which segment computes each signal, and they share the values that
+    cross from one to the next (`cross_size` of them)."""
 
-    parts: list[tuple[str, PartModule]]  # (prefix, module)
+    parts: list[tuple[str, PartModule]]  # (prefix, module); a segment's prefix is ""
     links: list[tuple[int, int]]  # (input slot, output slot), as DiagramIR.links
+    owners: dict[str, int] | None = None  # a diagram's segments: signal -> its segment
+    cross_size: int = 0
+    # a diagram's segments: each check's place in the one kernel's order (its fault names the
+    # first failed check in that order, not in the segments')
+    check_ranks: list[tuple[int, int]] | None = None
     slots: list[IExpr] = field(init=False)  # every part's, its names with the part's prefix
     checks: list[StateCheck] = field(init=False)
     slot_offsets: list[int] = field(init=False)
@@ -70,10 +78,28 @@ class SystemModule:
         for prefix, module in self.parts:
             self.slot_offsets.append(len(self.slots))
             self.check_offsets.append(len(self.checks))
-            self.slots += [rename_expr(e, lambda n, p=prefix: with_part(p, n))
+            self.slots += [rename_expr(e, lambda n, p=prefix: _named(p, n))
                            for e in module.slots]
-            self.checks += [StateCheck(with_part(prefix, c.node), c.kind, c.what, c.span)
+            self.checks += [StateCheck(_named(prefix, c.node), c.kind, c.what, c.span)
                             for c in module.checks]
+
+    def first_fault(self, failed: list[int]) -> int:
+        """Of the checks that `failed` (CHK's indices), the one a fault names."""
+        ranks = self.check_ranks
+        return failed[0] if ranks is None else min(failed, key=ranks.__getitem__)
+
+    @property
+    def labels(self) -> list[str]:
+        """What each part is called in messages: its prefix, or a segment's number."""
+        if self.owners is not None:
+            return [f"segment {p + 1} of {len(self.parts)}" for p in range(len(self.parts))]
+        return [prefix for prefix, _ in self.parts]
+
+    def part_of(self, name: str) -> int:
+        """The part that computes signal `name` (the program's name)."""
+        if self.owners is not None:
+            return self.owners[name]
+        return [prefix for prefix, _ in self.parts].index(split_part(name)[0])
 
     @property
     def source(self) -> str:
@@ -83,17 +109,22 @@ class SystemModule:
     def log_addresses(self, names: list[str]) -> list[np.ndarray]:
         """Each part's LI: (column, source, index) of each logged signal that is the part's."""
         rows: list[list[tuple[int, int, int]]] = [[] for _ in self.parts]
-        prefixes = [prefix for prefix, _ in self.parts]
         for column, name in enumerate(names, start=1):
-            prefix, local = split_part(name)
-            p = prefixes.index(prefix)
+            p = self.part_of(name)
+            local = name if self.owners is not None else split_part(name)[1]
             rows[p].append((column, *self.parts[p][1].image.address[local]))
         return [np.array(r, dtype=np.int64).reshape(-1, 3) for r in rows]
+
+
+def _named(prefix: str, name: str) -> str:
+    """A part's name as the program's: with the part's prefix (a segment has none)."""
+    return with_part(prefix, name) if prefix else name
 
 
 class _PartGen(_Gen):
     # A fault ends the call (the run stops: the values it would carry are not needed).
     leave_frame = "return status"
+    cross_size = 0  # the values crossing between a diagram's segments (codegen/segments.py)
 
     def log(self, e: Emitter) -> None:
         # The loop writes the time column and counts the rows; the part fills its own columns.
@@ -192,6 +223,8 @@ class _PartGen(_Gen):
         for dtype, names in by_dtype.items():
             if names:
                 e(f"X{dtype} = carray({_POINTER[dtype]}({at('X' + dtype)}), ({len(names)},))")
+        if self.cross_size:
+            e(f"XS = carray(f8ptr_({at('XS')}), ({self.cross_size},))")
 
     def _arrays(self, e: Emitter, arrays: list[Symbol]) -> None:
         """The part's arrays as views of the caller's memory, then the rows of the blocks."""

@@ -28,6 +28,8 @@ CTX = {name: i for i, name in enumerate((
     "FMA", "FMV", "FMR",  # addresses of the FMU instances' addresses, values, references
     "image_size", "log_rows", "log_columns", "log_signals",  # sizes known at run time
     "n_log", "log_now",  # set by the loop before each frame: the log's row, whether it logs
+    # (last: the loop's cached machine code holds the indices above, so none of them moves)
+    "XS",  # address of the values that cross from a segment to later ones (codegen/segments.py)
 ))}
 ARRAYS = len(CTX)  # the addresses of the part's own arrays follow, in the order it lists them
 

@@ -160,7 +160,8 @@ def test_a_live_system_is_refused(tmp_path) -> None:
     ctl = tmp_path / "c.blk"
     ctl.write_text("diagram c\n  frame 1 ms\n  u = DAC(1, ch = 0, bits = 0)\nend\n")
     system = blockc.compile_system(plant, ctl)
-    with pytest.raises(blockc.BlockcError, match="a live run .XCP. is, for now, of one "):
+    with pytest.raises(blockc.BlockcError, match="a live run .XCP, the console. is of one "
+                       "kernel, not of a system's parts: compile it with parts=False"):
         system.run(0.1, live=Live())
 
 

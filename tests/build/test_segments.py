@@ -1,0 +1,190 @@
+"""A large diagram cut into segments compiled on their own (passes/partition.py,
+codegen/segments.py): the same numbers as its one kernel, bit for bit, with every method's
+stages; feedback loops kept whole; a run split at a saved state; a fault located as in the one
+kernel; what is not cut; an edit that compiles only its own segment again."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import blockc
+from blockc.backends.live import Live
+from blockc.build.front import Options, compile_front
+from blockc.build.parts import SystemKernel
+from blockc.codegen.part import SystemModule
+from blockc.program import Program
+
+
+def chain(cells: int, method: str) -> str:
+    """Cells of varied blocks, each reading the one before: continuous states on the path
+    (INT, LAG), a table, limits, a boolean that crosses, a delay line, a noise stream, a
+    discrete integrator, I/O, and a feedback loop through three cells (x1 <- x3)."""
+    lines = [f"diagram chain{cells}", "  frame 1 ms", f"  method {method}",
+             "  param kp = 2.0, tau = 0.05, ki = 0.1, gain = 1.0, blow = 0",
+             "  r = STEP(at = 5 ms, to = 1.0) + ADC(ch = 0, bits = 0)"]
+    prev = "r"
+    for i in range(cells):
+        back = f" - 0.1 * x{i + 2}" if i == 1 else ""  # (a loop over cells 1..3)
+        blow = " * 10 ^ blow" if i == cells - 1 else ""  # (the last cell's fault, on demand)
+        lines += [
+            f"  e{i} = {prev} - x{i}{back}",
+            f"  u{i} = LIMIT(kp * e{i}, -1, 1)",
+            f"  x{i} = INT((u{i} - x{i}) / tau{blow})",
+            f"  y{i} = TAB1(x{i}, x = [-1, 0, 0.5, 1], y = [-1, 0, 0.7, 1]) * gain",
+            f"  on{i} = y{i} > 0.3",
+            f"  l{i} = LAG(IF(on{i}, y{i}, 0.5 * y{i}), tau = 20 ms)",
+            f"  z{i} = DINT(ki * l{i}) + DELAY(y{i}, n = 3)",
+        ]
+        prev = f"l{i}"
+    lines += ["  n = NOISE(seed = 3)",
+              f"  out = DAC(z{cells - 1} + 0.01 * n, ch = 1, bits = 0)", "end", ""]
+    return "\n".join(lines)
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("segments")
+
+
+def _pair(folder: Path, method: str, cells: int = 8, blocks: int = 20, text: str | None = None
+          ) -> tuple[Program, Program]:
+    path = folder / f"chain_{method}_{cells}.blk"
+    path.write_text(text or chain(cells, method))
+    return Program(path, segment_blocks=blocks), Program(path, parts=False)
+
+
+@pytest.fixture(scope="module")
+def rk4(folder) -> tuple[Program, Program]:
+    return _pair(folder, "rk4")
+
+
+@pytest.mark.parametrize("method", ["rk2", "ab2", "rk4"])
+def test_a_cut_diagram_runs_as_its_one_kernel_bit_for_bit(folder, rk4, method) -> None:
+    cut, one = rk4 if method == "rk4" else _pair(folder, method)
+    g = cut.generated
+    assert isinstance(g, SystemModule) and g.owners is not None and len(g.parts) >= 3
+    assert not isinstance(one.generated, SystemModule)
+    assert cut.log_names == one.log_names and len(cut.log_names) == 7 * 8 + 3  # (every signal)
+    assert len(set(g.owners[name] for name in cut.log_names)) == len(g.parts)
+    for decimate in (1, 3):
+        a = cut.run(0.4, decimate=decimate, inputs={"AI0": 0.25})
+        b = one.run(0.4, decimate=decimate, inputs={"AI0": 0.25})
+        assert a.names == b.names and a.data.shape == b.data.shape
+        assert np.array_equal(a.data, b.data)
+        assert a.outputs == b.outputs
+    assert np.ptp(a.data[:, a.names.index("x7") + 1]) > 0.1  # (the chain's end moves)
+    from blockc.passes.partition import cut as cut_of
+
+    pieces = cut_of(cut.ir, cut.schedule, 20)
+    crossing = sum(len(segment.exports) for segment in pieces.segments)
+    assert pieces.staged and g.cross_size == pieces.size
+    # (a signal of the path crosses with a value per evaluation: 4 for rk4, 2 for rk2)
+    per_frame = {"ab2": 1, "rk2": 2, "rk4": 4}[method]
+    assert pieces.size == crossing + (per_frame - 1) * len(pieces.staged)
+
+
+def test_a_feedback_loop_stays_in_one_segment_and_segments_read_only_earlier_ones(rk4) -> None:
+    from blockc.passes.partition import cut as cut_of
+
+    program = rk4[0]
+    owners = program.generated.owners
+    loop = [f"{s}{i}" for i in (1, 2) for s in ("e", "u", "x", "y", "on", "l")]
+    loop += ["e3", "u3", "x3"]  # (x3 feeds e1 back)
+    assert len({owners[name] for name in loop}) == 1 and len(loop) > 10  # (segments of 20)
+    pieces = cut_of(program.ir, program.schedule, 20)
+    assert [owners[n.name] for seg in pieces.segments for n in seg.nodes] == sorted(
+        owners[n.name] for seg in pieces.segments for n in seg.nodes)
+    for s, segment in enumerate(pieces.segments):
+        assert all(owners[sig] < s for sig in segment.imports)
+
+
+def test_a_run_split_at_a_saved_state_is_the_run_in_one_piece(rk4, tmp_path) -> None:
+    from tests.build.test_state import _split_is_whole
+
+    _split_is_whole(rk4[0], tmp_path, 0.3, 0.1234)
+
+
+def test_a_fault_in_a_later_segment_is_located_as_in_the_one_kernel(rk4) -> None:
+    cut, one = rk4
+    assert cut.generated.owners["x7"] == len(cut.generated.parts) - 1
+    said = []
+    for program in (cut, one):
+        with pytest.raises(blockc.SimulationError) as info:
+            program.run(1.0, params={"blow": 400})  # (x7's derivative: infinite)
+        said.append((str(info.value), info.value.result.data))
+    assert said[0][0] == said[1][0] and said[0][0].startswith(f"{cut.ir.file}:57:8: ")
+    assert "the integrator state of INT 'x7' became non-finite at t = 0.001 s" in said[0][0]
+    assert len(said[0][1]) == 1 and np.array_equal(said[0][1], said[1][1], equal_nan=True)
+
+
+def test_every_signal_checked_finite_faults_as_the_one_kernel(folder, rk4) -> None:
+    """`--check-finite all`: the outputs are checked in each segment (not the values it
+    reads from the segments before), and of two checks failing in one frame the fault names
+    the one the one kernel names, the first in the diagram's order, not the segments'."""
+    path = folder / "chain_rk4_8.blk"
+    cut = Program(path, segment_blocks=20, check_finite="all")
+    one = Program(path, parts=False, check_finite="all")
+    assert isinstance(cut.generated, SystemModule)
+    assert len(cut.generated.checks) == len(one.generated.checks)
+    for params in ({"blow": 400}, {"tau": 1e-320}):  # (the last cell; every cell at once)
+        said = []
+        for program in (cut, one):
+            with pytest.raises(blockc.SimulationError) as info:
+                program.run(0.1, params=params)
+            said.append(str(info.value))
+        assert said[0] == said[1] and "became non-finite" in said[0]
+
+
+def test_of_two_faults_in_one_frame_the_first_in_the_diagrams_order_is_named(folder) -> None:
+    """The loop a <-> b is one segment, c the next; b and c become infinite in the same frame.
+    The one kernel checks a, c, b (its order) and names c: so must the segments."""
+    path = folder / "order.blk"
+    path.write_text("diagram order\n  frame 1 ms\n  method euler\n  param g = 0\n"
+                    "  a = INT(b)\n  c = INT(10 ^ g)\n  b = INT(10 ^ g - a)\n  d = INT(c)\n"
+                    "  e = INT(d)\nend\n")
+    cut, one = Program(path, segment_blocks=2), Program(path, parts=False)
+    assert cut.generated.owners == {"a": 0, "b": 0, "c": 1, "d": 1, "e": 2}
+    said = []
+    for program in (cut, one):
+        with pytest.raises(blockc.SimulationError) as info:
+            program.run(0.1, params={"g": 400})
+        said.append(str(info.value))
+    assert said[0] == said[1] and "INT 'c' became non-finite at t = 0.001 s" in said[0]
+
+
+def test_what_is_not_cut_compiles_as_one_kernel(folder) -> None:
+    looped = chain(4, "rk2").replace(
+        "  n = NOISE(seed = 3)", "  for j in 0..3\n    q[j] = INT(l1 - q[j])\n  end\n"
+        "  n = NOISE(seed = 3)")
+    tasked = chain(4, "rk2").replace(
+        "  n = NOISE(seed = 3)", "  every 5 frames\n    held = z3\n  end\n  n = NOISE(seed = 3)")
+    for name, text, blocks in (("looped", looped, 5), ("tasked", tasked, 5),
+                               ("small", chain(8, "rk2"), None)):
+        path = folder / f"{name}.blk"
+        path.write_text(text)
+        front = compile_front(path, {}, Options(parts=True, segment_blocks=blocks))
+        assert not isinstance(front.generated, SystemModule), name
+
+
+def test_an_edit_compiles_only_its_own_segment_again(folder, rk4) -> None:
+    path = folder / "chain_rk4_8.blk"
+    edited = folder / "edited.blk"
+    text = path.read_text()
+    edited.write_text(text.replace("  l7 = LAG(", "  l7 = 2 * LAG("))  # (the last cell)
+
+    def cold(p: Path) -> list[str]:
+        front = compile_front(p, {}, Options(parts=True, segment_blocks=20))
+        return SystemKernel(front.generated, rk4[0].image_size).cold_parts()
+
+    assert cold(path) == []  # (compiled by the fixture)
+    n = len(rk4[0].generated.parts)
+    assert cold(edited) == [f"segment {n} of {n}"]
+
+
+def test_a_live_run_of_segments_is_refused_with_the_way_out(rk4) -> None:
+    with pytest.raises(blockc.BlockcError, match="not of a large diagram's segments: compile "
+                       "it with parts=False"):
+        rk4[0].run(0.01, live=Live())
