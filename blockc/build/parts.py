@@ -112,10 +112,11 @@ class SystemRun:
         self.P = np.ascontiguousarray(P, dtype=np.float64)
         self.IN, self.OUT = IN, OUT
         self.countdown = np.zeros(1, dtype=np.int64)
-        # what a segment computed that later segments read, in this frame (codegen/segments.py)
-        self.XS = np.zeros(max(1, system.cross_size))
         self.keep: list[np.ndarray] = []  # every array a context points into, alive for the run
         self._carried: list[np.ndarray] = []  # what the next call reads of this one's
+        # what a segment computed that later segments read (codegen/segments.py): carried, as
+        # a task's output is written only when the task runs and read every frame
+        self.XS = self._carry(np.zeros(max(1, system.cross_size)))
 
         def address(a: np.ndarray) -> int:
             self.keep.append(a)

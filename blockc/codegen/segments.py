@@ -103,8 +103,8 @@ def _segment_ir(ir: DiagramIR, sched: Schedule, segment: Segment,
     own = {n.id: replace(n, statics=dict(n.statics)) for n in segment.nodes}
     nodes = inputs + list(own.values())
     staged = [n for n in inputs if n.statics["xs_staged"]]
-    sub = replace(ir, nodes=nodes, signals={n.name: n.id for n in nodes}, logs=[], tasks=[],
-                  replicas=[])
+    # (the tasks stay, by their ids: each segment computes the flags of `every` tasks itself)
+    sub = replace(ir, nodes=nodes, signals={n.name: n.id for n in nodes}, logs=[], replicas=[])
     return sub, Schedule(inputs + [own[n.id] for n in segment.nodes],
                          staged + [own[n.id] for n in segment.path], sched.types)
 

@@ -60,8 +60,8 @@ class Cut:
 def cut(ir: DiagramIR, sched: Schedule, blocks: int = SEGMENT_BLOCKS) -> Cut | None:
     """The diagram in segments of about `blocks` nodes, or None: too small to gain from a cut,
     or made of what one function must hold (a for loop's replicas, which are emitted as one
-    loop; tasks, whose nodes follow their event's detector; FMUs; a system's bus)."""
-    if blocks < 1 or len(sched.order) < 2 * blocks or sched.groups or ir.tasks or ir.links \
+    loop; FMUs; a system's bus)."""
+    if blocks < 1 or len(sched.order) < 2 * blocks or sched.groups or ir.links \
             or any(n.kind in _WHOLE for n in ir.nodes):
         return None
     g = nx.DiGraph()
@@ -70,6 +70,9 @@ def cut(ir: DiagramIR, sched: Schedule, blocks: int = SEGMENT_BLOCKS) -> Cut | N
         for expr in node.inputs.values():
             for sig in signals_in(expr):
                 g.add_edge(ir.signals[sig], node.id)
+        for sig in node.after:  # (an event task's nodes and its detector: one segment, which
+            g.add_edge(ir.signals[sig], node.id)  # keeps the event's time and flag)
+            g.add_edge(node.id, ir.signals[sig])
     position = {n.id: i for i, n in enumerate(sched.order)}
     components = nx.condensation(g)
     members = nx.get_node_attributes(components, "members")

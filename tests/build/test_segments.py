@@ -21,7 +21,9 @@ from blockc.program import Program
 def chain(cells: int, method: str) -> str:
     """Cells of varied blocks, each reading the one before: continuous states on the path
     (INT, LAG), a table, limits, a boolean that crosses, a delay line, a noise stream, a
-    discrete integrator, I/O, and a feedback loop through three cells (x1 <- x3)."""
+    discrete integrator, I/O, a feedback loop through three cells (x1 <- x3), and two tasks
+    whose outputs later cells read: one every 4 frames, one on an event (a count, the time
+    between events, where in the frame it happened)."""
     lines = [f"diagram chain{cells}", "  frame 1 ms", f"  method {method}",
              "  param kp = 2.0, tau = 0.05, ki = 0.1, gain = 1.0, blow = 0",
              "  r = STEP(at = 5 ms, to = 1.0) + ADC(ch = 0, bits = 0)"]
@@ -38,6 +40,12 @@ def chain(cells: int, method: str) -> str:
             f"  l{i} = LAG(IF(on{i}, y{i}, 0.5 * y{i}), tau = 20 ms)",
             f"  z{i} = DINT(ki * l{i}) + DELAY(y{i}, n = 3)",
         ]
+        if i == 2 and cells > 7:
+            lines += ["  every 4 frames offset 1 frames", "    held = l2 * 2", "  end",
+                      "  on rise(on2)", "    count = DELAY(count) + 1", "    period = DINT(1)",
+                      "    where = frac", "  end"]
+        if i == 5:
+            lines[-7] += " - 0.01 * held + 0.001 * count + 0.1 * where"
         prev = f"l{i}"
     lines += ["  n = NOISE(seed = 3)",
               f"  out = DAC(z{cells - 1} + 0.01 * n, ch = 1, bits = 0)", "end", ""]
@@ -67,7 +75,12 @@ def test_a_cut_diagram_runs_as_its_one_kernel_bit_for_bit(folder, rk4, method) -
     g = cut.generated
     assert isinstance(g, SystemModule) and g.owners is not None and len(g.parts) >= 3
     assert not isinstance(one.generated, SystemModule)
-    assert cut.log_names == one.log_names and len(cut.log_names) == 7 * 8 + 3  # (every signal)
+    assert cut.log_names == one.log_names and len(cut.log_names) > 7 * 8 + 3  # (every signal)
+    following = [(n.name, sig) for n in cut.ir.nodes for sig in n.after]
+    assert {name for name, _ in following} >= {"count", "period", "where"}
+    assert all(g.owners[name] == g.owners[sig] for name, sig in following)  # (an event task's
+    # nodes: in its detector's segment)
+    assert g.owners["held"] < g.owners["e5"]  # (a task's output crosses)
     assert len(set(g.owners[name] for name in cut.log_names)) == len(g.parts)
     for decimate in (1, 3):
         a = cut.run(0.4, decimate=decimate, inputs={"AI0": 0.25})
@@ -76,6 +89,7 @@ def test_a_cut_diagram_runs_as_its_one_kernel_bit_for_bit(folder, rk4, method) -
         assert np.array_equal(a.data, b.data)
         assert a.outputs == b.outputs
     assert np.ptp(a.data[:, a.names.index("x7") + 1]) > 0.1  # (the chain's end moves)
+    assert a["count"][-1] > 0 and np.ptp(a["held"]) > 0  # (the tasks run)
     from blockc.passes.partition import cut as cut_of
 
     pieces = cut_of(cut.ir, cut.schedule, 20)
@@ -115,7 +129,7 @@ def test_a_fault_in_a_later_segment_is_located_as_in_the_one_kernel(rk4) -> None
         with pytest.raises(blockc.SimulationError) as info:
             program.run(1.0, params={"blow": 400})  # (x7's derivative: infinite)
         said.append((str(info.value), info.value.result.data))
-    assert said[0][0] == said[1][0] and said[0][0].startswith(f"{cut.ir.file}:57:8: ")
+    assert said[0][0] == said[1][0] and said[0][0].startswith(f"{cut.ir.file}:65:8: ")
     assert "the integrator state of INT 'x7' became non-finite at t = 0.001 s" in said[0][0]
     assert len(said[0][1]) == 1 and np.array_equal(said[0][1], said[1][1], equal_nan=True)
 
@@ -159,10 +173,7 @@ def test_what_is_not_cut_compiles_as_one_kernel(folder) -> None:
     looped = chain(4, "rk2").replace(
         "  n = NOISE(seed = 3)", "  for j in 0..3\n    q[j] = INT(l1 - q[j])\n  end\n"
         "  n = NOISE(seed = 3)")
-    tasked = chain(4, "rk2").replace(
-        "  n = NOISE(seed = 3)", "  every 5 frames\n    held = z3\n  end\n  n = NOISE(seed = 3)")
-    for name, text, blocks in (("looped", looped, 5), ("tasked", tasked, 5),
-                               ("small", chain(8, "rk2"), None)):
+    for name, text, blocks in (("looped", looped, 5), ("small", chain(8, "rk2"), None)):
         path = folder / f"{name}.blk"
         path.write_text(text)
         front = compile_front(path, {}, Options(parts=True, segment_blocks=blocks))
