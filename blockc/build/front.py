@@ -44,8 +44,9 @@ class Options:
     check_all: bool = False  # every real signal checked finite each frame, not only states
     profile: bool = False  # a kernel instrumented for `blockc profile` (codegen/profile.py)
     fast_math: bool = False  # looser arithmetic, opt-in (codegen.module.FAST_MATH)
-    parts: bool = False  # a system's parts compiled on their own (codegen/part.py), and a
-    # large diagram's segments (passes/partition.py)
+    # a system's parts compiled on their own (codegen/part.py), a large diagram's segments too
+    # (passes/partition.py)
+    parts: bool = False
     segment_blocks: int | None = None  # blocks per segment (None: partition.SEGMENT_BLOCKS)
 
 

@@ -40,7 +40,17 @@ class State:
 def _meta(program, frames: int, frame: float, decimate: int) -> dict:
     return {"kind": _KIND, "blockc": __version__, "program": program.content_hash,
             "diagram": program.ir.name, "frames": frames, "frame_s": frame,
-            "decimate": decimate}
+            "decimate": decimate, "segments": _segments(program)}
+
+
+def _segments(program) -> int:
+    """How many segments the program's diagram is cut in (0: not cut; codegen/segments.py)."""
+    g = program.generated
+    return len(g.parts) if getattr(g, "owners", None) is not None else 0
+
+
+def _cut_as(segments: int) -> str:
+    return f"cut in {segments} segments" if segments else "as one kernel"
 
 
 def save_state(path: str | Path, program, run, frames: int, frame: float,
@@ -72,11 +82,17 @@ def load_state(path: str | Path, program, frame: float) -> State:
     if not isinstance(meta, dict) or meta.get("kind") != _KIND:
         raise BlockcError(f"{p} is not a blockc state file")
     if meta.get("program") != program.content_hash or meta.get("blockc") != __version__:
+        saved, here = meta.get("segments", 0), _segments(program)
+        why = ""
+        if meta.get("diagram") == program.ir.name and bool(saved) != bool(here):
+            # (a served run compiles a large diagram as one kernel, a plain run in segments)
+            why = (f"; it was saved by the diagram {_cut_as(saved)}, this run compiles it "
+                   f"{_cut_as(here)} (a run served with --xcp or --console is one kernel)")
         raise BlockcError(
             f"{p} is the state of another program: diagram '{meta.get('diagram')}', compiled "
             f"by blockc {meta.get('blockc')} (content hash {str(meta.get('program'))[:12]}), "
             f"not of '{program.ir.name}' as blockc {__version__} compiled it "
-            f"({program.content_hash[:12]}): save the state again with this program")
+            f"({program.content_hash[:12]}){why}: save the state again with this program")
     if meta.get("frame_s") != frame:
         raise BlockcError(f"{p} was saved at frames of {meta.get('frame_s')} s; this run's "
                           f"frame is {frame} s")

@@ -37,6 +37,10 @@ class ContinuousUpdate:
                         self.states.append(_State(len(self.states), node, st.key, group))
         path = layout.sched.path
         self.path_items = layout.items(path)
+        # A diagram's segment (codegen/segments.py) evaluates its path at each stage even with
+        # no state of its own (later segments read those values), and marks each stage.
+        self.path_without_states = False
+        self.stage_mark: Callable[[Emitter], None] = lambda e: None
 
     def each(self, e: Emitter, lines_of: Callable[[_State, str], list[str]],
              states: list[_State] | None = None) -> None:
@@ -100,11 +104,12 @@ class ContinuousUpdate:
 
     def stage(self, e: Emitter, outputs_ts: Callable, target: str) -> None:
         """Re-evaluate the continuous path at ts and the derivatives into `target`."""
+        self.stage_mark(e)
         self.phase(e, self.path_items, outputs_ts, local=True)
         self.each(e, lambda s, idx: self.derivative(s, target.format(j=s.j), idx))
 
     def method(self, e: Emitter, m: str, outputs_ts: Callable) -> None:
-        if not self.states:
+        if not self.states and not (self.path_without_states and self.path_items):
             return
         e(f"# ---- continuous update ({m})")
         if m == "euler":

@@ -28,10 +28,10 @@ from .image import SignalImage
 from .layout import Symbol
 from .module import FmuSlot, StateCheck, _Gen, _helper_imports
 
-__all__ = ["PartModule", "SystemModule", "generate_part"]
+__all__ = ["PART_HOOKS", "PartGenerator", "PartModule", "SystemModule", "generate_part"]
 
 # A part has no hooks: the system's loop tests the stop flag (runtime/parts.py).
-_PART_HOOKS = KernelHooks(backend="sim")
+PART_HOOKS = KernelHooks(backend="sim")
 
 _POINTER = {"f8": "f8ptr_", "i8": "i8ptr_", "u8": "u8ptr_", "b1": "b1ptr_"}
 
@@ -74,6 +74,7 @@ class SystemModule:
     profile: list = field(default_factory=list)  # (a system of parts is not instrumented)
 
     def __post_init__(self) -> None:
+        self._prefixes = [prefix for prefix, _ in self.parts]
         self.slots, self.checks, self.slot_offsets, self.check_offsets = [], [], [], []
         for prefix, module in self.parts:
             self.slot_offsets.append(len(self.slots))
@@ -93,13 +94,13 @@ class SystemModule:
         """What each part is called in messages: its prefix, or a segment's number."""
         if self.owners is not None:
             return [f"segment {p + 1} of {len(self.parts)}" for p in range(len(self.parts))]
-        return [prefix for prefix, _ in self.parts]
+        return list(self._prefixes)
 
     def part_of(self, name: str) -> int:
         """The part that computes signal `name` (the program's name)."""
         if self.owners is not None:
             return self.owners[name]
-        return [prefix for prefix, _ in self.parts].index(split_part(name)[0])
+        return self._prefixes.index(split_part(name)[0])
 
     @property
     def source(self) -> str:
@@ -121,10 +122,15 @@ def _named(prefix: str, name: str) -> str:
     return with_part(prefix, name) if prefix else name
 
 
-class _PartGen(_Gen):
+class PartGenerator(_Gen):
     # A fault ends the call (the run stops: the values it would carry are not needed).
     leave_frame = "return status"
     cross_size = 0  # the values crossing between a diagram's segments (codegen/segments.py)
+
+    @property
+    def what(self) -> str:
+        """What the module's banner says it is."""
+        return f"part '{self.ir.name}' of a system"
 
     def log(self, e: Emitter) -> None:
         # The loop writes the time column and counts the rows; the part fills its own columns.
@@ -152,7 +158,7 @@ class _PartGen(_Gen):
         by_dtype = self.carried(init.text(), frame.text() + safe.text() + resumed.text())
 
         e = Emitter()
-        e(*self.banner(f"part '{self.ir.name}' of a system"),
+        e(*self.banner(self.what),
           "import math", "", "import numpy as np", "from numba import carray, cfunc, types", "",
           *_helper_imports(init.text() + frame.text() + safe.text() + resumed.text()),
           "from blockc.runtime.parts import b1ptr_, f8ptr_, i8ptr_, u4ptr_, u8ptr_",
@@ -244,5 +250,5 @@ def generate_part(ir: DiagramIR, sched: Schedule, check_all: bool = False,
                   fast_math: bool = False) -> PartModule:
     """The module of one part of a system (its I/O blocks already on its own bus)."""
     # (a part is not sampled: a live run is of one diagram's kernel, for now)
-    return _PartGen(ir, sched, _PART_HOOKS, check_all, False, fast_math,
+    return PartGenerator(ir, sched, PART_HOOKS, check_all, False, fast_math,
                     sampling=False).generate_part()

@@ -25,7 +25,7 @@ from ..ir import BOOL, DiagramIR, Node, Schedule
 from ..passes.partition import Cut, Segment
 from .emitter import Emitter
 from .module import LinesOf
-from .part import _PART_HOOKS, PartModule, SystemModule, _PartGen
+from .part import PART_HOOKS, PartGenerator, PartModule, SystemModule
 
 __all__ = ["SegmentInput", "generate_segments"]
 
@@ -48,23 +48,26 @@ _SEGMENT_INPUT = SegmentInput()
 
 def _place(at: int, staged: bool) -> str:
     """A crossing value's index in XS: one place, or one per evaluation of the path."""
-    return f"{at} + xst" if staged else str(at)
+    if not staged:
+        return str(at)
+    return f"{at} + xst" if at else "xst"
 
 
-class _SegmentGen(_PartGen):
+class _SegmentGen(PartGenerator):
     def __init__(self, ir: DiagramIR, sched: Schedule, segment: Segment, cut: Cut,
                  check_all: bool, fast_math: bool):
-        super().__init__(ir, sched, _PART_HOOKS, check_all, False, fast_math, sampling=False)
+        super().__init__(ir, sched, PART_HOOKS, check_all, False, fast_math, sampling=False)
         self.exports = segment.exports
         self.staged = cut.staged
         self.cross_size = cut.size
-        evaluate_path = self.cont.phase
+        # (a segment of the path without states of its own still has its stages: the segments
+        # after it read its values there)
+        self.cont.path_without_states = True
+        self.cont.stage_mark = lambda e: e("xst += 1")  # (a Runge-Kutta stage: the next place)
 
-        def stage(e: Emitter, *args, **kwargs) -> None:  # (a Runge-Kutta stage: the next place)
-            e("xst += 1")
-            evaluate_path(e, *args, **kwargs)
-
-        self.cont.phase = stage
+    @property
+    def what(self) -> str:
+        return f"a segment of diagram '{self.ir.name}'"
 
     def checks_output(self, node: Node) -> bool:
         return not isinstance(node.block, SegmentInput) and super().checks_output(node)

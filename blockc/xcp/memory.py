@@ -78,6 +78,9 @@ def memory_map(ir: DiagramIR, generated: GeneratedModule, types: dict[str, str])
     text's hash for the EPK) and its signals' types (`Schedule.types`). A Program gives them
     (`program.ir`, `program.generated`, `program.schedule.types`), and so does the front half
     alone, without numba (`blockc a2l`)."""
+    if not isinstance(generated, GeneratedModule):  # (a system's parts, a diagram's segments)
+        raise BlockcError("a live run (XCP, the console) is of one kernel, not of parts "
+                          "compiled apart: compile the program with parts=False")
     epk = f"blockc {ir.name} {content_hash(generated.source)}"
     mm = MemoryMap(ir.name, epk)
     fixed = fixed_while_running(ir, generated)  # (what a live run refuses to write)

@@ -100,6 +100,20 @@ def test_a_cut_diagram_runs_as_its_one_kernel_bit_for_bit(folder, rk4, method) -
     assert pieces.size == crossing + (per_frame - 1) * len(pieces.staged)
 
 
+@pytest.mark.parametrize("method", ["euler", "rk2", "rk4"])
+def test_a_segment_of_the_path_without_states_has_its_stages(folder, method) -> None:
+    """The middle segment (b and a time source) holds no state: it still evaluates the path at
+    each Runge-Kutta stage, where the last segment's integrators read it."""
+    path = folder / f"stateless_{method}.blk"
+    path.write_text(f"diagram stateless\n  frame 1 ms\n  method {method}\n  x = INT(1)\n"
+                    "  a = 2 * x\n  b = 3 * a\n  w = SINE(freq = 5)\n  y = INT(b + w)\n"
+                    "  z = INT(y)\nend\n")
+    cut, one = Program(path, segment_blocks=2), Program(path, parts=False)
+    assert cut.generated.owners == {"x": 0, "a": 0, "b": 1, "w": 1, "y": 2, "z": 2}
+    a, b = cut.run(0.05), one.run(0.05)
+    assert np.array_equal(a.data, b.data) and b["z"][-1] > 0
+
+
 def test_a_feedback_loop_stays_in_one_segment_and_segments_read_only_earlier_ones(rk4) -> None:
     from blockc.passes.partition import cut as cut_of
 
@@ -119,6 +133,17 @@ def test_a_run_split_at_a_saved_state_is_the_run_in_one_piece(rk4, tmp_path) -> 
     from tests.build.test_state import _split_is_whole
 
     _split_is_whole(rk4[0], tmp_path, 0.3, 0.1234)
+
+
+def test_a_state_of_the_cut_diagram_is_refused_by_its_one_kernel_saying_why(rk4,
+                                                                           tmp_path) -> None:
+    cut, one = rk4
+    cut.run(0.01, save_state=tmp_path / "op.npz")
+    with pytest.raises(blockc.BlockcError) as info:
+        one.run(0.01, initial_state=tmp_path / "op.npz")
+    n = len(cut.generated.parts)
+    assert f"it was saved by the diagram cut in {n} segments, this run compiles it as one " \
+           "kernel (a run served with --xcp or --console is one kernel)" in str(info.value)
 
 
 def test_a_fault_in_a_later_segment_is_located_as_in_the_one_kernel(rk4) -> None:
@@ -196,6 +221,11 @@ def test_an_edit_compiles_only_its_own_segment_again(folder, rk4) -> None:
 
 
 def test_a_live_run_of_segments_is_refused_with_the_way_out(rk4) -> None:
+    from blockc.xcp.serve import serve
+
     with pytest.raises(blockc.BlockcError, match="not of a large diagram's segments: compile "
                        "it with parts=False"):
         rk4[0].run(0.01, live=Live())
+    with pytest.raises(blockc.BlockcError, match="not of parts compiled apart: compile the "
+                       "program with parts=False"):
+        serve(rk4[0], Live())
