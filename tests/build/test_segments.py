@@ -100,7 +100,7 @@ def test_a_cut_diagram_runs_as_its_one_kernel_bit_for_bit(folder, rk4, method) -
     assert pieces.size == crossing + (per_frame - 1) * len(pieces.staged)
 
 
-@pytest.mark.parametrize("method", ["euler", "rk2", "rk4"])
+@pytest.mark.parametrize("method", ["rk2", "rk4"])  # (euler and ab2 have no stages)
 def test_a_segment_of_the_path_without_states_has_its_stages(folder, method) -> None:
     """The middle segment (b and a time source) holds no state: it still evaluates the path at
     each Runge-Kutta stage, where the last segment's integrators read it."""
@@ -159,14 +159,15 @@ def test_a_fault_in_a_later_segment_is_located_as_in_the_one_kernel(rk4) -> None
     assert len(said[0][1]) == 1 and np.array_equal(said[0][1], said[1][1], equal_nan=True)
 
 
-def test_every_signal_checked_finite_faults_as_the_one_kernel(folder, rk4) -> None:
+def test_every_signal_checked_finite_faults_as_the_one_kernel(folder) -> None:
     """`--check-finite all`: the outputs are checked in each segment (not the values it
     reads from the segments before), and of two checks failing in one frame the fault names
     the one the one kernel names, the first in the diagram's order, not the segments'."""
-    path = folder / "chain_rk4_8.blk"
-    cut = Program(path, segment_blocks=20, check_finite="all")
+    path = folder / "chain_rk4_5.blk"
+    path.write_text(chain(5, "rk4"))
+    cut = Program(path, segment_blocks=12, check_finite="all")
     one = Program(path, parts=False, check_finite="all")
-    assert isinstance(cut.generated, SystemModule)
+    assert isinstance(cut.generated, SystemModule) and len(cut.generated.parts) >= 3
     assert len(cut.generated.checks) == len(one.generated.checks)
     for params in ({"blow": 400}, {"tau": 1e-320}):  # (the last cell; every cell at once)
         said = []
