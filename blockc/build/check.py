@@ -61,6 +61,7 @@ class CheckReport:
     dimensioned: int = 0  # signals whose dimension is known (passes/dims.py)
     strict: bool = False  # every file read says `units strict`
     fmus: list[FmuReport] = field(default_factory=list)
+    segments: int = 0  # the segments a sim run compiles it in (0: one kernel; passes/partition)
 
     @property
     def is_library(self) -> bool:
@@ -75,7 +76,8 @@ class CheckReport:
         lines = [f"{self.path}: ok: diagram '{self.name}', {self.blocks} blocks, {self.states} "
                  f"states, {self.params} parameters, {self.continuous_path} on the continuous "
                  f"path, {self.dimensioned} of known dimension"
-                 + (" (units strict)" if self.strict else "")]
+                 + (" (units strict)" if self.strict else "")
+                 + (f", compiled in {self.segments} segments" if self.segments else "")]
         lines += [f"  {r.span}: for {r.var} in {r.first}..{r.last}: {r.instances} instances, "
                   f"{r.emitted}" for r in self.loops]
         lines += [f"  {f.span}: FMU {f.name}: '{f.model}', FMI {f.fmi_version} {f.interface}, "
@@ -171,6 +173,7 @@ def check(path: str | Path, params: Mapping[str, float | str | Quantity] | None 
 def _check(path: Path, params: Mapping[str, float | str | Quantity] | None,
            unroll: bool) -> CheckReport:
     from ..elab.elaborate import elaborate
+    from ..passes.partition import cut
     from ..passes.schedule import schedule
     from ..syntax.loader import Loader
 
@@ -197,6 +200,7 @@ def _check(path: Path, params: Mapping[str, float | str | Quantity] | None,
                       len(n.statics["fmu_outputs"]), len(n.statics["fmu_params"]),
                       n.statics.get("fmu_nx", 0))
             for n in ir.nodes if n.kind in ("FMU", "FMU_ME")]
+    pieces = None if library else cut(ir, sched)
     return CheckReport(str(path), ir.name, len(ir.nodes), states, len(ir.params),
                        len(sched.path), loops, list(files.own) if library else [],
-                       dimensioned, strict, fmus)
+                       dimensioned, strict, fmus, len(pieces.segments) if pieces else 0)

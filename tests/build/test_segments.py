@@ -40,7 +40,7 @@ def chain(cells: int, method: str) -> str:
             f"  l{i} = LAG(IF(on{i}, y{i}, 0.5 * y{i}), tau = 20 ms)",
             f"  z{i} = DINT(ki * l{i}) + DELAY(y{i}, n = 3)",
         ]
-        if i == 2 and cells > 7:
+        if i == 2 and cells > 5:
             lines += ["  every 4 frames offset 1 frames", "    held = l2 * 2", "  end",
                       "  on rise(on2)", "    count = DELAY(count) + 1", "    period = DINT(1)",
                       "    where = frac", "  end"]
@@ -57,7 +57,7 @@ def folder(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("segments")
 
 
-def _pair(folder: Path, method: str, cells: int = 8, blocks: int = 20, text: str | None = None
+def _pair(folder: Path, method: str, cells: int = 6, blocks: int = 20, text: str | None = None
           ) -> tuple[Program, Program]:
     path = folder / f"chain_{method}_{cells}.blk"
     path.write_text(text or chain(cells, method))
@@ -75,7 +75,7 @@ def test_a_cut_diagram_runs_as_its_one_kernel_bit_for_bit(folder, rk4, method) -
     g = cut.generated
     assert isinstance(g, SystemModule) and g.owners is not None and len(g.parts) >= 3
     assert not isinstance(one.generated, SystemModule)
-    assert cut.log_names == one.log_names and len(cut.log_names) > 7 * 8 + 3  # (every signal)
+    assert cut.log_names == one.log_names and len(cut.log_names) > 7 * 6 + 3  # (every signal)
     following = [(n.name, sig) for n in cut.ir.nodes for sig in n.after]
     assert {name for name, _ in following} >= {"count", "period", "where"}
     assert all(g.owners[name] == g.owners[sig] for name, sig in following)  # (an event task's
@@ -88,7 +88,7 @@ def test_a_cut_diagram_runs_as_its_one_kernel_bit_for_bit(folder, rk4, method) -
         assert a.names == b.names and a.data.shape == b.data.shape
         assert np.array_equal(a.data, b.data)
         assert a.outputs == b.outputs
-    assert np.ptp(a.data[:, a.names.index("x7") + 1]) > 0.1  # (the chain's end moves)
+    assert np.ptp(a.data[:, a.names.index("x5") + 1]) > 0.1  # (the chain's end moves)
     assert a["count"][-1] > 0 and np.ptp(a["held"]) > 0  # (the tasks run)
     from blockc.passes.partition import cut as cut_of
 
@@ -148,14 +148,16 @@ def test_a_state_of_the_cut_diagram_is_refused_by_its_one_kernel_saying_why(rk4,
 
 def test_a_fault_in_a_later_segment_is_located_as_in_the_one_kernel(rk4) -> None:
     cut, one = rk4
-    assert cut.generated.owners["x7"] == len(cut.generated.parts) - 1
+    assert cut.generated.owners["x5"] == len(cut.generated.parts) - 1
     said = []
     for program in (cut, one):
         with pytest.raises(blockc.SimulationError) as info:
-            program.run(1.0, params={"blow": 400})  # (x7's derivative: infinite)
+            program.run(1.0, params={"blow": 400})  # (x5's derivative: infinite)
         said.append((str(info.value), info.value.result.data))
-    assert said[0][0] == said[1][0] and said[0][0].startswith(f"{cut.ir.file}:65:8: ")
-    assert "the integrator state of INT 'x7' became non-finite at t = 0.001 s" in said[0][0]
+    line = Path(cut.ir.file).read_text().splitlines().index("  x5 = INT((u5 - x5) / tau * "
+                                                             "10 ^ blow)") + 1
+    assert said[0][0] == said[1][0] and said[0][0].startswith(f"{cut.ir.file}:{line}:8: ")
+    assert "the integrator state of INT 'x5' became non-finite at t = 0.001 s" in said[0][0]
     assert len(said[0][1]) == 1 and np.array_equal(said[0][1], said[1][1], equal_nan=True)
 
 
@@ -206,11 +208,24 @@ def test_what_is_not_cut_compiles_as_one_kernel(folder) -> None:
         assert not isinstance(front.generated, SystemModule), name
 
 
+def test_blockc_check_says_in_how_many_segments_a_diagram_compiles(folder) -> None:
+    from blockc.build.check import check
+
+    big, small = folder / "big.blk", folder / "small.blk"
+    big.write_text(chain(80, "rk2"))
+    small.write_text(chain(6, "rk2"))
+    report = check(big)
+    front = compile_front(big, {}, Options(parts=True))  # (what a run compiles: the same cut)
+    assert report.blocks >= 500 and report.segments == len(front.generated.parts) >= 3
+    assert f", compiled in {report.segments} segments\n" in report.summary()
+    assert check(small).segments == 0 and ", compiled in" not in check(small).summary()
+
+
 def test_an_edit_compiles_only_its_own_segment_again(folder, rk4) -> None:
-    path = folder / "chain_rk4_8.blk"
+    path = folder / "chain_rk4_6.blk"
     edited = folder / "edited.blk"
     text = path.read_text()
-    edited.write_text(text.replace("  l7 = LAG(", "  l7 = 2 * LAG("))  # (the last cell)
+    edited.write_text(text.replace("  l5 = LAG(", "  l5 = 2 * LAG("))  # (the last cell)
 
     def cold(p: Path) -> list[str]:
         front = compile_front(p, {}, Options(parts=True, segment_blocks=20))
