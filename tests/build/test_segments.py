@@ -69,7 +69,7 @@ def rk4(folder) -> tuple[Program, Program]:
     return _pair(folder, "rk4")
 
 
-@pytest.mark.parametrize("method", ["rk2", "ab2", "rk4"])
+@pytest.mark.parametrize("method", ["rk2", "rk4"])  # (ab2, without stages: below)
 def test_a_cut_diagram_runs_as_its_one_kernel_bit_for_bit(folder, rk4, method) -> None:
     cut, one = rk4 if method == "rk4" else _pair(folder, method)
     g = cut.generated
@@ -96,11 +96,11 @@ def test_a_cut_diagram_runs_as_its_one_kernel_bit_for_bit(folder, rk4, method) -
     crossing = sum(len(segment.exports) for segment in pieces.segments)
     assert pieces.staged and g.cross_size == pieces.size
     # (a signal of the path crosses with a value per evaluation: 4 for rk4, 2 for rk2)
-    per_frame = {"ab2": 1, "rk2": 2, "rk4": 4}[method]
+    per_frame = {"rk2": 2, "rk4": 4}[method]
     assert pieces.size == crossing + (per_frame - 1) * len(pieces.staged)
 
 
-@pytest.mark.parametrize("method", ["rk2", "rk4"])  # (euler and ab2 have no stages)
+@pytest.mark.parametrize("method", ["ab2", "rk2", "rk4"])
 def test_a_segment_of_the_path_without_states_has_its_stages(folder, method) -> None:
     """The middle segment (b and a time source) holds no state: it still evaluates the path at
     each Runge-Kutta stage, where the last segment's integrators read it."""
@@ -161,34 +161,22 @@ def test_a_fault_in_a_later_segment_is_located_as_in_the_one_kernel(rk4) -> None
     assert len(said[0][1]) == 1 and np.array_equal(said[0][1], said[1][1], equal_nan=True)
 
 
-def test_every_signal_checked_finite_faults_as_the_one_kernel(folder) -> None:
-    """`--check-finite all`: the outputs are checked in each segment (not the values it
-    reads from the segments before), and of two checks failing in one frame the fault names
-    the one the one kernel names, the first in the diagram's order, not the segments'."""
-    path = folder / "chain_rk4_5.blk"
-    path.write_text(chain(5, "rk4"))
-    cut = Program(path, segment_blocks=12, check_finite="all")
-    one = Program(path, parts=False, check_finite="all")
-    assert isinstance(cut.generated, SystemModule) and len(cut.generated.parts) >= 3
-    assert len(cut.generated.checks) == len(one.generated.checks)
-    for params in ({"blow": 400}, {"tau": 1e-320}):  # (the last cell; every cell at once)
-        said = []
-        for program in (cut, one):
-            with pytest.raises(blockc.SimulationError) as info:
-                program.run(0.1, params=params)
-            said.append(str(info.value))
-        assert said[0] == said[1] and "became non-finite" in said[0]
-
-
-def test_of_two_faults_in_one_frame_the_first_in_the_diagrams_order_is_named(folder) -> None:
+@pytest.mark.parametrize("check_finite", ["states", "all"])
+def test_of_two_faults_in_one_frame_the_first_in_the_diagrams_order_is_named(
+        folder, check_finite) -> None:
     """The loop a <-> b is one segment, c the next; b and c become infinite in the same frame.
-    The one kernel checks a, c, b (its order) and names c: so must the segments."""
+    The one kernel checks a, c, b (its order) and names c: so must the segments. With every
+    signal checked (`--check-finite all`), a segment checks its own outputs, not the values it
+    reads from the segments before."""
     path = folder / "order.blk"
     path.write_text("diagram order\n  frame 1 ms\n  method euler\n  param g = 0\n"
                     "  a = INT(b)\n  c = INT(10 ^ g)\n  b = INT(10 ^ g - a)\n  d = INT(c)\n"
                     "  e = INT(d)\nend\n")
-    cut, one = Program(path, segment_blocks=2), Program(path, parts=False)
+    cut = Program(path, segment_blocks=2, check_finite=check_finite)
+    one = Program(path, parts=False, check_finite=check_finite)
     assert cut.generated.owners == {"a": 0, "b": 0, "c": 1, "d": 1, "e": 2}
+    assert len(cut.generated.checks) == len(one.generated.checks) == (
+        10 if check_finite == "all" else 5)
     said = []
     for program in (cut, one):
         with pytest.raises(blockc.SimulationError) as info:
