@@ -168,8 +168,8 @@ class Program:
             cold = {g.labels.index(label) for label in cold_parts}
             nodes = [n for n in nodes if g.part_of(n.name) in cold]
             sources = [m.source for p, (_, m) in enumerate(g.parts) if p in cold]
-            if g.owners is not None:
-                what += f" (in {len(g.parts)} segments, {len(cold)} to compile)"
+            if g.segments:
+                what += f" (in {g.segments} segments, {len(cold)} to compile)"
             elif len(cold_parts) < len(g.parts):
                 what += f" (part {', '.join(cold_parts)})"
         states = sum(1 for n in nodes for st in n.block.states(n) if st.kind != "temp")
@@ -431,7 +431,7 @@ class Program:
                                inputs=inputs, backend=backend, out=out, chunk_rows=chunk_rows,
                                live=live, save_state=save_state, initial_state=initial_state)
         if live is not None and self.system is not None:
-            what = ("a large diagram's segments" if self.system.system.owners is not None
+            what = ("a large diagram's segments" if self.system.system.segments
                     else "a system's parts")
             raise BlockcError(f"a live run (XCP, the console) is of one kernel, not of {what}: "
                               "compile it with parts=False")

@@ -45,8 +45,7 @@ def _meta(program, frames: int, frame: float, decimate: int) -> dict:
 
 def _segments(program) -> int:
     """How many segments the program's diagram is cut in (0: not cut; codegen/segments.py)."""
-    g = program.generated
-    return len(g.parts) if getattr(g, "owners", None) is not None else 0
+    return getattr(program.generated, "segments", 0)
 
 
 def _cut_as(segments: int) -> str:

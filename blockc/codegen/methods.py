@@ -37,9 +37,8 @@ class ContinuousUpdate:
                         self.states.append(_State(len(self.states), node, st.key, group))
         path = layout.sched.path
         self.path_items = layout.items(path)
-        # A diagram's segment (codegen/segments.py) evaluates its path at each stage even with
-        # no state of its own (later segments read those values), and marks each stage.
-        self.path_without_states = False
+        # (a diagram's segment, codegen/segments.py, marks each stage: its crossing values
+        # have a place per evaluation of the path)
         self.stage_mark: Callable[[Emitter], None] = lambda e: None
 
     def each(self, e: Emitter, lines_of: Callable[[_State, str], list[str]],
@@ -109,7 +108,8 @@ class ContinuousUpdate:
         self.each(e, lambda s, idx: self.derivative(s, target.format(j=s.j), idx))
 
     def method(self, e: Emitter, m: str, outputs_ts: Callable) -> None:
-        if not self.states and not (self.path_without_states and self.path_items):
+        # (a path without states is a diagram's segment's: later segments read its stages)
+        if not self.states and not self.path_items:
             return
         e(f"# ---- continuous update ({m})")
         if m == "euler":

@@ -84,6 +84,11 @@ class SystemModule:
             self.checks += [StateCheck(_named(prefix, c.node), c.kind, c.what, c.span)
                             for c in module.checks]
 
+    @property
+    def segments(self) -> int:
+        """How many segments of one diagram these parts are (0: a system's parts)."""
+        return len(self.parts) if self.owners is not None else 0
+
     def first_fault(self, failed: list[int]) -> int:
         """Of the checks that `failed` (CHK's indices), the one a fault names."""
         ranks = self.check_ranks

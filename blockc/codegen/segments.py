@@ -60,9 +60,6 @@ class _SegmentGen(PartGenerator):
         self.exports = segment.exports
         self.staged = cut.staged
         self.cross_size = cut.size
-        # (a segment of the path without states of its own still has its stages: the segments
-        # after it read its values there)
-        self.cont.path_without_states = True
         self.cont.stage_mark = lambda e: e("xst += 1")  # (a Runge-Kutta stage: the next place)
 
     @property
