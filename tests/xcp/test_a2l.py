@@ -6,6 +6,7 @@ unit and conversion, and the EPK that names the compile."""
 from __future__ import annotations
 
 import shutil
+import struct
 import subprocess
 from pathlib import Path
 
@@ -15,7 +16,8 @@ import blockc
 import blockc.cli.main
 from blockc.program import listing
 from blockc.xcp import memory_map, write_a2l
-from blockc.xcp.memory import PARAMS_BASE, SIGNALS_BASE
+from blockc.xcp.memory import PARAMS_BASE, SIGNALS_BASE, MapMemory
+from blockc.xcp.protocol import ERR_WRITE_PROTECTED, XcpRefusal
 
 DIAGRAM = """\
 subsystem lagged
@@ -126,6 +128,38 @@ def test_the_map_finds_each_item_by_its_address(diagram) -> None:
     assert mm.find(0x0F00_0000) is None
 
 
+def _position(text: str, statement: str, name: str) -> tuple[int, int]:
+    """Where `name` is in the line of `text` that starts with `statement` (1-based)."""
+    for number, line in enumerate(text.splitlines(), 1):
+        if line.lstrip().startswith(statement):
+            return number, line.index(name) + 1
+    raise AssertionError(statement)
+
+
+def test_each_item_says_where_the_diagram_declares_it(diagram, a2l) -> None:
+    text = a2l.read_text()
+    line, col = _position(DIAGRAM, "param p_set", "p_set")
+    assert f'/begin CHARACTERISTIC p_set "parameter at {diagram}:{line}:{col}"' in text
+    line, col = _position(DIAGRAM, "w = s[2].y", "w")
+    assert f'/begin MEASUREMENT w "EXPR at {diagram}:{line}:{col}"' in text
+
+
+def test_the_epk_names_the_compiled_code(diagram, tmp_path) -> None:
+    """A tool tells a stale A2L by its EPK: the same diagram gives the same one, another
+    compile (one literal changed) another."""
+    def epk(path: Path) -> str:
+        front = listing(path)
+        return memory_map(front.ir, front.generated, front.sorted().types).epk
+
+    again = tmp_path / "live.blk"
+    again.write_text(DIAGRAM)
+    edited = tmp_path / "edited" / "live.blk"
+    edited.parent.mkdir()
+    edited.write_text(DIAGRAM.replace("w > 2000 rpm", "w > 2100 rpm"))
+    assert epk(again) == epk(diagram)
+    assert epk(edited) != epk(diagram) and epk(edited).startswith("blockc live ")
+
+
 def test_a_program_and_the_front_half_give_the_same_a2l(diagram) -> None:
     program = blockc.compile_file(diagram)
     front = listing(diagram)
@@ -176,6 +210,11 @@ def test_an_fmus_parameters_and_outputs_are_in_the_a2l(tmp_path) -> None:
     out = tmp_path / "d.a2l"
     out.write_text(write_a2l(mm, front.generated.events, front.ir.frame))
     assert out.read_text().count("READ_ONLY") == 2
+    staged: list = []  # (a master's write of one is refused as the A2L says: write-protected)
+    memory = MapMemory(mm, "", lambda: {"g.T": 0.05, "g.y0": 0.0}, dict, staged.append)
+    with pytest.raises(XcpRefusal) as refused:
+        memory.write(PARAMS_BASE, struct.pack("<d", 0.1))
+    assert refused.value.code == ERR_WRITE_PROTECTED and staged == []
     done = subprocess.run([shutil.which("a2ltool") or "a2ltool", "--check", str(out)],
                           capture_output=True, text=True, timeout=60)
     assert "No problems found" in done.stdout, done.stdout + done.stderr

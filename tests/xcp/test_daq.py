@@ -2,7 +2,8 @@
 master, allocates lists on the frame event (decimated to 100 Hz) and on the diagram's
 once-per-cycle event, and every sample it decodes equals the run's own log at the frame it
 was taken, its timestamp that frame's time; a master by hand checks the commands' answers, the
-DTOs' bytes (a part of a value too), the refusals, and that the A2L's events are the server's."""
+DTOs' bytes (a part of a value too), the refusals, and that the A2L's events are the server's;
+and a whole session by hand with a running program, which goes on to its end unchanged."""
 
 from __future__ import annotations
 
@@ -50,9 +51,9 @@ class Running:
     """`program` running live in a thread (real time unless told), served on loopback."""
 
     def __init__(self, program: blockc.Program, seconds: float, pace: float | None = 1.0,
-                 frame: float | None = None):
+                 frame: float | None = None, calibrate: bool = False):
         self.live = Live(pace=pace)
-        self.server = serve(program, self.live, ("127.0.0.1", 0))
+        self.server = serve(program, self.live, ("127.0.0.1", 0), calibrate)
         self.ran: dict = {}
         self.thread = threading.Thread(target=lambda: self.ran.update(
             result=program.run(seconds, live=self.live, frame=frame)))
@@ -74,6 +75,77 @@ class Running:
 
     def signal(self, name: str) -> int:
         return next(s.address for s in self.server.daq.map.signals if s.name == name)
+
+
+def _upload_id(m: Raw, kind: int) -> bytes:
+    """GET_ID's text of `kind`, uploaded as a master does: UPLOAD after UPLOAD from the MTA."""
+    answer = m.ask(0xFA, kind)
+    assert answer[:2] == b"\xff\x00"  # (mode 0: to be uploaded)
+    size, text = struct.unpack_from("<I", answer, 4)[0], b""
+    while len(text) < size:
+        part = m.ask(0xF5, min(254, size - len(text)))
+        assert part[0] == 0xFF
+        text += part[1:]
+    return text
+
+
+def test_a_masters_session_with_a_running_program(program, tmp_path) -> None:
+    """One session by hand against a real run: the versions and the communication mode, the
+    A2L uploaded (what `blockc a2l` writes), the DAQ clock going with the run, bad packets and
+    refused writes answered, a second master taking over, a disconnect and a reconnect; the
+    run meanwhile goes on to its end, bit for bit the run without a master."""
+    import time
+
+    import blockc.cli.main
+
+    plain = program.run(3.0)
+    with Running(program, 3.0, calibrate=True) as running:
+        m, server = Raw(running.server), running.server
+        port = server.address[1]
+        running.start()
+        assert m.ask(0xFD) is None and server.slave.dropped == 1  # (before CONNECT)
+        connected = m.ask(0xFF, 0)
+        assert connected[:3] == b"\xff\x05\x80"  # (calibration and DAQ; Intel, bytes)
+        assert struct.unpack_from("<BHBB", connected, 3) == (255, 1400, 1, 1)
+        assert m.ask(0xC0, 0x00) == b"\xff\x00\x01\x00\x01\x00"  # GET_VERSION: 1.0, 1.0
+        assert m.ask(0xFB) == b"\xff\x00\x00\x00\x00\x00\x00\x10"  # GET_COMM_MODE_INFO
+        out = tmp_path / "cycle.a2l"
+        source = Path(program.ir.nodes[0].span.file)
+        assert blockc.cli.main.main(["a2l", str(source), "-o", str(out), "--xcp",
+                                     f"127.0.0.1:{port}"]) == 0
+        assert _upload_id(m, 4) == out.read_bytes()  # (the A2L file)
+        assert _upload_id(m, 1) == b"cycle"  # (its name)
+        # the DAQ clock: the latest frame's time in us, going on with the run in real time
+        first, start = struct.unpack_from("<I", m.ask(0xDC), 4)[0], time.monotonic()
+        time.sleep(0.3)
+        second, took = struct.unpack_from("<I", m.ask(0xDC), 4)[0], time.monotonic() - start
+        assert first % 1000 == 0 and second % 1000 == 0  # (frames of 1 ms)
+        assert 0.15e6 < second - first < (took + 0.15) * 1e6
+        # bad packets, and writes the map refuses
+        assert m.send(b"\x02") is None and m.send(struct.pack("<HH", 9, 0) + b"\xfd") is None
+        assert server.stats.bad_frames == 2
+        assert m.ask(0x42) == b"\xfe\x20"  # ERR_CMD_UNKNOWN
+        assert m.ask(0xED, 8, 0, 0, data=address(0x0F00_0000) + bytes(8)) == b"\xfe\x24"
+        speed = PARAMS_BASE  # (parameter 0: the run's only one)
+        assert m.ask(0xED, 8, 0, 0, data=address(running.signal("y")) + bytes(8)) == \
+            b"\xfe\x23"  # (a signal)
+        assert m.ask(0xED, 8, 0, 0, data=address(speed) + struct.pack("<d", float("nan"))) \
+            == b"\xfe\x22"  # (a value the checks refuse)
+        assert running.live.applied == []
+        # a second master takes over; the first is dropped; a disconnect and a reconnect
+        other = Raw(server)
+        assert other.ask(0xFF, 0)[0] == 0xFF and m.ask(0xFD) is None
+        t_then = struct.unpack("<d", other.ask(0xF4, 8, 0, 0,
+                                               data=address(running.signal("t")))[1:])[0]
+        assert other.ask(0xFE) == b"\xff" and other.ask(0xFD) is None
+        time.sleep(0.1)
+        assert m.ask(0xFF, 0)[0] == 0xFF
+        t_now = struct.unpack("<d", m.ask(0xF4, 8, 0, 0,
+                                          data=address(running.signal("t")))[1:])[0]
+        assert t_now > t_then
+        assert running.thread.is_alive()
+    r = running.result
+    assert len(r) == len(plain) and np.array_equal(r.data, plain.data)
 
 
 def _log(result, name: str) -> np.ndarray:
