@@ -21,7 +21,12 @@ What is measured, from the reports both ends write into their logs (docs/io.md, 
 The machine's load average is printed before each run. Goal (issue 6): fewer than 1 missed frame
 in 10,000 on a quiet machine, lateness p99 under 20 us.
 
-Run: python bench/realtime.py [--duration S] [--transports udp,shm] [--spin 20us]
+With `--xcp N`: N more pairs of real-time runs over the first transport, one without a server
+and one with the controller served (`--xcp`) and a master (blockc's own, in this process)
+streaming `--signals` of its signals on the frame event at 1 kHz, one after the other: the
+server must not delay the kernel's frame (issue 17).
+
+Run: python bench/realtime.py [--duration S] [--transports udp,shm] [--spin 20us] [--xcp N]
 """
 
 from __future__ import annotations
@@ -44,22 +49,66 @@ CONTROLLER = ROOT / "controllers" / "engine_ctl.blk"
 PLANT_SET = ["--set", "bus=1", "--set", "throttle_deg=5"]  # as scenarios/torque_ramp.yaml
 
 
-def one(transport: str, duration: float, realtime: bool, spin: str, tmp: Path) -> tuple:
+def one(transport: str, duration: float, realtime: bool, spin: str, tmp: Path,
+        streamed: int = 0) -> tuple:
+    """The controller's report and the rig's; with `streamed`, the controller is served over
+    XCP and a master streams that many of its signals at 1 kHz (the report gets "dtos")."""
     address = local_address(transport)
     rt = ["--realtime", "--spin", spin] if realtime else []
     blockc = [sys.executable, "-m", "blockc"]
+    xcp = ("127.0.0.1", _free_udp_port())
+    served = ["--xcp", f"{xcp[0]}:{xcp[1]}"] if streamed else []
     rig = subprocess.Popen(
         [*blockc, "rig", str(PLANT), "--listen", address, "--duration", f"{duration + 0.5}s",
          "--out", str(tmp / "rig.npz"), "--quiet", "--log", "t_brake", *PLANT_SET, *rt],
         cwd=ROOT, stderr=subprocess.PIPE, text=True)
-    ctl = subprocess.run(
+    ctl = subprocess.Popen(
         [*blockc, "run", str(CONTROLLER), "--backend", transport, "--connect", address,
          "--duration", f"{duration}s", "--out", str(tmp / "ctl.npz"), "--quiet",
-         "--log", "torque", *rt], cwd=ROOT, capture_output=True, text=True)
+         "--log", "torque", *rt, *served], cwd=ROOT, stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True)
+    master = _stream(xcp, streamed) if streamed else None
+    _, ctl_err = ctl.communicate(timeout=600)
     _, rig_err = rig.communicate(timeout=600)
     if ctl.returncode != 0 or rig.returncode != 0:
-        raise SystemExit(f"run failed:\n{ctl.stderr}\n{rig_err}")
-    return _report(tmp / "ctl.npz"), _report(tmp / "rig.npz")
+        raise SystemExit(f"run failed:\n{ctl_err}\n{rig_err}")
+    report = _report(tmp / "ctl.npz")
+    if master is not None:
+        report["dtos"] = master.counted["dtos"]
+        master.close()
+    return report, _report(tmp / "rig.npz")
+
+
+def _free_udp_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _stream(address: tuple[str, int], signals: int):
+    """blockc's XCP master on the served controller, once its server answers: `signals` of
+    its signals on the frame event at 1 kHz, timestamped; its DTOs counted in `dtos`."""
+    import time
+
+    from blockc.xcp.a2l_read import read_a2l
+    from blockc.xcp.master import DaqListSetup, XcpError, XcpMaster
+
+    counted = {"dtos": 0}
+    master = XcpMaster(address, on_dto=lambda pid, data: counted.__setitem__(
+        "dtos", counted["dtos"] + 1))
+    for _ in range(600):
+        try:
+            master.connect()
+            break
+        except XcpError:
+            time.sleep(0.1)
+    program = read_a2l(master.a2l())
+    addresses = tuple(s.address for s in program.map.signals[:signals])
+    master.daq([DaqListSetup(0, round(1e-3 / program.frame), addresses)])
+    master.counted = counted
+    return master
 
 
 def _row(name: str, r: dict) -> str:
@@ -113,6 +162,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--transports", default="udp,shm")
     ap.add_argument("--spin", default="20us")
+    ap.add_argument("--xcp", type=int, default=0, metavar="N",
+                    help="N pairs of runs without and with a streaming XCP master")
+    ap.add_argument("--signals", type=int, default=32)
     args = ap.parse_args(argv)
     transports = args.transports.split(",")
     print(f"# bench/realtime.py: {args.duration:g} s at 10 kHz, spin {args.spin}\n")
@@ -139,6 +191,15 @@ def main(argv: list[str] | None = None) -> int:
             rows.append(f"- lock-step round trip over {transport}: p50 {io['p50']:.1f} us, "
                         f"p99 {io['p99']:.1f} us, max {io['max']:.0f} us "
                         f"({ctl['frames']} frames)")
+        for pair in range(args.xcp):
+            for streamed in (0, args.signals):
+                load = os.getloadavg()[0]
+                ctl, _ = one(transports[0], args.duration, True, args.spin, Path(tmp),
+                             streamed)
+                what = (f"served, {streamed} signals at 1 kHz over XCP ({ctl['dtos']} DTOs)"
+                        if streamed else "no server")
+                print(_row(f"pair {pair + 1}: {transports[0]} controller, {what} "
+                           f"(load {load:.2f})", ctl))
     print("\nset-up: " + setup)
     print("\n".join(rows))
     return 0

@@ -9,14 +9,16 @@
        polled sample every 10 ms);
    (c) the same with a master polling SHORT_UPLOAD of a signal flat out from a raw socket in
        another thread, each round trip timed;
-   (d) a live run paced to real time, the server idle;
-   (e) the same streaming `--signals` signals on the frame event at 1 kHz (a DAQ list set up by
+   (d) a live run paced to real time, no server (the baseline of the paced rows);
+   (e) the same with the server idle;
+   (f) the same streaming `--signals` signals on the frame event at 1 kHz (a DAQ list set up by
        a raw master, the DTOs received and counted in another thread);
-   (f) (e) not paced: the kernel flat out, the server streaming beside it (the run waits at a
+   (g) (f) not paced: the kernel flat out, the server streaming beside it (the run waits at a
        boundary while its ring is half full, which the kernel's time does not count).
 
-   (b), (c) and (f) are against (a); (e) against (d), the same pacing (a paced kernel runs 10 ms
-   of simulated time, then sleeps: its caches go cold, (d) against (a) says how much).
+   (b), (c) and (g) are against (a); (e) and (f) against (d), the same pacing (a paced kernel
+   runs 10 ms of simulated time, then sleeps: its caches go cold, (d) against (a) says how
+   much).
 
 2. DAQ rates: the same list on the frame event with prescalers 100, 10 and 1 (100 Hz, 1 kHz,
    10 kHz at 100 us frames) for `--rate-seconds` each, paced to real time: the DTOs a raw
@@ -171,30 +173,32 @@ def main(argv: list[str] | None = None) -> int:
     def frame_us(result) -> float:
         return result.wall_time / frames * 1e6
 
-    def served(pace: float | None):
+    def served(pace: float | None, server: bool = True):
         live = Live(pace=pace)
-        return live, serve(program, live, ("127.0.0.1", 0))
+        return live, serve(program, live, ("127.0.0.1", 0)) if server else None
 
     signals = [s.address for s in served(None)[1].daq.map.signals][:args.signals]
     names = ("(a) plain run", "(b) live, server idle", "(c) live, master polling",
-             "(d) live, real time, idle", f"(e) live, real time, {len(signals)} at 1 kHz",
-             f"(f) live, flat out, {len(signals)} at 1 kHz")
+             "(d) live, real time, no server", "(e) live, real time, idle",
+             f"(f) live, real time, {len(signals)} at 1 kHz",
+             f"(g) live, flat out, {len(signals)} at 1 kHz")
     per: dict[str, list[float]] = {name: [] for name in names}
     trips: list[float] = []
-    streamed = {names[4]: [0, 0], names[5]: [0, 0]}  # DTOs received, DTOs of samples taken
+    streamed = {names[5]: [0, 0], names[6]: [0, 0]}  # DTOs received, DTOs of samples taken
     for _ in range(args.reps):
         per[names[0]].append(frame_us(program.run(args.seconds)))
         for name, pace, polling, streaming in ((names[1], None, False, False),
                                                (names[2], None, True, False),
                                                (names[3], 1.0, False, False),
-                                               (names[4], 1.0, False, True),
-                                               (names[5], None, False, True)):
-            live, server = served(pace)
+                                               (names[4], 1.0, False, False),
+                                               (names[5], 1.0, False, True),
+                                               (names[6], None, False, True)):
+            live, server = served(pace, server=name != names[3])
             stop = threading.Event()
-            poller = threading.Thread(target=_poll, args=(server.address, signals[0], stop,
-                                                          trips))
             master = Master(server.address, args.rcvbuf) if streaming else None
             if polling:
+                poller = threading.Thread(target=_poll, args=(server.address, signals[0], stop,
+                                                              trips))
                 poller.start()
                 time.sleep(0.05)  # (connected before the run)
             if master is not None:
@@ -210,13 +214,14 @@ def main(argv: list[str] | None = None) -> int:
                 streamed[name][1] += (frames + round(1e-3 / h) - 1) // round(1e-3 / h) * \
                     master.odts
                 master.close()
-            server.close()
+            if server is not None:
+                server.close()
             per[name].append(frame_us(result))
     us = {name: statistics.median(v) for name, v in per.items()}
     print(f"{args.diagram}, {frames} frames of {h * 1e6:g} us, {args.reps} rounds "
           "interleaved, median us per frame (the kernel's calls):")
     for name in names:
-        against = names[3] if name.startswith("(e)") else names[0]
+        against = names[3] if name[:3] in ("(e)", "(f)") else names[0]
         print(f"  {name:34} {us[name]:8.4f}   x{us[name] / us[against]:.3f} of {against[:3]}")
     for name, (got, sent) in streamed.items():
         print(f"  {name[:3]} received {got} of {sent} DTOs")
