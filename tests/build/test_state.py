@@ -7,6 +7,7 @@ message; the command line's --save-state and --initial-state."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -123,6 +124,16 @@ def test_a_state_of_another_program_or_frame_or_no_state_is_refused(parts, tmp_p
         blockc.compile_system(plant, changed).run(0.1, initial_state=tmp_path / "s.npz")
     with pytest.raises(blockc.BlockcError, match="saved at frames of 0.001 s"):
         system.run(0.1, frame="0.5 ms", initial_state=tmp_path / "s.npz")
+    with np.load(tmp_path / "s.npz") as saved:  # (the same file, as another blockc wrote it)
+        files = {name: saved[name] for name in saved.files}
+    meta = json.loads(str(files["meta"]))
+    assert meta["blockc"] == blockc.__version__
+    np.savez(tmp_path / "old.npz", **{**files, "meta": json.dumps({**meta, "blockc": "0.0.1"})})
+    with pytest.raises(blockc.BlockcError, match=r"old.npz is the state of another program: "
+                       r"diagram 'plant\+ctl', compiled by blockc 0.0.1 .* save the state "
+                       "again with this program"):
+        system.run(0.1, initial_state=tmp_path / "old.npz")
+    system.run(0.1, initial_state=tmp_path / "s.npz")  # (the file it was made from: taken)
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     with pytest.raises(blockc.BlockcError, match="is not a blockc state file"):
         system.run(0.1, initial_state=tmp_path / "junk.npz")

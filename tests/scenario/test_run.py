@@ -4,6 +4,7 @@ per seed, the composite picture and the summary table."""
 from __future__ import annotations
 
 import json
+import re
 
 import matplotlib.image
 import numpy as np
@@ -233,6 +234,13 @@ def test_the_progress_of_runs_in_a_log_is_a_line_per_run() -> None:
     assert "\r" not in stream.getvalue() and lines[-1] == "" and len(lines) == 4
     assert lines[0].startswith("  [##########....................] 1/3 runs, ")
     assert lines[2].startswith("  [##############################] 3/3 runs, ")
+    assert lines[2].endswith(", about  0.0 s to go")
+    # the time left: the time per run so far, times the runs to come
+    stream = io.StringIO()
+    experiment.progress_line(1, 4, time.perf_counter() - 10.0, stream)
+    took, left = re.fullmatch(r"  \[#######\.{23}\] 1/4 runs, +(\S+) s, about +(\S+) s to go\n",
+                              stream.getvalue()).groups()
+    assert 10.0 <= float(took) < 11.0 and float(left) == pytest.approx(3 * float(took), abs=0.1)
 
 
 @pytest.mark.parametrize("option", [["--log", "ctl.u"], ["--unroll"], ["--frame", "1ms"],

@@ -48,6 +48,17 @@ outputs:
 """
 
 
+GRID = STUDY[STUDY.index("  grid:\n"):STUDY.index("metrics:")]
+RANDOM = """\
+  random:
+    samples: 5
+    seed: 4
+    bounds:
+      ctl.r: [1, 3]
+      ctl.tau: [10 ms, 30 ms]
+"""
+
+
 def _write(tmp_path: Path, study: str = STUDY) -> Path:
     (tmp_path / "plant.blk").write_text(PLANT)
     (tmp_path / "ctl.blk").write_text(CTL)
@@ -191,6 +202,34 @@ def test_ctrl_c_keeps_the_rows_finished(tmp_path, executor) -> None:
      "'at' takes a time 't'"),
     (("  f_max: {max: ctl.f, to: ctl.tau + 0.1 s}", "  f_max: {max: ctl.f, to: ctl.tua}"),
      "15:27", "metric 'f_max': unknown parameter 'ctl.tua'"),
+    (("steps: 3}", "steps: 1}"), "11:46", "'steps' must be a whole number from 2 to"),
+    (("{from: 10 ms, to: 30 ms, steps: 3}", "{from: 30 ms, to: 10 ms, steps: 3}"), "11:32",
+     "'ctl.tau': the last end must be above the first"),
+    (("    ctl.r: [1, 2, 3]\n", "    ctl.r: [1, .nan]\n"), "10:16",
+     "'ctl.r': nan is not a finite number"),
+    ((GRID, "  grid: {}\n"), "9:9", "'grid' needs at least one parameter"),
+    ((GRID, "  grid:\n    ctl.r: [1]\n  cases:\n    - {ctl.r: 1}\n"), "9:3",
+     "'sweep' has one of grid, cases or random"),
+    ((GRID, "  cases: {ctl.r: 1}\n"), "9:10", "'cases' is a list of cases"),
+    ((GRID, "  cases:\n    - {ctl.r: 1}\n    - {}\n"), "11:7",
+     "a case gives at least one parameter"),
+    ((GRID, "  cases:\n    - {ctl.r: 1, ctl.tua: 2 ms}\n"), "10:18",
+     "unknown parameter 'ctl.tua'"),
+    ((GRID, "  cases:\n    - {ctl.r: [1, 2]}\n"), "10:15",
+     "'ctl.r': a value is a number or a quantity as '20 deg'"),
+    ((GRID, RANDOM.replace("    seed: 4\n", "")), "10:5", "'random' needs 'seed'"),
+    ((GRID, RANDOM.replace("samples: 5", "samples: 0")), "10:14",
+     "'samples' must be a whole number from 1 to"),
+    ((GRID, RANDOM.replace("samples: 5", "samples: 2.5")), "10:14",
+     "'samples' must be a whole number from 1 to"),
+    ((GRID, RANDOM.replace("seed: 4", "seed: -1")), "11:11",
+     "'seed' must be a whole number >= 0, got -1"),
+    ((GRID, RANDOM.replace("[10 ms, 30 ms]", "[10 ms]")), "14:16",
+     "'ctl.tau': bounds are [low, high]"),
+    ((GRID, RANDOM.replace("[10 ms, 30 ms]", "[30 ms, 10 ms]")), "14:24",
+     "'ctl.tau': the last end must be above the first"),
+    ((GRID, RANDOM.replace("ctl.r: [1, 3]", "ctl.rr: [1, 3]")), "13:7",
+     "unknown parameter 'ctl.rr'"),
 ])
 def test_a_studys_mistakes_are_located(tmp_path, change, where, message) -> None:
     path = _write(tmp_path, STUDY.replace(*change))
@@ -206,6 +245,17 @@ def test_a_value_a_block_refuses_is_shown_in_the_diagram_and_the_sweep(tmp_path)
     text = info.value.render()
     assert f"{tmp_path / 'ctl.blk'}:6:16: " in text and "'tau' must be positive" in text
     assert f"{path}:11:5: note: the scenario gives ctl.tau = -5 ms here" in text
+
+
+def test_a_value_of_another_dimension_is_shown_in_the_diagram_and_the_sweep(tmp_path) -> None:
+    path = _write(tmp_path, STUDY.replace("{from: 10 ms, to: 30 ms, steps: 3}",
+                                          "[10 kg, 20 kg]"))
+    with pytest.raises(blockc.BlockcError) as info:
+        run_study(scenario.load(path), progress=False)
+    text = info.value.render()
+    assert f"{tmp_path / 'ctl.blk'}:4:11: " in text
+    assert "parameter ctl.tau is a time, the value given for it a mass" in text
+    assert f"{path}:11:5: note: the scenario gives ctl.tau = 10 kg here" in text
 
 
 def test_blockc_run_prints_a_studys_table(tmp_path) -> None:
@@ -225,13 +275,38 @@ def test_processes_and_a_dask_cluster_give_the_threads_table(tmp_path, executor)
     scn = scenario.load(_write(tmp_path, text))
     threads = run_study(scn, progress=False)
     other = run_study(scn, progress=False, executor=executor)
-
-    def same(rows: list[dict]) -> list[dict]:
-        return [{k: v for k, v in row.items() if k != "wall_s"} for row in rows]
-
-    assert same(other.rows) == same(threads.rows) and len(other.rows) == 18
+    assert [_same(r) for r in other.rows] == [_same(r) for r in threads.rows]
+    assert len(other.rows) == 18
     manifest = (tmp_path / "out" / "st_manifest.json").read_text()
     assert f'"executor": "{executor}"' in manifest
+
+
+def test_a_study_joins_a_running_dask_scheduler(tmp_path) -> None:
+    """`--cluster tcp://HOST:PORT`: a scheduler of its own with two workers, started apart from
+    the study, gets the runs; each worker loaded the study's program once for its runs."""
+    from distributed import Client, LocalCluster
+
+    scn = scenario.load(_write(tmp_path, STUDY.replace("  dir: out\n",
+                                                       "  dir: out\n  logs: false\n")))
+    threads = run_study(scn, progress=False)
+
+    def runners() -> int:  # (on each worker: the studies it loaded a program for)
+        from blockc.scenario import study_run
+
+        return len(study_run._RUNNERS)
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        address = cluster.scheduler_address
+        assert address.startswith("tcp://127.0.0.1:")
+        other = run_study(scn, progress=False, executor=f"dask:{address}")
+        loaded = client.run(runners)
+    assert [_same(r) for r in other.rows] == [_same(r) for r in threads.rows]
+    assert len(other.rows) == 18 and sorted(loaded.values()) == [1, 1]
+
+
+def _same(row: dict) -> dict:
+    return {k: v for k, v in row.items() if k != "wall_s"}
 
 
 @pytest.mark.parametrize(("args", "said"), [
