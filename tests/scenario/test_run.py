@@ -48,6 +48,31 @@ def test_the_torque_ramp_scenario_runs_end_to_end(tmp_path) -> None:
     assert experiment.table(exp.rows) in text
 
 
+def test_the_torque_ramp_starts_steady_from_its_trimmed_operating_point(tmp_path) -> None:
+    """The paper's scenario as shipped: its runs go on from the point torque_20.yaml trims to
+    (trimmed here first), so their first half second holds the 20 ft-lbf demand; from rest the
+    same runs swing through it (issue 19: -26 to +52 N m)."""
+    for name in ("torque_ramp.yaml", "torque_20.yaml"):  # (their outputs here, not in out/)
+        text = (ROOT / "scenarios" / name).read_text()
+        (tmp_path / name).write_text(text.replace("../models/", f"{ROOT}/models/").replace(
+            "../controllers/", f"{ROOT}/controllers/").replace("../out/", f"{tmp_path}/out/"))
+    first_half_second = {}
+    for start in ("point", "rest"):
+        scn = scenario.load(tmp_path / "torque_ramp.yaml")
+        scn.log, scn.out_dir = LOG, tmp_path / start
+        if start == "rest":
+            scn.initial_trim = None
+        exp = experiment.run(scn, duration=0.5, runs=2, progress=False)
+        first_half_second[start] = [exp.results[seed]["ctl.torque"] for seed in (1, 2)]
+        demand = exp.results[1]["ctl.demand"]
+    assert (tmp_path / "out" / "torque_20").is_dir()  # (the trim ran, its point saved there)
+    assert np.all(demand == demand[0]) and demand[0] == pytest.approx(27.116, abs=1e-3)
+    for torque in first_half_second["point"]:
+        assert np.all(np.abs(torque - demand[0]) < 1.5)
+    for torque in first_half_second["rest"]:
+        assert torque.min() < 0.0 and torque.max() > 40.0
+
+
 def test_the_scenario_on_the_udp_backend_is_the_sim_backend_bit_for_bit(tmp_path) -> None:
     """`backend: udp`: the controller here on a hardware kernel, the engine in the rig emulator
     in its own process, lock-step over loopback; every logged signal of both parts is the sim
