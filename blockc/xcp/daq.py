@@ -127,6 +127,7 @@ class Daq:
         self._ptr: tuple[int, int, int] | None = None
         self._bound: list[tuple[DaqList, list[list[tuple[int, int]]]]] = []  # (list, slices)
         self._lock = threading.Lock()  # (the commands' thread and the DAQ thread)
+        self._changed = threading.Condition(self._lock)  # (lists started or stopped)
         self.sent = 0  # DTOs
         self.name_for_upload = b""
 
@@ -142,6 +143,17 @@ class Daq:
     def reset(self) -> None:
         with self._lock:
             self._answer(FREE_DAQ, bytes((FREE_DAQ,)))
+
+    def wait_running(self, stop: threading.Event) -> bool:
+        """Wait, without waking, until a list runs (True) or `stop` is set and `wake()` called
+        (False): an idle server's DAQ thread takes no time from the kernel's core."""
+        with self._changed:
+            self._changed.wait_for(lambda: self.running or stop.is_set())
+        return not stop.is_set()
+
+    def wake(self) -> None:
+        with self._changed:
+            self._changed.notify_all()
 
     # ---- the commands
     def answer(self, code: int, p: bytes) -> bytes:
@@ -327,6 +339,7 @@ class Daq:
             self.source.bind([], _CLIENT)
             raise XcpRefusal(ERR_DAQ_CONFIG) from None
         self._bound = bound
+        self._changed.notify_all()
 
     # ---- the samples
     def _timestamp(self, frame: int) -> int:

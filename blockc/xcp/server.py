@@ -81,6 +81,8 @@ class XcpServer:
 
     def close(self) -> None:
         self._stop.set()
+        if self.daq is not None:
+            self.daq.wake()
         for thread in self._threads:
             if thread.is_alive():
                 thread.join()
@@ -150,7 +152,7 @@ class XcpServer:
         """The DAQ thread: the running lists' samples to the connected master."""
         daq = self.daq
         assert daq is not None
-        while not self._stop.is_set():
+        while daq.wait_running(self._stop):
             master = self._master
             packets = daq.packets() if self.slave.connected and daq.running else []
             if packets and master is not None:
