@@ -3,8 +3,10 @@
 Each part's module (codegen/part.py) is compiled by numba on its own and cached beside its file,
 named by the hash of its text, so an edited controller leaves the engine's machine code as it
 was: only the controller compiles. On a cold start the parts that are not in the cache compile
-at once, each but the first in a process of its own (numba's compile holds the interpreter), and
-this process then loads what they cached. The loop (runtime/parts.py) is compiled once for every
+at once, in one lane per core: this process compiles the first lane's, a process of its own
+each other lane's, one after the other (numba's compile holds the interpreter; a process costs
+a second or two to start, so a lane takes several parts rather than a process each), and this
+process then loads what they cached. The loop (runtime/parts.py) is compiled once for every
 system and calls each part through its address.
 """
 
@@ -29,11 +31,12 @@ from .kernel import NUMPY_DTYPES, Call, open_fmus
 __all__ = ["SystemKernel", "SystemRun"]
 
 
-# what a compiling process runs: import the module (numba compiles and caches its part)
+# what a compiling process runs: import each module (numba compiles and caches its part)
 _COMPILE = ("import sys\n"
             "from pathlib import Path\n"
             "from blockc.build.cache import import_generated\n"
-            "import_generated(Path(sys.argv[1]))\n")
+            "for path in sys.argv[1:]:\n"
+            "    import_generated(Path(path))\n")
 
 
 class SystemKernel:
@@ -63,16 +66,16 @@ class SystemKernel:
     def load(self) -> None:
         """Import every part, compiling the ones not in the cache, in parallel. A part whose
         process failed (or could not start) compiles here after the others, and says why."""
-        cold = [path for _, path in self._cold()]
+        here, *lanes = _lanes([path for _, path in self._cold()], _cores())
         others: list[subprocess.Popen] = []
         try:
-            for path in cold[1:]:
-                others.append(_compile_process(path))
+            for lane in lanes:
+                others.append(_compile_process(lane))
         except OSError:  # (no process to be had: the parts compile here, one after the other)
             pass
         try:
-            if cold:
-                import_generated(cold[0])
+            for path in here:
+                import_generated(path)
             for process in others:
                 process.wait()
         finally:  # interrupted, or the compile here failed: the others are not needed
@@ -189,10 +192,30 @@ class SystemRun:
             fmu.free()
 
 
-def _compile_process(path: Path) -> subprocess.Popen:
-    """A process that compiles the part at `path` into the cache, and says nothing."""
+def _cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # (not on Linux)
+        return os.cpu_count() or 1
+
+
+def _lanes(paths: list[Path], n: int) -> list[list[Path]]:
+    """`paths` shared among at most `n` lanes, balanced by their text's size (about their
+    compile time): the largest first, each to the lane that has the least so far."""
+    lanes: list[list[Path]] = [[] for _ in range(max(1, min(n, len(paths))))]
+    sizes = [0] * len(lanes)
+    for path in sorted(paths, key=lambda p: p.stat().st_size, reverse=True):
+        lane = sizes.index(min(sizes))
+        lanes[lane].append(path)
+        sizes[lane] += path.stat().st_size
+    return lanes
+
+
+def _compile_process(paths: list[Path]) -> subprocess.Popen:
+    """A process that compiles the parts at `paths` into the cache, and says nothing."""
     env = dict(os.environ)
     package_root = str(Path(__file__).resolve().parents[2])
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [package_root, env.get("PYTHONPATH")]))
-    return subprocess.Popen([sys.executable, "-c", _COMPILE, str(path)], env=env,
+    return subprocess.Popen([sys.executable, "-c", _COMPILE, *map(str, paths)], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

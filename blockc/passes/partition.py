@@ -24,12 +24,16 @@ import networkx as nx
 
 from ..ir import DiagramIR, Node, Schedule, signals_in
 
-__all__ = ["SEGMENT_BLOCKS", "Cut", "Segment", "cut"]
+__all__ = ["CUT_FROM", "SEGMENT_BLOCKS", "Cut", "Segment", "cut"]
 
-# Blocks per segment: the compile of a 250-block chain takes 8 s on the benchmark machine, and
-# four of them in parallel on two cores 20 s, against 60 s for 1000 blocks in one function
-# (bench/RESULTS.md). A diagram is cut only when it makes two segments or more.
-SEGMENT_BLOCKS = 250
+# Blocks per segment: a 1000-block chain compiles in 60-70 s as one function on the benchmark
+# machine, in 20-26 s as four segments of 250 on two cores, and in 19-20 s as eight of 125,
+# which the cores take in turns (build/parts.py: one compiling process per core, not one per
+# segment); 90 and 170 blocks were slower (bench/RESULTS.md). A diagram is cut from
+# CUT_FROM blocks on: below that its one function compiles in a few seconds, and each
+# segment costs its call in every frame.
+SEGMENT_BLOCKS = 125
+CUT_FROM = 500
 
 # How many times a frame evaluates the continuous path, by integration method.
 _EVALUATIONS = {"euler": 1, "ab2": 1, "rk2": 2, "rk4": 4}
@@ -57,11 +61,12 @@ class Cut:
     owner: dict[str, int]  # every signal -> the segment that computes it
 
 
-def cut(ir: DiagramIR, sched: Schedule, blocks: int = SEGMENT_BLOCKS) -> Cut | None:
-    """The diagram in segments of about `blocks` nodes, or None: too small to gain from a cut,
-    or made of what one function must hold (a for loop's replicas, which are emitted as one
-    loop; FMUs; a system's bus)."""
-    if blocks < 1 or len(sched.order) < 2 * blocks or sched.groups or ir.links \
+def cut(ir: DiagramIR, sched: Schedule, blocks: int = SEGMENT_BLOCKS,
+        least: int = 0) -> Cut | None:
+    """The diagram in segments of about `blocks` nodes, or None: fewer than `least` nodes or
+    two segments' worth (too small to gain from a cut), or made of what one function must
+    hold (a for loop's replicas, which are emitted as one loop; FMUs; a system's bus)."""
+    if blocks < 1 or len(sched.order) < max(least, 2 * blocks) or sched.groups or ir.links \
             or any(n.kind in _WHOLE for n in ir.nodes):
         return None
     g = nx.DiGraph()

@@ -258,3 +258,30 @@ def test_a_part_whose_compile_process_fails_compiles_here(tmp_path, monkeypatch)
     assert program.system is not None and program.system.compiled()
     r = program.run(0.05)
     assert r.frames == 51 and np.all(np.isfinite(r.data))
+
+
+def test_cold_parts_share_one_compiling_process_per_core(tmp_path, monkeypatch) -> None:
+    """A process costs a second or two to start: the cold parts go to one lane per core,
+    balanced by their text, and one process compiles its lane's parts one after the other."""
+    from blockc.build import parts as build_parts
+    from blockc.build.cache import is_compiled, write_generated
+
+    sized = []
+    for size in (5, 9, 1, 7, 3, 8):
+        sized.append(tmp_path / f"m{size}.py")
+        sized[-1].write_text("#" * size)
+    lanes = build_parts._lanes(sized, 2)
+    assert [[p.name for p in lane] for lane in lanes] == [["m9.py", "m5.py", "m3.py"],
+                                                          ["m8.py", "m7.py", "m1.py"]]
+    assert [len(lane) for lane in build_parts._lanes(sized[:2], 8)] == [1, 1]
+    assert build_parts._lanes([], 2) == [[]]
+    # one process, two parts: both compiled into the cache
+    monkeypatch.setenv("BLOCKC_CACHE_DIR", str(tmp_path / "cache"))
+    plant, ctl = _files(tmp_path)
+    front = compile_front(SystemSource((("plant", plant), ("ctl", ctl))), {},
+                          Options(parts=True))
+    paths = [write_generated(module.source) for _, module in front.generated.parts]
+    assert len(paths) == 2 and not any(is_compiled(p) for p in paths)
+    process = build_parts._compile_process(paths)
+    assert process.wait(timeout=300) == 0
+    assert all(is_compiled(p) for p in paths)
