@@ -7,7 +7,8 @@ whole study on threads, processes and a Dask LocalCluster of `--workers` workers
 each from a warm cache. The ideal is one run's time x runs / workers; each executor's
 fraction of it is ideal / its wall time. The compile is outside the wall time (paid once,
 before); the start of the process pool or the cluster, and each worker's load of the
-program from the cache, are inside it.
+program from the cache, are inside it. The machine's speed drifts over minutes, so each
+executor is also given against the runs alone timed just before and just after it.
 
     python bench/studies.py [--runs 200] [--seconds 1] [--workers 2]
 """
@@ -63,29 +64,37 @@ def main(argv: list[str] | None = None) -> int:
         runner = StudyRunner(scn, RunOptions(args.seconds))  # (compiled, or from the cache)
         one: list[float] = []
 
-        def alone() -> float:
-            """The median time of a run alone, over every round of `--reps` so far."""
+        def alone() -> list[float]:
+            """`--reps` runs alone, timed (kept in `one` too)."""
+            times = []
             for spec in runs_of(scn, args.reps):
                 t0 = time.perf_counter()
                 runner(spec)
-                one.append(time.perf_counter() - t0)
-            return statistics.median(one)
+                times.append(time.perf_counter() - t0)
+            one.extend(times)
+            return times
 
         print(f"{args.runs} runs of {args.seconds:g} s of the engine and controller on "
               f"{args.workers} workers; one run alone timed before each executor's study "
               f"and after the last (--reps {args.reps} each)")
-        walls = {}
+        walls, before = {}, alone()
         for executor in ("threads", "processes", f"dask:local:{args.workers}"):
-            alone()
             study = run_study(scn, progress=False, workers=args.workers, executor=executor)
-            walls[executor] = (study.wall, sum(r["status"] == "ok" for r in study.rows))
-        run = alone()
+            after = alone()
+            # (this machine's speed drifts over minutes: each study against the runs alone
+            # timed just before and just after it, as well as against all of them)
+            walls[executor] = (study.wall, sum(r["status"] == "ok" for r in study.rows),
+                               statistics.median(before + after))
+            before = after
+        run = statistics.median(one)
         ideal = run * args.runs / args.workers
         print(f"  one run alone {run * 1e3:.1f} ms (median of {len(one)}, from "
               f"{min(one) * 1e3:.1f} to {max(one) * 1e3:.1f}); ideal {ideal:.2f} s")
-        for executor, (wall, ok) in walls.items():
+        for executor, (wall, ok, near) in walls.items():
+            near_ideal = near * args.runs / args.workers
             print(f"  {executor:14s} {wall:7.2f} s, {args.runs / wall:6.1f} runs/s, "
-                  f"{100 * ideal / wall:5.1f}% of ideal ({ok} rows ok)")
+                  f"{100 * ideal / wall:5.1f}% of ideal, {100 * near_ideal / wall:5.1f}% of "
+                  f"the ideal of the runs alone beside it ({near * 1e3:.1f} ms; {ok} rows ok)")
     return 0
 
 
