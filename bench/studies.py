@@ -10,7 +10,7 @@ before); the start of the process pool or the cluster, and each worker's load of
 program from the cache, are inside it. The machine's speed drifts over minutes, so each
 executor is also given against the runs alone timed just before and just after it.
 
-    python bench/studies.py [--runs 200] [--seconds 1] [--workers 2]
+    python bench/studies.py [--runs 200] [--seconds 1] [--workers 2] [--rounds 1]
 """
 
 from __future__ import annotations
@@ -50,6 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seconds", type=float, default=1.0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--rounds", type=int, default=1)
     args = ap.parse_args(argv)
 
     from blockc.scenario import load as scenario
@@ -75,26 +76,32 @@ def main(argv: list[str] | None = None) -> int:
             return times
 
         print(f"{args.runs} runs of {args.seconds:g} s of the engine and controller on "
-              f"{args.workers} workers; one run alone timed before each executor's study "
-              f"and after the last (--reps {args.reps} each)")
-        walls, before = {}, alone()
-        for executor in ("threads", "processes", f"dask:local:{args.workers}"):
-            study = run_study(scn, progress=False, workers=args.workers, executor=executor)
-            after = alone()
-            # (this machine's speed drifts over minutes: each study against the runs alone
-            # timed just before and just after it, as well as against all of them)
-            walls[executor] = (study.wall, sum(r["status"] == "ok" for r in study.rows),
-                               statistics.median(before + after))
-            before = after
+              f"{args.workers} workers, {args.rounds} round(s), the executors' order turned "
+              f"each round; runs alone timed between the studies (--reps {args.reps} each)")
+        executors = ["threads", "processes", f"dask:local:{args.workers}"]
+        walls: dict[str, list[tuple[float, float, int]]] = {e: [] for e in executors}
+        before = alone()
+        for r in range(args.rounds):
+            for executor in executors[r % 3:] + executors[:r % 3]:
+                study = run_study(scn, progress=False, workers=args.workers,
+                                  executor=executor)
+                after = alone()
+                # (this machine's speed drifts over minutes: each study against the runs
+                # alone timed just before and just after it, as well as against all of them)
+                walls[executor].append((study.wall, statistics.median(before + after),
+                                        sum(row["status"] == "ok" for row in study.rows)))
+                before = after
         run = statistics.median(one)
         ideal = run * args.runs / args.workers
         print(f"  one run alone {run * 1e3:.1f} ms (median of {len(one)}, from "
               f"{min(one) * 1e3:.1f} to {max(one) * 1e3:.1f}); ideal {ideal:.2f} s")
-        for executor, (wall, ok, near) in walls.items():
-            near_ideal = near * args.runs / args.workers
-            print(f"  {executor:14s} {wall:7.2f} s, {args.runs / wall:6.1f} runs/s, "
-                  f"{100 * ideal / wall:5.1f}% of ideal, {100 * near_ideal / wall:5.1f}% of "
-                  f"the ideal of the runs alone beside it ({near * 1e3:.1f} ms; {ok} rows ok)")
+        for executor, studies in walls.items():
+            for wall, near, ok in studies:
+                near_ideal = near * args.runs / args.workers
+                print(f"  {executor:14s} {wall:7.2f} s, {args.runs / wall:6.1f} runs/s, "
+                      f"{100 * ideal / wall:5.1f}% of ideal, {100 * near_ideal / wall:5.1f}% "
+                      f"of the ideal of the runs alone beside it ({near * 1e3:.1f} ms; {ok} "
+                      "rows ok)")
     return 0
 
 

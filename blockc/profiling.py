@@ -80,11 +80,9 @@ class Profile:
 
     def picture(self, path: str | Path, view: str = "instance", top: int = 20) -> Path:
         """The top rows of a view as bars, and the phases beside them (PNG)."""
-        import matplotlib
+        from .results.plot import pyplot, save_figure
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
+        plt = pyplot()
         rows = self.rows(view)[:top][::-1]
         phases = self.rows("phase")[::-1]
         fig, (left, right) = plt.subplots(
@@ -100,15 +98,7 @@ class Profile:
         for axis in (left, right):
             axis.tick_params(axis="y", labelsize=8)
             axis.grid(axis="x", alpha=0.3)
-        fig.tight_layout()
-        out = Path(path)
-        try:
-            fig.savefig(out, dpi=100)
-        except OSError as exc:
-            raise BlockcError(f"cannot write {out}: {exc.strerror}") from None
-        finally:
-            plt.close(fig)
-        return out
+        return save_figure(fig, path, dpi=100)
 
 
 def _key(section: Section, view: str) -> str | None:

@@ -212,13 +212,17 @@ def pyplot():
     return plt
 
 
-def save_figure(fig, out: Path) -> Path:
-    """`fig`, laid out, into `out` (a BlockcError if it cannot be written), then closed."""
+def save_figure(fig, out: str | Path, dpi: float | None = None) -> Path:
+    """`fig`, laid out, into `out` (a BlockcError if it cannot be written, or not in a format
+    matplotlib writes), then closed."""
+    out = Path(out)
     fig.tight_layout()
     try:
-        fig.savefig(out)
+        fig.savefig(out, dpi=dpi)
     except OSError as exc:
-        raise BlockcError(f"cannot write {out}: {exc.strerror}") from None
+        raise BlockcError(f"cannot write {out}: {exc.strerror or exc}") from None
+    except ValueError as exc:  # (matplotlib: "Format 'xyz' is not supported ...")
+        raise BlockcError(f"cannot write {out}: {exc}") from None
     finally:
         pyplot().close(fig)
     return out

@@ -181,6 +181,9 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
             series.rows.extend(summarize(scn, {seed: result}, window))
         return result
 
+    # (before the runs, once the system compiled: a directory that cannot take the files is
+    # said before the runs' time is spent, and no run's log is lost to it)
+    prepare_out_dir(scn)
     started = time.perf_counter()
     results: dict[int, Result] = {}
     stopped = None
@@ -206,7 +209,6 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
                 break
     wall = time.perf_counter() - started
 
-    prepare_out_dir(scn)
     files = []
     for seed, r in results.items():
         path = scn.out_dir / f"{scn.name}_seed{seed}.{scn.log_format}"
@@ -219,10 +221,16 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
     program = backend_runs.program
     rows = summarize(scn, complete, window)
     files += write_summary(scn, rows)
+    unwritten: BlockcError | None = None
     if scn.plot and results:
-        files.append(composite(scn, results))
+        try:
+            files.append(composite(scn, results))
+        except BlockcError as exc:  # (the logs and the summary are written: listed, then said)
+            unwritten = exc
     files.append(write_manifest(scn, seeds=seeds, results=results, files=files,
                                 content_hash=program.content_hash,
                                 stopped=stopped, duration=T,
                                 method=program.method if scn.backend == "sim" else None))
+    if unwritten is not None:
+        raise unwritten
     return Experiment(scn, results, rows, files, wall, compile_time, stopped, list(seeds))

@@ -106,7 +106,7 @@ def write_summary(scn: Scenario, rows: list[dict[str, str]]) -> list[Path]:
 
 def composite(scn: Scenario, results: dict[int, Result]) -> Path:
     """Every run's plot signal against time, and the reference once over them (Figure 14)."""
-    from ..results.plot import pyplot
+    from ..results.plot import pyplot, save_figure
 
     plt = pyplot()
     sig = scn.plot_signal or split_shown(scn.log[0])[0]
@@ -132,8 +132,4 @@ def composite(scn: Scenario, results: dict[int, Result]) -> Path:
     ax.grid(True, linewidth=0.3)
     if len(results) <= 12:
         ax.legend(loc="upper left", fontsize="x-small", ncol=2)
-    path = scn.out_dir / scn.plot
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, scn.out_dir / scn.plot)

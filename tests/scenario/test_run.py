@@ -345,3 +345,47 @@ def test_a_log_format_the_scenario_cannot_write_is_located(tmp_path) -> None:
         "outputs:\n  dir: out\n  format: mf5\n")
     assert_error_at(scenario.load, tmp_path / "s.yaml", "8:11",
                     "'format' must be one of npz, mf4, csv, got 'mf5' (did you mean 'mf4'?)")
+
+
+def test_an_output_directory_that_cannot_take_the_files_is_said_before_the_runs(
+        parts, tmp_path) -> None:
+    from tests.cli.test_cli import blockc_cli
+
+    seed_the_controller(tmp_path)
+    (tmp_path / "s.yaml").write_text(_PICTURED)
+    (tmp_path / "out" / "long.png").mkdir(parents=True)  # (a directory where the file goes)
+    done = blockc_cli("run", str(tmp_path / "s.yaml"), cwd=tmp_path)
+    assert done.returncode == 1 and "Traceback" not in done.stderr
+    assert f"{tmp_path / 'out' / 'long.png'}, written by an earlier run of long: Is a " \
+        "directory" in done.stderr
+    assert "run 1 of" not in done.stderr and not list((tmp_path / "out").glob("*.npz"))
+
+
+def test_a_composite_that_cannot_be_written_is_one_message_and_the_logs_are_kept(
+        parts, tmp_path, monkeypatch) -> None:
+    import errno
+
+    import matplotlib.figure
+
+    import blockc
+
+    def full(self, *args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    seed_the_controller(tmp_path)
+    (tmp_path / "s.yaml").write_text(_PICTURED)
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", full)  # (a full disk)
+    with pytest.raises(blockc.BlockcError) as info:
+        experiment.run(scenario.load(tmp_path / "s.yaml"), progress=False)
+    assert str(info.value) == f"cannot write {tmp_path / 'out' / 'long.png'}: No space " \
+        "left on device"
+    manifest = json.loads((tmp_path / "out" / "long_manifest.json").read_text())
+    assert sorted(manifest["files"]) == ["long_manifest.json", "long_seed1.npz",
+                                         "long_seed2.npz"]  # (not the picture)
+    for seed in (1, 2):
+        assert len(np.load(tmp_path / "out" / f"long_seed{seed}.npz")["t"]) == 101
+
+
+_PICTURED = ("name: long\nplant: plant.blk\ncontroller: ctl.blk\nduration: 0.1 s\n"
+             "seeds: [1, 2]\nseed_param: ctl.seed\nlog: [ctl.u, plant.x]\n"
+             "outputs:\n  dir: out\n  plot: long.png\n")

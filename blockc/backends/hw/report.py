@@ -88,11 +88,9 @@ def text(report: dict) -> str:
 
 def histogram(result, report: dict, path: str | Path) -> Path:
     """Histograms of the lateness, compute and I/O times (log counts) into a PNG."""
-    import matplotlib
+    from ...results.plot import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     stats = result.run_info.frame_stats[1:result.frames] / 1e3
     shown = [(i, n) for i, n in enumerate(DURATIONS) if f"{n}_us" in report]
     fig, axes = plt.subplots(len(shown), 1, figsize=(8, 2.4 * len(shown)), squeeze=False)
@@ -109,11 +107,7 @@ def histogram(result, report: dict, path: str | Path) -> Path:
         ax.legend(loc="upper right", fontsize=8)
     fig.suptitle(f"{report['diagram']}: {report['frames']} frames, {report['mode']}, "
                  f"{report['transport']}", fontsize=10)
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path, dpi=90)
 
 
 def read(path: str | Path) -> dict:
