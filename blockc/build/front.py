@@ -212,12 +212,12 @@ def _build(source: Source, overrides: Mapping[str, Quantity], options: Options) 
 def _segments(ir: DiagramIR, sched: Schedule, options: Options) -> SystemModule | None:
     """A large diagram's segments, each a part compiled on its own (None: not cut)."""
     from ..codegen.segments import generate_segments
-    from ..passes.partition import CUT_FROM, SEGMENT_BLOCKS, cut
+    from ..passes.partition import cut
 
     assert options.hooks is SIM_HOOKS and not options.profile, "segments of a sim kernel only"
     # (a size asked for cuts from two segments of it on: the tests cut small diagrams)
-    pieces = cut(ir, sched, options.segment_blocks) if options.segment_blocks else \
-        cut(ir, sched, SEGMENT_BLOCKS, CUT_FROM)
+    pieces = cut(ir, sched, options.segment_blocks, least=0) if options.segment_blocks else \
+        cut(ir, sched)
     if pieces is None:
         return None
     return generate_segments(ir, sched, pieces, options.check_all, options.fast_math)

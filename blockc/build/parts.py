@@ -66,14 +66,16 @@ class SystemKernel:
     def load(self) -> None:
         """Import every part, compiling the ones not in the cache, in parallel. A part whose
         process failed (or could not start) compiles here after the others, and says why."""
-        here, *lanes = _lanes([path for _, path in self._cold()], _cores())
+        # (two parts of the same text are one module: compiled once)
+        cold = list(dict.fromkeys(path for _, path in self._cold()))
+        here, *lanes = _lanes(cold, _cores())
         others: list[subprocess.Popen] = []
         try:
-            for lane in lanes:
-                others.append(_compile_process(lane))
-        except OSError:  # (no process to be had: the parts compile here, one after the other)
-            pass
-        try:
+            try:
+                for lane in lanes:
+                    others.append(_compile_process(lane))
+            except OSError:  # (no process to be had: its lane's parts compile here, below)
+                pass
             for path in here:
                 import_generated(path)
             for process in others:

@@ -26,12 +26,12 @@ from ..ir import DiagramIR, Node, Schedule, signals_in
 
 __all__ = ["CUT_FROM", "SEGMENT_BLOCKS", "Cut", "Segment", "cut"]
 
-# Blocks per segment: a 1000-block chain compiles in 60-70 s as one function on the benchmark
-# machine, in 20-26 s as four segments of 250 on two cores, and in 19-20 s as eight of 125,
-# which the cores take in turns (build/parts.py: one compiling process per core, not one per
-# segment); 90 and 170 blocks were slower (bench/RESULTS.md). A diagram is cut from
-# CUT_FROM blocks on: below that its one function compiles in a few seconds, and each
-# segment costs its call in every frame.
+# Blocks per segment: a 1000-block chain compiles in 60-103 s as one function on the benchmark
+# machine, in 26-42 s as four segments of 250 each compiled in a process of its own, and in
+# 19-30 s as eight of 125 in one lane per core (build/parts.py), case after case in the same
+# hours; 90 and 170 blocks were slower (bench/RESULTS.md). A diagram is cut from CUT_FROM
+# blocks on: below that its one function compiles in a few seconds, and each segment costs
+# its call in every frame.
 SEGMENT_BLOCKS = 125
 CUT_FROM = 500
 
@@ -62,7 +62,7 @@ class Cut:
 
 
 def cut(ir: DiagramIR, sched: Schedule, blocks: int = SEGMENT_BLOCKS,
-        least: int = 0) -> Cut | None:
+        least: int = CUT_FROM) -> Cut | None:
     """The diagram in segments of about `blocks` nodes, or None: fewer than `least` nodes or
     two segments' worth (too small to gain from a cut), or made of what one function must
     hold (a for loop's replicas, which are emitted as one loop; FMUs; a system's bus)."""

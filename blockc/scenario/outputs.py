@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import re
 import time
 from pathlib import Path
@@ -24,8 +25,8 @@ from ..results import Result
 from ..version import __version__
 from .load import Scenario
 
-__all__ = ["manifest_path", "prepare_out_dir", "remove_earlier", "was_stopped",
-           "write_manifest"]
+__all__ = ["check_out_dir", "manifest_path", "prepare_out_dir", "remove_earlier",
+           "was_stopped", "write_manifest"]
 
 
 def manifest_path(scn: Scenario) -> Path:
@@ -40,17 +41,53 @@ def was_stopped(result: Result) -> bool:
 def prepare_out_dir(scn: Scenario, keep: str | None = None) -> None:
     """The output directory made, and what an earlier invocation wrote there removed, but
     for the names `keep` matches after the scenario's name (a trim's points)."""
+    _make(scn)
+    remove_earlier(scn, keep)
+
+
+def check_out_dir(scn: Scenario) -> None:
+    """Before a scenario's runs: the output directory made, and nothing there that would stop
+    its files after the runs (a directory where one goes, a directory it cannot write in);
+    what an earlier invocation wrote stays until the runs are done."""
+    _make(scn)
+    for path in sorted(_earlier(scn)):
+        if path.is_dir():
+            raise BlockcError(f"cannot remove {path}, written by an earlier run of "
+                              f"{scn.name}: Is a directory")
+    if not os.access(scn.out_dir, os.W_OK | os.X_OK):
+        raise BlockcError(f"cannot write in the output directory {scn.out_dir}")
+
+
+def _make(scn: Scenario) -> None:
     try:
         scn.out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise BlockcError(f"cannot create the output directory {scn.out_dir}: "
                           f"{exc.strerror}") from None
-    remove_earlier(scn, keep)
 
 
 def remove_earlier(scn: Scenario, keep: str | None = None) -> list[str]:
     """Remove what an earlier invocation of this scenario wrote here (but for the names `keep`
     matches after the scenario's name); the names removed."""
+    removed = []
+    kept = re.compile(re.escape(scn.name) + keep) if keep else None
+    for path in sorted(_earlier(scn)):
+        if kept is not None and kept.fullmatch(path.name):
+            continue
+        try:
+            path.unlink()
+            removed.append(path.name)
+        except FileNotFoundError:
+            pass
+        except OSError as exc:
+            raise BlockcError(f"cannot remove {path}, written by an earlier run of "
+                              f"{scn.name}: {exc.strerror}") from None
+    return removed
+
+
+def _earlier(scn: Scenario) -> set[Path]:
+    """What an earlier invocation of this scenario wrote here: its manifest's files, and the
+    names of ours."""
     earlier: set[Path] = set()
     manifest = manifest_path(scn)
     try:
@@ -65,20 +102,7 @@ def remove_earlier(scn: Scenario, keep: str | None = None) -> list[str]:
         earlier |= {p for p in scn.out_dir.iterdir() if ours.fullmatch(p.name)}
     if scn.plot:
         earlier.add(scn.out_dir / scn.plot)
-    removed = []
-    kept = re.compile(re.escape(scn.name) + keep) if keep else None
-    for path in sorted(earlier):
-        if kept is not None and kept.fullmatch(path.name):
-            continue
-        try:
-            path.unlink()
-            removed.append(path.name)
-        except FileNotFoundError:
-            pass
-        except OSError as exc:
-            raise BlockcError(f"cannot remove {path}, written by an earlier run of "
-                              f"{scn.name}: {exc.strerror}") from None
-    return removed
+    return earlier
 
 
 def write_manifest(scn: Scenario, *, seeds: list[int], results: dict[int, Result],

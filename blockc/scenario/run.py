@@ -22,7 +22,7 @@ from ..errors import BlockcError
 from ..results import Result
 from ..terminal import is_terminal
 from .load import Scenario
-from .outputs import manifest_path, prepare_out_dir, was_stopped, write_manifest
+from .outputs import check_out_dir, manifest_path, prepare_out_dir, was_stopped, write_manifest
 from .summary import composite, summarize, table, write_summary
 from .system import DEFAULT, SystemOptions, compile_scenario
 from .trim_run import start_point
@@ -182,8 +182,9 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
         return result
 
     # (before the runs, once the system compiled: a directory that cannot take the files is
-    # said before the runs' time is spent, and no run's log is lost to it)
-    prepare_out_dir(scn)
+    # said before the runs' time is spent, and no run's log is lost to it; the earlier
+    # outputs are removed after the runs, so a run that fails leaves them as they were)
+    check_out_dir(scn)
     started = time.perf_counter()
     results: dict[int, Result] = {}
     stopped = None
@@ -209,6 +210,7 @@ def run(scn: Scenario, *, duration: float | None = None, runs: int | None = None
                 break
     wall = time.perf_counter() - started
 
+    prepare_out_dir(scn)
     files = []
     for seed, r in results.items():
         path = scn.out_dir / f"{scn.name}_seed{seed}.{scn.log_format}"

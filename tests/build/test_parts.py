@@ -243,6 +243,7 @@ def test_a_part_whose_compile_process_fails_compiles_here(tmp_path, monkeypatch)
     from blockc.build import parts as build_parts
 
     monkeypatch.setattr(build_parts, "_COMPILE", "raise SystemExit(3)\n")
+    monkeypatch.setattr(build_parts, "_cores", lambda: 2)  # (a lane of its own: a process)
     started: list[list[str]] = []
     original = build_parts._compile_process
 

@@ -92,7 +92,7 @@ def test_a_cut_diagram_runs_as_its_one_kernel_bit_for_bit(folder, rk4, method) -
     assert a["count"][-1] > 0 and np.ptp(a["held"]) > 0  # (the tasks run)
     from blockc.passes.partition import cut as cut_of
 
-    pieces = cut_of(cut.ir, cut.schedule, 20)
+    pieces = cut_of(cut.ir, cut.schedule, 20, least=0)
     crossing = sum(len(segment.exports) for segment in pieces.segments)
     assert pieces.staged and g.cross_size == pieces.size
     # (a signal of the path crosses with a value per evaluation: 4 for rk4, 2 for rk2)
@@ -122,7 +122,7 @@ def test_a_feedback_loop_stays_in_one_segment_and_segments_read_only_earlier_one
     loop = [f"{s}{i}" for i in (1, 2) for s in ("e", "u", "x", "y", "on", "l")]
     loop += ["e3", "u3", "x3"]  # (x3 feeds e1 back)
     assert len({owners[name] for name in loop}) == 1 and len(loop) > 10  # (segments of 20)
-    pieces = cut_of(program.ir, program.schedule, 20)
+    pieces = cut_of(program.ir, program.schedule, 20, least=0)
     assert [owners[n.name] for seg in pieces.segments for n in seg.nodes] == sorted(
         owners[n.name] for seg in pieces.segments for n in seg.nodes)
     for s, segment in enumerate(pieces.segments):
@@ -207,6 +207,12 @@ def test_blockc_check_says_in_how_many_segments_a_diagram_compiles(folder) -> No
     assert report.blocks >= 500 and report.segments == len(front.generated.parts) >= 3
     assert f", compiled in {report.segments} segments\n" in report.summary()
     assert check(small).segments == 0 and ", compiled in" not in check(small).summary()
+    middle = folder / "middle.blk"  # (two segments' worth, but under the 500 a cut needs)
+    middle.write_text(chain(30, "rk2"))
+    report = check(middle)
+    assert 2 * 125 <= report.blocks < 500 and report.segments == 0
+    assert not isinstance(compile_front(middle, {}, Options(parts=True)).generated,
+                          SystemModule)
 
 
 def test_an_edit_compiles_only_its_own_segment_again(folder, rk4) -> None:

@@ -358,7 +358,8 @@ def test_an_output_directory_that_cannot_take_the_files_is_said_before_the_runs(
     assert done.returncode == 1 and "Traceback" not in done.stderr
     assert f"{tmp_path / 'out' / 'long.png'}, written by an earlier run of long: Is a " \
         "directory" in done.stderr
-    assert "run 1 of" not in done.stderr and not list((tmp_path / "out").glob("*.npz"))
+    assert "1/2 runs" not in done.stderr  # (said before the runs: none ran)
+    assert not list((tmp_path / "out").glob("*.npz"))
 
 
 def test_a_composite_that_cannot_be_written_is_one_message_and_the_logs_are_kept(

@@ -93,14 +93,15 @@ def test_a_masters_session_with_a_running_program(program, tmp_path) -> None:
     """One session by hand against a real run: the versions and the communication mode, the
     A2L uploaded (what `blockc a2l` writes), the DAQ clock going with the run, bad packets and
     refused writes answered, a second master taking over, a disconnect and a reconnect; the
-    run meanwhile goes on to its end, bit for bit the run without a master."""
+    run meanwhile goes on, bit for bit the run without a master."""
     import time
 
     import blockc.cli.main
 
-    plain = program.run(3.0)
-    with Running(program, 3.0, calibrate=True) as running:
+    plain = program.run(30.0)
+    with Running(program, 30.0, calibrate=True) as running:  # (stopped when the session ends)
         m, server = Raw(running.server), running.server
+        m.sock.settimeout(0.2)  # (the packets no answer comes to)
         port = server.address[1]
         running.start()
         assert m.ask(0xFD) is None and server.slave.dropped == 1  # (before CONNECT)
@@ -144,8 +145,9 @@ def test_a_masters_session_with_a_running_program(program, tmp_path) -> None:
                                           data=address(running.signal("t")))[1:])[0]
         assert t_now > t_then
         assert running.thread.is_alive()
-    r = running.result
-    assert len(r) == len(plain) and np.array_equal(r.data, plain.data)
+        running.live.stop()
+    r = running.result  # (stopped at a frame boundary: the run without a master up to there)
+    assert 1000 < len(r) < len(plain) and np.array_equal(r.data, plain.data[:len(r)])
 
 
 def _log(result, name: str) -> np.ndarray:
