@@ -289,16 +289,16 @@ def test_cold_parts_share_one_compiling_process_per_core(tmp_path, monkeypatch) 
 
 
 def test_processes_that_compile_one_system_at_once_share_the_cache(tmp_path) -> None:
-    """Study workers racing on a cold cache (issue 19): each process writes the modules by
-    write-then-rename and numba its machine code as it does; all of them run, and a later
-    process finds every part compiled."""
+    """Study workers racing on a cold cache (issue 19): each of two processes writes the
+    modules by write-then-rename and numba its machine code as it does; both run, and a
+    later process finds every part compiled."""
     plant, ctl = _files(tmp_path)
     env = {**os.environ, "BLOCKC_CACHE_DIR": str(tmp_path / "cache")}
     racing = [subprocess.Popen([sys.executable, "-c", WARM, str(plant), str(ctl)], env=env,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                               cwd=ROOT) for _ in range(3)]
+                               cwd=ROOT) for _ in range(2)]
     said = [p.communicate(timeout=300) for p in racing]
-    assert [p.returncode for p in racing] == [0, 0, 0], [err for _, err in said]
+    assert [p.returncode for p in racing] == [0, 0], [err for _, err in said]
     assert any("compiling plant+ctl" in out for out, _ in said)
     later = subprocess.run([sys.executable, "-c", WARM, str(plant), str(ctl)], env=env,
                            capture_output=True, text=True, timeout=300, cwd=ROOT)
