@@ -67,14 +67,14 @@ def one(transport: str, duration: float, realtime: bool, spin: str, tmp: Path,
          "--duration", f"{duration}s", "--out", str(tmp / "ctl.npz"), "--quiet",
          "--log", "torque", *rt, *served], cwd=ROOT, stdout=subprocess.PIPE,
         stderr=subprocess.PIPE, text=True)
-    master = _stream(xcp, streamed) if streamed else None
+    master, counted = _stream(xcp, streamed) if streamed else (None, {})
     _, ctl_err = ctl.communicate(timeout=600)
     _, rig_err = rig.communicate(timeout=600)
     if ctl.returncode != 0 or rig.returncode != 0:
         raise SystemExit(f"run failed:\n{ctl_err}\n{rig_err}")
     report = _report(tmp / "ctl.npz")
     if master is not None:
-        report["dtos"] = master.counted["dtos"]
+        report["dtos"] = counted["dtos"]
         master.close()
     return report, _report(tmp / "rig.npz")
 
@@ -89,7 +89,8 @@ def _free_udp_port() -> int:
 
 def _stream(address: tuple[str, int], signals: int):
     """blockc's XCP master on the served controller, once its server answers: `signals` of
-    its signals on the frame event at 1 kHz, timestamped; its DTOs counted in `dtos`."""
+    its signals on the frame event at 1 kHz, timestamped; the master, and its DTOs' count
+    (`dtos`)."""
     import time
 
     from blockc.xcp.a2l_read import read_a2l
@@ -107,8 +108,7 @@ def _stream(address: tuple[str, int], signals: int):
     program = read_a2l(master.a2l())
     addresses = tuple(s.address for s in program.map.signals[:signals])
     master.daq([DaqListSetup(0, round(1e-3 / program.frame), addresses)])
-    master.counted = counted
-    return master
+    return master, counted
 
 
 def _row(name: str, r: dict) -> str:

@@ -207,10 +207,10 @@ def _lanes(paths: list[Path], n: int) -> list[list[Path]]:
     compile time): the largest first, each to the lane that has the least so far."""
     lanes: list[list[Path]] = [[] for _ in range(max(1, min(n, len(paths))))]
     sizes = [0] * len(lanes)
-    for path in sorted(paths, key=lambda p: p.stat().st_size, reverse=True):
+    for size, path in sorted(((p.stat().st_size, p) for p in paths), reverse=True):
         lane = sizes.index(min(sizes))
         lanes[lane].append(path)
-        sizes[lane] += path.stat().st_size
+        sizes[lane] += size
     return lanes
 
 

@@ -52,8 +52,7 @@ def check_out_dir(scn: Scenario) -> None:
     _make(scn)
     for path in sorted(_earlier(scn)):
         if path.is_dir():
-            raise BlockcError(f"cannot remove {path}, written by an earlier run of "
-                              f"{scn.name}: Is a directory")
+            raise _cannot_remove(scn, path, "Is a directory")
     if not os.access(scn.out_dir, os.W_OK | os.X_OK):
         raise BlockcError(f"cannot write in the output directory {scn.out_dir}")
 
@@ -80,9 +79,12 @@ def remove_earlier(scn: Scenario, keep: str | None = None) -> list[str]:
         except FileNotFoundError:
             pass
         except OSError as exc:
-            raise BlockcError(f"cannot remove {path}, written by an earlier run of "
-                              f"{scn.name}: {exc.strerror}") from None
+            raise _cannot_remove(scn, path, exc.strerror) from None
     return removed
+
+
+def _cannot_remove(scn: Scenario, path: Path, why: str | None) -> BlockcError:
+    return BlockcError(f"cannot remove {path}, written by an earlier run of {scn.name}: {why}")
 
 
 def _earlier(scn: Scenario) -> set[Path]:
