@@ -107,7 +107,18 @@ SHARED_PROGRAMS = {
 }
 
 
+# The longest groups (minutes of compiles) go to the workers first, so that no worker is left
+# with one of them at the end while the other has nothing to do: xdist hands the groups out in
+# the order they are collected.
+LONGEST_FIRST = ["the torque-ramp system", "tests/models/test_engine4.py",
+                 "tests/build/test_segments.py"]
+
+
 def pytest_collection_modifyitems(config, items) -> None:
+    groups = {}
     for item in items:
         path = Path(item.fspath).relative_to(ROOT).as_posix()
-        item.add_marker(pytest.mark.xdist_group(SHARED_PROGRAMS.get(path, path)))
+        groups[item] = SHARED_PROGRAMS.get(path, path)
+        item.add_marker(pytest.mark.xdist_group(groups[item]))
+    rank = {group: i for i, group in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(groups[item], len(rank)))  # (stable: else as found)
