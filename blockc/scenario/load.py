@@ -8,7 +8,6 @@ compiles the system once and runs it once per seed.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +21,7 @@ from ..errors import BlockcError, CompileErrors, Note, Span, clip, did_you_mean
 from ..ir.names import split_shown
 from ..limits import MAX_FRAMES
 from ..syntax.source import check_path
-from ..syntax.yamldoc import AnyKey, YamlDoc, node_span
+from ..syntax.yamldoc import AnyKey, YamlDoc, finite, node_span
 from ..units import TIME, UnitError, check_dim, parse_quantity
 from .metrics import Metric, load_metrics
 from .sweep import Sweep, load_sweep
@@ -130,13 +129,15 @@ def _seconds(doc: YamlDoc, key: str, node: yaml.Node, positive: bool = True) -> 
         raise doc.fail(node, f"'{key}': {exc.message}") from None
     if q is None:
         if isinstance(v, int | float) and not isinstance(v, bool):
+            if not finite(v):
+                raise doc.fail(node, f"'{key}' must be a finite time, got {clip(repr(v))}")
             seconds = float(v)
         else:
             raise doc.fail(node, f"'{key}' must be a time, as '60 s'")
     else:
         if check_dim(q.dim, TIME, key):
             raise doc.fail(node, f"'{key}' must be a time, as '60 s', got '{v}'")
-        seconds = float(q.value)
+        seconds = float(q.value)  # (parse_quantity refuses a non-finite one)
     if positive and not seconds > 0:
         raise doc.fail(node, f"'{key}' must be a positive time, got '{v}'")
     return seconds
@@ -180,13 +181,6 @@ def _link(doc: YamlDoc, node: yaml.Node | None, backend: str) -> dict[str, Any]:
             raise doc.fail(keys["realtime"], "'realtime' must be true or false")
         link["realtime"] = rt
     return link
-
-
-def _finite(value: int | float) -> bool:
-    try:
-        return math.isfinite(float(value))
-    except OverflowError:  # an integer too large for a float
-        return False
 
 
 def located_log_error(scn: Scenario, exc: UnknownLogSignal, part: str = "") -> BlockcError:
@@ -263,7 +257,7 @@ def load(path: str | Path) -> Scenario:
             value = doc.value(v[1])
             if isinstance(value, bool) or not isinstance(value, int | float | str):
                 raise doc.fail(v[1], f"parameter '{clip(k)}': a number or a quantity as '2 deg'")
-            if not isinstance(value, str) and not _finite(value):
+            if not isinstance(value, str) and not finite(value):
                 raise doc.fail(v[1], f"parameter '{clip(k)}': {clip(repr(value))} is not a "
                                      "finite number")
             params[k] = value

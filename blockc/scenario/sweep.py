@@ -33,7 +33,7 @@ import numpy as np
 import yaml
 
 from ..errors import Span, clip
-from ..syntax.yamldoc import AnyKey, YamlDoc, node_span
+from ..syntax.yamldoc import AnyKey, YamlDoc, finite, node_span
 
 __all__ = ["MAX_CASES", "Sweep", "load_sweep"]
 
@@ -60,7 +60,7 @@ def _value(doc: YamlDoc, node: yaml.Node, name: str) -> Any:
     value = doc.value(node)
     if isinstance(value, bool) or not isinstance(value, int | float | str):
         raise doc.fail(node, f"'{clip(name)}': a value is a number or a quantity as '20 deg'")
-    if not isinstance(value, str) and not math.isfinite(float(value)):
+    if not isinstance(value, str) and not finite(value):
         raise doc.fail(node, f"'{clip(name)}': {clip(repr(value))} is not a finite number")
     return value
 

@@ -13,14 +13,13 @@ settles too when the window is a whole number of cycles.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import yaml
 
 from ..errors import BlockcError, Span, clip, did_you_mean
 from ..ir.names import expand_star, split_shown
-from ..syntax.yamldoc import AnyKey, YamlDoc, node_span
+from ..syntax.yamldoc import AnyKey, YamlDoc, finite, node_span
 from ..units import UnitError, check_dim, parse_quantity, parse_unit, unit_factor
 
 __all__ = ["Steady", "TrimSpec", "check_window", "load_trim", "steady_signals", "tolerance"]
@@ -60,7 +59,7 @@ def load_trim(doc: YamlDoc, node: yaml.Node, seconds) -> TrimSpec:
                 parse_quantity(tol)
             except UnitError as exc:
                 raise doc.fail(value, f"steady '{clip(name)}': {exc.message}") from None
-        elif not (math.isfinite(tol) and tol > 0):
+        elif not (finite(tol) and tol > 0):
             raise doc.fail(value, f"steady '{clip(name)}': the tolerance must be a positive "
                                   f"number, got {clip(repr(tol))}")
         # (an entry may say the unit it is shown in, as a log entry does: `plant.p in bar`)

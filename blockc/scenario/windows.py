@@ -8,7 +8,6 @@ written (the YAML key's position), its parameter when the system is compiled.
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -16,7 +15,7 @@ from dataclasses import dataclass
 import yaml
 
 from ..errors import BlockcError, Span, clip, did_you_mean
-from ..syntax.yamldoc import YamlDoc, node_span
+from ..syntax.yamldoc import YamlDoc, finite, node_span
 from ..units import TIME, UnitError, parse_quantity, quantity
 
 __all__ = ["Bound", "bounds_of", "check_bounds", "resolved", "values_for", "window_bounds"]
@@ -53,7 +52,7 @@ def bound(doc: YamlDoc, node: yaml.Node) -> Bound:
         raise doc.fail(node, "a window's end must be a time (as 10 or '10 s') or a parameter "
                              "(as ctl.up_start or 'ctl.up_end + 5 s')")
     if not isinstance(value, str):
-        if not math.isfinite(float(value)):
+        if not finite(value):
             raise doc.fail(node, f"a window's end must be finite, got {clip(repr(value))}")
         return Bound(float(value))
     m = _REFERENCE.fullmatch(value)

@@ -7,6 +7,7 @@ loaded), so each node keeps its position for the messages.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +17,16 @@ from yaml.constructor import SafeConstructor
 from ..errors import BlockcError, Note, Span, clip, did_you_mean
 from .source import read_text
 
-__all__ = ["AnyKey", "YamlDoc", "node_span", "yaml_error"]
+__all__ = ["AnyKey", "YamlDoc", "finite", "node_span", "yaml_error"]
+
+
+def finite(value: int | float) -> bool:
+    """Whether a YAML number is a finite float (YAML's integers have no bound: one too large
+    for a float is not)."""
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
 
 
 def node_span(file: str, node: yaml.Node) -> Span:

@@ -83,6 +83,12 @@ def test_a_good_file(tmp_path) -> None:
     ("decimate: 10", "decimate: 99999999999999999999", "13:11", "(and at most 2^53)"),
     ("seeds: [1, 2]", "seeds: [1, 99999999999999999999]", "10:8", "at most 2^53"),
     ("  plant.bus: 1", "  plant.bus: " + "9" * 400, "8:14", "is not a finite number"),
+    ("duration: 2 s", "duration: " + "9" * 400, "5:11", "'duration' must be a finite time, "
+                                                        "got 9999"),
+    ("duration: 2 s", "duration: .inf", "5:11", "'duration' must be a finite time, got inf"),
+    ("duration: 2 s", "duration: 1e999 s", "5:11", "'1e999' is out of range: not a finite "
+                                                   "number"),
+    ("frame: 100 us", "frame: " + "9" * 400, "6:8", "'frame' must be a finite time"),
     ("backend: sim", "backend: udp\nlink: {{watchdog: 99999999999999999999}}", "5:18",
      "(and at most 2^53)"),
     ("log: [ctl.torque, \"plant.cyl[*].p\"]", "log: ctl.torque", "12:6",

@@ -240,6 +240,8 @@ def test_a_signal_stops_a_trim_with_its_log_kept_and_no_point(system, run, sig, 
     ("window: 0.2 s", "window: 2 kg", "8:11", "'window' must be a time"),
     ("plant.x: 1e-3", "plant.x: -1", "9:21", "steady 'plant.x': the tolerance must be a "
                                              "positive number"),
+    ("plant.x: 1e-3", "plant.x: " + "9" * 400, "9:21", "steady 'plant.x': the tolerance must "
+                                                       "be a positive number, got 9999"),
     ("plant.x: 1e-3", "plant.x: 1 furlong", "9:21", "steady 'plant.x': unknown unit"),
     ("plant.x: 1e-3", "plant.x: 1 s", "9:12", "steady 'plant.x': 1 s is not a tolerance of "
                                              "'plant.x', which is a number"),
