@@ -14,10 +14,13 @@ What is measured:
                empty BLOCKC_CACHE_DIR (blockc's runtime helpers warm, as a user who edits the
                diagram sees it), timed from outside
   warm start   the same process again on that cache
+  --kernel     the engine as one part (what a sim run compiles: build/front.py) against the
+               one kernel (`parts=False`): cold compiles alternated, each in an empty cache, and
+               the fired runs interleaved in one process (their logs compared bit for bit)
 
 Goal (issue 4): at least 50x faster than real time, warm start under 1 s.
 
-Run: python bench/engine.py [--reps N] [--duration S] [--no-compile]
+Run: python bench/engine.py [--reps N] [--duration S] [--no-compile] [--kernel]
 """
 
 from __future__ import annotations
@@ -38,14 +41,55 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 import spring_pi  # noqa: E402  (the machine-speed reference loop)
 
-CHILD = f"import blockc; blockc.compile_file({str(ENGINE)!r}).run(0.001)"
+CHILD = ("from pathlib import Path; import blockc; "
+         "blockc.Program(Path({path!r}), parts={parts}).run(0.001)")
 
 
-def whole_process(cache: str) -> float:
+def whole_process(cache: str, parts: bool = True) -> float:
     env = dict(os.environ, BLOCKC_CACHE_DIR=cache)
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", CHILD], env=env, check=True)
+    subprocess.run([sys.executable, "-c", CHILD.format(path=str(ENGINE), parts=parts)],
+                   env=env, check=True)
     return time.perf_counter() - t0
+
+
+def part_against_kernel(reps: int, duration: float, compiles: int) -> None:
+    """The one part against the one kernel: cold compiles alternated, then interleaved runs."""
+    import numpy as np
+
+    import blockc
+
+    for i in range(compiles):
+        times = {}
+        for parts in ((True, False) if i % 2 == 0 else (False, True)):
+            cache = tempfile.mkdtemp(prefix="blockc-bench-engine-")
+            try:
+                times[parts] = whole_process(cache, parts)
+            finally:
+                shutil.rmtree(cache, ignore_errors=True)
+        print(f"cold compile, round {i + 1}: one part {times[True]:.1f} s, one kernel "
+              f"{times[False]:.1f} s ({times[True] / times[False]:.3f})")
+    progs = {"one part": blockc.Program(ENGINE), "one kernel": blockc.Program(ENGINE, parts=False)}
+    fired = {"fired": 1.0, "throttle_deg": 9.0}
+    frames = int(round(duration / progs["one part"].ir.frame)) + 1
+    times: dict[str, list[float]] = {name: [] for name in progs}
+    logs = {}
+    for prog in progs.values():
+        prog.run(0.01)
+    for _ in range(reps):
+        for name, prog in progs.items():
+            t0 = time.perf_counter()
+            r = prog.run(duration, params=fired)
+            times[name].append(time.perf_counter() - t0)
+            logs[name] = np.column_stack([r[n] for n in r.names])
+    a, b = times["one part"], times["one kernel"]
+    print(f"fired, {frames} frames, {reps} pairs; load average {spring_pi.loadavg()}")
+    for name, ts in times.items():
+        print(f"{name:<12} best {min(ts) / frames * 1e6:.3f}, median "
+              f"{statistics.median(ts) / frames * 1e6:.3f} us/frame")
+    ratio = statistics.median(x / y for x, y in zip(a, b, strict=True))
+    print(f"one part / one kernel: {ratio:.3f} (median of the pairs); logs bit for bit equal: "
+          f"{np.array_equal(logs['one part'], logs['one kernel'])}")
 
 
 def compile_times(reps: int) -> None:
@@ -101,7 +145,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
     ap.add_argument("--no-compile", action="store_true", help="skip the compile-time runs")
+    ap.add_argument("--kernel", action="store_true",
+                    help="the one part against the one kernel (parts=False), side by side")
     args = ap.parse_args(argv)
+    if args.kernel:
+        part_against_kernel(args.reps, args.duration, 0 if args.no_compile else 2)
+        return 0
     speed(args.reps, args.duration)
     if not args.no_compile:
         compile_times(3)

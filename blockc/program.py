@@ -168,7 +168,9 @@ class Program:
             cold = {g.labels.index(label) for label in cold_parts}
             nodes = [n for n in nodes if g.part_of(n.name) in cold]
             sources = [m.source for p, (_, m) in enumerate(g.parts) if p in cold]
-            if g.segments:
+            if g.segments == 1:
+                what += " (as one part)"
+            elif g.segments:
                 what += f" (in {g.segments} segments, {len(cold)} to compile)"
             elif len(cold_parts) < len(g.parts):
                 what += f" (part {', '.join(cold_parts)})"
@@ -431,7 +433,8 @@ class Program:
                                inputs=inputs, backend=backend, out=out, chunk_rows=chunk_rows,
                                live=live, save_state=save_state, initial_state=initial_state)
         if live is not None and self.system is not None:
-            what = ("a large diagram's segments" if self.system.system.segments
+            what = ("a large diagram compiled as one part" if self.system.system.segments == 1
+                    else "a large diagram's segments" if self.system.system.segments
                     else "a system's parts")
             raise BlockcError(f"a live run (XCP, the console) is of one kernel, not of {what}: "
                               "compile it with parts=False")

@@ -101,8 +101,11 @@ def assert_error_at(load, path: Path, where: str, message: str) -> None:
 
 # Test files whose fixtures compile the same program: one worker runs them all, so that the
 # program is compiled once (pytest-xdist's loadgroup; every other file is a group of its own).
+# (The engine alone is compiled as one part whose machine code is the system's plant part:
+# codegen/segments.py, generate_whole.)
 SHARED_PROGRAMS = {
     "tests/models/test_closed_loop.py": "the torque-ramp system",
+    "tests/models/test_engine4.py": "the torque-ramp system",
     "tests/scenario/test_run.py": "the torque-ramp system",
 }
 
@@ -110,8 +113,7 @@ SHARED_PROGRAMS = {
 # The longest groups (minutes of compiles) go to the workers first, so that no worker is left
 # with one of them at the end while the other has nothing to do: xdist hands the groups out in
 # the order they are collected.
-LONGEST_FIRST = ["the torque-ramp system", "tests/models/test_engine4.py",
-                 "tests/build/test_segments.py"]
+LONGEST_FIRST = ["the torque-ramp system", "tests/build/test_segments.py"]
 
 
 def pytest_collection_modifyitems(config, items) -> None:

@@ -61,7 +61,8 @@ class CheckReport:
     dimensioned: int = 0  # signals whose dimension is known (passes/dims.py)
     strict: bool = False  # every file read says `units strict`
     fmus: list[FmuReport] = field(default_factory=list)
-    segments: int = 0  # the segments a sim run compiles it in (0: one kernel; passes/partition)
+    # the segments a sim run compiles it in (0: one kernel; 1: one part; passes/partition)
+    segments: int = 0
 
     @property
     def is_library(self) -> bool:
@@ -77,7 +78,8 @@ class CheckReport:
                  f"states, {self.params} parameters, {self.continuous_path} on the continuous "
                  f"path, {self.dimensioned} of known dimension"
                  + (" (units strict)" if self.strict else "")
-                 + (f", compiled in {self.segments} segments" if self.segments else "")]
+                 + (", compiled as one part" if self.segments == 1 else
+                    f", compiled in {self.segments} segments" if self.segments else "")]
         lines += [f"  {r.span}: for {r.var} in {r.first}..{r.last}: {r.instances} instances, "
                   f"{r.emitted}" for r in self.loops]
         lines += [f"  {f.span}: FMU {f.name}: '{f.model}', FMI {f.fmi_version} {f.interface}, "
@@ -173,7 +175,7 @@ def check(path: str | Path, params: Mapping[str, float | str | Quantity] | None 
 def _check(path: Path, params: Mapping[str, float | str | Quantity] | None,
            unroll: bool) -> CheckReport:
     from ..elab.elaborate import elaborate
-    from ..passes.partition import cut
+    from ..passes.partition import CUT_FROM, cut
     from ..passes.schedule import schedule
     from ..syntax.loader import Loader
 
@@ -201,6 +203,9 @@ def _check(path: Path, params: Mapping[str, float | str | Quantity] | None,
                       n.statics.get("fmu_nx", 0))
             for n in ir.nodes if n.kind in ("FMU", "FMU_ME")]
     pieces = None if library else cut(ir, sched)
+    # (as build/front.py compiles it: a large diagram that cannot be cut is one part)
+    segments = len(pieces.segments) if pieces else int(not library and
+                                                        len(sched.order) >= CUT_FROM)
     return CheckReport(str(path), ir.name, len(ir.nodes), states, len(ir.params),
                        len(sched.path), loops, list(files.own) if library else [],
-                       dimensioned, strict, fmus, len(pieces.segments) if pieces else 0)
+                       dimensioned, strict, fmus, segments)

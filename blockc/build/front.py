@@ -210,16 +210,21 @@ def _build(source: Source, overrides: Mapping[str, Quantity], options: Options) 
 
 
 def _segments(ir: DiagramIR, sched: Schedule, options: Options) -> SystemModule | None:
-    """A large diagram's segments, each a part compiled on its own (None: not cut)."""
-    from ..codegen.segments import generate_segments
-    from ..passes.partition import cut
+    """A large diagram's segments, each a part compiled on its own; a large diagram that
+    cannot be cut (its for loops, its FMUs), one part (None, a small diagram: one kernel)."""
+    from ..codegen.segments import generate_segments, generate_whole
+    from ..passes.partition import CUT_FROM, SEGMENT_BLOCKS, cut
 
     assert options.hooks is SIM_HOOKS and not options.profile, "segments of a sim kernel only"
-    # (a size asked for cuts from two segments of it on: the tests cut small diagrams)
-    pieces = cut(ir, sched, options.segment_blocks, least=0) if options.segment_blocks else \
-        cut(ir, sched)
-    if pieces is None:
+    # (a size asked for counts as large from two segments of it on: the tests cut small
+    # diagrams)
+    blocks = options.segment_blocks or SEGMENT_BLOCKS
+    least = 2 * blocks if options.segment_blocks else CUT_FROM
+    if len(sched.order) < least:
         return None
+    pieces = cut(ir, sched, blocks, least=least)
+    if pieces is None:
+        return generate_whole(ir, sched, options.check_all, options.fast_math)
     return generate_segments(ir, sched, pieces, options.check_all, options.fast_math)
 
 

@@ -98,6 +98,8 @@ class SystemModule:
     def labels(self) -> list[str]:
         """What each part is called in messages: its prefix, or a segment's number."""
         if self.owners is not None:
+            if len(self.parts) == 1:
+                return ["the diagram"]
             return [f"segment {p + 1} of {len(self.parts)}" for p in range(len(self.parts))]
         return list(self._prefixes)
 
@@ -135,7 +137,9 @@ class PartGenerator(_Gen):
     @property
     def what(self) -> str:
         """What the module's banner says it is."""
-        return f"part '{self.ir.name}' of a system"
+        # (a system's part and the same diagram compiled alone as one part are the same text,
+        # so they share one entry of the cache: codegen/segments.py, generate_whole)
+        return f"diagram '{self.ir.name}' as a part"
 
     def log(self, e: Emitter) -> None:
         # The loop writes the time column and counts the rows; the part fills its own columns.

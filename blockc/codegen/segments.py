@@ -25,9 +25,9 @@ from ..ir import BOOL, DiagramIR, Node, Schedule
 from ..passes.partition import Cut, Segment
 from .emitter import Emitter
 from .module import LinesOf
-from .part import PART_HOOKS, PartGenerator, PartModule, SystemModule
+from .part import PART_HOOKS, PartGenerator, PartModule, SystemModule, generate_part
 
-__all__ = ["SegmentInput", "generate_segments"]
+__all__ = ["SegmentInput", "generate_segments", "generate_whole"]
 
 
 class SegmentInput(Block):
@@ -122,3 +122,13 @@ def generate_segments(ir: DiagramIR, sched: Schedule, cut: Cut, check_all: bool 
     ranks = [(position[c.node], j) for _, m in modules for j, c in enumerate(m.checks)]
     return SystemModule(modules, [], owners=cut.owner, cross_size=cut.size,
                         check_ranks=ranks)
+
+
+def generate_whole(ir: DiagramIR, sched: Schedule, check_all: bool = False,
+                   fast_math: bool = False) -> SystemModule:
+    """A large diagram that cannot be cut (its for loops, which are one loop in the code; its
+    FMUs) as one part: the part's shape compiles faster than a kernel of the same code, and its
+    text is that of the diagram as a system's part, so the two share one cache entry (the
+    engine run alone loads the machine code of the paper's system's plant)."""
+    module = generate_part(ir, sched, check_all, fast_math)
+    return SystemModule([("", module)], [], owners={n.name: 0 for n in ir.nodes})

@@ -31,7 +31,8 @@ __all__ = ["CUT_FROM", "SEGMENT_BLOCKS", "Cut", "Segment", "cut"]
 # 19-30 s as eight of 125 in one lane per core (build/parts.py), case after case in the same
 # hours; 90 and 170 blocks were slower (bench/RESULTS.md). A diagram is cut from CUT_FROM
 # blocks on: below that its one function compiles in a few seconds, and each segment costs
-# its call in every frame.
+# its call in every frame. A diagram that large which cannot be cut (its for loops, its FMUs)
+# is compiled as one part (build/front.py): the part's shape compiles faster than the kernel.
 SEGMENT_BLOCKS = 125
 CUT_FROM = 500
 

@@ -185,15 +185,37 @@ def test_of_two_faults_in_one_frame_the_first_in_the_diagrams_order_is_named(
     assert said[0] == said[1] and "INT 'c' became non-finite at t = 0.001 s" in said[0]
 
 
-def test_what_is_not_cut_compiles_as_one_kernel(folder) -> None:
-    looped = chain(4, "rk2").replace(
+def _looped(cells: int) -> str:
+    """The chain with a for loop: its replicas are one loop in the code, which no cut splits."""
+    return chain(cells, "rk2").replace(
         "  n = NOISE(seed = 3)", "  for j in 0..3\n    q[j] = INT(l1 - q[j])\n  end\n"
         "  n = NOISE(seed = 3)")
-    for name, text, blocks in (("looped", looped, 5), ("small", chain(8, "rk2"), None)):
+
+
+def test_a_small_diagram_is_one_kernel_and_a_large_one_that_cannot_be_cut_one_part(
+        folder) -> None:
+    for name, text, blocks, parts in (("looped", _looped(4), 5, 1), ("small", chain(8, "rk2"),
+                                                                       None, 0)):
         path = folder / f"{name}.blk"
         path.write_text(text)
         front = compile_front(path, {}, Options(parts=True, segment_blocks=blocks))
-        assert not isinstance(front.generated, SystemModule), name
+        generated = front.generated
+        assert (len(generated.parts) if isinstance(generated, SystemModule) else 0) == parts, \
+            name
+    looped = compile_front(folder / "looped.blk", {}, Options(parts=True, segment_blocks=5))
+    assert looped.generated.segments == 1 and looped.generated.labels == ["the diagram"]
+
+
+def test_a_large_diagram_as_one_part_runs_as_its_one_kernel_bit_for_bit(folder) -> None:
+    path = folder / "looped_run.blk"
+    path.write_text(_looped(4))
+    part, one = Program(path, segment_blocks=5), Program(path, parts=False)
+    assert isinstance(part.generated, SystemModule) and len(part.generated.parts) == 1
+    assert "for i in range(4)" in part.source  # (the loop kept: not unrolled by a cut)
+    a, b = part.run(0.3), one.run(0.3)
+    assert a.names == b.names and "q[3]" in a.names and len(a.names) > 30
+    for name in a.names:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
 
 
 def test_blockc_check_says_in_how_many_segments_a_diagram_compiles(folder) -> None:
