@@ -49,7 +49,8 @@ def _segments(program) -> int:
 
 
 def _cut_as(segments: int) -> str:
-    return f"cut in {segments} segments" if segments else "as one kernel"
+    return "as one part" if segments == 1 else f"cut in {segments} segments" if segments else \
+        "as one kernel"
 
 
 def save_state(path: str | Path, program, run, frames: int, frame: float,

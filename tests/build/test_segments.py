@@ -206,7 +206,8 @@ def test_a_small_diagram_is_one_kernel_and_a_large_one_that_cannot_be_cut_one_pa
     assert looped.generated.segments == 1 and looped.generated.labels == ["the diagram"]
 
 
-def test_a_large_diagram_as_one_part_runs_as_its_one_kernel_bit_for_bit(folder) -> None:
+def test_a_large_diagram_as_one_part_runs_as_its_one_kernel_bit_for_bit(folder,
+                                                                         tmp_path) -> None:
     path = folder / "looped_run.blk"
     path.write_text(_looped(4))
     part, one = Program(path, segment_blocks=5), Program(path, parts=False)
@@ -216,6 +217,12 @@ def test_a_large_diagram_as_one_part_runs_as_its_one_kernel_bit_for_bit(folder) 
     assert a.names == b.names and "q[3]" in a.names and len(a.names) > 30
     for name in a.names:
         np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    from tests.build.test_state import _split_is_whole
+
+    _split_is_whole(part, tmp_path, 0.3, 0.1234)  # (a run split at a saved state)
+    with pytest.raises(blockc.BlockcError, match="it was saved by the diagram as one part, "
+                       "this run compiles it as one kernel"):
+        one.run(0.01, initial_state=tmp_path / "s.npz")
 
 
 def test_blockc_check_says_in_how_many_segments_a_diagram_compiles(folder) -> None:
