@@ -107,9 +107,11 @@ class Program:
                               f"{clip(repr(check_finite))}")
         import numba  # (plain Python, NUMBA_DISABLE_JIT=1, has nothing to compile)
 
-        # On the sim backend a system's parts, and a large diagram's segments, are compiled on
-        # their own (build/parts.py); as plain Python, instrumented or for hardware, one kernel.
-        parts = parts and not hardware and not profile and not numba.config.DISABLE_JIT
+        # A system's parts, and a large diagram's segments, are compiled on their own
+        # (build/parts.py): a system on the sim backend, a diagram on either; as plain Python
+        # or instrumented, one kernel.
+        parts = parts and not profile and not numba.config.DISABLE_JIT and not (
+            hardware and isinstance(source, SystemSource))
         self.options = Options(method=method, log=tuple(log) if log else None, frame=frame,
                                loops=loops, hooks=_hardware_hooks() if hardware else SIM_HOOKS,
                                check_all=check_finite == "all", profile=profile,
@@ -127,7 +129,7 @@ class Program:
         self.system: SystemKernel | None = None
         key = _source_key(source, self.options)
         if isinstance(self.generated, SystemModule):
-            self.system = SystemKernel(self.generated, self.image_size)
+            self.system = SystemKernel(self.generated, self.image_size, self.hooks.parts_loop)
             self._LI = self.generated.log_addresses(self.log_names)
             self.module_path = self.system.paths[0]  # (the first part's module)
             cold_parts = self.system.cold_parts()

@@ -215,7 +215,7 @@ def _segments(ir: DiagramIR, sched: Schedule, options: Options) -> SystemModule 
     from ..codegen.segments import generate_segments, generate_whole
     from ..passes.partition import CUT_FROM, SEGMENT_BLOCKS, cut
 
-    assert options.hooks is SIM_HOOKS and not options.profile, "segments of a sim kernel only"
+    assert not options.profile, "no segments of an instrumented kernel"
     # (a size asked for counts as large from two segments of it on: the tests cut small
     # diagrams)
     blocks = options.segment_blocks or SEGMENT_BLOCKS

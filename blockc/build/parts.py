@@ -16,11 +16,12 @@ import os
 import subprocess
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
 
+from ..codegen.hooks import SIM_HOOKS
 from ..codegen.part import SystemModule
 from ..fmi.instance import ADDRESSES, FmuInstance
 from ..ir.names import with_part
@@ -42,9 +43,11 @@ _COMPILE = ("import sys\n"
 class SystemKernel:
     """The parts of a system, loaded; a `SystemRun` of them runs as one kernel would."""
 
-    def __init__(self, system: SystemModule, image_size: int):
+    def __init__(self, system: SystemModule, image_size: int,
+                 loop: Callable[[], Callable] = SIM_HOOKS.parts_loop):
         self.system = system
         self.image_size = image_size
+        self.loop = loop  # the backend's loop over parts (KernelHooks.parts_loop)
         self.paths = [write_generated(module.source) for _, module in system.parts]
         self.links = np.array(system.links, dtype=np.int64).reshape(-1, 2)
         self.width = ARRAYS + max(len(m.arrays) for _, m in system.parts)
@@ -91,13 +94,14 @@ class SystemKernel:
                                   dtype=np.int64)
 
     def start(self, P: np.ndarray, h: float, LI: list[np.ndarray], IN: np.ndarray,
-              OUT: np.ndarray, STOP: np.ndarray,
-              fmu_values: Mapping[str, float] | None = None) -> SystemRun:
-        """A run of the parts: their memory, which `SystemRun.call` runs frames on; the parts'
-        FMU instances made with their parameters' `fmu_values` (the system's names; None: no
-        instances, for a call of no frames)."""
+              OUT: np.ndarray, backend_arg, fmu_values: Mapping[str, float] | None = None
+              ) -> SystemRun:
+        """A run of the parts: their memory, which `SystemRun.call` runs frames on;
+        `backend_arg` is the backend's argument of its loop (the sim's stop flag, a hardware
+        link's arrays); the parts' FMU instances made with their parameters' `fmu_values` (the
+        system's names; None: no instances, for a call of no frames)."""
         assert self.functions is not None, "load() first"
-        return SystemRun(self, P, h, LI, IN, OUT, STOP, fmu_values)
+        return SystemRun(self, P, h, LI, IN, OUT, backend_arg, fmu_values)
 
 
 class SystemRun:
@@ -106,10 +110,10 @@ class SystemRun:
     one ended."""
 
     def __init__(self, kernel: SystemKernel, P: np.ndarray, h: float, LI: list[np.ndarray],
-                 IN: np.ndarray, OUT: np.ndarray, STOP: np.ndarray,
+                 IN: np.ndarray, OUT: np.ndarray, backend_arg,
                  fmu_values: Mapping[str, float] | None = None):
         system = kernel.system
-        self.STOP = STOP
+        self.backend_arg = backend_arg
         self.fmus: list[FmuInstance] = []
         self.kernel = kernel
         self.CHK = np.zeros(max(1, len(system.checks)))
@@ -176,16 +180,14 @@ class SystemRun:
 
     def call(self, k0: int, n_frames: int, decimate: int, LOG: np.ndarray) -> Call:
         """Frames k0 to n_frames - 1, logged from row 0 of LOG, as a merged kernel's call."""
-        from ..runtime.parts import run_parts_
-
         CTXS = self.CTXS
         CTXS[:, CTX["LOG"]] = LOG.ctypes.data
         CTXS[:, CTX["log_rows"]], CTXS[:, CTX["log_columns"]] = LOG.shape
+        loop = self.kernel.loop()
         t0 = time.perf_counter()
-        done, n_log, status = run_parts_(self.kernel.functions, CTXS, float(self.H[0]),
-                                         int(k0), int(n_frames), int(decimate), LOG,
-                                         self.kernel.links, self.IN, self.OUT, self.STOP,
-                                         self.countdown)
+        done, n_log, status = loop(self.kernel.functions, CTXS, float(self.H[0]), int(k0),
+                                   int(n_frames), int(decimate), LOG, self.kernel.links,
+                                   self.IN, self.OUT, self.backend_arg, self.countdown)
         return Call(done, n_log, status, self.CHK, time.perf_counter() - t0)
 
     def close(self) -> None:

@@ -6,7 +6,8 @@ log up to there; it makes no call. It costs under a percent of spring_pi's frame
 (bench/RESULTS.md, "Issue 13"). The hardware backend adds an
 argument (its link's arrays) and calls at the start and the end of each frame. `KernelHooks` is
 that contract as data: the code generator emits the lines where they belong and knows nothing
-of what they do.
+of what they do. A program compiled as parts (a system's, a large diagram's segments) has no
+kernel loop of its own: `parts_loop` is the backend's loop that calls them.
 """
 
 from __future__ import annotations
@@ -45,6 +46,16 @@ class KernelHooks:
     doc: str = ""  # what the arguments are and the statuses mean, for the kernel's docstring
     # the arguments of `args` for a call of no frames (the kernel's warm-up), of their types
     idle_args: Callable[[], tuple] = field(default=tuple, compare=False, repr=False)
+    # the loop that runs a program's parts on this backend (build/parts.py) instead of a
+    # kernel's, with `args` as its last argument but one; imported when first asked for
+    parts_loop: Callable[[], Callable] = field(default=lambda: _sim_parts_loop(), compare=False,
+                                               repr=False)
+
+
+def _sim_parts_loop() -> Callable:
+    from ..runtime.parts import run_parts_
+
+    return run_parts_
 
 
 def _no_stop() -> tuple:

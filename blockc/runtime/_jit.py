@@ -33,3 +33,6 @@ from numba import njit  # noqa: E402  (after the probe is disarmed)
 # error_model="numpy", as the kernels: a float division by zero gives inf or nan, as IEEE says,
 # instead of a check and an exception (plain Python needs its own implementations for those).
 jit = njit(cache=True, nogil=True, error_model="numpy")
+# A helper of a loop whose every frame calls it: inlined into the loop in numba's IR (a call of
+# another jit function is a real call, which a small system's frame pays for: runtime/parts.py)
+inlined = njit(cache=True, nogil=True, error_model="numpy", inline="always")

@@ -19,10 +19,11 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
-from ._jit import jit
+from ._jit import inlined, jit
 from .part_abi import CTX, FRAME, INIT, RESUME, SAFE
 
-__all__ = ["b1ptr_", "call_part_", "f8ptr_", "i8ptr_", "run_parts_", "u4ptr_", "u8ptr_"]
+__all__ = ["b1ptr_", "begin_parts_", "call_part_", "f8ptr_", "frame_parts_", "i8ptr_",
+           "run_parts_", "safe_parts_", "u4ptr_", "u8ptr_"]
 
 # (the values of codegen/hooks.py, which this layer cannot import: a test keeps them equal)
 COMPLETED = -1
@@ -59,22 +60,56 @@ def call_part_(typingctx, function, k, ctx, mode):
 _N_LOG, _LOG_NOW = CTX["n_log"], CTX["log_now"]
 
 
-@jit
-def run_parts_(FN, CTXS, h, k0, n_frames, decim, LOG, LINKS, IN, OUT, STOP, COUNTDOWN):
-    """Run frames k0 to n_frames - 1 of the parts at the addresses FN, part p with the context
-    in row p of CTXS; return (frames done, rows logged, status), as a merged kernel does. A call
-    from k0 > 0 resumes a run: the parts' values are in their memory as the last call left
-    them, the decimation's countdown in COUNTDOWN."""
-    n = FN.shape[0]
+@inlined
+def begin_parts_(FN, CTXS, k0, COUNTDOWN) -> None:
+    """A run's first call (k0 = 0) sets every part's initial states and the decimation's
+    countdown; a call from k0 > 0 resumes a run: the parts' values are in their memory as the
+    last call left them (or a saved state put them), the countdown in COUNTDOWN."""
     base = CTXS.ctypes.data
     row = CTXS.shape[1] * 8
     if k0 == 0:
-        for p in range(n):
+        for p in range(FN.shape[0]):
             call_part_(FN[p], 0, base + p * row, INIT)
         COUNTDOWN[0] = 0
     else:  # (a run from a saved state, or its next stretch: Block.emit_retune)
-        for p in range(n):
+        for p in range(FN.shape[0]):
             call_part_(FN[p], k0, base + p * row, RESUME)
+
+
+@inlined
+def frame_parts_(FN, CTXS, k, n_log, log_now) -> int:
+    """Frame k of every part, in order, logged in row n_log if log_now: the status of the first
+    part whose check failed, else COMPLETED."""
+    base = CTXS.ctypes.data
+    row = CTXS.shape[1] * 8
+    n = FN.shape[0]
+    for p in range(n):
+        CTXS[p, _N_LOG] = n_log
+        CTXS[p, _LOG_NOW] = 1 if log_now else 0
+    failed = COMPLETED
+    for p in range(n):
+        s = call_part_(FN[p], k, base + p * row, FRAME)
+        if s != COMPLETED and failed == COMPLETED:
+            failed = s
+    return failed
+
+
+@inlined
+def safe_parts_(FN, CTXS, k) -> None:
+    """Every part's outputs to their safe values."""
+    base = CTXS.ctypes.data
+    row = CTXS.shape[1] * 8
+    for p in range(FN.shape[0]):
+        call_part_(FN[p], k, base + p * row, SAFE)
+
+
+@jit
+def run_parts_(FN, CTXS, h, k0, n_frames, decim, LOG, LINKS, IN, OUT, STOP, COUNTDOWN):
+    """Run frames k0 to n_frames - 1 of the parts at the addresses FN, part p with the context
+    in row p of CTXS; return (frames done, rows logged, status), as a merged kernel does. The
+    sim backend's loop: its one argument, STOP, ends the run at a frame boundary (the hardware
+    backend's loop, backends/hw/parts_loop.py, is this one with its link's calls)."""
+    begin_parts_(FN, CTXS, k0, COUNTDOWN)
     n_log = 0
     countdown = COUNTDOWN[0]
     status = COMPLETED
@@ -86,14 +121,7 @@ def run_parts_(FN, CTXS, h, k0, n_frames, decim, LOG, LINKS, IN, OUT, STOP, COUN
         log_now = countdown == 0
         if log_now:
             LOG[n_log, 0] = k * h
-        for p in range(n):
-            CTXS[p, _N_LOG] = n_log
-            CTXS[p, _LOG_NOW] = 1 if log_now else 0
-        failed = COMPLETED
-        for p in range(n):
-            s = call_part_(FN[p], k, base + p * row, FRAME)
-            if s != COMPLETED and failed == COMPLETED:
-                failed = s
+        failed = frame_parts_(FN, CTXS, k, n_log, log_now)
         if log_now:
             n_log += 1
             countdown = decim
@@ -103,8 +131,7 @@ def run_parts_(FN, CTXS, h, k0, n_frames, decim, LOG, LINKS, IN, OUT, STOP, COUN
         k += 1
         if failed != COMPLETED:
             status = failed
-            for p in range(n):
-                call_part_(FN[p], k, base + p * row, SAFE)
+            safe_parts_(FN, CTXS, k)
             break
     COUNTDOWN[0] = countdown
     return k, n_log, status

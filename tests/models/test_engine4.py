@@ -112,7 +112,8 @@ def test_the_cylinders_are_one_loop(engine) -> None:
 def test_the_engine_alone_is_one_part_whose_machine_code_is_the_systems_plant(engine) -> None:
     """Too large for one kernel's compile and not cut (its for loops stay one loop), the engine
     alone is compiled as one part; its text is the paper's system's plant part, so the two
-    share one entry of the cache (whichever is compiled first, the other loads it)."""
+    share one entry of the cache (whichever is compiled first, the other loads it), and so
+    does the engine on the hardware backend (the rig's)."""
     from blockc.build.check import check
 
     assert engine.system is not None and engine.generated.labels == ["the diagram"]
@@ -120,6 +121,7 @@ def test_the_engine_alone_is_one_part_whose_machine_code_is_the_systems_plant(en
     system = blockc.compile_system(ENGINE, ROOT / "controllers" / "engine_ctl.blk")
     assert engine.system.paths == system.system.paths[:1]
     assert system.generated.parts[0][1].source == engine.generated.parts[0][1].source
+    assert blockc.Program(ENGINE, hardware=True).system.paths == engine.system.paths
 
 
 def test_motored_compression_is_polytropic_with_exponent_1_25_to_1_35(engine) -> None:

@@ -456,4 +456,11 @@ HOOKS = KernelHooks(
     doc=("LINK is the I/O unit's link (blockc/backends/hw/exchange.py); a status below -1 is "
          "why it stopped the run (exchange.Stop)."),
     idle_args=lambda: (_idle_link(),),
+    parts_loop=lambda: _parts_loop(),
 )
+
+
+def _parts_loop():
+    from .parts_loop import run_parts_hw_  # (it calls this module's functions)
+
+    return run_parts_hw_

@@ -1,0 +1,87 @@
+"""A large diagram on the hardware backend runs as parts (backends/hw/parts_loop.py): as one part
+when it cannot be cut, in segments when it can. Against one scripted peer, each computes, logs
+and sends what its one hardware kernel (`parts=False`) does, frame for frame: the inputs each
+frame reads, the outputs held safe while the watchdog has tripped, the last datagram's safe
+outputs flagged final."""
+
+from __future__ import annotations
+
+import socket
+import threading
+
+import numpy as np
+import pytest
+
+import blockc
+from blockc.backends.hw import packet, udp
+from blockc.backends.hw.behaviour import Behaviour
+from blockc.codegen.part import SystemModule
+from tests.backends.hw.test_udp import answer_hello
+from tests.build.test_segments import _looped, chain
+
+FRAMES = 30
+SILENT = range(10, 17)  # the peer answers no command of these frames
+
+
+def _scripted_peer(server: socket.socket, sent: list[packet.Packet]) -> None:
+    """The unit: a sensor image for each frame's command (AI0 a ramp), but none in SILENT;
+    keeps every command it receives, the last one (flagged final) too."""
+    session, addr = answer_hello(server)
+    seq = 1
+    for k in range(FRAMES + 1):
+        sent.append(packet.decode(server.recvfrom(2048)[0], kind=packet.COMMAND,
+                                  session=session))
+        if k < FRAMES and k not in SILENT:
+            image = np.zeros(128)
+            image[0] = 0.25 + 0.01 * k
+            server.sendto(packet.encode(packet.SENSORS, session, seq, k, image), addr)
+            seq += 1
+
+
+def _against_the_peer(program: blockc.Program) -> tuple[blockc.Result, list[packet.Packet]]:
+    server = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    server.bind(("127.0.0.1", 0))
+    sent: list[packet.Packet] = []
+    peer = threading.Thread(target=_scripted_peer, args=(server, sent))
+    peer.start()
+    link = udp.connect(server.getsockname(), Behaviour(timeout=0.05, watchdog=3,
+                                                        on_watchdog="continue"))
+    try:
+        r = program.run((FRAMES - 1) * 1e-3, link=link)
+    finally:
+        link.close()
+        peer.join(timeout=60)
+        server.close()
+    return r, sent
+
+
+@pytest.mark.parametrize(("text", "blocks", "shape"), [(_looped(4), 5, "one part"),
+                                                      (chain(6, "rk2"), 20, "segments")],
+                         ids=["one part", "segments"])
+def test_a_large_diagram_on_the_hardware_backend_is_its_one_kernel(tmp_path, text, blocks,
+                                                                   shape) -> None:
+    path = tmp_path / "large.blk"
+    path.write_text(text)
+    parts = blockc.Program(path, hardware=True, segment_blocks=blocks)
+    kernel = blockc.Program(path, hardware=True, parts=False)
+    assert isinstance(parts.generated, SystemModule) and not isinstance(kernel.generated,
+                                                                        SystemModule)
+    assert (len(parts.generated.parts) == 1) == (shape == "one part")
+    (a, sent_a), (b, sent_b) = _against_the_peer(parts), _against_the_peer(kernel)
+    assert len(a) == len(b) == FRAMES and a.names == b.names
+    for name in a.names:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    assert a.run_info.counts == b.run_info.counts
+    assert a.run_info.counts["trips"] == 1 and a.run_info.counts["timeout"] == len(SILENT)
+    assert [p.frame for p in sent_a] == [p.frame for p in sent_b]
+    assert [p.flags for p in sent_a] == [p.flags for p in sent_b]
+    assert sent_a[-1].flags == packet.FINAL
+    for pa, pb in zip(sent_a, sent_b, strict=True):
+        np.testing.assert_array_equal(pa.analog, pb.analog, err_msg=f"frame {pa.frame}")
+    # the output channel (AO1): frame k waits for the image of frame k - 1, so frames 11..17
+    # wait in vain; the third (13) trips the watchdog: the output is the safe 0 V until frame
+    # 18 has input again, and in the last datagram
+    out = np.array([p.analog[1] for p in sent_a])
+    tripped, back = SILENT.start + 3, SILENT.stop + 1
+    assert np.all(out[:tripped] != 0.0) and np.all(out[tripped:back] == 0.0)
+    assert np.all(out[back:FRAMES] != 0.0) and out[FRAMES] == 0.0
