@@ -86,7 +86,7 @@ def _source_key(source: Source, options: Options) -> str:
 
 
 def _hardware_hooks() -> KernelHooks:
-    from .backends.hw.exchange import HOOKS  # loads libc's bindings: only for such a program
+    from .backends.hw.hooks import HOOKS  # loads libc's bindings: only for such a program
 
     return HOOKS
 

@@ -14,7 +14,7 @@ from tests.conftest import EXAMPLES, ROOT
 
 def test_a_sim_program_refuses_a_link_and_a_hardware_program_needs_one(spring_pi) -> None:
     class NotALink:
-        from blockc.backends.hw.exchange import HOOKS as hooks
+        from blockc.backends.hw.hooks import HOOKS as hooks
 
     with pytest.raises(blockc.BlockcError, match="an I/O link needs a hardware kernel: this "
                                                  "program is compiled for the sim backend"):

@@ -19,7 +19,7 @@ def test_the_torque_ramp_checks_with_both_diagrams() -> None:
     lines = out.stdout.splitlines()
     assert lines[0].endswith("engine4.blk: ok: diagram 'engine4', 1070 blocks, 96 states, 411 "
                              "parameters, 846 on the continuous path, 1060 of known dimension "
-                             "(units strict)")
+                             "(units strict), compiled as one part")
     assert any("engine_ctl.blk: ok: diagram 'engine_ctl'" in line for line in lines)
     assert lines[-1] == (f"{TORQUE_RAMP}: ok: scenario 'torque_ramp', 11 runs of 60 s from the "
                          "operating point of torque_20.yaml on the sim backend, 28 signals "

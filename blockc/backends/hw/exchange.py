@@ -31,13 +31,13 @@ import numpy as np
 from numba import njit, types
 
 from ...blocks.io import IMAGE_SIZE, N_ANALOG, N_DIGITAL
-from ...codegen.hooks import STOPPED, KernelHooks
+from ...codegen.hooks import STOPPED
 from .pacing import now_ns, sleep_until
 from .packet import ANALOG_AT, CRC_AT, FINAL, LINES_AT, MAGIC, REJECTIONS, SIZE, VERSION
 
-__all__ = ["COUNTERS", "DURATIONS", "HOOKS", "IO_SIZE", "MAP_ROWS", "RING_BYTES", "SLOTS", "STATS",
+__all__ = ["COUNTERS", "DURATIONS", "IO_SIZE", "MAP_ROWS", "RING_BYTES", "SLOTS", "STATS",
            "Io", "Stop", "crc32",
-           "frame_end_", "frame_last_", "frame_start_", "tripped_"]
+           "frame_end_", "frame_last_", "frame_start_", "idle_link", "tripped_"]
 
 llvm.load_library_permanently(ctypes.util.find_library("c"))
 _sendto = types.ExternalFunction("sendto", types.intp(
@@ -431,36 +431,8 @@ def tripped_(LINK) -> bool:
     return LINK[0][Io.TRIPPED] != 0
 
 
-def _idle_link() -> tuple:
+def idle_link() -> tuple:
     """LINK of the right types for a call of no frames (the kernel's warm-up)."""
     return (np.zeros(IO_SIZE, dtype=np.int64), np.zeros(1, dtype=np.uint8),
             np.zeros(1, dtype=np.uint8), np.zeros((1, 1)), np.zeros(len(COUNTERS), np.int64),
             np.zeros((1, len(STATS)), dtype=np.int64))
-
-
-# What a hardware kernel adds to the frame (blockc/codegen/hooks.py): its link's arrays as the
-# last argument, the peer's image in before the frame, the outputs out after it.
-HOOKS = KernelHooks(
-    backend="hardware",
-    args=("LINK",),
-    imports=("from blockc.backends.hw.exchange import frame_end_, frame_last_, frame_start_, "
-             "tripped_",),
-    frame_start=("# ---- the I/O unit: wait for the frame's tick, the peer's image in (IN)",
-                 "hw = frame_start_(LINK, IN, k)",
-                 "if hw < 0:",
-                 "    status = hw  # the watchdog, an overrun, a stop, the peer's end",
-                 "    break"),
-    hold_safe="tripped_(LINK)",
-    frame_end=("# ---- the I/O unit: this frame's outputs out", "frame_end_(LINK, OUT, k)"),
-    finish=("frame_last_(LINK, OUT, k)",),
-    doc=("LINK is the I/O unit's link (blockc/backends/hw/exchange.py); a status below -1 is "
-         "why it stopped the run (exchange.Stop)."),
-    idle_args=lambda: (_idle_link(),),
-    parts_loop=lambda: _parts_loop(),
-)
-
-
-def _parts_loop():
-    from .parts_loop import run_parts_hw_  # (it calls this module's functions)
-
-    return run_parts_hw_

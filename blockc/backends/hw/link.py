@@ -21,7 +21,8 @@ from ...codegen.hooks import KernelHooks
 from ...errors import SimulationError
 from ...results import Result
 from .behaviour import OVERRUN_POLICIES, WATCHDOG_POLICIES, Behaviour
-from .exchange import COUNTERS, DURATIONS, HOOKS, IO_SIZE, MAP_ROWS, STATS, Io, Stop
+from .exchange import COUNTERS, DURATIONS, IO_SIZE, MAP_ROWS, STATS, Io, Stop
+from .hooks import HOOKS
 from .packet import SIZE
 from .report import percentiles_us
 

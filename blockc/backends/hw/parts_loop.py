@@ -2,7 +2,7 @@
 codegen/segments.py) run on an I/O link.
 
 It is the sim backend's loop (runtime/parts.py, `run_parts_`) with the link's calls where a
-hardware kernel has them (exchange.HOOKS; codegen/module.py places them): before each frame its
+hardware kernel has them (hooks.HOOKS; codegen/module.py places them): before each frame its
 tick and the peer's image into IN, after the frame's work the outputs held safe if the watchdog
 tripped and the output image out, and after the run the safe outputs in the last datagram. So
 a hardware run of the parts computes and sends what the one hardware kernel does, frame for
