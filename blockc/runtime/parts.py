@@ -61,10 +61,11 @@ _N_LOG, _LOG_NOW = CTX["n_log"], CTX["log_now"]
 
 
 @inlined
-def begin_parts_(FN, CTXS, k0, COUNTDOWN) -> None:
+def begin_parts_(FN, CTXS, k0, COUNTDOWN) -> int:
     """A run's first call (k0 = 0) sets every part's initial states and the decimation's
     countdown; a call from k0 > 0 resumes a run: the parts' values are in their memory as the
-    last call left them (or a saved state put them), the countdown in COUNTDOWN."""
+    last call left them (or a saved state put them), the countdown in COUNTDOWN. The
+    countdown."""
     base = CTXS.ctypes.data
     row = CTXS.shape[1] * 8
     if k0 == 0:
@@ -74,15 +75,20 @@ def begin_parts_(FN, CTXS, k0, COUNTDOWN) -> None:
     else:  # (a run from a saved state, or its next stretch: Block.emit_retune)
         for p in range(FN.shape[0]):
             call_part_(FN[p], k0, base + p * row, RESUME)
+    return COUNTDOWN[0]
 
 
 @inlined
-def frame_parts_(FN, CTXS, k, n_log, log_now) -> int:
-    """Frame k of every part, in order, logged in row n_log if log_now: the status of the first
-    part whose check failed, else COMPLETED."""
+def frame_parts_(FN, CTXS, h, k, LOG, n_log, countdown, decim, LINKS, IN, OUT):
+    """Frame k of every part, in order, logged in row n_log when the decimation's countdown is
+    0, then the system's links (what a part wrote, the other reads next frame): (the status of
+    the first part whose check failed, else COMPLETED; the rows logged; the countdown)."""
     base = CTXS.ctypes.data
     row = CTXS.shape[1] * 8
     n = FN.shape[0]
+    log_now = countdown == 0
+    if log_now:
+        LOG[n_log, 0] = k * h
     for p in range(n):
         CTXS[p, _N_LOG] = n_log
         CTXS[p, _LOG_NOW] = 1 if log_now else 0
@@ -91,7 +97,12 @@ def frame_parts_(FN, CTXS, k, n_log, log_now) -> int:
         s = call_part_(FN[p], k, base + p * row, FRAME)
         if s != COMPLETED and failed == COMPLETED:
             failed = s
-    return failed
+    if log_now:
+        n_log += 1
+        countdown = decim
+    for j in range(LINKS.shape[0]):
+        IN[LINKS[j, 0]] = OUT[LINKS[j, 1]]
+    return failed, n_log, countdown - 1
 
 
 @inlined
@@ -109,25 +120,16 @@ def run_parts_(FN, CTXS, h, k0, n_frames, decim, LOG, LINKS, IN, OUT, STOP, COUN
     in row p of CTXS; return (frames done, rows logged, status), as a merged kernel does. The
     sim backend's loop: its one argument, STOP, ends the run at a frame boundary (the hardware
     backend's loop, backends/hw/parts_loop.py, is this one with its link's calls)."""
-    begin_parts_(FN, CTXS, k0, COUNTDOWN)
+    countdown = begin_parts_(FN, CTXS, k0, COUNTDOWN)
     n_log = 0
-    countdown = COUNTDOWN[0]
     status = COMPLETED
     k = k0
     while k < n_frames:
         if STOP[0] != 0:  # a stop request (Ctrl-C): end at this frame boundary
             status = STOPPED
             break
-        log_now = countdown == 0
-        if log_now:
-            LOG[n_log, 0] = k * h
-        failed = frame_parts_(FN, CTXS, k, n_log, log_now)
-        if log_now:
-            n_log += 1
-            countdown = decim
-        countdown -= 1
-        for j in range(LINKS.shape[0]):
-            IN[LINKS[j, 0]] = OUT[LINKS[j, 1]]
+        failed, n_log, countdown = frame_parts_(FN, CTXS, h, k, LOG, n_log, countdown, decim,
+                                                LINKS, IN, OUT)
         k += 1
         if failed != COMPLETED:
             status = failed

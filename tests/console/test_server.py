@@ -8,6 +8,7 @@ leaving mid-stream; the page and its script are served."""
 from __future__ import annotations
 
 import json
+import statistics
 import threading
 import time
 import urllib.error
@@ -393,8 +394,12 @@ def test_a_hardware_run_shows_its_link_live_and_can_only_stop(parts, tmp_path) -
     timing = going[-1]["link"]
     assert 0 <= timing["lateness_us"]["p50"] <= timing["lateness_us"]["p99"]
     assert timing["compute_us"]["max"] > 0
+    # paced by its link: never ahead of real time (free running, this controller makes tens of
+    # times real time); behind it by the ticks a loaded machine made it skip (a skipped tick is
+    # a frame's wall time without its simulated time: 0.80 was seen with two test workers busy)
     factors = [s["realtime_factor"] for s in going if s["realtime_factor"] is not None]
-    assert factors and all(0.8 < f < 1.2 for f in factors)  # (paced by its link)
+    assert factors and all(f < 1.2 for f in factors) and statistics.median(factors) > 0.5
+    assert statistics.median(factors) > 0.95 or r.run_info.counts["skipped"] > 0
     assert seen[-1]["link"]["counts"] == r.run_info.counts
 
 

@@ -25,9 +25,8 @@ def run_parts_hw_(FN, CTXS, h, k0, n_frames, decim, LOG, LINKS, IN, OUT, LINK, C
     """Frames k0 to n_frames - 1 of the parts at the addresses FN on the link LINK; (frames
     done, rows logged, status) as a hardware kernel returns them: a status below COMPLETED is
     the link's reason to stop (exchange.Stop), one >= 0 a part's failed check."""
-    begin_parts_(FN, CTXS, k0, COUNTDOWN)
+    countdown = begin_parts_(FN, CTXS, k0, COUNTDOWN)
     n_log = 0
-    countdown = COUNTDOWN[0]
     status = COMPLETED
     k = k0
     while k < n_frames:
@@ -35,16 +34,8 @@ def run_parts_hw_(FN, CTXS, h, k0, n_frames, decim, LOG, LINKS, IN, OUT, LINK, C
         if hw < 0:
             status = hw  # the watchdog, an overrun, a stop, the peer's end
             break
-        log_now = countdown == 0
-        if log_now:
-            LOG[n_log, 0] = k * h
-        failed = frame_parts_(FN, CTXS, k, n_log, log_now)
-        if log_now:
-            n_log += 1
-            countdown = decim
-        countdown -= 1
-        for j in range(LINKS.shape[0]):
-            IN[LINKS[j, 0]] = OUT[LINKS[j, 1]]
+        failed, n_log, countdown = frame_parts_(FN, CTXS, h, k, LOG, n_log, countdown, decim,
+                                                LINKS, IN, OUT)
         if tripped_(LINK):  # the outputs held safe
             safe_parts_(FN, CTXS, k)
         frame_end_(LINK, OUT, k)  # this frame's outputs out
