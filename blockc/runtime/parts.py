@@ -117,23 +117,52 @@ def safe_parts_(FN, CTXS, k) -> None:
 @jit
 def run_parts_(FN, CTXS, h, k0, n_frames, decim, LOG, LINKS, IN, OUT, STOP, COUNTDOWN):
     """Run frames k0 to n_frames - 1 of the parts at the addresses FN, part p with the context
-    in row p of CTXS; return (frames done, rows logged, status), as a merged kernel does. The
-    sim backend's loop: its one argument, STOP, ends the run at a frame boundary (the hardware
-    backend's loop, backends/hw/parts_loop.py, is this one with its link's calls)."""
-    countdown = begin_parts_(FN, CTXS, k0, COUNTDOWN)
+    in row p of CTXS; return (frames done, rows logged, status), as a merged kernel does. A call
+    from k0 > 0 resumes a run: the parts' values are in their memory as the last call left
+    them, the decimation's countdown in COUNTDOWN. The sim backend's loop: STOP ends the run at
+    a frame boundary. (The hardware backend's loop, backends/hw/parts_loop.py, is made of the
+    steps above; this one spells them out: calling them, inlined or not, made a small system's
+    frame 45-58 ns against 20-25 ns, in alternated runs of 5 million frames.)"""
+    n = FN.shape[0]
+    base = CTXS.ctypes.data
+    row = CTXS.shape[1] * 8
+    if k0 == 0:
+        for p in range(n):
+            call_part_(FN[p], 0, base + p * row, INIT)
+        COUNTDOWN[0] = 0
+    else:  # (a run from a saved state, or its next stretch: Block.emit_retune)
+        for p in range(n):
+            call_part_(FN[p], k0, base + p * row, RESUME)
     n_log = 0
+    countdown = COUNTDOWN[0]
     status = COMPLETED
     k = k0
     while k < n_frames:
         if STOP[0] != 0:  # a stop request (Ctrl-C): end at this frame boundary
             status = STOPPED
             break
-        failed, n_log, countdown = frame_parts_(FN, CTXS, h, k, LOG, n_log, countdown, decim,
-                                                LINKS, IN, OUT)
+        log_now = countdown == 0
+        if log_now:
+            LOG[n_log, 0] = k * h
+        for p in range(n):
+            CTXS[p, _N_LOG] = n_log
+            CTXS[p, _LOG_NOW] = 1 if log_now else 0
+        failed = COMPLETED
+        for p in range(n):
+            s = call_part_(FN[p], k, base + p * row, FRAME)
+            if s != COMPLETED and failed == COMPLETED:
+                failed = s
+        if log_now:
+            n_log += 1
+            countdown = decim
+        countdown -= 1
+        for j in range(LINKS.shape[0]):
+            IN[LINKS[j, 0]] = OUT[LINKS[j, 1]]
         k += 1
         if failed != COMPLETED:
             status = failed
-            safe_parts_(FN, CTXS, k)
+            for p in range(n):
+                call_part_(FN[p], k, base + p * row, SAFE)
             break
     COUNTDOWN[0] = countdown
     return k, n_log, status
