@@ -100,6 +100,13 @@ class Program:
                  progress: CompileWatcher | None = None, check_finite: str = "states",
                  profile: bool = False, fast_math: bool = False, parts: bool = True,
                  segment_blocks: int | None = None):
+        if isinstance(source, str):  # (a path written as text, as compile_file takes it)
+            source = Path(source)
+        elif not isinstance(source, Path | SystemSource) and not (
+                isinstance(source, tuple) and len(source) == 2
+                and all(isinstance(x, str) for x in source)):
+            raise BlockcError("a program's source is a .blk file's path, (text, name) or a "
+                              f"SystemSource, got {clip(repr(source))}")
         self._source = source
         self._hardware = hardware
         if check_finite not in CHECK_FINITE:

@@ -55,3 +55,15 @@ def test_a_subsystem_named_like_a_built_in_is_a_located_error(tmp_path) -> None:
     with pytest.raises(blockc.BlockcError) as info:
         blockc.check(path)
     assert str(info.value).startswith(f"{path}:1:11: 'LIMIT' is a built-in block or function")
+
+
+def test_a_programs_source_is_a_path_given_as_text_or_a_path(spring_pi) -> None:
+    """`Program("models/x.blk")` reads the file, as compile_file does (it used to read the
+    string's characters as a diagram's text and name); a source of another kind is one
+    message."""
+    program = blockc.Program(str(EXAMPLES / "spring_pi.blk"))
+    assert program.content_hash == spring_pi.content_hash
+    for wrong in (42, ("diagram d", 3), None):
+        with pytest.raises(blockc.BlockcError, match="a program's source is a .blk file's "
+                                                     "path, \\(text, name\\) or a SystemSource"):
+            blockc.Program(wrong)
