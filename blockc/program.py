@@ -205,7 +205,7 @@ class Program:
         gives it are made here (KERNEL_ARGS), a backend's own are `extra`; the run's FMU
         instances are made with their parameters' `fmu_values`; `samples`, what a live run's
         master samples (backends/samples.py)."""
-        if self.system is not None:  # (the sim backend's only argument: its stop flag)
+        if self.system is not None:  # (extra: the sim's stop flag, or a link)
             return self.system.start(P, h, self._LI, IN, OUT, *extra, fmu_values=fmu_values)
         assert isinstance(self.generated, GeneratedModule)
         return KernelRun(self.kernel, self.generated, P, h, self._LI if LI is None else LI, IN,

@@ -157,10 +157,12 @@ class SystemRun:
             row[CTX["FMR"]] = address(module.fmu_refs)
             if module.fmus and fmu_values is not None:
                 try:
+                    # (a diagram's segments, or its one part, have no prefix: the program's
+                    # names are the diagram's own)
                     self.fmus += open_fmus(module, {
-                        param: fmu_values[with_part(prefix, param)]
+                        param: fmu_values[with_part(prefix, param) if prefix else param]
                         for slot in module.fmus for _, param in slot.params}, FMA, FMV,
-                        h, prefix=f"{prefix}.")
+                        h, prefix=f"{prefix}." if prefix else "")
                 except BaseException:
                     self.close()
                     raise

@@ -125,6 +125,7 @@ _RELOAD = "# (the parameter locals, loaded again)"  # (spliced in when the slots
 
 class _Gen:
     leave_frame = "break"  # how the frame's code stops the run on a fault: out of the loop
+    safe_on_fault = True  # a fault writes the outputs safe here (not in a part: its caller does)
 
     def __init__(self, ir: DiagramIR, sched: Schedule, hooks: KernelHooks,
                  check_all: bool = False, profile: bool = False, fast_math: bool = False,
@@ -362,7 +363,8 @@ class _Gen:
                     e(f"    CHK[{base} + i * {m} + {j}] = {x}")
                 base += n * m
             e("status = 0")
-            self.safe_outputs(e)
+            if self.safe_on_fault:
+                self.safe_outputs(e)
             e(self.leave_frame)
 
     def safe_outputs(self, e: Emitter) -> None:

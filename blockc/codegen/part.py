@@ -132,6 +132,10 @@ def _named(prefix: str, name: str) -> str:
 class PartGenerator(_Gen):
     # A fault ends the call (the run stops: the values it would carry are not needed).
     leave_frame = "return status"
+    # The loop that calls the parts writes every part's outputs safe after a fault, as a
+    # kernel does after the frame's outputs went out (runtime/parts.py; on the hardware
+    # backend, after this frame's datagram: backends/hw/parts_loop.py).
+    safe_on_fault = False
     cross_size = 0  # the values crossing between a diagram's segments (codegen/segments.py)
 
     @property

@@ -274,3 +274,22 @@ def test_an_fmu_of_two_states_and_two_outputs_follows_its_exact_solution(tmp_pat
     np.testing.assert_allclose(r["x"], exact[:, 0], rtol=0, atol=1e-11)
     np.testing.assert_allclose(r["v"], exact[:, 1], rtol=0, atol=1e-10)
     assert np.ptp(r["x"]) > 0.05  # (it swung: the step of 2 N on 50 N/m)
+
+
+def test_a_large_diagram_with_an_fmu_runs_as_one_part_as_its_one_kernel(lag) -> None:
+    """A diagram that cannot be cut because it holds an FMU is compiled as one part when it is
+    large (here: `segment_blocks` makes 10 blocks large); its FMU is instantiated with the
+    diagram's own parameter names (a part of a diagram has no prefix), and it runs as the one
+    kernel does, with a parameter given to the run."""
+    from blockc.codegen.part import SystemModule
+
+    text = _diagram(lag, "u = STEP(at = 0.1 s, to = 2)\n  g = FMU(\"LAG\", u = u, T = 0.05)\n"
+                         "  y = g.y\n" + "".join(f"  z{i} = DINT(y - {i})\n" for i in range(12))
+                    + "  log u, y, z11")
+    part = blockc.Program((text, "big.blk"), segment_blocks=5)
+    one = blockc.Program((text, "big.blk"), parts=False)
+    assert isinstance(part.generated, SystemModule) and len(part.generated.parts) == 1
+    a, b = part.run(0.3, params={"g.T": 0.2}), one.run(0.3, params={"g.T": 0.2})
+    for name in ("u", "y", "z11"):
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    np.testing.assert_array_equal(a["y"], _held(a["u"], 0.2, 1e-3))

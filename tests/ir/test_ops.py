@@ -36,10 +36,15 @@ def _diagram(name: str, codes: list[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _folded_equals_compiled(r: blockc.Result, k: int, what: str) -> None:
+def _folded_equals_compiled(r: blockc.Result, k: int, what: str, signed: bool = False) -> None:
+    """Operation k's folded value is its compiled one for every pair (with `signed`, a zero's
+    sign too)."""
     for i in range(len(A)):
         s, c = r[f"s{k}_{i}"][0], r[f"c{k}_{i}"][0]
         assert (s == c) or (math.isnan(s) and math.isnan(c)), (what, A[i], B[i], s, c)
+        if signed:
+            assert math.copysign(1.0, s) == math.copysign(1.0, c) or math.isnan(s), \
+                (what, A[i], B[i])
 
 
 ARITHMETIC = ["+", "-", "*", "/", "^", "==", "!=", "<", "<=", ">", ">="]
@@ -48,8 +53,8 @@ NAMES = sorted(FUNCTIONS)
 
 @pytest.fixture(scope="module")
 def operators() -> blockc.Result:
-    return blockc.compile_string(_diagram("ops", [f"{{a}} {op} {{b}}" for op in ARITHMETIC]),
-                                 "ops").run(0.0)
+    return blockc.Program((_diagram("ops", [f"{{a}} {op} {{b}}" for op in ARITHMETIC]), "ops"),
+                          parts=False).run(0.0)
 
 
 @pytest.fixture(scope="module")
@@ -59,12 +64,14 @@ def functions() -> blockc.Result:
         args = "{a}" if arity == 1 else "{a}, {b}" if arity == 2 else "{a}, {b}, 10.0"
         return f"{name}({args})"
 
-    return blockc.compile_string(_diagram("fns", [call(name) for name in NAMES]), "fns").run(0.0)
+    # (one kernel, as a small diagram is, however many functions the table grows to)
+    return blockc.Program((_diagram("fns", [call(name) for name in NAMES]), "fns"),
+                          parts=False).run(0.0)
 
 
 @pytest.mark.parametrize("op", ARITHMETIC)
 def test_folded_operator_equals_the_compiled_one(operators, op) -> None:
-    _folded_equals_compiled(operators, ARITHMETIC.index(op), op)
+    _folded_equals_compiled(operators, ARITHMETIC.index(op), op, signed=True)
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -31,6 +31,8 @@ def _scripted_peer(server: socket.socket, sent: list[packet.Packet]) -> None:
     for k in range(FRAMES + 1):
         sent.append(packet.decode(server.recvfrom(2048)[0], kind=packet.COMMAND,
                                   session=session))
+        if sent[-1].flags == packet.FINAL:  # (the run ended: at its last frame, or a fault)
+            return
         if k < FRAMES and k not in SILENT:
             image = np.zeros(128)
             image[0] = 0.25 + 0.01 * k
@@ -38,7 +40,8 @@ def _scripted_peer(server: socket.socket, sent: list[packet.Packet]) -> None:
             seq += 1
 
 
-def _against_the_peer(program: blockc.Program) -> tuple[blockc.Result, list[packet.Packet]]:
+def _against_the_peer(program: blockc.Program, **params
+                      ) -> tuple[blockc.Result | blockc.SimulationError, list[packet.Packet]]:
     server = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     server.bind(("127.0.0.1", 0))
     sent: list[packet.Packet] = []
@@ -47,7 +50,9 @@ def _against_the_peer(program: blockc.Program) -> tuple[blockc.Result, list[pack
     link = udp.connect(server.getsockname(), Behaviour(timeout=0.05, watchdog=3,
                                                         on_watchdog="continue"))
     try:
-        r = program.run((FRAMES - 1) * 1e-3, link=link)
+        r = program.run((FRAMES - 1) * 1e-3, link=link, params=params)
+    except blockc.SimulationError as exc:  # (a fault: what it says, and its log)
+        r = exc
     finally:
         link.close()
         peer.join(timeout=60)
@@ -85,3 +90,24 @@ def test_a_large_diagram_on_the_hardware_backend_is_its_one_kernel(tmp_path, tex
     tripped, back = SILENT.start + 3, SILENT.stop + 1
     assert np.all(out[:tripped] != 0.0) and np.all(out[tripped:back] == 0.0)
     assert np.all(out[back:FRAMES] != 0.0) and out[FRAMES] == 0.0
+
+
+def test_a_fault_in_a_part_on_the_hardware_backend_is_its_one_kernels(tmp_path) -> None:
+    """A state that becomes non-finite in the last segment (the chain's `blow`): the frame's
+    datagram still carries the outputs it computed, the next and last one the safe outputs,
+    flagged final, and the fault is said with the log up to it, as by the one kernel."""
+    path = tmp_path / "large.blk"
+    path.write_text(chain(6, "rk2"))
+    parts = blockc.Program(path, hardware=True, segment_blocks=20)
+    kernel = blockc.Program(path, hardware=True, parts=False)
+    assert len(parts.generated.parts) > 1
+    (a, sent_a), (b, sent_b) = (_against_the_peer(p, blow=400) for p in (parts, kernel))
+    assert isinstance(a, blockc.SimulationError) and str(a) == str(b)
+    assert "became non-finite" in str(a) and 0 < len(a.result) == len(b.result) < FRAMES
+    for name in a.result.names:
+        np.testing.assert_array_equal(a.result[name], b.result[name], err_msg=name)
+    assert [(p.frame, p.flags) for p in sent_a] == [(p.frame, p.flags) for p in sent_b]
+    for pa, pb in zip(sent_a, sent_b, strict=True):
+        np.testing.assert_array_equal(pa.analog, pb.analog, err_msg=f"frame {pa.frame}")
+    assert sent_a[-1].flags == packet.FINAL and sent_a[-1].analog[1] == 0.0
+    assert sent_a[-2].analog[1] != 0.0  # (the faulting frame's own outputs went out)
