@@ -121,20 +121,13 @@ def run_parts_(FN, CTXS, h, k0, n_frames, decim, LOG, LINKS, IN, OUT, STOP, COUN
     from k0 > 0 resumes a run: the parts' values are in their memory as the last call left
     them, the decimation's countdown in COUNTDOWN. The sim backend's loop: STOP ends the run at
     a frame boundary. (The hardware backend's loop, backends/hw/parts_loop.py, is made of the
-    steps above; this one spells them out: calling them, inlined or not, made a small system's
-    frame 45-58 ns against 20-25 ns, in alternated runs of 5 million frames.)"""
+    steps above; this one spells out those of each frame: calling them, inlined or not, made a
+    small system's frame 45-58 ns against 20-25 ns, in alternated runs of 5 million frames.)"""
     n = FN.shape[0]
     base = CTXS.ctypes.data
     row = CTXS.shape[1] * 8
-    if k0 == 0:
-        for p in range(n):
-            call_part_(FN[p], 0, base + p * row, INIT)
-        COUNTDOWN[0] = 0
-    else:  # (a run from a saved state, or its next stretch: Block.emit_retune)
-        for p in range(n):
-            call_part_(FN[p], k0, base + p * row, RESUME)
+    countdown = begin_parts_(FN, CTXS, k0, COUNTDOWN)
     n_log = 0
-    countdown = COUNTDOWN[0]
     status = COMPLETED
     k = k0
     while k < n_frames:
@@ -161,8 +154,7 @@ def run_parts_(FN, CTXS, h, k0, n_frames, decim, LOG, LINKS, IN, OUT, STOP, COUN
         k += 1
         if failed != COMPLETED:
             status = failed
-            for p in range(n):
-                call_part_(FN[p], k, base + p * row, SAFE)
+            safe_parts_(FN, CTXS, k)
             break
     COUNTDOWN[0] = countdown
     return k, n_log, status
