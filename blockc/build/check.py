@@ -175,7 +175,7 @@ def check(path: str | Path, params: Mapping[str, float | str | Quantity] | None 
 def _check(path: Path, params: Mapping[str, float | str | Quantity] | None,
            unroll: bool) -> CheckReport:
     from ..elab.elaborate import elaborate
-    from ..passes.partition import CUT_FROM, cut
+    from ..passes.partition import WHOLE, shape
     from ..passes.schedule import schedule
     from ..syntax.loader import Loader
 
@@ -202,10 +202,8 @@ def _check(path: Path, params: Mapping[str, float | str | Quantity] | None,
                       len(n.statics["fmu_outputs"]), len(n.statics["fmu_params"]),
                       n.statics.get("fmu_nx", 0))
             for n in ir.nodes if n.kind in ("FMU", "FMU_ME")]
-    pieces = None if library else cut(ir, sched)
-    # (as build/front.py compiles it: a large diagram that cannot be cut is one part)
-    segments = len(pieces.segments) if pieces else int(not library and
-                                                        len(sched.order) >= CUT_FROM)
+    pieces = None if library else shape(ir, sched)  # (what a run compiles: build/front.py)
+    segments = 1 if pieces == WHOLE else len(pieces.segments) if pieces else 0
     return CheckReport(str(path), ir.name, len(ir.nodes), states, len(ir.params),
                        len(sched.path), loops, list(files.own) if library else [],
                        dimensioned, strict, fmus, segments)

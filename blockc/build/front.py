@@ -213,17 +213,13 @@ def _segments(ir: DiagramIR, sched: Schedule, options: Options) -> SystemModule 
     """A large diagram's segments, each a part compiled on its own; a large diagram that
     cannot be cut (its for loops, its FMUs), one part (None, a small diagram: one kernel)."""
     from ..codegen.segments import generate_segments, generate_whole
-    from ..passes.partition import CUT_FROM, SEGMENT_BLOCKS, cut
+    from ..passes.partition import WHOLE, shape
 
     assert not options.profile, "no segments of an instrumented kernel"
-    # (a size asked for counts as large from two segments of it on: the tests cut small
-    # diagrams)
-    blocks = options.segment_blocks or SEGMENT_BLOCKS
-    least = 2 * blocks if options.segment_blocks else CUT_FROM
-    if len(sched.order) < least:
-        return None
-    pieces = cut(ir, sched, blocks, least=least)
+    pieces = shape(ir, sched, options.segment_blocks)
     if pieces is None:
+        return None
+    if pieces == WHOLE:
         return generate_whole(ir, sched, options.check_all, options.fast_math)
     return generate_segments(ir, sched, pieces, options.check_all, options.fast_math)
 

@@ -24,7 +24,7 @@ import networkx as nx
 
 from ..ir import DiagramIR, Node, Schedule, signals_in
 
-__all__ = ["CUT_FROM", "SEGMENT_BLOCKS", "Cut", "Segment", "cut"]
+__all__ = ["CUT_FROM", "SEGMENT_BLOCKS", "WHOLE", "Cut", "Segment", "cut", "shape"]
 
 # Blocks per segment: a 1000-block chain compiles in 60-103 s as one function on the benchmark
 # machine, in 26-42 s as four segments of 250 each compiled in a process of its own, and in
@@ -60,6 +60,20 @@ class Cut:
     size: int  # the crossing values' array (XS), elements
     staged: set[str]  # the crossing signals of the continuous path: a value per evaluation
     owner: dict[str, int]  # every signal -> the segment that computes it
+
+
+WHOLE = "one part"  # `shape`: a large diagram that cannot be cut
+
+
+def shape(ir: DiagramIR, sched: Schedule, segment_blocks: int | None = None) -> Cut | str | None:
+    """How a sim run compiles the diagram: in segments (their Cut), as one part (WHOLE: large,
+    but the cut refuses it), or as one kernel (None: small). A size asked for counts as large
+    from two segments of it on (the tests cut small diagrams); the default from CUT_FROM."""
+    blocks = segment_blocks or SEGMENT_BLOCKS
+    least = 2 * blocks if segment_blocks else CUT_FROM
+    if len(sched.order) < least:
+        return None
+    return cut(ir, sched, blocks, least=least) or WHOLE
 
 
 def cut(ir: DiagramIR, sched: Schedule, blocks: int = SEGMENT_BLOCKS,
