@@ -1,10 +1,11 @@
 """What the kernel's samples cost (codegen/sampling.py): the same diagram's kernel with and
 without the sampling code, side by side in one process.
 
-Issue 17 made every kernel read DQ[0] once a frame (a live run's master may bind sample lists
-at any frame, on the hardware backend in the middle of the run's one call). What is measured:
-the kernel of each diagram generated twice from the same IR, once as blockc compiles it and
-once without the sampling code (`generate(..., sampling=False)`, the kernel as it was before),
+A served kernel (`Program(..., live=True)`, what XCP and the console run) reads DQ[0] once a
+frame (a live run's master may bind sample lists at any frame, on the hardware backend in the
+middle of the run's one call); an unserved one has no sampling code. What is measured: the
+kernel of each diagram generated twice from the same IR, once as a served run compiles it and
+once without the sampling code (`generate(..., sampling=False)`, an unserved run's kernel),
 both loaded, then called alternately (A B A B ...) for --reps runs of --duration simulated
 seconds each, timed around the kernel call alone. A third kernel call per round samples
 --signals named signals on the frame event every --prescaler frames (at 100 us and 10: 1 kHz),
@@ -37,7 +38,7 @@ def main() -> None:
     ap.add_argument("--signals", type=int, default=32)
     ap.add_argument("--prescaler", type=int, default=10)
     args = ap.parse_args()
-    program = Program(_source(args.diagram), parts=False)  # (a system: one merged kernel)
+    program = Program(_source(args.diagram), live=True)  # (a system: one merged kernel)
     g = program.generated
     bare = generate(program.ir, program.schedule, program.hooks, sampling=False)
     assert "DQ[" not in bare.source and "DQ[" in g.source
@@ -58,7 +59,7 @@ def main() -> None:
         ring.take()  # (what a master takes: the rows, in the host's time, not the kernel's)
         return done.wall, log
 
-    runs = {"without the sampling code (before)": (old_kernel, bare, None),
+    runs = {"without the sampling code (unserved)": (old_kernel, bare, None),
             "with it, nothing bound": (program.kernel, g, None),
             f"with it, {len(names)} signals every {args.prescaler} frames":
                 (program.kernel, g, (ring.DQ, ring.DR))}

@@ -40,7 +40,7 @@ from .build.state import State, load_state, restore
 from .build.state import save_state as save_state_file
 from .codegen.hooks import COMPLETED, SIM_HOOKS, KernelHooks
 from .codegen.image import log_addresses
-from .codegen.module import GeneratedModule, fixed_while_running
+from .codegen.module import GeneratedModule, fixed_while_running, generate
 from .codegen.part import SystemModule
 from .codegen.sampling import SampleEvent
 from .elab.consteval import ParamEvaluator
@@ -81,7 +81,8 @@ def _source_key(source: Source, options: Options) -> str:
         key = str(Path(source).resolve())
     flags = [name for name, on in (("profile", options.profile), ("check all", options.check_all),
                                    ("hardware", options.hooks is not SIM_HOOKS),
-                                   ("fast math", options.fast_math)) if on]
+                                   ("fast math", options.fast_math),
+                                   ("live", options.live)) if on]
     return f"{key} [{', '.join(flags)}]" if flags else key
 
 
@@ -99,7 +100,7 @@ class Program:
                  frame: float | None = None, loops: bool = True, hardware: bool = False,
                  progress: CompileWatcher | None = None, check_finite: str = "states",
                  profile: bool = False, fast_math: bool = False, parts: bool = True,
-                 segment_blocks: int | None = None):
+                 segment_blocks: int | None = None, live: bool = False):
         if isinstance(source, str):  # (a path written as text, as compile_file takes it)
             source = Path(source)
         elif not isinstance(source, Path | SystemSource) and not (
@@ -116,14 +117,20 @@ class Program:
 
         # A system's parts, and a large diagram's segments, are compiled on their own
         # (build/parts.py): a system on the sim backend, a diagram on either; as plain Python
-        # or instrumented, one kernel.
-        parts = parts and not profile and not numba.config.DISABLE_JIT and not (
+        # or instrumented, one kernel. A program compiled to be served (`live`: XCP, the
+        # console) is one kernel with the live run's sampling code (codegen/sampling.py); any
+        # other leaves that code out, a third of a small kernel's compile (`for_live` makes
+        # the served twin of one when a live run asks for it).
+        parts = parts and not live and not profile and not numba.config.DISABLE_JIT and not (
             hardware and isinstance(source, SystemSource))
         self.options = Options(method=method, log=tuple(log) if log else None, frame=frame,
                                loops=loops, hooks=_hardware_hooks() if hardware else SIM_HOOKS,
                                check_all=check_finite == "all", profile=profile,
                                fast_math=fast_math, parts=parts,
-                               segment_blocks=segment_blocks)
+                               segment_blocks=segment_blocks, live=live)
+        self._progress = progress
+        self._served: Program | None = None  # (made by `for_live`)
+        self._plain_hash: str | None = None  # (a served program's content_hash)
         self.overrides = {k: quantity(k, v) for k, v in (params or {}).items()}
         t0 = time.perf_counter()
         front = compile_front(source, self.overrides, self.options)
@@ -243,9 +250,19 @@ class Program:
     def content_hash(self) -> str:
         """The hash of the generated module (its cache name; a system's parts: of all their
         modules): it changes with the diagram, its compile options and blockc's own code, not
-        with the values of tunable parameters."""
-        return content_hash(self.generated.source) if self.system is not None else \
-            self.module_path.stem.removeprefix("blockc_")
+        with the values of tunable parameters. A served program has its unserved twin's: the
+        live run's sampling code changes no state (so an operating point saved by a plain run
+        starts a served one, and the other way round)."""
+        if self.system is not None:
+            return content_hash(self.generated.source)
+        if self.options.live:
+            if self._plain_hash is None:
+                o = self.options
+                plain = generate(self.ir, self.schedule, o.hooks, o.check_all, o.profile,
+                                 o.fast_math)
+                self._plain_hash = content_hash(plain.source)
+            return self._plain_hash
+        return self.module_path.stem.removeprefix("blockc_")
 
     @property
     def frame(self) -> float:
@@ -366,13 +383,28 @@ class Program:
                     return True
         return False
 
-    def _recompiled(self, params: Mapping[str, ParamValue], frame: float | None) -> Program:
+    def _recompiled(self, params: Mapping[str, ParamValue], frame: float | None,
+                    live: bool | None = None) -> Program:
         return Program(self._source, params, method=self.options.method,
                        log=list(self.options.log) if self.options.log else None, frame=frame,
                        loops=self.options.loops, hardware=self._hardware,
+                       progress=self._progress,
                        check_finite="all" if self.options.check_all else "states",
                        profile=self.options.profile, fast_math=self.options.fast_math,
-                       parts=self.options.parts, segment_blocks=self.options.segment_blocks)
+                       parts=self.options.parts, segment_blocks=self.options.segment_blocks,
+                       live=self.options.live if live is None else live)
+
+    def for_live(self) -> Program:
+        """This program as a live run (XCP, the console) runs it: itself if it was compiled
+        with `live=True`, else its served twin, compiled once when first asked for (the same
+        diagram and options as one kernel with the live run's sampling code: the same numbers
+        and states). A live run of a program runs its twin, and a server of it (`serve`, the
+        console) describes the twin."""
+        if self.options.live:
+            return self
+        if self._served is None:
+            self._served = self._recompiled(self.overrides, self.options.frame, live=True)
+        return self._served
 
     def with_params(self, **params: ParamValue) -> Program:
         """A program with new parameter defaults (recompiles only if the code changes)."""
@@ -422,6 +454,11 @@ class Program:
         `duration` more (build/state.py: a run split so is the run in one piece)."""
         if link is not None and backend is not None:
             raise BlockcError("give run() a link= or a backend=, not both")
+        if live is not None and not self.options.live:  # (the kernel with the sampling code)
+            return self.for_live().run(duration, frame=frame, params=params, decimate=decimate,
+                                       inputs=inputs, link=link, backend=backend, out=out,
+                                       chunk_rows=chunk_rows, live=live,
+                                       save_state=save_state, initial_state=initial_state)
         # (a live run's own sim backend: a client's stop must not stop the default's runs)
         backend = backend or link or (SimBackend() if live is not None else SIM)
         if getattr(backend, "hooks", None) != self.hooks:
@@ -441,12 +478,6 @@ class Program:
             return program.run(duration, frame=frame, params=params, decimate=decimate,
                                inputs=inputs, backend=backend, out=out, chunk_rows=chunk_rows,
                                live=live, save_state=save_state, initial_state=initial_state)
-        if live is not None and self.system is not None:
-            what = ("a large diagram compiled as one part" if self.system.system.segments == 1
-                    else "a large diagram's segments" if self.system.system.segments
-                    else "a system's parts")
-            raise BlockcError(f"a live run (XCP, the console) is of one kernel, not of {what}: "
-                              "compile it with parts=False")
         T = seconds("duration", duration, allow_zero=True)
         if isinstance(decimate, bool) or not isinstance(decimate, int) or \
                 not 1 <= decimate <= MAX_FRAMES:
@@ -648,11 +679,12 @@ def _shown_value(ir: DiagramIR, name: str) -> str:
 
 def listing(path: str | Path, params: Mapping[str, ParamValue] | None = None, *,
             method: str | None = None, log: list[str] | None = None, loops: bool = True,
-            hardware: bool = False) -> Compiled:
+            hardware: bool = False, live: bool = False) -> Compiled:
     """The front half of a compile, without machine code: the IR, the schedule and the
-    generated module (what `blockc codegen` and `blockc dump` print, in a second)."""
+    generated module (what `blockc codegen` and `blockc dump` print, in a second); `live`,
+    the served kernel's (what `blockc a2l` describes)."""
     options = Options(method=method, log=tuple(log) if log else None, loops=loops,
-                      hooks=_hardware_hooks() if hardware else SIM_HOOKS)
+                      hooks=_hardware_hooks() if hardware else SIM_HOOKS, live=live)
     return compile_front(Path(path), {k: quantity(k, v) for k, v in (params or {}).items()},
                          options)
 
@@ -750,19 +782,21 @@ def _bytes(n: float) -> str:
 def compile_file(path: str | Path, *, method: str | None = None, log: list[str] | None = None,
                  loops: bool = True, hardware: bool = False,
                  progress: CompileWatcher | None = None, check_finite: str = "states",
-                 fast_math: bool = False, **params: ParamValue) -> Program:
+                 fast_math: bool = False, live: bool = False, **params: ParamValue) -> Program:
     """Compile a .blk file; keyword arguments override parameters (`kp=2.0`, `m="2 kg"`).
     `loops=False` emits each instance of a for loop as its own code (same numbers);
-    `hardware=True` compiles it for the hardware backend (run it with `link=`)."""
+    `hardware=True` compiles it for the hardware backend (run it with `link=`); `live=True`
+    compiles it to be served (XCP, the console: `Program.for_live`)."""
     return Program(Path(path), params, method=method, log=log, loops=loops, hardware=hardware,
-                   progress=progress, check_finite=check_finite, fast_math=fast_math)
+                   progress=progress, check_finite=check_finite, fast_math=fast_math,
+                   live=live)
 
 
 def compile_system(plant: str | Path, controller: str | Path, *, method: str | None = None,
                    log: list[str] | None = None, loops: bool = True,
                    disconnected: tuple[str, ...] = (), progress: CompileWatcher | None = None,
                    check_finite: str = "states", fast_math: bool = False, parts: bool = True,
-                   **params: ParamValue) -> Program:
+                   live: bool = False, **params: ParamValue) -> Program:
     """A plant and a controller in one run loop (the sim backend, blockc/passes/merge.py):
     names and parameters get the prefixes `plant.` and `ctl.`, and each channel one drives on
     its outputs the other reads on the same input channel one frame later. Keyword arguments
@@ -770,11 +804,12 @@ def compile_system(plant: str | Path, controller: str | Path, *, method: str | N
     `disconnected` leaves inputs unwired (`("ctl.AI2",)`: a dead pressure channel).
     Each part is compiled on its own and cached (an edited controller compiles only the
     controller); `parts=False` compiles the system as one merged kernel instead (the same
-    numbers; what plain Python, `--profile` and benchmarks run)."""
+    numbers; what plain Python, `--profile` and benchmarks run), and so does `live=True`,
+    a system compiled to be served (XCP, the console)."""
     source = SystemSource((("plant", Path(plant)), ("ctl", Path(controller))),
                           tuple(disconnected))
     return Program(source, params, method=method, log=log, loops=loops, progress=progress,
-                   check_finite=check_finite, fast_math=fast_math, parts=parts)
+                   check_finite=check_finite, fast_math=fast_math, parts=parts, live=live)
 
 
 def compile_string(text: str, name: str = "<string>", *, method: str | None = None,

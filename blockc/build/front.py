@@ -48,6 +48,9 @@ class Options:
     # (passes/partition.py)
     parts: bool = False
     segment_blocks: int | None = None  # blocks per segment (None: partition.SEGMENT_BLOCKS)
+    # a kernel to be served (XCP, the console): with the live run's sampling and staged
+    # writes (codegen/sampling.py), which cost an unserved kernel's compile about 0.5 s
+    live: bool = False
 
 
 @dataclass
@@ -205,7 +208,7 @@ def _build(source: Source, overrides: Mapping[str, Quantity], options: Options) 
     generated = _segments(ir, sched, options) if options.parts else None
     if generated is None:
         generated = generate(ir, sched, options.hooks, options.check_all, options.profile,
-                             options.fast_math)
+                             options.fast_math, sampling=options.live)
     return Compiled(ir, sched, [], [], generated, _deps(loader, ir))
 
 

@@ -29,8 +29,8 @@ def _program(args: argparse.Namespace, hardware: bool = False):
                    progress=None if getattr(args, "quiet", False) else CompileProgress(),
                    check_finite=getattr(args, "check_finite", "states"),
                    fast_math=getattr(args, "fast_math", False),
-                   # (a served run is of one kernel: a large diagram is not cut in segments)
-                   parts=not (getattr(args, "xcp", None) or getattr(args, "console", None)))
+                   # (a served run is of one kernel, with the live run's sampling code)
+                   live=bool(getattr(args, "xcp", None) or getattr(args, "console", None)))
 
 
 def _check_out(args: argparse.Namespace) -> None:
@@ -176,11 +176,11 @@ def rig(args: argparse.Namespace) -> int:
     return run_on_link(args, program, link, priority, setup, live, server)
 
 
-def _listing(args: argparse.Namespace):
+def _listing(args: argparse.Namespace, live: bool = False):
     from ..program import listing
 
     return listing(args.file, set_pairs(args.set), method=args.method, log=log_list(args.log),
-                   loops=not args.unroll)
+                   loops=not args.unroll, live=live)
 
 
 def profile(args: argparse.Namespace) -> int:
@@ -269,7 +269,7 @@ def a2l(args: argparse.Namespace) -> int:
         raise BlockcError(f"{args.file}: blockc a2l describes one diagram (.blk); a scenario's "
                           "system (plant and controller) is not described yet: give it each "
                           "diagram")
-    front = _listing(args)
+    front = _listing(args, live=True)  # (the served kernel: its EPK is the server's)
     mm = memory_map(front.ir, front.generated, front.sorted().types)
     text = write_a2l(mm, front.generated.events, front.ir.frame, xcp_address(args.xcp))
     if args.output in (None, "-"):

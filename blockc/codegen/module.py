@@ -129,9 +129,11 @@ class _Gen:
 
     def __init__(self, ir: DiagramIR, sched: Schedule, hooks: KernelHooks,
                  check_all: bool = False, profile: bool = False, fast_math: bool = False,
-                 sampling: bool = True):
+                 sampling: bool = False):
         self.ir = ir
-        self.sampling = sampling  # the samples of a live run (off: only bench/sampling.py)
+        # the samples and staged writes of a live run: only in a served kernel (they are a
+        # third of a small kernel's compile)
+        self.sampling = sampling
         self.fast_math = fast_math  # the kernel compiled with FAST_MATH's flags
         self.prof = Profiler() if profile else None  # an instrumented kernel (codegen/profile)
         self.prof_phase = ""  # the phase being emitted, for its marks ("": before the loop)
@@ -675,10 +677,12 @@ class _Gen:
 
 def generate(ir: DiagramIR, sched: Schedule, hooks: KernelHooks = SIM_HOOKS,
              check_all: bool = False, profile: bool = False,
-             fast_math: bool = False, sampling: bool = True) -> GeneratedModule:
+             fast_math: bool = False, sampling: bool = False) -> GeneratedModule:
     """The module of one kernel: `ir` in the order of `sched`, with what the backend it is
     compiled for adds (`hooks`); `check_all` checks every real signal at the end of each
-    frame, not only the states. What it logs is data (`image.log_addresses`)."""
+    frame, not only the states; `sampling`, the code of a live run's samples and staged
+    writes (a served kernel's: codegen/sampling.py). What it logs is data
+    (`image.log_addresses`)."""
     return _Gen(ir, sched, hooks, check_all, profile, fast_math, sampling).generate()
 
 

@@ -5,9 +5,10 @@ the arrays, DQ and DR, and why it is safe to change them while the kernel runs).
 a kernel are the frame, then each task of the diagram: an `every` task fires at its frames, an
 `on` task at its events, and each instance of an `on` task inside a for loop is an event of its
 own (a cylinder's end of burn; the instances of an `every` task fire together: one event).
-The code runs after the log, with the signals at t_k in the signal image; a run without a
-master pays a load and a test a frame for it, and another for a parameter write (module.py's
-frame; bench/sampling.py measures both).
+The code runs after the log, with the signals at t_k in the signal image. It is compiled only
+into a served kernel (`Program(..., live=True)`, which a live run asks for: it is about a third
+of a small kernel's compile); a served run without a master pays a load and a test a frame for
+it, and another for a parameter write (module.py's frame; bench/sampling.py measures both).
 """
 
 from __future__ import annotations

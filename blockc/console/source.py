@@ -56,6 +56,7 @@ class LiveSource:
     """A run of `program` in this process, through its live interface `live`."""
 
     def __init__(self, program, live: Live):
+        program = program.for_live()  # (what its live run runs: `Program.for_live`)
         self.program, self.live = program, live
         self.map = memory_map(program.ir, program.generated, program.schedule.types)
         self.frame = program.frame

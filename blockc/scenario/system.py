@@ -22,7 +22,8 @@ __all__ = ["DEFAULT", "SystemOptions", "compile_scenario"]
 @dataclass(frozen=True)
 class SystemOptions:
     """How a scenario's system is compiled (the command line's --check-finite, --fast-math,
-    --method; `merged`: one kernel, as a served run's, instead of its parts)."""
+    --method; `merged`: one kernel, a served run's, with the live run's sampling code,
+    instead of its parts)."""
 
     check_finite: str = "states"
     fast_math: bool = False
@@ -45,7 +46,7 @@ def compile_scenario(scn: Scenario, progress: CompileWatcher | None = None,
                                  disconnected=tuple(scn.disconnect), progress=progress,
                                  check_finite=options.check_finite,
                                  fast_math=options.fast_math, method=options.method,
-                                 parts=not options.merged)
+                                 live=options.merged)
     except UnknownLogSignal as exc:  # placed where the scenario names it
         raise located_log_error(scn, exc) from None
     try:  # a wrong name or value fails once, before any run, at the scenario's key

@@ -20,7 +20,8 @@ __all__ = ["serve"]
 def serve(program: Program, live: Live, address: tuple[str, int] = DEFAULT_ADDRESS,
           calibrate: bool = False) -> XcpServer:
     """The XCP server of `program`'s run with `live`, started (calibration writes accepted
-    only with `calibrate`)."""
+    only with `calibrate`): of its served twin (`Program.for_live`), which the run runs."""
+    program = program.for_live()
     mm = memory_map(program.ir, program.generated, program.schedule.types)
     h = program.ir.frame
     daq = Daq(mm, live, program.events, h)

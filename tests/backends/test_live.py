@@ -154,15 +154,25 @@ def test_a_live_run_goes_on_from_a_saved_state_paced_from_there(program, tmp_pat
     assert 2490 <= live.frame <= 2500 and r.t[0] == 2.001  # (polled every 10 ms)
 
 
-def test_a_live_system_is_refused(tmp_path) -> None:
+def test_a_live_run_of_a_system_of_parts_runs_its_served_twin(tmp_path) -> None:
+    """A live run is of one kernel with the sampling code: a system compiled as parts runs
+    its served twin (`for_live`, compiled when first asked for), which logs what the parts
+    do and samples what it computes."""
     plant = tmp_path / "p.blk"
-    plant.write_text("diagram p\n  frame 1 ms\n  x = ADC(ch = 0, bits = 0)\nend\n")
+    plant.write_text("diagram p\n  frame 1 ms\n  x = ADC(ch = 0, bits = 0)\n"
+                     "  v = INT(x, 0)\n  y = DAC(v, ch = 1, bits = 0)\n  log v\nend\n")
     ctl = tmp_path / "c.blk"
-    ctl.write_text("diagram c\n  frame 1 ms\n  u = DAC(1, ch = 0, bits = 0)\nend\n")
+    ctl.write_text("diagram c\n  frame 1 ms\n  c = INT(1, 0)\n  u = DAC(1 + c, ch = 0, bits = 0)\n"
+                   "end\n")
     system = blockc.compile_system(plant, ctl)
-    with pytest.raises(blockc.BlockcError, match="a live run .XCP, the console. is of one "
-                       "kernel, not of a system's parts: compile it with parts=False"):
-        system.run(0.1, live=Live())
+    assert system.system is not None and "DQ[" not in system.generated.parts[0][1].source
+    twin = system.for_live()
+    assert twin.system is None and twin.options.live and "DQ[" in twin.source
+    live = Live()
+    served = system.run(0.1, live=live)
+    assert np.array_equal(served.data, system.run(0.1).data) and served["plant.v"][-1] > 0
+    assert live.frame == 100 and live.sample()["plant.v"] == served["plant.v"][-1]
+    assert system.for_live() is twin  # (compiled once)
 
 
 def test_the_sample_holds_a_for_loops_instances_the_log_does_not_show(tmp_path) -> None:

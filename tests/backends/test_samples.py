@@ -19,12 +19,12 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @pytest.fixture(scope="module")
 def crank() -> blockc.Program:
-    return blockc.compile_file(ROOT / "models" / "examples" / "crank_events.blk")
+    return blockc.compile_file(ROOT / "models" / "examples" / "crank_events.blk", live=True)
 
 
 @pytest.fixture(scope="module")
 def cylinders() -> blockc.Program:
-    return blockc.compile_file(ROOT / "models" / "examples" / "four_cylinders.blk")
+    return blockc.compile_file(ROOT / "models" / "examples" / "four_cylinders.blk", live=True)
 
 
 def _run(program: blockc.Program, ring: SampleRing, frames: int, k0: int = 0,

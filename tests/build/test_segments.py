@@ -259,12 +259,20 @@ def test_an_edit_compiles_only_its_own_segment_again(folder, rk4) -> None:
     assert cold(edited) == [f"segment {n} of {n}"]
 
 
-def test_a_live_run_of_segments_is_refused_with_the_way_out(rk4) -> None:
+def test_a_live_run_of_segments_runs_its_one_kernel_twin(rk4) -> None:
+    """A live run is of one kernel: a cut program's (`for_live`) logs what the segments and
+    the one kernel do, and the server describes that kernel, not the segments."""
     from blockc.xcp.serve import serve
 
-    with pytest.raises(blockc.BlockcError, match="not of a large diagram's segments: compile "
-                       "it with parts=False"):
-        rk4[0].run(0.01, live=Live())
-    with pytest.raises(blockc.BlockcError, match="not of parts compiled apart: compile the "
-                       "program with parts=False"):
-        serve(rk4[0], Live())
+    cut, one = rk4
+    twin = cut.for_live()
+    assert twin.system is None and twin.log_names == one.log_names
+    live = Live()
+    served = cut.run(0.05, live=live)
+    np.testing.assert_array_equal(served.data, one.run(0.05).data)
+    assert live.frame == 50 and live.sample()["l5"] == served["l5"][-1]
+    server = serve(cut, Live())
+    try:
+        assert server.daq.map.name == cut.ir.name and len(server.daq.map.signals) > 7 * 6
+    finally:
+        server.close()

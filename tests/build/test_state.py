@@ -46,6 +46,26 @@ def test_a_merged_system_split_at_a_saved_state_is_the_run_in_one_piece(parts,
     _split_is_whole(blockc.compile_system(plant, ctl, parts=False), tmp_path, 1.0, 0.4)
 
 
+def test_a_plain_runs_state_starts_a_served_run_and_the_other_way_round(tmp_path) -> None:
+    """A served kernel (with the live run's sampling code) carries the states a plain one
+    does: the operating point of one starts the other, bit for bit, and both name the same
+    program."""
+    from blockc.backends.live import Live
+
+    path = EXAMPLES / "four_cylinders.blk"
+    plain, served = blockc.compile_file(path), blockc.compile_file(path, live=True)
+    assert plain.source != served.source and plain.content_hash == served.content_hash
+    whole = plain.run(0.2)
+    for first, then in ((plain, served), (served, plain)):
+        a = first.run(0.073, save_state=tmp_path / "s.npz",
+                      live=Live() if first is served else None)
+        b = then.run(0.2 - 0.073, initial_state=tmp_path / "s.npz",
+                     live=Live() if then is served else None)
+        for name in whole.names:
+            np.testing.assert_array_equal(np.concatenate([a[name], b[name]]), whole[name],
+                                          err_msg=name)
+
+
 NOISY = """subsystem jitter
     input amp
     output y

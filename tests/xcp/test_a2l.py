@@ -84,7 +84,7 @@ def _pya2ldb_reads_every_item(a2l, diagram):
     from pya2l import import_a2l, model
 
     session = import_a2l(str(a2l), in_memory=True, progress_bar=False)
-    front = listing(diagram)
+    front = listing(diagram, live=True)  # (the served kernel's: `blockc a2l` describes it)
     mm = memory_map(front.ir, front.generated, front.sorted().types)
     methods = {c.name: c for c in session.query(model.CompuMethod).all()}
     params = {c.name: c for c in session.query(model.Characteristic).all()}
@@ -161,12 +161,21 @@ def test_the_epk_names_the_compiled_code(diagram, tmp_path) -> None:
 
 
 def test_a_program_and_the_front_half_give_the_same_a2l(diagram) -> None:
-    program = blockc.compile_file(diagram)
-    front = listing(diagram)
-    assert write_a2l(memory_map(program.ir, program.generated, program.schedule.types),
-                     program.events, program.frame) == \
-        write_a2l(memory_map(front.ir, front.generated, front.sorted().types),
-                  front.generated.events, front.ir.frame)
+    """A served program's A2L is the front half's (`blockc a2l`'s), whether it was compiled
+    to be served or its served twin was made when a live run asked for it; a program
+    compiled without the sampling code is another compile, with another EPK."""
+    def a2l_of(program) -> str:
+        return write_a2l(memory_map(program.ir, program.generated, program.schedule.types),
+                         program.events, program.frame)
+
+    front = listing(diagram, live=True)
+    described = write_a2l(memory_map(front.ir, front.generated, front.sorted().types),
+                          front.generated.events, front.ir.frame)
+    plain = blockc.compile_file(diagram)
+    served = blockc.compile_file(diagram, live=True)
+    assert a2l_of(served) == described
+    assert plain.for_live() is plain.for_live() and a2l_of(plain.for_live()) == described
+    assert a2l_of(plain) != described and "DQ[" not in plain.source and "DQ[" in served.source
 
 
 def test_a_file_that_cannot_be_written_is_one_message(diagram, tmp_path, capsys) -> None:
@@ -247,7 +256,7 @@ def test_the_a2l_read_back_is_the_memory_map(diagram, a2l) -> None:
     writability; the EPK; each event with its cycle, the frame the first."""
     from blockc.xcp.a2l_read import read_a2l
 
-    front = listing(diagram)
+    front = listing(diagram, live=True)
     mm = memory_map(front.ir, front.generated, front.sorted().types)
     back = read_a2l(a2l.read_text())
     assert back.map.name == "live" and back.map.epk == mm.epk
