@@ -183,8 +183,9 @@ def test_pyxcp_tunes_a_running_program_at_a_frame_boundary(tmp_path) -> None:
     program = blockc.compile_file(path)
     plain = program.run(4.0)
     live = Live(pace=1.0)
-    mm = memory_map(program.ir, program.generated, program.schedule.types)
-    memory = MapMemory(mm, write_a2l(mm, program.events, program.frame), live.values,
+    served = program.for_live()  # (the kernel the live run runs, which the map describes)
+    mm = memory_map(served.ir, served.generated, served.schedule.types)
+    memory = MapMemory(mm, write_a2l(mm, served.events, served.frame), live.values,
                        live.sample, live.stage)
     ran: dict = {}
     with XcpServer(memory, ("127.0.0.1", 0)) as server:
