@@ -222,7 +222,7 @@ def _profiled(args: argparse.Namespace):
 
 
 def codegen(args: argparse.Namespace) -> int:
-    sys.stdout.write(_listing(args).generated.source)
+    sys.stdout.write(_listing(args, live=args.live).generated.source)
     return 0
 
 

@@ -101,6 +101,9 @@ def _parser() -> argparse.ArgumentParser:
     add_link_options(sp, "rig")
     sp = sub.add_parser("codegen", help="print the generated Python module")
     common(sp)
+    sp.add_argument("--live", action="store_true",
+                    help="the served kernel's (--xcp, --console): with the live run's sampling "
+                         "code")
     sp = sub.add_parser("dump", help="print the elaborated diagram and its schedule")
     common(sp)
     sp = sub.add_parser("a2l", help="write the A2L file (ASAM MCD-2 MC) of a diagram: its "

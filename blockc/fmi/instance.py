@@ -17,8 +17,10 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import os
 import shutil
 import tempfile
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -60,6 +62,10 @@ _GETTERS = {"2.0": {"real": "getReal", "integer": "getInteger", "boolean": "getB
             "3.0": {"real": "getFloat64", "integer": "getInt32", "boolean": "getBoolean"}}
 # updates of the discrete states at the start time before they must have settled
 _EVENT_ITERATIONS = 100
+# fmpy changes the process's working folder to an FMU's library folder while it loads the
+# library, then back to the one it found; two threads loading at once (a study's runs) can
+# leave the process in a folder that `free` then removes, and a failed load leaves it there
+_LOADING = threading.Lock()
 
 
 class FmuInstance:
@@ -172,10 +178,7 @@ class FmuInstance:
             fmi2CallbackLoggerTYPE,
         )
 
-        model = self.model
-        kind = FMU2Model if model.interface == MODEL_EXCHANGE else FMU2Slave
-        slave = kind(guid=model.guid, unzipDirectory=str(self._folder),
-                     modelIdentifier=model.interfaces[model.interface], instanceName=self.name)
+        slave = self._loaded(FMU2Model if self.model.interface == MODEL_EXCHANGE else FMU2Slave)
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc().calloc)
@@ -191,10 +194,7 @@ class FmuInstance:
     def _instantiate3(self):
         from fmpy.fmi3 import FMU3Model, FMU3Slave
 
-        model = self.model
-        kind = FMU3Model if model.interface == MODEL_EXCHANGE else FMU3Slave
-        slave = kind(guid=model.guid, unzipDirectory=str(self._folder),
-                     modelIdentifier=model.interfaces[model.interface], instanceName=self.name)
+        slave = self._loaded(FMU3Model if self.model.interface == MODEL_EXCHANGE else FMU3Slave)
         self._call("instantiate", slave.instantiate, loggingOn=True, logMessage=self._log)
         return slave
 
@@ -216,6 +216,24 @@ class FmuInstance:
                 slot.view(np.int32)[0] = int(got[0])
             else:
                 slot.view(np.uint8)[0] = int(bool(got[0]))
+
+    def _loaded(self, kind):
+        """fmpy's object of `kind` for this instance, its library loaded: one load at a time,
+        the process's working folder as it was; a library that does not load (not one for
+        this machine, a damaged file) is the FMU's error, at its block."""
+        model = self.model
+        with _LOADING:
+            folder = os.getcwd()
+            try:
+                return kind(guid=model.guid, unzipDirectory=str(self._folder),
+                            modelIdentifier=model.interfaces[model.interface],
+                            instanceName=self.name)
+            except Exception as exc:  # (fmpy raises a bare Exception for it)
+                said = str(exc).rstrip(".").replace(f"{self._folder}{os.sep}", "")  # (in it)
+                raise BlockcError(f"FMU '{model.name}' ({self.name}): its library does not "
+                                  f"load ({said})", model.where) from None
+            finally:
+                os.chdir(folder)
 
     def _log(self, *args) -> None:
         """The FMU's logger (FMI 2.0's and 3.0's: the message comes last): keep its text."""

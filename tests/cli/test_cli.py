@@ -89,6 +89,11 @@ def test_codegen_prints_the_module_with_source_comments() -> None:
     assert "from blockc.runtime.tables import tab1c_\n" in out.stdout
     assert "noise" not in out.stdout and "LINK" not in out.stdout
     compile(out.stdout, "codegen.py", "exec")
+    # the served kernel's module: the same kernel with the live run's samples and writes
+    served = blockc_cli("codegen", str(EXAMPLES / "spring_pi.blk"), "--live")
+    assert served.returncode == 0, served.stderr
+    assert "DQ[" not in out.stdout and "DQ[" in served.stdout and signature in served.stdout
+    assert served.stdout == blockc.compile_file(EXAMPLES / "spring_pi.blk", live=True).source
 
 
 def test_dump_prints_the_schedule() -> None:

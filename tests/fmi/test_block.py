@@ -144,14 +144,43 @@ def test_a_system_whose_plant_holds_an_fmu_runs_part_by_part(lag, tmp_path) -> N
 
 
 def test_runs_in_threads_have_their_own_instances(stepped) -> None:
+    """Each run its own instance, and the process keeps its working folder (fmpy changes it
+    while it loads a library: two loads at once left a worker of this suite in a removed
+    FMU folder)."""
+    import os
     from concurrent.futures import ThreadPoolExecutor
 
-    values = [0.02, 0.05, 0.1, 0.2]
+    folder = os.getcwd()
+    values = [0.02, 0.05, 0.1, 0.2] * 3
     alone = [stepped.run(0.3, params={"g.T": T}).data for T in values]
     with ThreadPoolExecutor(4) as pool:
         together = list(pool.map(lambda T: stepped.run(0.3, params={"g.T": T}).data, values))
     for a, b in zip(alone, together, strict=True):
         np.testing.assert_array_equal(a, b)
+    assert os.getcwd() == folder
+
+
+def test_a_library_that_does_not_load_is_a_located_error(lag, tmp_path) -> None:
+    """A damaged library in the FMU is one message at its block, and the process's working
+    folder stays (fmpy leaves it in the library's folder when the load fails)."""
+    import os
+    import zipfile
+
+    damaged = tmp_path / "damaged.fmu"
+    with zipfile.ZipFile(lag) as zin, zipfile.ZipFile(damaged, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            zout.writestr(item, b"not a library" if item.filename.endswith(".so") else data)
+    path = tmp_path / "d.blk"
+    path.write_text(_diagram(damaged, 'g = FMU("LAG", u = 1)\n  y = g.y'))
+    program = blockc.compile_file(path)
+    folder = os.getcwd()
+    with pytest.raises(blockc.BlockcError) as info:
+        program.run(0.01)
+    assert os.getcwd() == folder
+    said = info.value.render()
+    assert said.startswith(f"{path}:3:3: ") and "its library does not load" in said, said
+    assert "binaries/" in said and "blockc-fmu-" not in said  # (the library inside the FMU)
 
 
 def test_an_edited_fmu_is_read_again(lag, tmp_path) -> None:
