@@ -13,7 +13,7 @@ from pathlib import Path
 from ..errors import BlockcError, SimulationError, exit_status
 from ..results.writers import LOG_SUFFIXES
 from .options import log_list, pairs, set_pairs
-from .serving import check_xcp_options, served, xcp_address
+from .serving import check_xcp_options, is_served, served, xcp_address
 
 __all__ = ["a2l", "check", "run", "rig", "profile", "codegen", "dump", "plot", "blocks"]
 
@@ -29,8 +29,7 @@ def _program(args: argparse.Namespace, hardware: bool = False):
                    progress=None if getattr(args, "quiet", False) else CompileProgress(),
                    check_finite=getattr(args, "check_finite", "states"),
                    fast_math=getattr(args, "fast_math", False),
-                   # (a served run is of one kernel, with the live run's sampling code)
-                   live=bool(getattr(args, "xcp", None) or getattr(args, "console", None)))
+                   live=is_served(args))
 
 
 def _check_out(args: argparse.Namespace) -> None:

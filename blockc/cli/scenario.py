@@ -10,6 +10,7 @@ from pathlib import Path
 from ..errors import BlockcError, exit_status
 from ..units import seconds, unit_factor
 from .options import pairs
+from .serving import is_served
 
 __all__ = ["run_scenario"]
 
@@ -78,7 +79,7 @@ def run_scenario(args: argparse.Namespace) -> int:
     if scn.trim is not None:
         return _trim(scn, args, duration)
     if scn.study:
-        if args.xcp or args.console:
+        if is_served(args):
             raise BlockcError(f"--xcp and --console serve a scenario's runs one at a time; "
                               f"{args.file} is a study: serve one of its cases as a scenario")
         return _study(scn, args, duration, executor or "threads")
@@ -88,7 +89,7 @@ def run_scenario(args: argparse.Namespace) -> int:
               f"backend, {_count(n, 'run')}")
 
     servers = []
-    if (args.xcp or args.console) and scn.backend != "sim":
+    if is_served(args) and scn.backend != "sim":
         raise BlockcError(f"--xcp and --console serve a scenario's runs on the sim backend; "
                           f"{args.file} runs "
                           f"on the {scn.backend} backend: serve its diagrams instead (blockc rig "
@@ -104,7 +105,7 @@ def run_scenario(args: argparse.Namespace) -> int:
                              compiling=None if args.quiet else CompileProgress(),
                              check_finite=args.check_finite, fast_math=args.fast_math,
                              method=args.method,
-                             serve=serve if args.xcp or args.console else None)
+                             serve=serve if is_served(args) else None)
     finally:
         for server in servers:
             server.close()
@@ -171,7 +172,7 @@ def _trim(scn, args: argparse.Namespace, duration: float | None) -> int:
     from ..scenario.trim_run import run_trim
     from .progress import CompileProgress
 
-    for given, option in ((args.xcp or args.console, "--xcp and --console"),
+    for given, option in ((is_served(args), "--xcp and --console"),
                           (args.runs is not None, "--runs")):
         if given:
             raise BlockcError(f"{option} are not for a trim scenario ({args.file}): it is one "

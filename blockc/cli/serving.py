@@ -11,8 +11,8 @@ import math
 
 from ..errors import BlockcError
 
-__all__ = ["add_console_command", "add_xcp_options", "attach", "check_xcp_options", "pace",
-           "served", "xcp_address"]
+__all__ = ["add_console_command", "add_xcp_options", "attach", "check_xcp_options",
+           "is_served", "pace", "served", "xcp_address"]
 
 
 def add_xcp_options(sp: argparse.ArgumentParser) -> None:
@@ -90,6 +90,12 @@ def pace(args: argparse.Namespace) -> float:
     return value
 
 
+def is_served(args: argparse.Namespace) -> bool:
+    """Whether the command serves its run live (--xcp, --console): one kernel with the live
+    run's sampling code, behind a server."""
+    return bool(getattr(args, "xcp", None) or getattr(args, "console", None))
+
+
 def check_xcp_options(args: argparse.Namespace) -> None:
     if args.calibrate and not args.xcp:
         raise BlockcError("--calibrate needs --xcp")
@@ -101,7 +107,7 @@ def check_xcp_options(args: argparse.Namespace) -> None:
         raise BlockcError("--paused is for a run served with --console (its page starts it)")
     if getattr(args, "pace", None) is not None:
         pace(args)
-        if not args.xcp and not getattr(args, "console", None):
+        if not is_served(args):
             raise BlockcError("--pace is for a run served with --console or --xcp (a run "
                               "alone goes as fast as it can)")
 
@@ -126,9 +132,9 @@ def served(args: argparse.Namespace, program, paced: bool = True):
         raise BlockcError("--pace is for a sim run: a hardware run goes at its link's frame")
     if not paced and getattr(args, "paused", False):
         raise BlockcError("--paused is for a sim run: a hardware run starts with its link")
-    console = getattr(args, "console", None)
-    if not args.xcp and not console:
+    if not is_served(args):
         return None, None
+    console = getattr(args, "console", None)
     from ..backends.live import Live
 
     live = Live(pace=pace(args) if paced else None, start_paused=getattr(args, "paused", False))

@@ -285,3 +285,14 @@ def test_the_torque_ramp_starts_from_the_trimmed_20_ftlbf() -> None:
     assert trim.params["plant.ccv"] == 0 and trim.duration < 10.0  # (before the ramp)
     for key in ("plant.bus", "plant.throttle_deg"):
         assert trim.params[key] == ramp.params[key]
+
+
+@pytest.mark.parametrize("option", [["--xcp", "0"], ["--console", "0"]])
+def test_a_trim_scenario_is_not_served(option, capsys) -> None:
+    """A trim is one run, window by window: serving it is refused before anything compiles."""
+    import blockc.cli.main
+
+    assert blockc.cli.main.main(["run", str(ROOT / "scenarios" / "torque_20.yaml"),
+                                 *option]) == 1
+    said = capsys.readouterr().err
+    assert "--xcp and --console are not for a trim scenario" in said and "Traceback" not in said
