@@ -6,6 +6,7 @@ workers of one session (pytest-xdist) share it: a program one of them compiled, 
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -15,10 +16,22 @@ ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "models" / "examples"
 
 _CACHE = os.environ.get("BLOCKC_TEST_SESSION_CACHE")
-if _CACHE is None:  # the session's first process: the workers it starts inherit the variable
+_OWNS_CACHE = _CACHE is None  # the session's first process: it removes the cache at the end
+if _OWNS_CACHE:  # (the workers it starts inherit the variable)
     _CACHE = tempfile.mkdtemp(prefix="blockc-test-cache-")
     os.environ["BLOCKC_TEST_SESSION_CACHE"] = _CACHE
 os.environ["BLOCKC_CACHE_DIR"] = _CACHE
+# The suite starts `python -m blockc` a few hundred times. Where bytecode is not written
+# (PYTHONDONTWRITEBYTECODE, as on these machines) each start compiles blockc's modules from
+# source again, a quarter of a second: the processes the tests start keep theirs in the
+# session's cache instead (never beside the sources).
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+os.environ["PYTHONPYCACHEPREFIX"] = os.path.join(_CACHE, "pycache")
+
+
+def pytest_sessionfinish(session, exitstatus) -> None:
+    if _OWNS_CACHE and not hasattr(session.config, "workerinput"):
+        shutil.rmtree(_CACHE, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

@@ -144,7 +144,8 @@ def test_ctrl_c_stops_a_hardware_scenario_with_its_log_written(parts, tmp_path) 
 
     (tmp_path / "s.yaml").write_text(
         "name: long\nplant: plant.blk\ncontroller: ctl.blk\nbackend: udp\nduration: 600 s\n"
-        "log: [ctl.u, ctl.k, plant.x]\noutputs:\n  dir: out\n")
+        "log: [ctl.u, ctl.k, plant.x]\noutputs:\n  dir: out\n"
+        "link: {timeout: 10 s}\n")  # (lock-step waits out a loaded CI machine's stalls)
     run = subprocess.Popen([sys.executable, "-m", "blockc", "run", str(tmp_path / "s.yaml")],
                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -161,6 +162,8 @@ def test_ctrl_c_stops_a_hardware_scenario_with_its_log_written(parts, tmp_path) 
     log = np.load(tmp_path / "out" / "long_seed0.npz")
     n = len(log["t"])
     assert n > 1000 and "rt:report" in log.files
+    counts = json.loads(str(log["rt:report"]))["link"]
+    assert counts["lost"] == 0 and counts["timeout"] == 0, counts  # (else no frame is stale)
     from blockc import compile_system
 
     sim = compile_system(tmp_path / "plant.blk", tmp_path / "ctl.blk").run((n - 1) * 1e-3)
