@@ -143,7 +143,7 @@ class Program:
         self.system: SystemKernel | None = None
         key = _source_key(source, self.options)
         if isinstance(self.generated, SystemModule):
-            self.system = SystemKernel(self.generated, self.image_size, self.hooks.parts_loop)
+            self.system = SystemKernel(self.generated, self.hooks.parts_loop)
             self._LI = self.generated.log_addresses(self.log_names)
             self.module_path = self.system.paths[0]  # (the first part's module)
             cold_parts = self.system.cold_parts()

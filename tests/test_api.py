@@ -20,7 +20,13 @@ def test_a_sim_program_refuses_a_link_and_a_hardware_program_needs_one(spring_pi
                                                  "program is compiled for the sim backend"):
         spring_pi.run(0.01, link=NotALink())
     hardware = blockc.compile_file(EXAMPLES / "spring_pi.blk", hardware=True)
-    assert "LINK" in hardware.source and "frame_start_(LINK, IN, k)" in hardware.source
+    # (one part, run by the hardware backend's loop over parts, which calls the link; as one
+    # kernel the link's calls are in the kernel's own text)
+    from blockc.backends.hw.parts_loop import run_parts_hw_
+
+    assert hardware.system is not None and hardware.system.loop() is run_parts_hw_
+    one_kernel = blockc.Program(EXAMPLES / "spring_pi.blk", hardware=True, parts=False)
+    assert "frame_start_(LINK, IN, k)" in one_kernel.source
     with pytest.raises(blockc.BlockcError, match="compiled for the hardware backend: a "
                                                  "hardware kernel runs on an I/O link"):
         hardware.run(0.01)

@@ -214,12 +214,18 @@ def _build(source: Source, overrides: Mapping[str, Quantity], options: Options) 
 
 def _segments(ir: DiagramIR, sched: Schedule, options: Options) -> SystemModule | None:
     """A large diagram's segments, each a part compiled on its own; a large diagram that
-    cannot be cut (its for loops, its FMUs), one part (None, a small diagram: one kernel)."""
+    cannot be cut (its for loops, its FMUs), or a small one on the hardware backend, one part
+    (None, a small diagram on the sim backend: one kernel)."""
     from ..codegen.segments import generate_segments, generate_whole
     from ..passes.partition import WHOLE, shape
 
     assert not options.profile, "no segments of an instrumented kernel"
     pieces = shape(ir, sched, options.segment_blocks)
+    if pieces is None and options.hooks is not SIM_HOOKS:
+        # a small diagram on the hardware backend: one part, the text of it as a system's part,
+        # so that a controller run on the model and then on a rig is compiled once (at 100 us
+        # frames with I/O, the loop's call of the part costs nothing that counts)
+        pieces = WHOLE
     if pieces is None:
         return None
     if pieces == WHOLE:
@@ -276,10 +282,14 @@ def _build_part(bus: int, path: Path, overrides: Mapping[str, Quantity],
     loader = Loader()
     ir = elaborate(loader.load(path), loader, overrides, options.frame)
     _method(options, ir)
+    sched = schedule(ir, options.loops)
+    # the code addresses the part's own bus (the loop hands it its region of the images), so
+    # it is the diagram's one part on any bus: a controller compiled as a system's part is the
+    # machine code it runs alone on the hardware backend (`_segments`); the IR then says which
+    # bus is the part's, for the system's links and channel names
+    module = generate_part(ir, sched, options.check_all, options.fast_math)
     for node in ir.nodes:
         node.statics = on_bus(node, bus)
-    sched = schedule(ir, options.loops)
-    module = generate_part(ir, sched, options.check_all, options.fast_math)
     return PartFront(ir, module, _deps(loader, ir))
 
 

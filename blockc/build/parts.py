@@ -43,10 +43,8 @@ _COMPILE = ("import sys\n"
 class SystemKernel:
     """The parts of a system, loaded; a `SystemRun` of them runs as one kernel would."""
 
-    def __init__(self, system: SystemModule, image_size: int,
-                 loop: Callable[[], Callable] = SIM_HOOKS.parts_loop):
+    def __init__(self, system: SystemModule, loop: Callable[[], Callable] = SIM_HOOKS.parts_loop):
         self.system = system
-        self.image_size = image_size
         self.loop = loop  # the backend's loop over parts (KernelHooks.parts_loop)
         self.paths = [write_generated(module.source) for _, module in system.parts]
         self.links = np.array(system.links, dtype=np.int64).reshape(-1, 2)
@@ -138,7 +136,8 @@ class SystemRun:
             row[CTX["TD"]] = address(module.table_data)
             row[CTX["TI"]] = address(module.int_data)
             row[CTX["SIG"]] = address(self._carry(np.zeros(max(1, module.image.size))))
-            row[CTX["IN"]], row[CTX["OUT"]] = IN.ctypes.data, OUT.ctypes.data
+            bus = 8 * system.image_offset(p)  # (bytes: the part's region of each image)
+            row[CTX["IN"]], row[CTX["OUT"]] = IN.ctypes.data + bus, OUT.ctypes.data + bus
             row[CTX["LI"]] = address(LI[p])
             row[CTX["CHK"]] = self.CHK.ctypes.data + 8 * system.check_offsets[p]
             row[CTX["H"]] = self.H.ctypes.data
@@ -146,7 +145,7 @@ class SystemRun:
             for dtype in CARRIED_DTYPES:
                 row[CTX["X" + dtype]] = address(self._carry(np.zeros(
                     max(1, module.carried[dtype]), dtype=NUMPY_DTYPES[dtype])))
-            row[CTX["image_size"]] = kernel.image_size
+            row[CTX["image_size"]] = system.bus_size
             row[CTX["log_signals"]] = LI[p].shape[0]
             for j, sym in enumerate(module.arrays):
                 row[ARRAYS + j] = address(self._carry(np.zeros(sym.shape,

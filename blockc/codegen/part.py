@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..blocks.io import IMAGE_SIZE
 from ..fmi.instance import ADDRESSES
 from ..ir import DiagramIR, IExpr, Schedule, render
 from ..ir.names import split_part, with_part
@@ -88,6 +89,15 @@ class SystemModule:
     def segments(self) -> int:
         """How many segments of one diagram these parts are (0: a system's parts)."""
         return len(self.parts) if self.owners is not None else 0
+
+    bus_size = IMAGE_SIZE  # what a part sees of each I/O image: its one bus
+
+    def image_offset(self, p: int) -> int:
+        """Where part p's bus begins in the I/O images (elements): a system's part p is on bus
+        p (merge.py), a diagram's segments on the diagram's one bus. A part's code addresses
+        its own bus only (the loop hands it that region of the images, `bus_size` long), so
+        its text is the same on any bus."""
+        return 0 if self.owners is not None else p * IMAGE_SIZE
 
     def first_fault(self, failed: list[int]) -> int:
         """Of the checks that `failed` (CHK's indices), the one a fault names."""

@@ -252,7 +252,7 @@ def test_an_edit_compiles_only_its_own_segment_again(folder, rk4) -> None:
 
     def cold(p: Path) -> list[str]:
         front = compile_front(p, {}, Options(parts=True, segment_blocks=20))
-        return SystemKernel(front.generated, rk4[0].image_size).cold_parts()
+        return SystemKernel(front.generated).cold_parts()
 
     assert cold(path) == []  # (compiled by the fixture)
     n = len(rk4[0].generated.parts)

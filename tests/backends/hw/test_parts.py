@@ -1,5 +1,6 @@
-"""A large diagram on the hardware backend runs as parts (backends/hw/parts_loop.py): as one part
-when it cannot be cut, in segments when it can. Against one scripted peer, each computes, logs
+"""A diagram on the hardware backend runs as parts (backends/hw/parts_loop.py): a large one as one
+part when it cannot be cut, in segments when it can; a small one as one part, the machine code
+of it as a system's part. Against one scripted peer, each computes, logs
 and sends what its one hardware kernel (`parts=False`) does, frame for frame: the inputs each
 frame reads, the outputs held safe while the watchdog has tripped, the last datagram's safe
 outputs flagged final."""
@@ -61,8 +62,9 @@ def _against_the_peer(program: blockc.Program, **params
 
 
 @pytest.mark.parametrize(("text", "blocks", "shape"), [(_looped(4), 5, "one part"),
-                                                      (chain(6, "rk2"), 20, "segments")],
-                         ids=["one part", "segments"])
+                                                      (chain(6, "rk2"), 20, "segments"),
+                                                      (_looped(4), None, "one part")],
+                         ids=["one part", "segments", "small"])
 def test_a_large_diagram_on_the_hardware_backend_is_its_one_kernel(tmp_path, text, blocks,
                                                                    shape) -> None:
     path = tmp_path / "large.blk"
@@ -111,3 +113,24 @@ def test_a_fault_in_a_part_on_the_hardware_backend_is_its_one_kernels(tmp_path) 
         np.testing.assert_array_equal(pa.analog, pb.analog, err_msg=f"frame {pa.frame}")
     assert sent_a[-1].flags == packet.FINAL and sent_a[-1].analog[1] == 0.0
     assert sent_a[-2].analog[1] != 0.0  # (the faulting frame's own outputs went out)
+
+
+def test_a_controller_compiled_as_a_systems_part_runs_on_the_rig_without_a_compile(parts) -> None:
+    """The controller is a system's second part (bus 1), but its code addresses its own bus
+    only: on the hardware backend it is that part's text, so its machine code is loaded from
+    the cache, not compiled again."""
+    from blockc.blocks.io import IMAGE_SIZE
+    from blockc.build.cache import is_compiled, write_generated
+
+    plant, ctl = parts
+    system = blockc.compile_system(plant, ctl)
+    assert system.generated.labels == ["plant", "ctl"]
+    ctl_part = system.generated.parts[1][1]
+    assert is_compiled(write_generated(ctl_part.source))
+    rig = blockc.Program(ctl, hardware=True)
+    assert rig.generated.parts[0][1].source == ctl_part.source and not rig.system.cold_parts()
+    # (while the system's IR keeps each I/O block's bus, for its links and channel names)
+    buses = {n.name: n.statics["bus"] for n in system.ir.nodes
+             if getattr(n.block, "io_kind", None)}
+    assert buses["plant.u"] == 0 and buses["ctl.x"] == buses["ctl.u"] == 1
+    assert ("ctl.AO0", IMAGE_SIZE) in system._driven and ("plant.AO1", 1) in system._driven
