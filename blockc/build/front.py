@@ -223,8 +223,9 @@ def _segments(ir: DiagramIR, sched: Schedule, options: Options) -> SystemModule 
     pieces = shape(ir, sched, options.segment_blocks)
     if pieces is None and options.hooks is not SIM_HOOKS:
         # a small diagram on the hardware backend: one part, the text of it as a system's part,
-        # so that a controller run on the model and then on a rig is compiled once (at 100 us
-        # frames with I/O, the loop's call of the part costs nothing that counts)
+        # so that a controller run on the model and then on a rig is compiled once (its frame's
+        # work takes about 0.3 us more than the one kernel's, bench/hw_part.py: little against
+        # a frame's I/O, and a 100 us frame)
         pieces = WHOLE
     if pieces is None:
         return None
