@@ -1,8 +1,10 @@
-"""The one decorator every runtime helper is compiled with, and numba's start-up made cheaper.
+"""The one decorator every runtime helper is compiled with, numba's start-up made cheaper, and
+numba's cache of blockc's own functions kept valid.
 
-Every runtime module that uses numba imports this one first.
+Every module of blockc that compiles with numba imports this one first.
 """
 
+import os
 import sys
 
 
@@ -26,7 +28,41 @@ def _skip_blas_probe() -> None:
             del sys.modules["scipy.linalg"]
 
 
+def _stamp_blockcs_functions_with_its_build() -> None:
+    """numba keeps a cached function's machine code while the function's own file is unchanged
+    (its stamp is a hash of that file), but the machine code holds what the function calls from
+    other files: the parts loops inline runtime/parts.py's frame, the table look-ups call
+    core's helpers. After an edit of such a file (a checkout of another commit, a fix) the
+    caller would run the old code without a word. So a function of blockc's own package is
+    stamped with the hash of all of blockc's code (version.build_id, which the kernels' cache
+    keys hold already): any edit recompiles it on its first use. numba's own places for the
+    cache are kept (NUMBA_CACHE_DIR, beside the sources, the user's cache directory);
+    everything else numba caches is left to numba's rule."""
+    from numba.core import caching
+
+    package = os.path.dirname(os.path.dirname(os.path.abspath(__file__))) + os.sep
+
+    class BuildStamped:
+        def get_source_stamp(self):
+            from ..version import build_id
+
+            return build_id()
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            if not os.path.abspath(py_file).startswith(package):
+                return None  # (not blockc's: numba's own locators)
+            return super().from_function(py_func, py_file)
+
+    ours = [type(f"Blockc{base.__name__}", (BuildStamped, base), {})
+            for base in (caching.UserProvidedCacheLocator, caching.InTreeCacheLocator,
+                         caching.UserWideCacheLocator)]
+    if not any(cls.__name__.startswith("Blockc") for cls in caching.CacheImpl._locator_classes):
+        caching.CacheImpl._locator_classes[:0] = ours
+
+
 _skip_blas_probe()
+_stamp_blockcs_functions_with_its_build()
 
 from numba import njit  # noqa: E402  (after the probe is disarmed)
 

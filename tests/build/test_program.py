@@ -159,14 +159,28 @@ def test_result_files(spring_pi, tmp_path: Path) -> None:
         r["nosuch"]
 
 
-def test_an_edited_blockc_never_reuses_what_an_older_one_compiled(tmp_path: Path) -> None:
-    """The cache keys include a hash of blockc's own code (numba compiles the runtime helpers
-    into each cached kernel): change a helper, and the same cache gives the new result."""
+def _copy_of_blockc(tmp_path: Path) -> Path:
+    """A copy of blockc's package to edit (its folder goes on PYTHONPATH), without caches."""
     import shutil
 
     pkg = tmp_path / "pkg"
     shutil.copytree(ROOT / "blockc", pkg / "blockc",
                     ignore=shutil.ignore_patterns("__pycache__"))
+    return pkg
+
+
+def _printed(code: str, env: dict[str, str], cwd: Path) -> str:
+    """What `python -c code` prints, in a process of its own."""
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=300, cwd=cwd)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.strip()
+
+
+def test_an_edited_blockc_never_reuses_what_an_older_one_compiled(tmp_path: Path) -> None:
+    """The cache keys include a hash of blockc's own code (numba compiles the runtime helpers
+    into each cached kernel): change a helper, and the same cache gives the new result."""
+    pkg = _copy_of_blockc(tmp_path)
     model = tmp_path / "lim.blk"
     model.write_text("diagram lim\n  frame 1 ms\n  y = LIMIT(TIME() * 0 + 10, -5, 5)\n"
                      "  log y\nend\n")
@@ -174,10 +188,7 @@ def test_an_edited_blockc_never_reuses_what_an_older_one_compiled(tmp_path: Path
     env = {**os.environ, "PYTHONPATH": str(pkg), "BLOCKC_CACHE_DIR": str(tmp_path / "cache")}
 
     def run() -> str:
-        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                             text=True, timeout=300, cwd=tmp_path)
-        assert out.returncode == 0, out.stderr
-        return out.stdout.strip()
+        return _printed(code, env, tmp_path)
 
     assert run() == "5.0"
     # the language's arithmetic is defined in ir/ieee.py and compiled by the runtime
@@ -186,6 +197,32 @@ def test_an_edited_blockc_never_reuses_what_an_older_one_compiled(tmp_path: Path
     assert "        return hi\n" in text
     runtime.write_text(text.replace("        return hi\n", "        return hi + 1.0\n"))
     assert run() == "6.0"
+
+
+def test_a_cached_runtime_function_follows_an_edit_of_what_it_calls(tmp_path: Path) -> None:
+    """numba would keep a cached function while its own file is unchanged, though its machine
+    code holds what it calls from another file; blockc's functions are stamped with the hash of
+    all of blockc's code instead (runtime/_jit.py): edit only the callee's file, and the caller
+    gives the new result."""
+    pkg = _copy_of_blockc(tmp_path)
+    runtime = pkg / "blockc" / "runtime"
+    (runtime / "_probe_caller.py").write_text(
+        "from ._jit import jit\nfrom ._probe_callee import twice\n\n\n"
+        "@jit\ndef caller(x):\n    return twice(x) + 1.0\n")
+    callee = runtime / "_probe_callee.py"
+    callee.write_text("from ._jit import jit\n\n\n@jit\ndef twice(x):\n    return 2.0 * x\n")
+    code = "from blockc.runtime._probe_caller import caller; print(caller(1.0))"
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["PYTHONPATH"] = str(pkg)
+
+    def run() -> str:
+        return _printed(code, env, tmp_path)
+
+    assert run() == "3.0"
+    assert any((runtime / "__pycache__").glob("_probe_caller.caller-*.nbi"))  # (it is cached)
+    assert run() == "3.0"  # (loaded)
+    callee.write_text(callee.read_text().replace("2.0 * x", "3.0 * x"))
+    assert run() == "4.0"
 
 
 def test_a_signal_named_t_is_not_hidden_by_the_time_column(tmp_path: Path) -> None:

@@ -32,6 +32,7 @@ from numba import njit, types
 
 from ...blocks.io import IMAGE_SIZE, N_ANALOG, N_DIGITAL
 from ...codegen.hooks import STOPPED
+from ...runtime import _jit  # noqa: F401  (before any cached function: see _jit.py)
 from .pacing import now_ns, sleep_until
 from .packet import ANALOG_AT, CRC_AT, FINAL, LINES_AT, MAGIC, REJECTIONS, SIZE, VERSION
 

@@ -19,6 +19,8 @@ import llvmlite.binding as llvm
 import numpy as np
 from numba import njit, types
 
+from ...runtime import _jit  # noqa: F401  (before any cached function: see _jit.py)
+
 __all__ = ["CLOCK_AT", "Countdown", "now_ns", "sleep_until"]
 
 llvm.load_library_permanently(ctypes.util.find_library("c"))
