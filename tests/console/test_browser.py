@@ -170,7 +170,7 @@ def test_a_page_in_chromium_watches_and_steers_a_run(program, browser, tmp_path)
 def test_a_faulted_run_shows_its_located_message_in_chromium(browser, tmp_path) -> None:
     path = tmp_path / "blow.blk"
     path.write_text("diagram blow\n  frame 1 ms\n  x = INT(1000 * x, ic = 1)\n  log x\nend\n")
-    served = Served(blockc.compile_file(path), 2.0)
+    served = Served(blockc.compile_file(path, live=True), 2.0)  # (only served)
     tab = browser.new_page()
     try:
         tab.goto(served.server.url)

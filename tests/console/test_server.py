@@ -153,7 +153,7 @@ def test_a_faulted_run_is_shown_with_its_located_message(tmp_path) -> None:
     the message `blockc run` prints, and keeps getting the status after the end."""
     path = tmp_path / "blow.blk"
     path.write_text("diagram blow\n  frame 1 ms\n  x = INT(1000 * x, ic = 1)\n  log x\nend\n")
-    program = blockc.compile_file(path)
+    program = blockc.compile_file(path, live=True)  # (only served: the served kernel itself)
     live = Live(pace=1.0)
     server = ConsoleServer(program, live).start()
     failed: dict = {}

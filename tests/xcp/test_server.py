@@ -141,7 +141,7 @@ def test_without_calibration_every_write_is_refused(program) -> None:
 def test_a_structural_parameter_is_read_only(tmp_path) -> None:
     path = tmp_path / "d.blk"
     path.write_text("diagram d\n  frame 1 ms\n  param n = 3\n  y = DELAY(TIME(), n = n)\nend\n")
-    served = Served(blockc.compile_file(path))
+    served = Served(blockc.compile_file(path, live=True))  # (only served)
     assert not served.map.params[0].writable
     with XcpServer(served.memory, ("127.0.0.1", 0)) as server:
         m = Raw(server)
