@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from blockc import runtime as rt
@@ -30,6 +30,9 @@ def test_unary_helpers_agree_compiled_and_python(x: float) -> None:
 
 @settings(max_examples=300, deadline=None)
 @given(a=floats, b=floats)
+@example(a=-0.0, b=-1.0)  # (a pole: -inf, the sign of the zero, for an odd whole exponent)
+@example(a=-0.0, b=-2.0)
+@example(a=-0.0, b=-0.5)
 def test_binary_helpers_agree_compiled_and_python(a: float, b: float) -> None:
     for name in BINARY:
         fn = getattr(rt, name)
@@ -44,6 +47,8 @@ def test_helpers_never_raise_where_python_would() -> None:
     assert py("exp_")(1000.0) == math.inf and math.isnan(py("sin_")(math.inf))
     assert py("pow_")(10.0, 400.0) == math.inf and py("pow_")(-10.0, 401.0) == -math.inf
     assert py("pow_")(0.0, -1.0) == math.inf and py("mod_")(-1.0, 3.0) == 2.0
+    assert py("pow_")(-0.0, -3.0) == -math.inf and py("pow_")(-0.0, -2.0) == math.inf
+    assert py("pow_")(-0.0, -0.5) == math.inf
 
 
 @settings(max_examples=200, deadline=None)
