@@ -159,6 +159,15 @@ def crc32(buf, start: int, n: int) -> int:
 
 
 @_piece
+def _copy(src, at: int, dst, to: int, n: int) -> None:
+    """dst[to:to + n] = src[at:at + n], written out: numba compiles a slice assignment with its
+    broadcasting checks and their messages (strings), seconds of every cold start of the
+    hardware backend (the first hardware program: 15-18 s instead of 21-23 s here)."""
+    for i in range(n):
+        dst[to + i] = src[at + i]
+
+
+@_piece
 def _put(buf, at: int, value: int, nbytes: int) -> None:
     for i in range(nbytes):
         buf[at + i] = (value >> (8 * i)) & 0xFF
@@ -186,13 +195,14 @@ def _encode(IO, BUF, OUT, MAP, k) -> None:
     _put(tx, 26, N_DIGITAL, 2)
     bits = 0
     if IO[Io.MAPPED] == 0:
-        tx[ANALOG_AT:_END] = OUT[:N_ANALOG].view(np.uint8)  # (a little-endian machine)
+        _copy(OUT, 0, tx[ANALOG_AT:_END].view(np.float64), 0, N_ANALOG)  # (little-endian)
         for i in range(N_DIGITAL):
             if OUT[N_ANALOG + i] > 0.5:
                 bits |= 1 << i
     else:
         unit = MAP[_SCRATCH]
-        unit[:] = 0.0  # a unit channel the map does not drive: 0
+        for i in range(unit.size):
+            unit[i] = 0.0  # a unit channel the map does not drive: 0
         for i in range(IMAGE_SIZE):
             dst = int(MAP[4, i])
             if dst < 0:
@@ -201,7 +211,7 @@ def _encode(IO, BUF, OUT, MAP, k) -> None:
                 unit[dst] = MAP[5, i] * OUT[i] + MAP[6, i]
             elif (OUT[i] > 0.5) != (MAP[7, i] != 0.0):
                 bits |= 1 << (dst - N_ANALOG)
-        tx[ANALOG_AT:_END] = unit[:N_ANALOG].view(np.uint8)
+        _copy(unit, 0, tx[ANALOG_AT:_END].view(np.float64), 0, N_ANALOG)
     _put(tx, LINES_AT, bits, 8)
     _put(tx, LINES_AT + 8, FINAL if IO[Io.FINAL] != 0 else 0, 4)
     _put(tx, CRC_AT, crc32(tx, 0, CRC_AT), 4)
@@ -213,12 +223,12 @@ def _decode(IO, BUF, IN, MAP) -> None:
     rx = BUF[_RX:_RX + SIZE]
     bits = _get(rx, LINES_AT, 8)
     if IO[Io.MAPPED] == 0:
-        IN[:N_ANALOG] = rx[ANALOG_AT:_END].view(np.float64)
+        _copy(rx[ANALOG_AT:_END].view(np.float64), 0, IN, 0, N_ANALOG)
         for i in range(N_DIGITAL):
             IN[N_ANALOG + i] = 1.0 if (bits >> i) & 1 else 0.0
         return
     unit = MAP[_SCRATCH]
-    unit[:N_ANALOG] = rx[ANALOG_AT:_END].view(np.float64)
+    _copy(rx[ANALOG_AT:_END].view(np.float64), 0, unit, 0, N_ANALOG)
     for i in range(N_DIGITAL):
         unit[N_ANALOG + i] = 1.0 if (bits >> i) & 1 else 0.0
     for i in range(IMAGE_SIZE):
@@ -301,7 +311,7 @@ def _shm_next(IO, BUF, SHM, wait: bool, newest: bool, COUNTS) -> int:
             # the writer is at most SLOTS ahead of a slot that is still intact
             seq = head if newest or head - IO[Io.LAST_SEQ] > SLOTS else IO[Io.LAST_SEQ] + 1
             at = ring + 64 + (seq % SLOTS) * _SLOT
-            BUF[_RX:_RX + SIZE] = SHM[at:at + SIZE]
+            _copy(SHM, at, BUF, _RX, SIZE)
             rx = BUF[_RX:_RX + SIZE]
             if _get(rx, 12, 4) != seq or _get(rx, CRC_AT, 4) != crc32(rx, 0, CRC_AT):
                 COUNTS[_TORN] += 1  # being written as we read it: read it again
@@ -321,7 +331,7 @@ def _send_datagram(IO, BUF, SHM) -> None:
         return
     ring, seq = IO[Io.TX_RING], IO[Io.NEXT_SEQ]
     at = ring + 64 + (seq % SLOTS) * _SLOT
-    SHM[at:at + SIZE] = BUF[:SIZE]
+    _copy(BUF, 0, SHM, at, SIZE)
     _put(SHM, ring, seq, 8)  # publish after the slot is written
 
 
@@ -394,7 +404,7 @@ def frame_start_(LINK, IN, k) -> int:
                     COUNTS[_TRIPS] += 1
                 IO[Io.TRIPPED] = 1
                 if IO[Io.SAFE_INPUTS] != 0:
-                    IN[:IMAGE_SIZE] = MAP[_SAFE_ROW]
+                    _copy(MAP[_SAFE_ROW], 0, IN, 0, IMAGE_SIZE)
     if IO[Io.PEER_ENDED] != 0:
         return _PEER_ENDED
     t_in = now_ns(IO)
