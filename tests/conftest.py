@@ -123,10 +123,18 @@ SHARED_PROGRAMS = {
 }
 
 
-# The longest groups (minutes of compiles) go to the workers first, so that no worker is left
-# with one of them at the end while the other has nothing to do: xdist hands the groups out in
-# the order they are collected.
-LONGEST_FIRST = ["the torque-ramp system", "tests/build/test_segments.py"]
+# The longest groups go to the workers first, so that no worker is left with one of them at the
+# end while the other has nothing to do: xdist hands the groups out in the order they are
+# collected, and the many short files that follow even out the end. (Longest first by their
+# time in a run of the suite here: 136 s for the torque-ramp system's group, 55 to 30 s for the
+# others.)
+LONGEST_FIRST = ["the torque-ramp system", "tests/fmi/test_exchange.py",
+                 "tests/backends/hw/test_link.py", "tests/build/test_segments.py",
+                 "tests/fmi/test_block.py", "tests/fmi/test_values.py",
+                 "tests/elab/test_deep_input.py", "tests/build/test_parts.py",
+                 "tests/scenario/test_study.py", "tests/build/test_program.py",
+                 "tests/cli/test_cli.py", "tests/passes/test_replication.py",
+                 "tests/console/test_server.py", "tests/fuzz/test_fuzz.py"]
 
 
 def pytest_collection_modifyitems(config, items) -> None:
