@@ -116,7 +116,8 @@ class Program:
         import numba  # (plain Python, NUMBA_DISABLE_JIT=1, has nothing to compile)
 
         # A system's parts, and a large diagram's segments, are compiled on their own
-        # (build/parts.py): a system on the sim backend, a diagram on either; as plain Python
+        # (build/parts.py): a system on the sim backend, a large diagram on either, a small one
+        # on the hardware backend as one part (its system's part's code); as plain Python
         # or instrumented, one kernel. A program compiled to be served (`live`: XCP, the
         # console) is one kernel with the live run's sampling code (codegen/sampling.py); any
         # other leaves that code out, a third of a small kernel's compile (`for_live` makes

@@ -23,10 +23,9 @@ if _OWNS_CACHE:  # (the workers it starts inherit the variable)
 os.environ["BLOCKC_CACHE_DIR"] = _CACHE
 # The suite starts `python -m blockc` a few hundred times. Where bytecode is not written
 # (PYTHONDONTWRITEBYTECODE, as on these machines) each start compiles blockc's modules from
-# source again, a quarter of a second: the processes the tests start keep theirs in the
-# session's cache instead (never beside the sources).
+# source again: the processes the tests start write it, in blockc's __pycache__ folders
+# beside numba's cache of the runtime (the installed libraries have theirs already).
 os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
-os.environ["PYTHONPYCACHEPREFIX"] = os.path.join(_CACHE, "pycache")
 
 
 def pytest_sessionfinish(session, exitstatus) -> None:

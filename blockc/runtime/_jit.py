@@ -7,6 +7,8 @@ Every module of blockc that compiles with numba imports this one first.
 import os
 import sys
 
+from ..version import build_id
+
 
 def _skip_blas_probe() -> None:
     """Import numba's array math without its BLAS probe.
@@ -44,8 +46,6 @@ def _stamp_blockcs_functions_with_its_build() -> None:
 
     class BuildStamped:
         def get_source_stamp(self):
-            from ..version import build_id
-
             return build_id()
 
         @classmethod
@@ -54,11 +54,10 @@ def _stamp_blockcs_functions_with_its_build() -> None:
                 return None  # (not blockc's: numba's own locators)
             return super().from_function(py_func, py_file)
 
-    ours = [type(f"Blockc{base.__name__}", (BuildStamped, base), {})
-            for base in (caching.UserProvidedCacheLocator, caching.InTreeCacheLocator,
-                         caching.UserWideCacheLocator)]
-    if not any(cls.__name__.startswith("Blockc") for cls in caching.CacheImpl._locator_classes):
-        caching.CacheImpl._locator_classes[:0] = ours
+    caching.CacheImpl._locator_classes[:0] = [
+        type(f"Blockc{base.__name__}", (BuildStamped, base), {})
+        for base in (caching.UserProvidedCacheLocator, caching.InTreeCacheLocator,
+                     caching.UserWideCacheLocator)]
 
 
 _skip_blas_probe()

@@ -65,8 +65,8 @@ def _against_the_peer(program: blockc.Program, **params
                                                       (chain(6, "rk2"), 20, "segments"),
                                                       (_looped(4), None, "one part")],
                          ids=["one part", "segments", "small"])
-def test_a_large_diagram_on_the_hardware_backend_is_its_one_kernel(tmp_path, text, blocks,
-                                                                   shape) -> None:
+def test_a_diagram_as_parts_on_the_hardware_backend_is_its_one_kernel(tmp_path, text, blocks,
+                                                                      shape) -> None:
     path = tmp_path / "large.blk"
     path.write_text(text)
     parts = blockc.Program(path, hardware=True, segment_blocks=blocks)
