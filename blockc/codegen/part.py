@@ -27,7 +27,7 @@ from .emitter import Emitter, safe_comment
 from .hooks import COMPLETED, KernelHooks
 from .image import SignalImage
 from .layout import Symbol
-from .module import FmuSlot, StateCheck, _Gen, _helper_imports
+from .module import FmuSlot, StateCheck, _Gen, _helper_imports, resolve_stores
 
 __all__ = ["PART_HOOKS", "PartGenerator", "PartModule", "SystemModule", "generate_part"]
 
@@ -178,6 +178,7 @@ class PartGenerator(_Gen):
         self.safe_outputs(safe)
         resumed = Emitter()
         self.retune(resumed)
+        resolve_stores([init, frame, safe, resumed], "log_now")
         by_dtype = self.carried(init.text(), frame.text() + safe.text() + resumed.text())
 
         e = Emitter()

@@ -5,6 +5,7 @@ kernel; what is not cut; an edit that compiles only its own segment again."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -186,10 +187,11 @@ def test_of_two_faults_in_one_frame_the_first_in_the_diagrams_order_is_named(
 
 
 def _looped(cells: int) -> str:
-    """The chain with a for loop: its replicas are one loop in the code, which no cut splits."""
+    """The chain with a for loop: its replicas are one loop in the code, which no cut splits
+    (`g[j]`: a row that only the log reads)."""
     return chain(cells, "rk2").replace(
-        "  n = NOISE(seed = 3)", "  for j in 0..3\n    q[j] = INT(l1 - q[j])\n  end\n"
-        "  n = NOISE(seed = 3)")
+        "  n = NOISE(seed = 3)", "  for j in 0..3\n    q[j] = INT(l1 - q[j])\n"
+        "    g[j] = 2 * q[j] + l1\n  end\n  n = NOISE(seed = 3)")
 
 
 def test_a_small_diagram_is_one_kernel_and_a_large_one_that_cannot_be_cut_one_part(
@@ -217,6 +219,10 @@ def test_a_large_diagram_as_one_part_runs_as_its_one_kernel_bit_for_bit(folder,
     assert a.names == b.names and "q[3]" in a.names and len(a.names) > 30
     for name in a.names:
         np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    # g's row is stored in a logged frame only (the part's flag): a decimated log is still
+    # the full log's rows
+    assert re.search(r"if log_now: s\d+\[i\] = o\d+", part.source)
+    np.testing.assert_array_equal(part.run(0.3, decimate=7).data, a.data[::7])
     from tests.build.test_state import _split_is_whole
 
     _split_is_whole(part, tmp_path, 0.3, 0.1234)  # (a run split at a saved state)

@@ -92,6 +92,20 @@ def test_a_loop_gives_the_numbers_of_the_unrolled_instances(looped) -> None:
     assert len({a.outputs[f"AO{8 + k}"] for k in range(4)}) == 4
 
 
+def test_a_row_only_the_log_reads_is_stored_in_the_logged_frames(looped) -> None:
+    """A template output that only its own iteration reads (through its local) and the log is
+    stored to its row in a logged frame only, and not in a Runge-Kutta stage; every logged
+    frame still logs that frame's values: a decimated log is the full log's rows, every
+    third, and so is a run of the diagram as one part (whose logged frame is the loop's
+    flag)."""
+    assert re.search(r"if countdown == 0: s\d+\[i\] = o\d+", looped.source)
+    assert re.search(r"^ +s\d+\[i\] = o\d+$", looped.source, re.M)  # (a row read elsewhere)
+    whole = looped.run(0.2, inputs=INPUTS)
+    for decimate in (3, 7):
+        every = looped.run(0.2, inputs=INPUTS, decimate=decimate)
+        np.testing.assert_array_equal(every.data, whole.data[::decimate])
+
+
 def test_instances_differ_by_their_parameters_and_index(looped) -> None:
     r = looped.run(0.05, inputs=INPUTS)
     # each instance's ADC reads its own channel (10 bits over +-10 V: within one LSB)

@@ -1,0 +1,48 @@
+"""The stores of a for loop's rows (codegen/module.py, resolve_stores): a row that the function
+reads anywhere is stored in every frame; a row only the log reads, in a logged frame only, and
+never in a Runge-Kutta stage."""
+
+from __future__ import annotations
+
+from blockc.build.front import Options, compile_front
+from blockc.codegen.emitter import Emitter
+from blockc.codegen.module import STORE_MARK, resolve_stores
+
+LOGGED, STAGE = STORE_MARK.format(phase="logged"), STORE_MARK.format(phase="stage")
+
+
+def _resolved(*lines: str) -> list[str]:
+    e = Emitter()
+    e("for i in range(4):")
+    with e.indent():
+        e(*lines)
+    resolve_stores([e], "log_now")
+    return [line.strip() for line in e.lines[1:]]
+
+
+def test_a_row_read_anywhere_is_stored_in_every_frame_and_stage() -> None:
+    assert _resolved("o1 = 2.0", f"s1[i] = o1{LOGGED}", "x = s1[2]",
+                     f"s1[i] = o1{STAGE}") == ["o1 = 2.0", "s1[i] = o1", "x = s1[2]",
+                                               "s1[i] = o1"]
+
+
+def test_an_augmented_store_reads_its_row() -> None:
+    assert _resolved(f"s1[i] = o1{LOGGED}", "s1[i] += 1.0")[0] == "s1[i] = o1"
+
+
+def test_a_row_only_stored_is_stored_in_logged_frames_and_not_in_a_stage() -> None:
+    assert _resolved("o1 = 2.0", f"s1[i] = o1{LOGGED}", "o2 = o1 + 1.0", f"s1[i] = o1{STAGE}",
+                     "s2[i] = o2", "y = s2[0]") == [
+        "o1 = 2.0", "if log_now: s1[i] = o1", "o2 = o1 + 1.0", "s2[i] = o2", "y = s2[0]"]
+
+
+def test_a_served_kernel_stores_every_row_in_every_frame() -> None:
+    """Its samples read any signal at any frame: its stores are not marked, and not guarded."""
+    from tests.passes.test_replication import CYL
+
+    def source(live: bool) -> str:
+        return compile_front((CYL, "engine.blk"), {}, Options(live=live)).generated.source
+
+    plain, served = source(False), source(True)
+    assert "if countdown == 0: s" in plain and "(store:" not in plain
+    assert "if countdown == 0: s" not in served and "(store:" not in served
