@@ -29,6 +29,7 @@ from .layout import Layout, Loop, Symbol
 from .methods import ContinuousUpdate
 from .profile import PROFILE_ARGS, Profiler, Section
 from .sampling import SampleEvent, sample_events, sampling_lines
+from .stores import STORE_MARK, resolve_stores
 
 __all__ = ["FAST_MATH", "FmuSlot", "GeneratedModule", "KERNEL_ARGS", "StateCheck",
            "fast_math_literal", "fixed_while_running", "generate"]
@@ -121,53 +122,6 @@ def fixed_while_running(ir: DiagramIR, generated: GeneratedModule) -> set[str]:
 
 LinesOf = Callable[[Node], list[str]]
 _RELOAD = "# (the parameter locals, loaded again)"  # (spliced in when the slots are known)
-
-# A for loop's template output is computed into a local, which the rest of the iteration reads,
-# and stored to its row of the loop's signal array (Layout: F4's rows). Most of the engine's
-# rows are read by nothing but the log: its instances feed only blocks of the same iteration.
-# Such a row needs its store only in a frame that is logged, and never in a Runge-Kutta
-# stage (which comes after the log). So the stores are written with a mark of their phase and
-# resolved once the whole function is known (a row's reads come after its store in the text).
-STORE_MARK = "  # (store: {phase})"
-_MARKED = re.compile(r"^(\s*)(s\d+)\[i\] = (o\d+)  # \(store: (logged|stage)\)$")
-
-
-def _arrays_read(code: str) -> set[str]:
-    """The names `code` reads, not counting an array element's store (`s3[i] = o3`: the
-    array's name is loaded to store into it); an augmented store reads the element."""
-    tree = ast.parse(textwrap.dedent(code))
-    stored = {id(n.value) for n in ast.walk(tree)
-              if isinstance(n, ast.Subscript) and isinstance(n.ctx, ast.Store)}
-    stored -= {id(n.target.value) for n in ast.walk(tree)
-               if isinstance(n, ast.AugAssign) and isinstance(n.target, ast.Subscript)}
-    return {n.id for n in ast.walk(tree)
-            if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load) and id(n) not in stored}
-
-
-def resolve_stores(emitters: list[Emitter], logged: str) -> None:
-    """The marked stores of `emitters`' lines (one function's code) resolved: kept where the
-    function reads the array anywhere; else under `logged` (the condition of a logged frame)
-    in the outputs phase, and left out in a stage. The log reads its rows by address
-    (`image.gather`), so every logged frame still logs this frame's values; at the end of a
-    run such a row holds its last logged frame's values, which no frame reads before it
-    stores them again (a resumed run, a saved state's, logs what the run in one piece does)."""
-    if not any(_MARKED.match(line) for e in emitters for line in e.lines):
-        return
-    reads = _arrays_read("\n".join(line for e in emitters for line in e.lines))
-    for e in emitters:
-        lines = []
-        for line in e.lines:
-            m = _MARKED.match(line)
-            if m is None:
-                lines.append(line)
-                continue
-            indent, array, local, phase = m.groups()
-            if array in reads:
-                lines.append(f"{indent}{array}[i] = {local}")
-            elif phase == "logged":
-                lines.append(f"{indent}if {logged}: {array}[i] = {local}")
-        e.lines = lines
-
 
 class _Gen:
     leave_frame = "break"  # how the frame's code stops the run on a fault: out of the loop

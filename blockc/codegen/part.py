@@ -27,7 +27,8 @@ from .emitter import Emitter, safe_comment
 from .hooks import COMPLETED, KernelHooks
 from .image import SignalImage
 from .layout import Symbol
-from .module import FmuSlot, StateCheck, _Gen, _helper_imports, resolve_stores
+from .module import FmuSlot, StateCheck, _Gen, _helper_imports
+from .stores import resolve_stores
 
 __all__ = ["PART_HOOKS", "PartGenerator", "PartModule", "SystemModule", "generate_part"]
 

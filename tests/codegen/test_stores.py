@@ -1,4 +1,4 @@
-"""The stores of a for loop's rows (codegen/module.py, resolve_stores): a row that the function
+"""The stores of a for loop's rows (codegen/stores.py): a row that the function
 reads anywhere is stored in every frame; a row only the log reads, in a logged frame only, and
 never in a Runge-Kutta stage."""
 
@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from blockc.build.front import Options, compile_front
 from blockc.codegen.emitter import Emitter
-from blockc.codegen.module import STORE_MARK, resolve_stores
+from blockc.codegen.stores import STORE_MARK, resolve_stores
 
 LOGGED, STAGE = STORE_MARK.format(phase="logged"), STORE_MARK.format(phase="stage")
 
