@@ -272,7 +272,11 @@ class _Gen:
             e(*lines)
             if self.prof is not None and self.prof_phase:  # (not in the code before frame 0)
                 group = self.layout.group_of.get(node.id)
-                out = self.layout.output_var(node) if self.prof_phase != "update" else None
+                # (in a loop's outputs and stages the output is the iteration's local: the mark
+                # must not read the row, or the row's store would be kept as read)
+                local = group is not None and node.task is None and self.prof_phase != "update"
+                out = (f"o{node.id}" if local else self.layout.output_var(node)
+                       if self.prof_phase != "update" else None)
                 self.prof.block(e, self.prof_phase, node, group.n if group is not None else 0,
                                 out)
             task = self.event_tasks.get(node.name)

@@ -41,7 +41,8 @@ def resolve_stores(emitters: list[Emitter], logged: str) -> None:
     in the outputs phase, and left out in a stage. The log reads its rows by address
     (`image.gather`), so every logged frame still logs this frame's values; at the end of a
     run such a row holds its last logged frame's values, which no frame reads before it
-    stores them again (a resumed run, a saved state's, logs what the run in one piece does)."""
+    stores them again (a resumed run, a saved state's, logs what the run in one piece does;
+    the state file's bytes of the row are those of its last logged frame)."""
     if not any(_MARKED.match(line) for e in emitters for line in e.lines):
         return
     reads = arrays_read("\n".join(line for e in emitters for line in e.lines))

@@ -4,6 +4,8 @@ never in a Runge-Kutta stage."""
 
 from __future__ import annotations
 
+import re
+
 from blockc.build.front import Options, compile_front
 from blockc.codegen.emitter import Emitter
 from blockc.codegen.stores import STORE_MARK, resolve_stores
@@ -36,13 +38,27 @@ def test_a_row_only_stored_is_stored_in_logged_frames_and_not_in_a_stage() -> No
         "o1 = 2.0", "if log_now: s1[i] = o1", "o2 = o1 + 1.0", "s2[i] = o2", "y = s2[0]"]
 
 
-def test_a_served_kernel_stores_every_row_in_every_frame() -> None:
-    """Its samples read any signal at any frame: its stores are not marked, and not guarded."""
+def _source(**options) -> str:
     from tests.passes.test_replication import CYL
 
-    def source(live: bool) -> str:
-        return compile_front((CYL, "engine.blk"), {}, Options(live=live)).generated.source
+    return compile_front((CYL, "engine.blk"), {}, Options(**options)).generated.source
 
-    plain, served = source(False), source(True)
+
+def _stores(source: str) -> list[str]:
+    return sorted(line.strip() for line in source.splitlines()
+                  if re.fullmatch(r"\s*(if countdown == 0: )?s\d+\[i\] = o\d+", line))
+
+
+def test_a_served_kernel_stores_every_row_in_every_frame() -> None:
+    """Its samples read any signal at any frame: its stores are not marked, and not guarded."""
+    plain, served = _source(live=False), _source(live=True)
     assert "if countdown == 0: s" in plain and "(store:" not in plain
     assert "if countdown == 0: s" not in served and "(store:" not in served
+
+
+def test_a_profiled_kernel_stores_the_rows_the_real_kernel_stores() -> None:
+    """`blockc profile` times the frame's own stores: its marks read a block's local output,
+    not the row (which would keep every row's store)."""
+    plain = _stores(_source())
+    assert plain == _stores(_source(profile=True))
+    assert any(line.startswith("if countdown == 0: ") for line in plain)
