@@ -15,6 +15,15 @@ The hardware backend's API is reached as `blockc.udp`, `blockc.shm` and `blockc.
 
 from __future__ import annotations
 
+import os as _os
+
+# While numba types a call it tries overloads and discards the ones that fail, and each failure
+# is an error whose message numba highlights through colorama, wrapping the console's streams
+# again, even in its default "no_color" scheme: 15-30% of a compile (bench/RESULTS.md). Its own
+# switch turns the highlighting off; it must be set before numba is imported, which blockc
+# does only after this (a user's setting is kept).
+_os.environ.setdefault("NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING", "1")
+
 from .build.check import CheckReport, check
 from .errors import BlockcError, CompileErrors, SimulationError, Span
 from .program import Program, Result, compile_file, compile_string, compile_system

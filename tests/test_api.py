@@ -3,6 +3,7 @@ backend reached lazily from the package, and the errors a user gets for mixing t
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -73,3 +74,19 @@ def test_a_programs_source_is_a_path_given_as_text_or_a_path(spring_pi) -> None:
         with pytest.raises(blockc.BlockcError, match="a program's source is a .blk file's "
                                                      "path, \\(text, name\\) or a SystemSource"):
             blockc.Program(wrong)
+
+
+def test_importing_blockc_turns_numbas_error_highlighting_off_unless_the_user_chose() -> None:
+    """numba highlights the error of every overload it tries and discards while it types a call
+    (15-30% of a compile): `import blockc` turns that off before numba loads, and keeps a value
+    the user set."""
+    key = "NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING"
+    code = ("import os, blockc, numba.core.errors as e; "
+            f"print(repr(os.environ['{key}']), type(e.termcolor()).__name__)")
+    env = {k: v for k, v in os.environ.items() if k != key}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.split() == ["'1'", "NOPColorScheme"]
+    out = subprocess.run([sys.executable, "-c", code], env={**env, key: ""},
+                         capture_output=True, text=True, check=True)
+    assert out.stdout.split()[0] == "''"
