@@ -123,6 +123,7 @@ def fixed_while_running(ir: DiagramIR, generated: GeneratedModule) -> set[str]:
 LinesOf = Callable[[Node], list[str]]
 _RELOAD = "# (the parameter locals, loaded again)"  # (spliced in when the slots are known)
 
+
 class _Gen:
     leave_frame = "break"  # how the frame's code stops the run on a fault: out of the loop
     safe_on_fault = True  # a fault writes the outputs safe here (not in a part: its caller does)
@@ -272,11 +273,14 @@ class _Gen:
             e(*lines)
             if self.prof is not None and self.prof_phase:  # (not in the code before frame 0)
                 group = self.layout.group_of.get(node.id)
-                # (in a loop's outputs and stages the output is the iteration's local: the mark
-                # must not read the row, or the row's store would be kept as read)
-                local = group is not None and node.task is None and self.prof_phase != "update"
-                out = (f"o{node.id}" if local else self.layout.output_var(node)
-                       if self.prof_phase != "update" else None)
+                if self.prof_phase == "update":
+                    out = None
+                elif group is not None and node.task is None:
+                    # (a loop's outputs and stages: the iteration's local, so that the mark does
+                    # not read the row, which would keep the row's store: codegen/stores.py)
+                    out = f"o{node.id}"
+                else:
+                    out = self.layout.output_var(node)
                 self.prof.block(e, self.prof_phase, node, group.n if group is not None else 0,
                                 out)
             task = self.event_tasks.get(node.name)
