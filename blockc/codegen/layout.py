@@ -259,7 +259,12 @@ class Layout:
         return f"o{node.id}" if self.local_out(node) else f"s{node.id}{idx}"
 
     def local_out(self, node: Node) -> bool:
-        return self.local_outs and self.looped(node) and node.task is None
+        return self.local_outs and self.loop_local(node)
+
+    def loop_local(self, node: Node) -> bool:
+        """In a loop's outputs phase and stages, the node's output is the iteration's local
+        (a task's outputs are held in their row between firings)."""
+        return self.looped(node) and node.task is None
 
     def step(self, node: Node) -> str:
         """The time step a node's discrete states advance by: its task's, or the frame."""

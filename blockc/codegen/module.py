@@ -126,6 +126,7 @@ _RELOAD = "# (the parameter locals, loaded again)"  # (spliced in when the slots
 
 class _Gen:
     leave_frame = "break"  # how the frame's code stops the run on a fault: out of the loop
+    logged = "countdown == 0"  # the condition of a frame that is logged
     safe_on_fault = True  # a fault writes the outputs safe here (not in a part: its caller does)
 
     def __init__(self, ir: DiagramIR, sched: Schedule, hooks: KernelHooks,
@@ -275,7 +276,7 @@ class _Gen:
                 group = self.layout.group_of.get(node.id)
                 if self.prof_phase == "update":
                     out = None
-                elif group is not None and node.task is None:
+                elif self.layout.loop_local(node):
                     # (a loop's outputs and stages: the iteration's local, so that the mark does
                     # not read the row, which would keep the row's store: codegen/stores.py)
                     out = f"o{node.id}"
@@ -470,7 +471,7 @@ class _Gen:
         body.lines = [line for raw in body.lines for line in (
             [raw[:-len(_RELOAD)] + s for s in scalars or ["pass"]]
             if raw.endswith(_RELOAD) else [raw])]  # (the slots' locals, known only now)
-        resolve_stores([body], "countdown == 0")
+        resolve_stores([body], self.logged)
         hooks = self.hooks
         head = Emitter()
         head(*self.banner(f"diagram '{self.ir.name}'"),
@@ -667,7 +668,7 @@ class _Gen:
         image = self.layout.image
         if not self.sampling:
             e("# ---- log (signals at t_k): the image, then the logged columns from it",
-              "if countdown == 0:")
+              f"if {self.logged}:")
             with e.indent():
                 e(*image.copies(), "LOG[n_log, 0] = t", *image.gather())
                 e("n_log += 1", "countdown = decim")
@@ -675,9 +676,9 @@ class _Gen:
             return
         e("# ---- log (signals at t_k): the image, then the logged columns from it; and the",
           "# samples of a live run's master (codegen/sampling.py)",
-          f"dq = DQ[{CONTROL}]", "if countdown == 0 or dq != 0:")
+          f"dq = DQ[{CONTROL}]", f"if {self.logged} or dq != 0:")
         with e.indent():
-            e(*image.copies(), "if countdown == 0:")
+            e(*image.copies(), f"if {self.logged}:")
             with e.indent():
                 e("LOG[n_log, 0] = t", *image.gather())
                 e("n_log += 1", "countdown = decim")

@@ -143,6 +143,7 @@ def _named(prefix: str, name: str) -> str:
 class PartGenerator(_Gen):
     # A fault ends the call (the run stops: the values it would carry are not needed).
     leave_frame = "return status"
+    logged = "log_now"  # (the loop says which frames are logged: C[CTX["log_now"]])
     # The loop that calls the parts writes every part's outputs safe after a fault, as a
     # kernel does after the frame's outputs went out (runtime/parts.py; on the hardware
     # backend, after this frame's datagram: backends/hw/parts_loop.py).
@@ -159,7 +160,7 @@ class PartGenerator(_Gen):
     def log(self, e: Emitter) -> None:
         # The loop writes the time column and counts the rows; the part fills its own columns.
         e("# ---- log (signals at t_k): the image, then this part's logged columns from it",
-          "if log_now:")
+          f"if {self.logged}:")
         with e.indent():
             e(*self.layout.image.copies())
             e(*self.layout.image.gather(columns=True))
@@ -179,7 +180,7 @@ class PartGenerator(_Gen):
         self.safe_outputs(safe)
         resumed = Emitter()
         self.retune(resumed)
-        resolve_stores([init, frame, safe, resumed], "log_now")
+        resolve_stores([init, frame, safe, resumed], self.logged)
         by_dtype = self.carried(init.text(), frame.text() + safe.text() + resumed.text())
 
         e = Emitter()

@@ -31,16 +31,19 @@ def div_(a: float, b: float) -> float:
     return a / b
 
 
+def _odd_whole(b: float) -> bool:
+    """b is an odd whole number (np.floor, not math.floor: b may be infinite)."""
+    return b == float(np.floor(b)) and 0.5 * b != float(np.floor(0.5 * b))
+
+
 def pow_(a: float, b: float) -> float:
     """a**b as compiled code computes it: Python raises where IEEE gives inf or nan."""
     try:
         return a**b if not (a < 0.0 and b != float(np.floor(b))) else math.nan
     except ZeroDivisionError:  # (+-0.0) ** negative: IEEE's pole, signed by an odd whole b
-        odd = b == float(np.floor(b)) and 0.5 * b != float(np.floor(0.5 * b))
-        return math.copysign(math.inf, a) if odd else math.inf
-    except OverflowError:
-        odd = a < 0.0 and 0.5 * b != float(np.floor(0.5 * b))
-        return -math.inf if odd else math.inf
+        return math.copysign(math.inf, a) if _odd_whole(b) else math.inf
+    except OverflowError:  # (a < 0.0 here only with a whole b)
+        return -math.inf if a < 0.0 and _odd_whole(b) else math.inf
 
 
 def sq_(a: float) -> float:
