@@ -82,7 +82,8 @@ def _source_key(source: Source, options: Options) -> str:
     flags = [name for name, on in (("profile", options.profile), ("check all", options.check_all),
                                    ("hardware", options.hooks is not SIM_HOOKS),
                                    ("fast math", options.fast_math),
-                                   ("live", options.live)) if on]
+                                   ("live", options.live),
+                                   ("scalar loops", not options.lanes)) if on]
     return f"{key} [{', '.join(flags)}]" if flags else key
 
 
@@ -100,7 +101,7 @@ class Program:
                  frame: float | None = None, loops: bool = True, hardware: bool = False,
                  progress: CompileWatcher | None = None, check_finite: str = "states",
                  profile: bool = False, fast_math: bool = False, parts: bool = True,
-                 segment_blocks: int | None = None, live: bool = False):
+                 segment_blocks: int | None = None, live: bool = False, lanes: bool = True):
         if isinstance(source, str):  # (a path written as text, as compile_file takes it)
             source = Path(source)
         elif not isinstance(source, Path | SystemSource) and not (
@@ -128,7 +129,7 @@ class Program:
                                loops=loops, hooks=_hardware_hooks() if hardware else SIM_HOOKS,
                                check_all=check_finite == "all", profile=profile,
                                fast_math=fast_math, parts=parts,
-                               segment_blocks=segment_blocks, live=live)
+                               segment_blocks=segment_blocks, live=live, lanes=lanes)
         self._progress = progress
         self._served: Program | None = None  # (made by `for_live`)
         self._plain_hash: str | None = None  # (a served program's content_hash)
@@ -260,7 +261,7 @@ class Program:
             if self._plain_hash is None:
                 o = self.options
                 plain = generate(self.ir, self.schedule, o.hooks, o.check_all, o.profile,
-                                 o.fast_math)
+                                 o.fast_math, lanes=o.lanes)
                 self._plain_hash = content_hash(plain.source)
             return self._plain_hash
         return self.module_path.stem.removeprefix("blockc_")
@@ -393,7 +394,8 @@ class Program:
                        check_finite="all" if self.options.check_all else "states",
                        profile=self.options.profile, fast_math=self.options.fast_math,
                        parts=self.options.parts, segment_blocks=self.options.segment_blocks,
-                       live=self.options.live if live is None else live)
+                       live=self.options.live if live is None else live,
+                       lanes=self.options.lanes)
 
     def for_live(self) -> Program:
         """This program as a live run (XCP, the console) runs it: itself if it was compiled
@@ -783,21 +785,24 @@ def _bytes(n: float) -> str:
 def compile_file(path: str | Path, *, method: str | None = None, log: list[str] | None = None,
                  loops: bool = True, hardware: bool = False,
                  progress: CompileWatcher | None = None, check_finite: str = "states",
-                 fast_math: bool = False, live: bool = False, **params: ParamValue) -> Program:
+                 fast_math: bool = False, live: bool = False, lanes: bool = True,
+                 **params: ParamValue) -> Program:
     """Compile a .blk file; keyword arguments override parameters (`kp=2.0`, `m="2 kg"`).
     `loops=False` emits each instance of a for loop as its own code (same numbers);
+    `lanes=False` keeps a for loop's body scalar, one instance after the other, instead of
+    vectorized (codegen/lanes.py; same numbers);
     `hardware=True` compiles it for the hardware backend (run it with `link=`); `live=True`
     compiles it to be served (XCP, the console: `Program.for_live`)."""
     return Program(Path(path), params, method=method, log=log, loops=loops, hardware=hardware,
                    progress=progress, check_finite=check_finite, fast_math=fast_math,
-                   live=live)
+                   live=live, lanes=lanes)
 
 
 def compile_system(plant: str | Path, controller: str | Path, *, method: str | None = None,
                    log: list[str] | None = None, loops: bool = True,
                    disconnected: tuple[str, ...] = (), progress: CompileWatcher | None = None,
                    check_finite: str = "states", fast_math: bool = False, parts: bool = True,
-                   live: bool = False, **params: ParamValue) -> Program:
+                   live: bool = False, lanes: bool = True, **params: ParamValue) -> Program:
     """A plant and a controller in one run loop (the sim backend, blockc/passes/merge.py):
     names and parameters get the prefixes `plant.` and `ctl.`, and each channel one drives on
     its outputs the other reads on the same input channel one frame later. Keyword arguments
@@ -810,11 +815,12 @@ def compile_system(plant: str | Path, controller: str | Path, *, method: str | N
     source = SystemSource((("plant", Path(plant)), ("ctl", Path(controller))),
                           tuple(disconnected))
     return Program(source, params, method=method, log=log, loops=loops, progress=progress,
-                   check_finite=check_finite, fast_math=fast_math, parts=parts, live=live)
+                   check_finite=check_finite, fast_math=fast_math, parts=parts, live=live,
+                   lanes=lanes)
 
 
 def compile_string(text: str, name: str = "<string>", *, method: str | None = None,
-                   log: list[str] | None = None, loops: bool = True,
+                   log: list[str] | None = None, loops: bool = True, lanes: bool = True,
                    **params: ParamValue) -> Program:
     """Compile diagram text (`name` is used in error messages as the file name)."""
-    return Program((text, name), params, method=method, log=log, loops=loops)
+    return Program((text, name), params, method=method, log=log, loops=loops, lanes=lanes)

@@ -945,7 +945,7 @@ def test_cli_out_with_unknown_suffix(tmp_path):
 INJECTED = ("import os", "os.system")
 EVIL = "x'); import os; os.system('echo pwned') #"
 ALLOWED_IMPORTS = {"math", "numpy", "numba", "blockc.runtime.core", "blockc.runtime.tables",
-                   "blockc.runtime.parts",
+                   "blockc.runtime.parts", "blockc.runtime.lanes",
                    "blockc.runtime.signals", "blockc.runtime.pipeline"}
 
 

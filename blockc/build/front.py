@@ -40,6 +40,7 @@ class Options:
     log: tuple[str, ...] | None = None  # the signals to record, instead of the log statements
     frame: float | None = None  # the frame, instead of the diagram's (s)
     loops: bool = True  # a for loop's instances as one loop of the generated code
+    lanes: bool = True  # such a loop's body vectorized, its instances as lanes (codegen/lanes.py)
     hooks: KernelHooks = SIM_HOOKS  # what the backend the kernel is for adds to its frame
     check_all: bool = False  # every real signal checked finite each frame, not only states
     profile: bool = False  # a kernel instrumented for `blockc profile` (codegen/profile.py)
@@ -208,7 +209,7 @@ def _build(source: Source, overrides: Mapping[str, Quantity], options: Options) 
     generated = _segments(ir, sched, options) if options.parts else None
     if generated is None:
         generated = generate(ir, sched, options.hooks, options.check_all, options.profile,
-                             options.fast_math, sampling=options.live)
+                             options.fast_math, sampling=options.live, lanes=options.lanes)
     return Compiled(ir, sched, [], [], generated, _deps(loader, ir))
 
 
@@ -230,8 +231,9 @@ def _segments(ir: DiagramIR, sched: Schedule, options: Options) -> SystemModule 
     if pieces is None:
         return None
     if pieces == WHOLE:
-        return generate_whole(ir, sched, options.check_all, options.fast_math)
-    return generate_segments(ir, sched, pieces, options.check_all, options.fast_math)
+        return generate_whole(ir, sched, options.check_all, options.fast_math, options.lanes)
+    return generate_segments(ir, sched, pieces, options.check_all, options.fast_math,
+                             options.lanes)
 
 
 def _build_parts(source: SystemSource, overrides: Mapping[str, Quantity],
@@ -288,7 +290,7 @@ def _build_part(bus: int, path: Path, overrides: Mapping[str, Quantity],
     # it is the diagram's one part on any bus: a controller compiled as a system's part is the
     # machine code it runs alone on the hardware backend (`_segments`); the IR then says which
     # bus is the part's, for the system's links and channel names
-    module = generate_part(ir, sched, options.check_all, options.fast_math)
+    module = generate_part(ir, sched, options.check_all, options.fast_math, options.lanes)
     for node in ir.nodes:
         node.statics = on_bus(node, bus)
     return PartFront(ir, module, _deps(loader, ir))

@@ -25,6 +25,7 @@ from .emitter import Emitter, safe_comment
 from .exprs import IntTable, SlotTable
 from .hooks import COMPLETED, SIM_HOOKS, KernelHooks
 from .image import SignalImage
+from .lanes import LOOP_MARK, LoopVectorizer
 from .layout import Layout, Loop, Symbol
 from .methods import ContinuousUpdate
 from .profile import PROFILE_ARGS, Profiler, Section
@@ -131,8 +132,9 @@ class _Gen:
 
     def __init__(self, ir: DiagramIR, sched: Schedule, hooks: KernelHooks,
                  check_all: bool = False, profile: bool = False, fast_math: bool = False,
-                 sampling: bool = False):
+                 sampling: bool = False, lanes: bool = True):
         self.ir = ir
+        self.lanes = lanes  # a for loop's body vectorized where it can be (codegen/lanes.py)
         # the samples and staged writes of a live run: only in a served kernel (they are a
         # third of a small kernel's compile)
         self.sampling = sampling
@@ -225,7 +227,7 @@ class _Gen:
                 run = []
                 body = self.loop_body(item, lines_of, outputs or local, outputs)
                 if any(lines for _, lines in body):
-                    e(f"for i in range({item.group.n}):  # the instances of a for loop")
+                    e(f"for i in range({item.group.n}):  {LOOP_MARK}")
                     with e.indent():
                         self.guarded(e, body, outputs, guard)
             else:
@@ -472,6 +474,8 @@ class _Gen:
             [raw[:-len(_RELOAD)] + s for s in scalars or ["pass"]]
             if raw.endswith(_RELOAD) else [raw])]  # (the slots' locals, known only now)
         resolve_stores([body], self.logged)
+        if self.lanes:
+            body.lines = LoopVectorizer(self.layout.symbols).lines(body.lines)
         hooks = self.hooks
         head = Emitter()
         head(*self.banner(f"diagram '{self.ir.name}'"),
@@ -690,13 +694,14 @@ class _Gen:
 
 def generate(ir: DiagramIR, sched: Schedule, hooks: KernelHooks = SIM_HOOKS,
              check_all: bool = False, profile: bool = False,
-             fast_math: bool = False, sampling: bool = False) -> GeneratedModule:
+             fast_math: bool = False, sampling: bool = False,
+             lanes: bool = True) -> GeneratedModule:
     """The module of one kernel: `ir` in the order of `sched`, with what the backend it is
     compiled for adds (`hooks`); `check_all` checks every real signal at the end of each
     frame, not only the states; `sampling`, the code of a live run's samples and staged
     writes (a served kernel's: codegen/sampling.py). What it logs is data
     (`image.log_addresses`)."""
-    return _Gen(ir, sched, hooks, check_all, profile, fast_math, sampling).generate()
+    return _Gen(ir, sched, hooks, check_all, profile, fast_math, sampling, lanes).generate()
 
 
 def _names(code: str) -> tuple[set[str], set[str]]:

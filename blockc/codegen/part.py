@@ -26,6 +26,7 @@ from ..runtime.part_abi import ARRAYS, CTX, FRAME, INIT, RESUME, SAFE
 from .emitter import Emitter, safe_comment
 from .hooks import COMPLETED, KernelHooks
 from .image import SignalImage
+from .lanes import LoopVectorizer
 from .layout import Symbol
 from .module import FmuSlot, StateCheck, _Gen, _helper_imports
 from .stores import resolve_stores
@@ -181,6 +182,10 @@ class PartGenerator(_Gen):
         resumed = Emitter()
         self.retune(resumed)
         resolve_stores([init, frame, safe, resumed], self.logged)
+        if self.lanes:
+            lanes = LoopVectorizer(lay.symbols)
+            for em in (init, frame, safe, resumed):
+                em.lines = lanes.lines(em.lines)
         by_dtype = self.carried(init.text(), frame.text() + safe.text() + resumed.text())
 
         e = Emitter()
@@ -273,8 +278,8 @@ class PartGenerator(_Gen):
 
 
 def generate_part(ir: DiagramIR, sched: Schedule, check_all: bool = False,
-                  fast_math: bool = False) -> PartModule:
+                  fast_math: bool = False, lanes: bool = True) -> PartModule:
     """The module of one part of a system (its I/O blocks already on its own bus)."""
     # (a part is not sampled: a live run is of one diagram's kernel, for now)
     return PartGenerator(ir, sched, PART_HOOKS, check_all, False, fast_math,
-                    sampling=False).generate_part()
+                         sampling=False, lanes=lanes).generate_part()

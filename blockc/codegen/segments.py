@@ -55,8 +55,9 @@ def _place(at: int, staged: bool) -> str:
 
 class _SegmentGen(PartGenerator):
     def __init__(self, ir: DiagramIR, sched: Schedule, segment: Segment, cut: Cut,
-                 check_all: bool, fast_math: bool):
-        super().__init__(ir, sched, PART_HOOKS, check_all, False, fast_math, sampling=False)
+                 check_all: bool, fast_math: bool, lanes: bool):
+        super().__init__(ir, sched, PART_HOOKS, check_all, False, fast_math, sampling=False,
+                         lanes=lanes)
         self.exports = segment.exports
         self.staged = cut.staged
         self.cross_size = cut.size
@@ -110,13 +111,13 @@ def _segment_ir(ir: DiagramIR, sched: Schedule, segment: Segment,
 
 
 def generate_segments(ir: DiagramIR, sched: Schedule, cut: Cut, check_all: bool = False,
-                      fast_math: bool = False) -> SystemModule:
+                      fast_math: bool = False, lanes: bool = True) -> SystemModule:
     """The modules of a diagram's segments, in the order they run in a frame."""
     modules: list[tuple[str, PartModule]] = []
     for segment in cut.segments:
         sub, sub_sched = _segment_ir(ir, sched, segment, cut)
         modules.append(("", _SegmentGen(sub, sub_sched, segment, cut, check_all,
-                                        fast_math).generate_part()))
+                                        fast_math, lanes).generate_part()))
     # (a fault names the check the one kernel would: the first in its order, sched.order's)
     position = {n.name: i for i, n in enumerate(sched.order)}
     ranks = [(position[c.node], j) for _, m in modules for j, c in enumerate(m.checks)]
@@ -125,10 +126,10 @@ def generate_segments(ir: DiagramIR, sched: Schedule, cut: Cut, check_all: bool 
 
 
 def generate_whole(ir: DiagramIR, sched: Schedule, check_all: bool = False,
-                   fast_math: bool = False) -> SystemModule:
+                   fast_math: bool = False, lanes: bool = True) -> SystemModule:
     """A large diagram that cannot be cut (its for loops, which are one loop in the code; its
     FMUs) as one part: the part's shape compiles faster than a kernel of the same code, and its
     text is that of the diagram as a system's part, so the two share one cache entry (the
     engine run alone loads the machine code of the paper's system's plant)."""
-    module = generate_part(ir, sched, check_all, fast_math)
+    module = generate_part(ir, sched, check_all, fast_math, lanes)
     return SystemModule([("", module)], [], owners={n.name: 0 for n in ir.nodes})

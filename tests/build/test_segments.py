@@ -221,7 +221,7 @@ def test_a_large_diagram_as_one_part_runs_as_its_one_kernel_bit_for_bit(folder,
         np.testing.assert_array_equal(a[name], b[name], err_msg=name)
     # g's row is stored in a logged frame only (the part's flag): a decimated log is still
     # the full log's rows
-    assert re.search(r"if log_now: s\d+\[i\] = o\d+", part.source)
+    assert re.search(r"if log_now:( s\d+\[i\] = o\d+|\n +wst_\(s\d+, 0, o\d+w\))", part.source)
     np.testing.assert_array_equal(part.run(0.3, decimate=7).data, a.data[::7])
     from tests.build.test_state import _split_is_whole
 

@@ -98,8 +98,11 @@ def test_a_row_only_the_log_reads_is_stored_in_the_logged_frames(looped) -> None
     frame still logs that frame's values: a decimated log is the full log's rows, every
     third, and so is a run of the diagram as one part (whose logged frame is the loop's
     flag)."""
-    assert re.search(r"if countdown == 0: s\d+\[i\] = o\d+", looped.source)
-    assert re.search(r"^ +s\d+\[i\] = o\d+$", looped.source, re.M)  # (a row read elsewhere)
+    # (the store of a scalar loop's body, or of a vectorized one's: codegen/lanes.py)
+    assert re.search(r"if countdown == 0:( s\d+\[i\] = o\d+|\n +wst_\(s\d+, 0, o\d+w\))",
+                     looped.source)
+    assert re.search(r"^ +(s\d+\[i\] = o\d+|wst_\(s\d+, 0, o\d+w\))$", looped.source,
+                     re.M)  # (a row read elsewhere)
     whole = looped.run(0.2, inputs=INPUTS)
     for decimate in (3, 7):
         every = looped.run(0.2, inputs=INPUTS, decimate=decimate)
