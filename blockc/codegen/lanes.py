@@ -74,7 +74,6 @@ class _Body:
     written: set[str]  # arrays the body writes
     assigned: set[str]  # locals the body assigns
     lanes: set[str] = field(default_factory=set)  # locals that are vectors
-    boolean: set[str] = field(default_factory=set)  # locals that are boolean
     prefix: str = "w_"  # of the vector temporaries: unique in the function
     out: list[ast.stmt] = field(default_factory=list)
     temps: int = 0
@@ -135,7 +134,7 @@ class _Body:
         if isinstance(node, ast.IfExp):
             test, lanes = self.expr(node.test, guard)
             if lanes:
-                test = self.bind(test, _is_boolean(node.test) or True)
+                test = self.bind(test)
                 yes, _ = self.expr(node.body, self.both(guard, test))
                 no, _ = self.expr(node.orelse, self.both(guard, _call("wnot_", test)))
                 return _call("wsel_", test, yes, no), True
@@ -158,14 +157,12 @@ class _Body:
             raise _Keep  # (a vector of it would be a float)
         result = self.temp()
         self.lanes.add(result)
-        zero = "False" if _is_boolean(node) else "0.0"
-        if _is_boolean(node):
-            self.boolean.add(result)
+        zero = "False" if _is_boolean(node) or self.dtype(node) == "b1" else "0.0"
         self.out.append(ast.parse(f"{result} = wsplat_({zero}, {self.n})").body[0])
         lane = self.lane_form(node)
         call = f"{result} = wset_({result}, i, {ast.unparse(lane)})"
         if guard is not None:
-            call = f"if wget_({ast.unparse(self.bind(guard, True))}, i):\n        {call}"
+            call = f"if wget_({ast.unparse(self.bind(guard))}, i):\n        {call}"
         self.out.append(ast.parse(f"for i in range({self.n}):\n    {call}").body[0])
         return ast.Name(result, ast.Load())
 
@@ -199,13 +196,11 @@ class _Body:
         self.temps += 1
         return f"{self.prefix}{self.temps}"
 
-    def bind(self, value: ast.expr, boolean: bool) -> ast.Name:
+    def bind(self, value: ast.expr) -> ast.Name:
         """`value` computed once, into a vector local of its own."""
         name = self.temp()
         self.out.append(ast.Assign([ast.Name(name, ast.Store())], value, lineno=0))
         self.lanes.add(name)
-        if boolean:
-            self.boolean.add(name)
         return ast.Name(name, ast.Load())
 
     def lane_call(self, func: str, args: list[ast.expr], guard: ast.expr | None) -> ast.Name:
@@ -214,24 +209,48 @@ class _Body:
         blockc's arithmetic (runtime/core.py), whose value is a float."""
         if func not in _FLOAT_VALUED:
             raise _Keep  # (a noise generator's seed, an FMU's status: not a float)
+        if func == "wrap_" and len(args) == 3 and not self.reads_lanes(args[1]) \
+                and not self.reads_lanes(args[2]):
+            return self.wrap(args, guard)
         lane_args = []
         for a in args:
             if any(map(self.integer, ast.walk(a))) or not self.reads_lanes(a):
                 lane_args.append(a)
                 continue
             value, _ = self.expr(a, guard)
-            lane_args.append(value if isinstance(value, ast.Name) else self.bind(value, False))
+            lane_args.append(value if isinstance(value, ast.Name) else self.bind(value))
         return self.lane_value(_call(func, *lane_args), guard)
 
-    def integer(self, node: ast.AST) -> bool:
-        """`node` reads an integer array's element (an index, a count): no vector of it."""
+    def wrap(self, args: list[ast.expr], guard: ast.expr | None) -> ast.Name:
+        """wrap_(x, lo, hi) of a vector x: x itself when every lane is in [lo, hi) already (as
+        wrap_ returns it), else wrap_ lane by lane."""
+        x, _ = self.expr(args[0], guard)
+        x = x if isinstance(x, ast.Name) else self.bind(x)
+        lo, hi = (ast.unparse(a) for a in args[1:])
+        result = self.temp()
+        self.lanes.add(result)
+        lane = f"{result} = wset_({result}, i, wrap_(wget_({x.id}, i), {lo}, {hi}))"
+        if guard is not None:
+            lane = f"if wget_({ast.unparse(self.bind(guard))}, i):\n            {lane}"
+        self.out += ast.parse(f"{result} = {x.id}\n"
+                              f"if not wall_(wand_(wle_({lo}, {x.id}), wlt_({x.id}, {hi}))):\n"
+                              f"    for i in range({self.n}):\n        {lane}").body
+        return ast.Name(result, ast.Load())
+
+    def dtype(self, node: ast.AST) -> str | None:
+        """The dtype of the array element `node` reads (None: not an element)."""
         if not isinstance(node, ast.Subscript):
-            return False
+            return None
         base = node.value
         while isinstance(base, ast.Subscript):
             base = base.value
-        return not isinstance(base, ast.Name) or self.dtypes.get(
-            base.id, "i8" if base.id in ("TI", "LI") else "f8") not in ("f8", "b1")
+        if not isinstance(base, ast.Name):
+            return "?"
+        return self.dtypes.get(base.id, "i8" if base.id in ("TI", "LI") else "f8")
+
+    def integer(self, node: ast.AST) -> bool:
+        """`node` reads an integer array's element (an index, a count): no vector of it."""
+        return self.dtype(node) not in (None, "f8", "b1")
 
     # ---- statements
     def statement(self, st: ast.stmt) -> None:
@@ -251,10 +270,12 @@ class _Body:
             if isinstance(target, ast.Name):
                 value, lanes = self.expr(st.value)
                 if not lanes:  # (every local of the body is a vector: one type each)
+                    if any(self.integer(x) or (isinstance(x, ast.Call) and isinstance(
+                            x.func, ast.Name) and x.func.id not in _FLOAT_VALUED)
+                           for x in ast.walk(st.value)):
+                        raise _Keep  # (an integer, or a value of unknown type)
                     value = _call("wsplat_", value, ast.Constant(self.n))
                 self.lanes.add(target.id)
-                if _is_boolean(st.value):
-                    self.boolean.add(target.id)
                 self.out.append(ast.Assign([target], value, lineno=0))
                 return
             row = self.row_of(target)

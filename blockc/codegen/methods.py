@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from ..ir import Node
 from ..passes.grouping import Group
 from .emitter import Emitter
+from .lanes import LOOP_MARK
 from .layout import Layout, Loop
 
 __all__ = ["ContinuousUpdate"]
@@ -54,7 +55,8 @@ class ContinuousUpdate:
         for states in loops.values():
             body = [line for s in states for line in lines_of(s, "[i]")]
             if body:
-                e(f"for i in range({states[0].group.n}):")  # type: ignore[union-attr]
+                # (one instance's state in each iteration: a loop the vectorizer may take)
+                e(f"for i in range({states[0].group.n}):  {LOOP_MARK}")  # type: ignore[union-attr]
                 with e.indent():
                     e(*body)
 

@@ -267,6 +267,18 @@ def wnot_(typingctx, a):
 
 
 @intrinsic
+def wall_(typingctx, m):
+    """Whether every lane of m is true."""
+    if not (isinstance(m, Lanes) and m.kind == "b"):
+        return None
+
+    def codegen(context, builder, sig, args):
+        bits = builder.bitcast(args[0], ir.IntType(m.n))
+        return builder.icmp_unsigned("==", bits, ir.Constant(ir.IntType(m.n), -1))
+    return types.boolean(m), codegen
+
+
+@intrinsic
 def wsel_(typingctx, m, a, b):
     """a where m, else b, lane by lane (m, a and b lanes or scalars)."""
     t = _lanes_in(m, a, b)

@@ -86,6 +86,10 @@ def wnot_(a):
     return ~_b(a)
 
 
+def wall_(m) -> bool:
+    return bool(np.all(m))
+
+
 def wsel_(m, a, b):
     a, b = np.asarray(a), np.asarray(b)
     kind = np.float64 if np.float64 in (a.dtype, b.dtype) or a.dtype.kind == "f" else np.bool_

@@ -17,7 +17,7 @@ from numba.core import cgutils
 from numba.extending import intrinsic, overload
 
 from . import _jit  # noqa: F401  (numba's start-up, as every runtime module)
-from ._lanes_jit import Lanes
+from ._lanes_jit import Lanes, wget_
 
 __all__ = ["PYTHON_IMPLS", "cycles_", "cycles_after_"]
 
@@ -71,27 +71,19 @@ def _cycles_compiled():
     return impl
 
 
-@intrinsic
-def _use_lanes(typingctx, value):
-    """`_use` of a vectorized loop's value (runtime/lanes.py): a vector register."""
-    if not isinstance(value, Lanes):
-        return None
-
-    def codegen(context, builder, signature, args):
-        vt = value.llvm() if value.kind == "f" else ir.VectorType(ir.IntType(8), value.n)
-        arg = args[0] if value.kind == "f" else builder.zext(args[0], vt)
-        asm = ir.InlineAsm(ir.FunctionType(ir.VoidType(), [vt]), "", "x", side_effect=True)
-        builder.call(asm, [arg])
-        return context.get_dummy_value()
-
-    return types.none(value), codegen
-
-
 @overload(cycles_after_, jit_options={"cache": True})
 def _cycles_after_compiled(value):
-    if isinstance(value, Lanes):
+    if isinstance(value, Lanes):  # (a vectorized loop's value: its first lane, one register
+        # that the vector instruction computed with the others)
+        if value.kind == "b":
+            def impl_mask(value):
+                _use(1.0 if wget_(value, 0) else 0.0)
+                return _readcyclecounter()
+
+            return impl_mask
+
         def impl_lanes(value):
-            _use_lanes(value)
+            _use(wget_(value, 0))
             return _readcyclecounter()
 
         return impl_lanes

@@ -236,6 +236,17 @@ def test_plain_python_runs_the_vectorized_loop_as_the_compiled_one(vectorized, t
     np.testing.assert_array_equal(_bits(np.load(out)), _bits(compiled))
 
 
+def test_a_profiled_kernel_marks_the_vectorized_blocks(vectorized) -> None:
+    """`blockc profile`'s kernel keeps the loops vectorized (its marks wait for a vector, a
+    boolean one too) and computes the same numbers."""
+    timed = blockc.program.Program((LOOPED, "looped.blk"), profile=True)
+    assert LANES_MARK in timed.source and "cycles_after_(o" in timed.source
+    a, b = timed.run(0.1, inputs=INPUTS), vectorized.run(0.1, inputs=INPUTS)
+    np.testing.assert_array_equal(_bits(a.data), _bits(b.data))
+    cycles, marks = a.profile
+    assert (cycles >= 0).all() and marks.max() >= 1001
+
+
 # ---- what stays a scalar loop
 
 def _lines(body: str) -> list[str]:
