@@ -175,26 +175,29 @@ def wsplat_(typingctx, x, n):
 
 # ---- arithmetic and comparisons
 
-def _binary(op):
-    @intrinsic
-    def fn(typingctx, a, b):
+def _elementwise(name: str, kind: str, out: str, build):
+    """The intrinsic `name` of two operands of `kind` ("f": reals, "b": booleans; lanes or
+    scalars), lanes of kind `out` built lane-wise by `build(builder, x, y)`."""
+    accepts = _is_real if kind == "f" else _is_bool
+
+    def typer(typingctx, a, b):
         t = _lanes_in(a, b)
-        if t is None or not (_is_real(a) and _is_real(b)):
+        if t is None or not (accepts(a) and accepts(b)):
             return None
-        out = Lanes("f", t.n)
 
         def codegen(context, builder, sig, args):
-            x = _vector(context, builder, sig.args[0], args[0], "f", t.n)
-            y = _vector(context, builder, sig.args[1], args[1], "f", t.n)
-            return getattr(builder, op)(x, y)
-        return out(a, b), codegen
-    return fn
+            x = _vector(context, builder, sig.args[0], args[0], kind, t.n)
+            y = _vector(context, builder, sig.args[1], args[1], kind, t.n)
+            return build(builder, x, y)
+        return Lanes(out, t.n)(a, b), codegen
+    typer.__name__ = typer.__qualname__ = name
+    return intrinsic(typer)
 
 
-wadd_ = _binary("fadd")
-wsub_ = _binary("fsub")
-wmul_ = _binary("fmul")
-wdiv_ = _binary("fdiv")
+wadd_ = _elementwise("wadd_", "f", "f", lambda b, x, y: b.fadd(x, y))
+wsub_ = _elementwise("wsub_", "f", "f", lambda b, x, y: b.fsub(x, y))
+wmul_ = _elementwise("wmul_", "f", "f", lambda b, x, y: b.fmul(x, y))
+wdiv_ = _elementwise("wdiv_", "f", "f", lambda b, x, y: b.fdiv(x, y))
 
 
 @intrinsic
@@ -204,9 +207,8 @@ def wneg_(typingctx, a):
     return a(a), lambda context, builder, sig, args: builder.fneg(args[0])
 
 
-def _compare(op: str, ordered: bool):
-    @intrinsic
-    def fn(typingctx, a, b):
+def _compare(name: str, op: str, ordered: bool):
+    def typer(typingctx, a, b):
         t = _lanes_in(a, b)
         if t is None:
             return None
@@ -225,38 +227,23 @@ def _compare(op: str, ordered: bool):
         else:
             return None
         return out(a, b), codegen
-    return fn
+    typer.__name__ = typer.__qualname__ = name
+    return intrinsic(typer)
 
 
 # Python's comparisons of floats: false when either side is nan, except !=, which is true.
-wlt_ = _compare("<", True)
-wle_ = _compare("<=", True)
-wgt_ = _compare(">", True)
-wge_ = _compare(">=", True)
-weq_ = _compare("==", True)
-wne_ = _compare("!=", False)
+wlt_ = _compare("wlt_", "<", True)
+wle_ = _compare("wle_", "<=", True)
+wgt_ = _compare("wgt_", ">", True)
+wge_ = _compare("wge_", ">=", True)
+weq_ = _compare("weq_", "==", True)
+wne_ = _compare("wne_", "!=", False)
 
 
 # ---- booleans
 
-def _logical(op: str):
-    @intrinsic
-    def fn(typingctx, a, b):
-        t = _lanes_in(a, b)
-        if t is None or not (_is_bool(a) and _is_bool(b)):
-            return None
-        out = Lanes("b", t.n)
-
-        def codegen(context, builder, sig, args):
-            x = _vector(context, builder, sig.args[0], args[0], "b", t.n)
-            y = _vector(context, builder, sig.args[1], args[1], "b", t.n)
-            return getattr(builder, op)(x, y)
-        return out(a, b), codegen
-    return fn
-
-
-wand_ = _logical("and_")
-wor_ = _logical("or_")
+wand_ = _elementwise("wand_", "b", "b", lambda b, x, y: b.and_(x, y))
+wor_ = _elementwise("wor_", "b", "b", lambda b, x, y: b.or_(x, y))
 
 
 @intrinsic
@@ -302,47 +289,33 @@ def wsel_(typingctx, m, a, b):
 
 # ---- functions with a vector instruction: blockc's helpers as ir/ieee.py defines them
 
-def _unary_real(build):
-    @intrinsic
-    def fn(typingctx, a):
+def _unary_real(name: str, build):
+    def typer(typingctx, a):
         if not (isinstance(a, Lanes) and a.kind == "f"):
             return None
         return a(a), lambda context, builder, sig, args: build(builder, args[0])
-    return fn
+    typer.__name__ = typer.__qualname__ = name
+    return intrinsic(typer)
 
 
 def _nan_like(vt: ir.VectorType):
     return ir.Constant(vt, [ir.Constant(_DOUBLE, float("nan"))] * vt.count)
 
 
-wabs_ = _unary_real(lambda b, x: _call(b, "fabs", x.type, x))
-wsq_ = _unary_real(lambda b, x: b.fmul(x, x))
-wfloor_ = _unary_real(lambda b, x: _call(b, "floor", x.type, x))
+wabs_ = _unary_real("wabs_", lambda b, x: _call(b, "fabs", x.type, x))
+wsq_ = _unary_real("wsq_", lambda b, x: b.fmul(x, x))
+wfloor_ = _unary_real("wfloor_", lambda b, x: _call(b, "floor", x.type, x))
 # sqrt_: math.sqrt(x) if x >= 0.0 else nan
-wsqrt_ = _unary_real(lambda b, x: b.select(b.fcmp_ordered(">=", x, ir.Constant(x.type, None)),
-                                           _call(b, "sqrt", x.type, x), _nan_like(x.type)))
-
-
-def _pair(build):
-    @intrinsic
-    def fn(typingctx, a, b):
-        t = _lanes_in(a, b)
-        if t is None or not (_is_real(a) and _is_real(b)):
-            return None
-
-        def codegen(context, builder, sig, args):
-            x = _vector(context, builder, sig.args[0], args[0], "f", t.n)
-            y = _vector(context, builder, sig.args[1], args[1], "f", t.n)
-            return build(builder, x, y)
-        return Lanes("f", t.n)(a, b), codegen
-    return fn
+wsqrt_ = _unary_real("wsqrt_", lambda b, x: b.select(
+    b.fcmp_ordered(">=", x, ir.Constant(x.type, None)), _call(b, "sqrt", x.type, x),
+    _nan_like(x.type)))
 
 
 # min_: a if a <= b or b != b else b; max_: a if a >= b or b != b else b
-wmin_ = _pair(lambda bl, a, b: bl.select(bl.or_(bl.fcmp_ordered("<=", a, b),
-                                                bl.fcmp_unordered("uno", b, b)), a, b))
-wmax_ = _pair(lambda bl, a, b: bl.select(bl.or_(bl.fcmp_ordered(">=", a, b),
-                                                bl.fcmp_unordered("uno", b, b)), a, b))
+wmin_ = _elementwise("wmin_", "f", "f", lambda bl, a, b: bl.select(
+    bl.or_(bl.fcmp_ordered("<=", a, b), bl.fcmp_unordered("uno", b, b)), a, b))
+wmax_ = _elementwise("wmax_", "f", "f", lambda bl, a, b: bl.select(
+    bl.or_(bl.fcmp_ordered(">=", a, b), bl.fcmp_unordered("uno", b, b)), a, b))
 
 
 @intrinsic
