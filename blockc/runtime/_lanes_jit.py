@@ -175,29 +175,30 @@ def wsplat_(typingctx, x, n):
 
 # ---- arithmetic and comparisons
 
-def _elementwise(name: str, kind: str, out: str, build):
-    """The intrinsic `name` of two operands of `kind` ("f": reals, "b": booleans; lanes or
-    scalars), lanes of kind `out` built lane-wise by `build(builder, x, y)`."""
-    accepts = _is_real if kind == "f" else _is_bool
+def _elementwise(name: str, out: str, builds: dict):
+    """The intrinsic `name` of two operands, lanes or scalars, both reals ("f") or both
+    booleans ("b"): lanes of kind `out`, built lane-wise by `builds[kind](builder, x, y)`."""
+    accepts = {"f": _is_real, "b": _is_bool}
 
     def typer(typingctx, a, b):
         t = _lanes_in(a, b)
-        if t is None or not (accepts(a) and accepts(b)):
+        kind = next((k for k in builds if accepts[k](a) and accepts[k](b)), None)
+        if t is None or kind is None:
             return None
 
         def codegen(context, builder, sig, args):
             x = _vector(context, builder, sig.args[0], args[0], kind, t.n)
             y = _vector(context, builder, sig.args[1], args[1], kind, t.n)
-            return build(builder, x, y)
+            return builds[kind](builder, x, y)
         return Lanes(out, t.n)(a, b), codegen
     typer.__name__ = typer.__qualname__ = name
     return intrinsic(typer)
 
 
-wadd_ = _elementwise("wadd_", "f", "f", lambda b, x, y: b.fadd(x, y))
-wsub_ = _elementwise("wsub_", "f", "f", lambda b, x, y: b.fsub(x, y))
-wmul_ = _elementwise("wmul_", "f", "f", lambda b, x, y: b.fmul(x, y))
-wdiv_ = _elementwise("wdiv_", "f", "f", lambda b, x, y: b.fdiv(x, y))
+wadd_ = _elementwise("wadd_", "f", {"f": lambda b, x, y: b.fadd(x, y)})
+wsub_ = _elementwise("wsub_", "f", {"f": lambda b, x, y: b.fsub(x, y)})
+wmul_ = _elementwise("wmul_", "f", {"f": lambda b, x, y: b.fmul(x, y)})
+wdiv_ = _elementwise("wdiv_", "f", {"f": lambda b, x, y: b.fdiv(x, y)})
 
 
 @intrinsic
@@ -208,27 +209,13 @@ def wneg_(typingctx, a):
 
 
 def _compare(name: str, op: str, ordered: bool):
-    def typer(typingctx, a, b):
-        t = _lanes_in(a, b)
-        if t is None:
-            return None
-        out = Lanes("b", t.n)
-        if _is_real(a) and _is_real(b):
-            def codegen(context, builder, sig, args):
-                x = _vector(context, builder, sig.args[0], args[0], "f", t.n)
-                y = _vector(context, builder, sig.args[1], args[1], "f", t.n)
-                cmp = builder.fcmp_ordered if ordered else builder.fcmp_unordered
-                return cmp(op, x, y)
-        elif _is_bool(a) and _is_bool(b) and op in ("==", "!="):
-            def codegen(context, builder, sig, args):
-                x = _vector(context, builder, sig.args[0], args[0], "b", t.n)
-                y = _vector(context, builder, sig.args[1], args[1], "b", t.n)
-                return builder.icmp_unsigned(op, x, y)
-        else:
-            return None
-        return out(a, b), codegen
-    typer.__name__ = typer.__qualname__ = name
-    return intrinsic(typer)
+    def reals(b, x, y):
+        return (b.fcmp_ordered if ordered else b.fcmp_unordered)(op, x, y)
+
+    builds = {"f": reals}
+    if op in ("==", "!="):
+        builds["b"] = lambda b, x, y: b.icmp_unsigned(op, x, y)
+    return _elementwise(name, "b", builds)
 
 
 # Python's comparisons of floats: false when either side is nan, except !=, which is true.
@@ -242,8 +229,8 @@ wne_ = _compare("wne_", "!=", False)
 
 # ---- booleans
 
-wand_ = _elementwise("wand_", "b", "b", lambda b, x, y: b.and_(x, y))
-wor_ = _elementwise("wor_", "b", "b", lambda b, x, y: b.or_(x, y))
+wand_ = _elementwise("wand_", "b", {"b": lambda b, x, y: b.and_(x, y)})
+wor_ = _elementwise("wor_", "b", {"b": lambda b, x, y: b.or_(x, y)})
 
 
 @intrinsic
@@ -312,10 +299,10 @@ wsqrt_ = _unary_real("wsqrt_", lambda b, x: b.select(
 
 
 # min_: a if a <= b or b != b else b; max_: a if a >= b or b != b else b
-wmin_ = _elementwise("wmin_", "f", "f", lambda bl, a, b: bl.select(
-    bl.or_(bl.fcmp_ordered("<=", a, b), bl.fcmp_unordered("uno", b, b)), a, b))
-wmax_ = _elementwise("wmax_", "f", "f", lambda bl, a, b: bl.select(
-    bl.or_(bl.fcmp_ordered(">=", a, b), bl.fcmp_unordered("uno", b, b)), a, b))
+wmin_ = _elementwise("wmin_", "f", {"f": lambda bl, a, b: bl.select(
+    bl.or_(bl.fcmp_ordered("<=", a, b), bl.fcmp_unordered("uno", b, b)), a, b)})
+wmax_ = _elementwise("wmax_", "f", {"f": lambda bl, a, b: bl.select(
+    bl.or_(bl.fcmp_ordered(">=", a, b), bl.fcmp_unordered("uno", b, b)), a, b)})
 
 
 @intrinsic
