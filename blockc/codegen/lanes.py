@@ -44,6 +44,9 @@ _COMPARE = {ast.Lt: "wlt_", ast.LtE: "wle_", ast.Gt: "wgt_", ast.GtE: "wge_", as
             ast.NotEq: "wne_"}
 _BOOLEAN = (ast.Compare, ast.BoolOp)
 _TABLES = ("tab1_", "tab1c_", "tab2_", "tab2c_")  # (their value is a float)
+# the frame function's own arrays (its arguments and views), by dtype; any other is unknown
+_ARGUMENTS = {**dict.fromkeys(("P", "TD", "IN", "OUT", "SIG", "LOG", "CHK", "XS", "Xf8", "FMV"),
+                              "f8"), "Xb1": "b1"}
 _FLOAT_VALUED = set(MODULES["core"]) | {"tab1_", "tab2_", "abs", "min", "max", "float"}
 
 
@@ -246,7 +249,7 @@ class _Body:
             base = base.value
         if not isinstance(base, ast.Name):
             return "?"
-        return self.dtypes.get(base.id, "i8" if base.id in ("TI", "LI") else "f8")
+        return self.dtypes.get(base.id, _ARGUMENTS.get(base.id, "?"))
 
     def integer(self, node: ast.AST) -> bool:
         """`node` reads an integer array's element (an index, a count): no vector of it."""
@@ -312,6 +315,15 @@ class _Body:
                  and all(e in st.targets[0].elts for e in locals_))
         if locals_ and not table:
             raise _Keep
+        row = self.row_of(st.test) if isinstance(st, ast.If) and not st.orelse else None
+        if row is not None and self.rows.get(row[0]) == "b1" and not locals_:
+            # an event's task: the instances it fires in, looked for only if any fires
+            mask = f"wld_({row[0]}, {row[1]}, {self.n})"
+            self.out.append(ast.If(ast.parse(f"wany_({mask})", mode="eval").body,
+                                   [ast.For(ast.Name("i", ast.Store()),
+                                            _call("range", ast.Constant(self.n)),
+                                            [self.lane_form(st)], [], lineno=0)], []))
+            return
         lane = self.lane_form(st)
         body = [lane]
         for name in locals_:  # each lane's value into the local's vector

@@ -32,9 +32,9 @@ MODULES: dict[str, tuple[str, ...]] = {
                   "int32_at_", "store_byte_", "store_int32_", "fmi_round_"),
     "fmi_exchange": ("fmi_array_", "fmi_call_", "fmi_detect_", "fmi_event_", "fmi_states_"),
     "lanes": ("wld_", "wst_", "wget_", "wset_", "wsplat_", "wsel_", "wand_", "wor_", "wnot_",
-              "wall_", "wadd_", "wsub_", "wmul_", "wdiv_", "wneg_", "wlt_", "wle_", "wgt_", "wge_",
-              "weq_", "wne_", "wabs_", "wsq_", "wsqrt_", "wfloor_", "wmin_", "wmax_",
-              "wclamp_"),
+              "wall_", "wany_", "wadd_", "wsub_", "wmul_", "wdiv_", "wneg_", "wlt_", "wle_",
+              "wgt_", "wge_", "weq_", "wne_", "wabs_", "wsq_", "wsqrt_", "wfloor_", "wmin_",
+              "wmax_", "wclamp_"),
 }
 HELPERS: dict[str, str] = {name: module for module, names in MODULES.items() for name in names}
 

@@ -119,16 +119,24 @@ def wld_(typingctx, arr, off, n):
 
 @intrinsic
 def wst_(typingctx, arr, off, v):
-    """arr[off:off + n] = v."""
-    if not (isinstance(arr, types.Array) and arr.ndim == 1 and isinstance(v, Lanes)):
+    """arr[off:off + n] = v, converted to the array's dtype as a scalar store converts: a
+    boolean into a float array is 1.0 or 0.0, a float into a boolean one is `x != 0`."""
+    if not (isinstance(arr, types.Array) and arr.ndim == 1 and isinstance(v, Lanes)
+            and isinstance(arr.dtype, types.Float | types.Boolean)):
         return None
+    real = isinstance(arr.dtype, types.Float)
 
     def codegen(context, builder, sig, args):
         p = _element_pointer(context, builder, sig.args[0], args[0], args[1])
-        if v.kind == "f":
-            builder.store(args[2], builder.bitcast(p, v.llvm().as_pointer()), align=8)
+        value = args[2]
+        if real:
+            if v.kind == "b":
+                value = builder.uitofp(value, ir.VectorType(_DOUBLE, v.n))
+            builder.store(value, builder.bitcast(p, value.type.as_pointer()), align=8)
         else:
-            raw = builder.zext(args[2], ir.VectorType(_BYTE, v.n))
+            if v.kind == "f":
+                value = builder.fcmp_unordered("!=", value, ir.Constant(value.type, None))
+            raw = builder.zext(value, ir.VectorType(_BYTE, v.n))
             builder.store(raw, builder.bitcast(p, raw.type.as_pointer()), align=1)
         return context.get_dummy_value()
     return types.void(arr, off, v), codegen
@@ -238,6 +246,18 @@ def wnot_(typingctx, a):
     if not (isinstance(a, Lanes) and a.kind == "b"):
         return None
     return a(a), lambda context, builder, sig, args: builder.not_(args[0])
+
+
+@intrinsic
+def wany_(typingctx, m):
+    """Whether any lane of m is true."""
+    if not (isinstance(m, Lanes) and m.kind == "b"):
+        return None
+
+    def codegen(context, builder, sig, args):
+        bits = builder.bitcast(args[0], ir.IntType(m.n))
+        return builder.icmp_unsigned("!=", bits, ir.Constant(ir.IntType(m.n), 0))
+    return types.boolean(m), codegen
 
 
 @intrinsic

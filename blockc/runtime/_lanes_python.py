@@ -26,7 +26,7 @@ def wld_(arr, off, n):
 
 
 def wst_(arr, off, v) -> None:
-    arr[off:off + len(v)] = v
+    arr[off:off + len(v)] = np.asarray(v != 0) if arr.dtype == np.bool_ else v
 
 
 def wget_(v, i):
@@ -88,6 +88,10 @@ def wnot_(a):
 
 def wall_(m) -> bool:
     return bool(np.all(m))
+
+
+def wany_(m) -> bool:
+    return bool(np.any(m))
 
 
 def wsel_(m, a, b):

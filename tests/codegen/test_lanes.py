@@ -128,6 +128,38 @@ def test_clamp_select_and_booleans_are_the_scalar_ones() -> None:
                                       w.view(np.uint8) if w.dtype == np.bool_ else _bits(w))
 
 
+def test_a_store_converts_to_the_rows_dtype_as_a_scalar_store_does() -> None:
+    """A boolean stored into a float row is 1.0 or 0.0; a float into a boolean row is x != 0
+    (nan: true), as numba's scalar stores convert."""
+    @numba.njit(error_model="numpy")
+    def vector(x, reals, flags):
+        for r in range(x.shape[0]):
+            v = lanes.wld_(x[r], 0, 4)
+            lanes.wst_(reals[r], 0, lanes.wgt_(v, 0.0))
+            lanes.wst_(flags[r], 0, v)
+
+    @numba.njit(error_model="numpy")
+    def scalar(x, reals, flags):
+        for r in range(x.shape[0]):
+            for i in range(4):
+                reals[r, i] = x[r, i] > 0.0
+                flags[r, i] = x[r, i]
+
+    (x,) = _operands(1)
+    got = [np.zeros(x.shape), np.zeros(x.shape, dtype=np.bool_)]
+    want = [np.zeros_like(a) for a in got]
+    vector(x, *got)
+    scalar(x, *want)
+    np.testing.assert_array_equal(_bits(got[0]), _bits(want[0]))
+    np.testing.assert_array_equal(got[1].view(np.uint8), want[1].view(np.uint8))
+    py = [np.zeros(x.shape), np.zeros(x.shape, dtype=np.bool_)]
+    for r in range(x.shape[0]):
+        plain.wst_(py[0][r], 0, plain.wgt_(x[r], 0.0))
+        plain.wst_(py[1][r], 0, x[r])
+    np.testing.assert_array_equal(py[0], want[0])
+    np.testing.assert_array_equal(py[1], want[1])
+
+
 def test_the_plain_python_lanes_are_the_language_definitions() -> None:
     """What runs with NUMBA_DISABLE_JIT=1: numpy per lane, against ir/ieee.py's scalars."""
     a, b, c = _operands(3)
@@ -210,7 +242,8 @@ def test_the_engines_cylinders_vectorized_give_the_scalar_loops_numbers() -> Non
     """The paper's engine, fired: its cylinders' loops vectorized, every logged signal the
     scalar loops' bit for bit."""
     engine = Path(__file__).resolve().parents[2] / "models" / "engine" / "engine4.blk"
-    programs = [blockc.compile_file(engine, lanes=on) for on in (True, False)]
+    # (ab2: the vectorized engine's machine code is test_engine4's, from the shared cache)
+    programs = [blockc.compile_file(engine, method="ab2", lanes=on) for on in (True, False)]
     assert LANES_MARK in programs[0].source and LANES_MARK not in programs[1].source
     a, b = (p.run(0.2, params={"fired": 1}) for p in programs)
     assert a.names == b.names
