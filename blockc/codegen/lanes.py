@@ -158,6 +158,7 @@ class _Body:
         """`node` computed lane by lane (as the scalar loop computed it) into a vector."""
         if self.integer(node):
             raise _Keep  # (a vector of it would be a float)
+        self.check_own(node)
         result = self.temp()
         self.lanes.add(result)
         zero = "False" if _is_boolean(node) or self.dtype(node) == "b1" else "0.0"
@@ -180,6 +181,17 @@ class _Body:
                 return name
 
         return Lane().visit(ast.parse(ast.unparse(node)).body[0])
+
+    def check_own(self, node: ast.AST) -> None:
+        """Code run lane by lane may read a row this loop writes only at its own instance's
+        element (an index with `i` in it): another's would be read before or after the other
+        lane's iteration wrote it, as the loop order decides."""
+        for x in ast.walk(node):
+            if (isinstance(x, ast.Subscript) and isinstance(x.value, ast.Name)
+                    and x.value.id in self.written
+                    and not any(isinstance(y, ast.Name) and y.id == "i"
+                                for y in ast.walk(x.slice))):
+                raise _Keep
 
     def check_scalar(self, node: ast.expr) -> None:
         """A value the same for every instance may not read a row this loop writes (it would
@@ -315,6 +327,7 @@ class _Body:
                  and all(e in st.targets[0].elts for e in locals_))
         if locals_ and not table:
             raise _Keep
+        self.check_own(st)
         row = self.row_of(st.test) if isinstance(st, ast.If) and not st.orelse else None
         if row is not None and self.rows.get(row[0]) == "b1" and not locals_:
             # an event's task: the instances it fires in, looked for only if any fires

@@ -321,6 +321,11 @@ def test_a_plain_body_is_vectorized_and_keeps_its_comments() -> None:
     o1 = s1[0] * 2.0
     s3[i] = o1
     """,
+    # the same, in a statement run lane by lane
+    """
+    s1[i] = s2[i] + 1.0
+    OUT[TI[4 + i]] = s1[0]
+    """,
     # a value carried from one instance to the next
     """
     o2 = o1 + 1.0
@@ -332,7 +337,8 @@ def test_a_plain_body_is_vectorized_and_keeps_its_comments() -> None:
     o1 = TI[4 + i]
     s3[i] = o1
     """,
-], ids=["local-in-event", "other-instance", "carried", "integer"])
+], ids=["local-in-event", "other-instance", "other-instance-lane-by-lane", "carried",
+        "integer"])
 def test_a_body_it_cannot_vectorize_stays_a_loop(body) -> None:
     lines = _lines(body)
     assert LoopVectorizer(ROWS).lines(lines) == lines
