@@ -14,7 +14,6 @@ import os
 import subprocess
 import sys
 import textwrap
-from pathlib import Path
 
 import numba
 import numpy as np
@@ -185,7 +184,7 @@ def test_the_plain_python_lanes_are_the_language_definitions() -> None:
 LOOPED = """
 subsystem unit
     input theta, u
-    output p, q, r, n, d, a, w, lit
+    output p, q, r, n, d, a, w, e, lit
     param phase = 0 deg, gain = 1, ch = 0
     ang = wrap(theta - phase, 0 deg, 720 deg)           # a call lane by lane
     x = LAG(gain * u * (1 + cos(ang)), 2 ms)             # a state of each instance
@@ -196,6 +195,7 @@ subsystem unit
     d = DELAY(p, n = 5)                                  # a ring buffer (an integer position)
     a = ADC(ch = ch, bits = 10)                          # read through a channel index
     w = IF(lit, a, q) - 1 / (x - 0.25)                   # a division by zero at x = 0.25 ok
+    e = IF(lit, IF(x > 0.3, exp(-x), x ^ 0.8), 0) + HOLD(sqrt(x + 1) ^ 1.5)   # as the engine's
     on cross(ang, 360 deg, wrap = 720 deg)               # an event: a task of each instance
         n = DELAY(n + 1)
     end
@@ -203,13 +203,15 @@ end
 
 diagram looped
     frame 100 us
+    method rk2
     theta = INT(1500 rpm, wrap = 720 deg)
     u = 1 + 0.5 * SINE(freq = 3 Hz)
     for k in 0..3
         c[k] = unit(theta = theta, u = u, phase = k * 180 deg, gain = 1 + k / 10, ch = k)
     end
     total = sum(c[*].p)
-    log theta, c[*].p, c[*].q, c[*].r, c[*].n, c[*].d, c[*].a, c[*].w, c[*].lit, total
+    log theta, c[*].p, c[*].q, c[*].r, c[*].n, c[*].d, c[*].a, c[*].w, c[*].e, c[*].lit, \
+        total
 end
 """
 
@@ -221,9 +223,15 @@ def vectorized() -> blockc.Program:
     return blockc.compile_string(LOOPED, "looped.blk")
 
 
-def test_a_vectorized_loop_gives_the_scalar_loops_and_the_unrolled_numbers(vectorized) -> None:
-    scalar = blockc.compile_string(LOOPED, "looped.blk", lanes=False)
-    unrolled = blockc.compile_string(LOOPED, "looped.blk", loops=False)
+@pytest.mark.parametrize("method", ["rk2", "ab2"])
+def test_a_vectorized_loop_gives_the_scalar_loops_and_the_unrolled_numbers(vectorized,
+                                                                          method) -> None:
+    """The body's constructs, those of the engine's cylinders among them (pow under a
+    condition, nested conditions, exp, a held power, states integrated by two methods)."""
+    if method != "rk2":
+        vectorized = blockc.compile_string(LOOPED, "looped.blk", method=method)
+    scalar = blockc.compile_string(LOOPED, "looped.blk", method=method, lanes=False)
+    unrolled = blockc.compile_string(LOOPED, "looped.blk", method=method, loops=False)
     assert LANES_MARK in vectorized.source and LOOP_MARK not in vectorized.source.replace(
         LANES_MARK, "")
     assert LOOP_MARK in scalar.source and LANES_MARK not in scalar.source
@@ -236,19 +244,6 @@ def test_a_vectorized_loop_gives_the_scalar_loops_and_the_unrolled_numbers(vecto
     assert n[-1] >= 2
     assert np.any(runs[0]["c[1].lit"] > 0.5) and np.any(runs[0]["c[1].lit"] < 0.5)
     assert np.all(np.isfinite(runs[0]["c[0].d"]))
-
-
-def test_the_engines_cylinders_vectorized_give_the_scalar_loops_numbers() -> None:
-    """The paper's engine, fired: its cylinders' loops vectorized, every logged signal the
-    scalar loops' bit for bit."""
-    engine = Path(__file__).resolve().parents[2] / "models" / "engine" / "engine4.blk"
-    # (ab2: the vectorized engine's machine code is test_engine4's, from the shared cache)
-    programs = [blockc.compile_file(engine, method="ab2", lanes=on) for on in (True, False)]
-    assert LANES_MARK in programs[0].source and LANES_MARK not in programs[1].source
-    a, b = (p.run(0.2, params={"fired": 1}) for p in programs)
-    assert a.names == b.names
-    np.testing.assert_array_equal(_bits(a.data), _bits(b.data))
-    assert max(np.max(a[f"cyl[{j}].p"]) for j in range(4)) > 25e5  # (it fired: 17.6 bar motored)
 
 
 def test_plain_python_runs_the_vectorized_loop_as_the_compiled_one(vectorized, tmp_path) -> None:
