@@ -33,7 +33,8 @@ class Row:
     name: str
     us_per_frame: float  # of the real (uninstrumented) frame
     share: float  # of the frame, 0..1
-    marks_per_frame: float  # blocks executed per frame in this row (a for loop's, n times)
+    marks_per_frame: float  # blocks executed per frame in this row (a for loop's n times, a
+    # vectorized loop's once for its instances)
 
 
 @dataclass
