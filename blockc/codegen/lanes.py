@@ -43,7 +43,7 @@ _BINARY = {ast.Add: "wadd_", ast.Sub: "wsub_", ast.Mult: "wmul_", ast.Div: "wdiv
 _COMPARE = {ast.Lt: "wlt_", ast.LtE: "wle_", ast.Gt: "wgt_", ast.GtE: "wge_", ast.Eq: "weq_",
             ast.NotEq: "wne_"}
 _BOOLEAN = (ast.Compare, ast.BoolOp)
-_TABLES = ("tab1_", "tab1c_", "tab2_", "tab2c_")  # (their value is a float)
+_TABLES = ("tab1c_", "tab2c_")  # (a table read with its cached interval: a float first)
 # the frame function's own arrays (its arguments and views), by dtype; any other is unknown
 _ARGUMENTS = {**dict.fromkeys(("P", "TD", "IN", "OUT", "SIG", "LOG", "CHK", "XS", "Xf8", "FMV"),
                               "f8"), "Xb1": "b1"}
@@ -163,12 +163,16 @@ class _Body:
         self.lanes.add(result)
         zero = "False" if _is_boolean(node) or self.dtype(node) == "b1" else "0.0"
         self.out.append(ast.parse(f"{result} = wsplat_({zero}, {self.n})").body[0])
-        lane = self.lane_form(node)
-        call = f"{result} = wset_({result}, i, {ast.unparse(lane)})"
-        if guard is not None:
-            call = f"if wget_({ast.unparse(self.bind(guard))}, i):\n        {call}"
-        self.out.append(ast.parse(f"for i in range({self.n}):\n    {call}").body[0])
+        self.out.append(self.set_lanes(result, ast.unparse(self.lane_form(node)), guard))
         return ast.Name(result, ast.Load())
+
+    def set_lanes(self, result: str, value: str, guard: ast.expr | None) -> ast.For:
+        """The loop that sets each lane of `result` to `value` (the lane's code, in `i`), in
+        the lanes where `guard` holds (every lane: None)."""
+        assign = f"{result} = wset_({result}, i, {value})"
+        if guard is not None:
+            assign = f"if wget_({ast.unparse(self.bind(guard))}, i):\n        {assign}"
+        return ast.parse(f"for i in range({self.n}):\n    {assign}").body[0]
 
     def lane_form(self, node: ast.AST) -> ast.AST:
         """`node` as one lane computes it: each vector local read as its lane i."""
@@ -244,12 +248,11 @@ class _Body:
         lo, hi = (ast.unparse(a) for a in args[1:])
         result = self.temp()
         self.lanes.add(result)
-        lane = f"{result} = wset_({result}, i, wrap_(wget_({x.id}, i), {lo}, {hi}))"
-        if guard is not None:
-            lane = f"if wget_({ast.unparse(self.bind(guard))}, i):\n            {lane}"
-        self.out += ast.parse(f"{result} = {x.id}\n"
-                              f"if not wall_(wand_(wle_({lo}, {x.id}), wlt_({x.id}, {hi}))):\n"
-                              f"    for i in range({self.n}):\n        {lane}").body
+        inside = ast.parse(f"wall_(wand_(wle_({lo}, {x.id}), wlt_({x.id}, {hi})))",
+                           mode="eval").body
+        self.out += [ast.parse(f"{result} = {x.id}").body[0],
+                     ast.If(ast.UnaryOp(ast.Not(), inside), [self.set_lanes(
+                         result, f"wrap_(wget_({x.id}, i), {lo}, {hi})", guard)], [])]
         return ast.Name(result, ast.Load())
 
     def dtype(self, node: ast.AST) -> str | None:

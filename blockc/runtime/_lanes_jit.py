@@ -203,17 +203,36 @@ def _elementwise(name: str, out: str, builds: dict):
     return intrinsic(typer)
 
 
+def _unary(name: str, kind: str, build):
+    """The intrinsic `name` of lanes of `kind`: lanes of that kind, `build(builder, x)`."""
+    def typer(typingctx, a):
+        if not (isinstance(a, Lanes) and a.kind == kind):
+            return None
+        return a(a), lambda context, builder, sig, args: build(builder, args[0])
+    typer.__name__ = typer.__qualname__ = name
+    return intrinsic(typer)
+
+
+def _reduction(name: str, op: str, bits: int):
+    """The intrinsic `name` of a mask: whether its lanes, as an integer, compare `op` to
+    `bits` (-1: every lane true; 0: none)."""
+    def typer(typingctx, m):
+        if not (isinstance(m, Lanes) and m.kind == "b"):
+            return None
+
+        def codegen(context, builder, sig, args):
+            word = builder.bitcast(args[0], ir.IntType(m.n))
+            return builder.icmp_unsigned(op, word, ir.Constant(ir.IntType(m.n), bits))
+        return types.boolean(m), codegen
+    typer.__name__ = typer.__qualname__ = name
+    return intrinsic(typer)
+
+
 wadd_ = _elementwise("wadd_", "f", {"f": lambda b, x, y: b.fadd(x, y)})
 wsub_ = _elementwise("wsub_", "f", {"f": lambda b, x, y: b.fsub(x, y)})
 wmul_ = _elementwise("wmul_", "f", {"f": lambda b, x, y: b.fmul(x, y)})
 wdiv_ = _elementwise("wdiv_", "f", {"f": lambda b, x, y: b.fdiv(x, y)})
-
-
-@intrinsic
-def wneg_(typingctx, a):
-    if not (isinstance(a, Lanes) and a.kind == "f"):
-        return None
-    return a(a), lambda context, builder, sig, args: builder.fneg(args[0])
+wneg_ = _unary("wneg_", "f", lambda b, x: b.fneg(x))
 
 
 def _compare(name: str, op: str, ordered: bool):
@@ -239,37 +258,9 @@ wne_ = _compare("wne_", "!=", False)
 
 wand_ = _elementwise("wand_", "b", {"b": lambda b, x, y: b.and_(x, y)})
 wor_ = _elementwise("wor_", "b", {"b": lambda b, x, y: b.or_(x, y)})
-
-
-@intrinsic
-def wnot_(typingctx, a):
-    if not (isinstance(a, Lanes) and a.kind == "b"):
-        return None
-    return a(a), lambda context, builder, sig, args: builder.not_(args[0])
-
-
-@intrinsic
-def wany_(typingctx, m):
-    """Whether any lane of m is true."""
-    if not (isinstance(m, Lanes) and m.kind == "b"):
-        return None
-
-    def codegen(context, builder, sig, args):
-        bits = builder.bitcast(args[0], ir.IntType(m.n))
-        return builder.icmp_unsigned("!=", bits, ir.Constant(ir.IntType(m.n), 0))
-    return types.boolean(m), codegen
-
-
-@intrinsic
-def wall_(typingctx, m):
-    """Whether every lane of m is true."""
-    if not (isinstance(m, Lanes) and m.kind == "b"):
-        return None
-
-    def codegen(context, builder, sig, args):
-        bits = builder.bitcast(args[0], ir.IntType(m.n))
-        return builder.icmp_unsigned("==", bits, ir.Constant(ir.IntType(m.n), -1))
-    return types.boolean(m), codegen
+wnot_ = _unary("wnot_", "b", lambda b, x: b.not_(x))
+wany_ = _reduction("wany_", "!=", 0)  # some lane true
+wall_ = _reduction("wall_", "==", -1)  # every lane true
 
 
 @intrinsic
@@ -296,24 +287,15 @@ def wsel_(typingctx, m, a, b):
 
 # ---- functions with a vector instruction: blockc's helpers as ir/ieee.py defines them
 
-def _unary_real(name: str, build):
-    def typer(typingctx, a):
-        if not (isinstance(a, Lanes) and a.kind == "f"):
-            return None
-        return a(a), lambda context, builder, sig, args: build(builder, args[0])
-    typer.__name__ = typer.__qualname__ = name
-    return intrinsic(typer)
-
-
 def _nan_like(vt: ir.VectorType):
     return ir.Constant(vt, [ir.Constant(_DOUBLE, float("nan"))] * vt.count)
 
 
-wabs_ = _unary_real("wabs_", lambda b, x: _call(b, "fabs", x.type, x))
-wsq_ = _unary_real("wsq_", lambda b, x: b.fmul(x, x))
-wfloor_ = _unary_real("wfloor_", lambda b, x: _call(b, "floor", x.type, x))
+wabs_ = _unary("wabs_", "f", lambda b, x: _call(b, "fabs", x.type, x))
+wsq_ = _unary("wsq_", "f", lambda b, x: b.fmul(x, x))
+wfloor_ = _unary("wfloor_", "f", lambda b, x: _call(b, "floor", x.type, x))
 # sqrt_: math.sqrt(x) if x >= 0.0 else nan
-wsqrt_ = _unary_real("wsqrt_", lambda b, x: b.select(
+wsqrt_ = _unary("wsqrt_", "f", lambda b, x: b.select(
     b.fcmp_ordered(">=", x, ir.Constant(x.type, None)), _call(b, "sqrt", x.type, x),
     _nan_like(x.type)))
 
