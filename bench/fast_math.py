@@ -8,7 +8,8 @@ alone) per frame, best and median, and the median of the pairwise ratios fast / 
 accuracy: for every logged signal, the largest difference between the two logs, absolute and
 relative to the signal's range over the run.
 
-Run: python bench/fast_math.py [--diagram spring_pi|system] [--reps 10] [--duration 2]
+Run: python bench/fast_math.py [--diagram spring_pi|system] [--method ab2] [--reps 10]
+     [--duration 2]
 """
 
 from __future__ import annotations
@@ -25,12 +26,13 @@ from blockc.scenario.load import load
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _programs(which: str, fast: bool):
+def _programs(which: str, fast: bool, method: str | None):
     if which == "spring_pi":
         return blockc.compile_file(ROOT / "models" / "examples" / "spring_pi.blk",
-                                   fast_math=fast), {}
+                                   fast_math=fast, method=method), {}
     scn = load(ROOT / "scenarios" / "torque_ramp.yaml")
-    program = blockc.compile_system(scn.plant, scn.controller, log=scn.log, fast_math=fast)
+    program = blockc.compile_system(scn.plant, scn.controller, log=scn.log, fast_math=fast,
+                                    method=method)
     return program, {**scn.params, scn.seed_param: float(scn.seeds[0])}
 
 
@@ -39,9 +41,10 @@ def main() -> None:
     ap.add_argument("--diagram", choices=("spring_pi", "system"), default="spring_pi")
     ap.add_argument("--reps", type=int, default=10)
     ap.add_argument("--duration", type=float, default=2.0)
+    ap.add_argument("--method", default=None, help="integration method (default: the model's)")
     args = ap.parse_args()
-    default, params = _programs(args.diagram, False)
-    fast, _ = _programs(args.diagram, True)
+    default, params = _programs(args.diagram, False, args.method)
+    fast, _ = _programs(args.diagram, True, args.method)
     runs = {"default": [], "fast": []}
     logs = {}
     for _ in range(args.reps):
@@ -50,7 +53,8 @@ def main() -> None:
             runs[name].append(r.wall_time / r.frames * 1e6)
             logs[name] = r
     ratios = [f / d for f, d in zip(runs["fast"], runs["default"], strict=True)]
-    print(f"{args.diagram}: {args.reps} pairs of {logs['fast'].frames} frames")
+    print(f"{args.diagram} ({args.method or 'its own method'}): {args.reps} pairs of "
+          f"{logs['fast'].frames} frames")
     for name, t in runs.items():
         print(f"  {name:8} best {min(t):.4f} us/frame, median {statistics.median(t):.4f}")
     print(f"  ratio fast / default: median of pairs {statistics.median(ratios):.3f}, "
