@@ -46,7 +46,9 @@ _div = _step(lambda a: div_(1.0, a + 1.5))
 _sqrt = _step(lambda a: sqrt_(a + 2.0))
 _exp = _step(lambda a: exp_(a * 1e-3 - 0.5))
 _log = _step(lambda a: log_(a + 3.0))
-_pow = _step(lambda a: pow_(a + 1.5, 1.35))  # a polytropic exponent, as the engine's gas laws
+# a polytropic exponent, as the engine's gas laws; the argument stays near 1.7 (a + 1.5 alone
+# grew to inf in a few calls, and pow(inf, y) is its fast path: 5.5 ns was that path's cost)
+_pow = _step(lambda a: pow_(a * 1e-3 + 1.5, 1.35))
 # stay subnormal: every operand and result below the smallest normal double (2.2e-308)
 _fma_subnormal = _step(lambda a: a * 0.5 + 1e-310)
 _div_subnormal = _step(lambda a: div_(a, 1.0000001) + 1e-311)
