@@ -158,7 +158,11 @@ def wrap_(x: float, lo: float, hi: float) -> float:
     # when a/w rounds to an integer. math.fmod is not available compiled, and its Python
     # version raises where np.fmod gives nan; every argument here is finite and w > 0.
     a = x - lo
-    if math.isfinite(a):
+    if -w < a < 2.0 * w:  # within a period of the interval, as an angle's sum or difference is
+        # fmod's value, without the call: a itself, or a - w, which is exact for a in [w, 2w]
+        # (Sterbenz); fmod is a library call of 20 ns or more, this a compare and a subtraction
+        r = a - w if a >= w else a
+    elif math.isfinite(a):
         r = float(np.fmod(a, w))
     else:  # x - lo overflowed: reduce both ends first (each remainder is exact, |r| < 2w)
         r = float(np.fmod(x, w)) - float(np.fmod(lo, w))

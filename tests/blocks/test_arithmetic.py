@@ -193,6 +193,38 @@ def test_wrap_lands_in_the_interval_and_moves_by_whole_periods(x: float, lo: flo
     assert abs(k - round(k)) <= 1e-9 + 4 * EPS * (abs(x) + abs(lo) + abs(y)) / w
 
 
+def _wrap_by_fmod(x: float, lo: float, hi: float) -> float:
+    """wrap_'s reduction by fmod alone, for finite x, lo, hi with hi > lo and x - lo finite
+    (wrap_ skips the call when x is within a period of the interval)."""
+    if lo <= x < hi:
+        return x
+    w = hi - lo
+    r = float(np.fmod(x - lo, w))
+    if r < 0.0:
+        r += w
+    y = lo + r
+    return y if y < hi else lo
+
+
+@settings(max_examples=2000, deadline=None)
+@given(t=st.floats(-1.25, 2.25), lo=st.floats(-1e6, 1e6), width=st.floats(1e-6, 1e6),
+       ulps=st.integers(-3, 3))
+def test_wrap_within_a_period_is_the_fmod_reduction_bit_for_bit(t: float, lo: float,
+                                                                width: float, ulps: int) -> None:
+    """x from a period below the interval to two above, and a few ulps either side of its edges
+    (-w, 0, w, 2w away from lo), compiled and in Python, against fmod's reduction."""
+    hi = lo + width
+    assume(hi > lo)
+    w = hi - lo
+    edge = lo + w * round(t)
+    x = float(np.nextafter(edge, math.copysign(math.inf, ulps)) if ulps else lo + t * w)
+    for _ in range(abs(ulps) - 1):
+        x = float(np.nextafter(x, math.copysign(math.inf, ulps)))
+    want = _wrap_by_fmod(x, lo, hi)
+    for wrap in (rt.wrap_, rt.python_impl("wrap_")):
+        assert same(wrap(x, lo, hi), want), (x, lo, hi)
+
+
 @settings(max_examples=500, deadline=None)
 @given(x=_any, lo=_any, hi=_any, step=_any)
 def test_arith_helpers_agree_compiled_and_python_and_never_raise(x, lo, hi, step) -> None:
