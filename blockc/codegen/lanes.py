@@ -24,6 +24,7 @@ such an `if`, reads another instance's element of a row it writes) is left as it
 from __future__ import annotations
 
 import ast
+import math
 import re
 import textwrap
 from dataclasses import dataclass, field
@@ -242,18 +243,49 @@ class _Body:
 
     def wrap(self, args: list[ast.expr], guard: ast.expr | None) -> ast.Name:
         """wrap_(x, lo, hi) of a vector x: x itself when every lane is in [lo, hi) already (as
-        wrap_ returns it), else wrap_ lane by lane."""
+        wrap_ returns it); with constant bounds, every lane within a period of the interval
+        computed as vectors (`near_wrap`); else wrap_ lane by lane."""
         x, _ = self.expr(args[0], guard)
         x = x if isinstance(x, ast.Name) else self.bind(x)
         lo, hi = (ast.unparse(a) for a in args[1:])
         result = self.temp()
         self.lanes.add(result)
-        inside = ast.parse(f"wall_(wand_(wle_({lo}, {x.id}), wlt_({x.id}, {hi})))",
-                           mode="eval").body
+        inside = f"wand_(wle_({lo}, {x.id}), wlt_({x.id}, {hi}))"
+        lane_by_lane = self.set_lanes(result, f"wrap_(wget_({x.id}, i), {lo}, {hi})", guard)
+        slow = self.near_wrap(x.id, args[1], args[2], inside, result, lane_by_lane)
         self.out += [ast.parse(f"{result} = {x.id}").body[0],
-                     ast.If(ast.UnaryOp(ast.Not(), inside), [self.set_lanes(
-                         result, f"wrap_(wget_({x.id}, i), {lo}, {hi})", guard)], [])]
+                     ast.If(ast.parse(f"not wall_({inside})", mode="eval").body, slow, [])]
         return ast.Name(result, ast.Load())
+
+    def near_wrap(self, x: str, lo_node: ast.expr, hi_node: ast.expr, inside: str,
+                  result: str, lane_by_lane: ast.stmt) -> list[ast.stmt]:
+        """wrap_'s slow path: as vectors when the bounds are constants and every lane's
+        a = x - lo is in (-w, 2w), w = hi - lo; else `lane_by_lane`.
+
+        wrap_ takes r = fmod(a, w), which is exact: a itself for |a| < w, a - w for a in
+        [w, 2w), where a - w is exact too (Sterbenz: w/2 <= a <= 2w). So the select below is
+        fmod's value bit for bit, and the rest is wrap_'s own arithmetic on it."""
+        try:
+            lo, hi = ast.literal_eval(lo_node), ast.literal_eval(hi_node)
+        except ValueError:
+            return [lane_by_lane]
+        if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in (lo, hi)):
+            return [lane_by_lane]
+        lo, hi = float(lo), float(hi)
+        w = hi - lo
+        if not (math.isfinite(lo) and w > 0.0 and math.isfinite(2.0 * w)):
+            return [lane_by_lane]
+        a, r, y = self.temp(), self.temp(), self.temp()
+        self.lanes |= {a, r, y}
+        test = ast.parse(f"wall_(wand_(wgt_({a}, {-w!r}), wlt_({a}, {2.0 * w!r})))",
+                         mode="eval").body
+        body = ast.parse(
+            f"{r} = wsel_(wge_({a}, {w!r}), wsub_({a}, {w!r}), {a})\n"
+            f"{r} = wsel_(wlt_({r}, 0.0), wadd_({r}, {w!r}), {r})\n"
+            f"{y} = wadd_({lo!r}, {r})\n"
+            f"{result} = wsel_({inside}, {x}, wsel_(wlt_({y}, {hi!r}), {y}, {lo!r}))").body
+        return [ast.parse(f"{a} = wsub_({x}, {lo!r})").body[0],
+                ast.If(test, body, [lane_by_lane])]
 
     def dtype(self, node: ast.AST) -> str | None:
         """The dtype of the array element `node` reads (None: not an element)."""

@@ -337,3 +337,41 @@ def test_a_plain_body_is_vectorized_and_keeps_its_comments() -> None:
 def test_a_body_it_cannot_vectorize_stays_a_loop(body) -> None:
     lines = _lines(body)
     assert LoopVectorizer(ROWS).lines(lines) == lines
+
+
+def _wrap_values(lo: float, hi: float) -> np.ndarray:
+    """Rows of 4 lanes for wrap_(x, lo, hi): rows inside the interval, rows within a period of
+    it (wrap_'s slow path as vectors), rows with a lane farther or not finite (lane by lane)."""
+    w = hi - lo
+    rng = np.random.default_rng(11)
+    edges = [lo, np.nextafter(hi, lo), hi, np.nextafter(lo, -np.inf), lo - w,
+             np.nextafter(lo - w, np.inf), lo + 2 * w, np.nextafter(lo + 2 * w, lo), lo + w,
+             -0.0, 0.0, 1e-310, -1e-310]
+    near = rng.uniform(lo - w, lo + 2 * w, (400, 4))
+    inside = rng.uniform(lo, hi, (50, 4))
+    rows = [np.array([e, *near[k, 1:]]) for k, e in enumerate(edges)]
+    far = [lo + 2.5 * w, lo - 7 * w, 1e300, -1e300, math.inf, -math.inf, math.nan]
+    rows += [np.array([*near[k, :3], f]) for k, f in enumerate(far)]
+    return np.vstack([*rows, near, inside])
+
+
+@pytest.mark.parametrize("lo, hi", [(0.0, 4 * math.pi), (-180.0, 180.0), (0.5, 0.75), (3, 10)])
+def test_a_wrap_within_a_period_is_wrap_on_every_lane(lo, hi) -> None:
+    """wrap_'s slow path as vectors (codegen/lanes.py, near_wrap), compiled and in plain
+    Python, against wrap_'s definition lane by lane; the edges of the near interval, signed
+    zeros, far and non-finite lanes included."""
+    rows = {name: Symbol(name, "f8", (4,)) for name in ("s1", "s2")}
+    body = LoopVectorizer(rows).lines(_lines(f"s2[i] = wrap_(s1[i], {lo!r}, {hi!r})"))
+    text = "\n".join(body)
+    assert "wrap_(wget_(" in text and "wsel_(wge_(" in text  # (both paths are there)
+    source = ("def f(S1, S2):\n    for r in range(S1.shape[0]):\n"
+              "        s1, s2 = S1[r], S2[r]\n" + textwrap.indent(textwrap.dedent(text), " " * 8))
+    x = _wrap_values(float(lo), float(hi))
+    want = np.vectorize(ieee.wrap_)(x, float(lo), float(hi))
+    for names, wrap in ((lanes, core.wrap_), (plain, ieee.wrap_)):
+        scope = {name: getattr(names, name) for name in lanes.NAMES} | {"wrap_": wrap}
+        exec(source, scope)
+        f = numba.njit(error_model="numpy")(scope["f"]) if names is lanes else scope["f"]
+        got = np.zeros_like(x)
+        f(x, got)
+        np.testing.assert_array_equal(_bits(got), _bits(want))
