@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import time
 
+import numpy as np
 from numba import njit
 
 from blockc.runtime.core import div_, exp_, log_, pow_, sqrt_
@@ -49,6 +50,9 @@ _log = _step(lambda a: log_(a + 3.0))
 # a polytropic exponent, as the engine's gas laws; the argument stays near 1.7 (a + 1.5 alone
 # grew to inf in a few calls, and pow(inf, y) is its fast path: 5.5 ns was that path's cost)
 _pow = _step(lambda a: pow_(a * 1e-3 + 1.5, 1.35))
+# wrap_'s reduction by a period, for an argument more than two periods away (within two, wrap_
+# subtracts instead: blockc/ir/ieee.py)
+_fmod = _step(lambda a: float(np.fmod(a * 1e-3 + 30.0, 12.566370614359172)))
 # stay subnormal: every operand and result below the smallest normal double (2.2e-308)
 _fma_subnormal = _step(lambda a: a * 0.5 + 1e-310)
 _div_subnormal = _step(lambda a: div_(a, 1.0000001) + 1e-311)
@@ -56,6 +60,7 @@ _div_subnormal = _step(lambda a: div_(a, 1.0000001) + 1e-311)
 
 CASES = [("multiply-add (reference)", _fma, 0.5), ("division", _div, 0.5), ("sqrt", _sqrt, 0.5),
          ("exp", _exp, 0.5), ("log", _log, 0.5), ("pow(x, 1.35)", _pow, 0.5),
+         ("fmod(x, 4 pi)", _fmod, 0.5),
          ("multiply-add, subnormal", _fma_subnormal, SUBNORMAL),
          ("division, subnormal", _div_subnormal, SUBNORMAL)]
 

@@ -160,7 +160,7 @@ def wrap_(x: float, lo: float, hi: float) -> float:
     a = x - lo
     if -w < a < 2.0 * w:  # within a period of the interval, as an angle's sum or difference is
         # fmod's value, without the call: a itself, or a - w, which is exact for a in [w, 2w]
-        # (Sterbenz); fmod is a library call of 20 ns or more, this a compare and a subtraction
+        # (Sterbenz). fmod is a library call (17 ns: bench/mathlib.py); this is a subtraction.
         r = a - w if a >= w else a
     elif math.isfinite(a):
         r = float(np.fmod(a, w))
