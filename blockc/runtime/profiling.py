@@ -74,17 +74,9 @@ def _cycles_compiled():
 @overload(cycles_after_, jit_options={"cache": True})
 def _cycles_after_compiled(value):
     if isinstance(value, Lanes):  # (a vectorized loop's value: its first lane, one register
-        # that the vector instruction computed with the others)
-        if value.kind == "b":
-            def impl_mask(value):
-                _use(1.0 if wget_(value, 0) else 0.0)
-                return _readcyclecounter()
-
-            return impl_mask
-
+        # that the vector instruction computed with the others; a float or a boolean, below)
         def impl_lanes(value):
-            _use(wget_(value, 0))
-            return _readcyclecounter()
+            return cycles_after_(wget_(value, 0))
 
         return impl_lanes
     if isinstance(value, types.Boolean):  # (a condition: numba has no float() of a bool)
